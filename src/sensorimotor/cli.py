@@ -1,0 +1,222 @@
+"""The ``sensorimotor`` command line.
+
+Every user mistake ends with a one-line message naming the file, the field and what was
+expected (exit status 2), never with a traceback; ``--debug`` shows the traceback anyway.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from sensorimotor import __version__
+from sensorimotor.errors import SensorimotorError
+
+EXIT_OK = 0
+EXIT_PROBLEMS = 1
+EXIT_USAGE = 2
+
+
+def _print_json(obj: Any) -> None:
+    json.dump(obj, sys.stdout, indent=2, sort_keys=False)
+    sys.stdout.write("\n")
+
+
+# -- data commands ------------------------------------------------------------------
+def _cmd_data_import(args: argparse.Namespace) -> int:
+    from sensorimotor.data.importers import IMPORTERS, get_importer, import_dataset
+    from sensorimotor.data.store import open_dataset
+    from sensorimotor.data.summary import summarize_dataset
+
+    importer = get_importer(args.format)
+    allowed = {o.keyword for o in importer.options}
+    options: dict[str, Any] = {}
+    for imp in IMPORTERS.values():
+        for o in imp.options:
+            value = getattr(args, o.keyword, None)
+            if value in (None, False):
+                continue
+            if o.keyword not in allowed:
+                raise SensorimotorError(f"{o.flag} does not apply to format {args.format!r}")
+            options[o.keyword] = Path(value) if o.kind == "path" else value
+    if not args.quiet:
+        print(f"importing {args.format} from {args.src} ...", file=sys.stderr)
+    dest = import_dataset(args.format, args.src, args.dest, overwrite=args.overwrite, **options)
+    summary = summarize_dataset(open_dataset(dest))
+    if args.json:
+        _print_json({"dest": str(dest), **summary.to_json()})
+    else:
+        print(f"wrote {dest}")
+        print(summary.render())
+    return EXIT_OK
+
+
+def _cmd_data_info(args: argparse.Namespace) -> int:
+    from sensorimotor.data.store import open_dataset
+    from sensorimotor.data.summary import summarize_dataset
+
+    summary = summarize_dataset(open_dataset(args.dataset))
+    if args.json:
+        _print_json(summary.to_json())
+    else:
+        print(summary.render())
+    return EXIT_OK
+
+
+def _cmd_data_validate(args: argparse.Namespace) -> int:
+    from sensorimotor.data.integrity import validate_dataset
+    from sensorimotor.progress import progress
+
+    def bar(items: Any, total: int) -> Any:
+        return progress(items, total=total, desc="validating", enabled=not args.quiet)
+
+    report = validate_dataset(args.dataset, progress=bar)
+    if args.json:
+        _print_json(report.to_json())
+    else:
+        for p in report.problems:
+            print(f"problem: {p}")
+        for w in report.warnings:
+            print(f"warning: {w}")
+        verdict = "valid" if report.ok else f"INVALID ({len(report.problems)} problems)"
+        print(f"{report.path}: {verdict}; {report.interactions} interactions, {report.arrays_checked} arrays checked")
+    return EXIT_OK if report.ok else EXIT_PROBLEMS
+
+
+def _cmd_data_fetch(args: argparse.Namespace) -> int:
+    from sensorimotor.data.fetch import fetch_dataset
+
+    dest = fetch_dataset(
+        args.name,
+        mirror=args.mirror,
+        cache_dir=args.cache,
+        dest=args.dest,
+        overwrite=args.overwrite,
+        progress=not args.quiet,
+    )
+    print(f"wrote {dest}")
+    return EXIT_OK
+
+
+def _cmd_data_formats(args: argparse.Namespace) -> int:
+    from sensorimotor.data.importers import IMPORTERS
+
+    for imp in IMPORTERS.values():
+        flags = " ".join(f"[{o.flag}{'' if o.kind == 'flag' else ' ' + o.kind.upper()}]" for o in imp.options)
+        print(f"{imp.name:<14} {imp.summary}" + (f"\n{'':<14} options: {flags}" if flags else ""))
+    return EXIT_OK
+
+
+def _cmd_data_example(args: argparse.Namespace) -> int:
+    from sensorimotor.data.examples import example_path
+    from sensorimotor.data.importers import import_dataset
+    from sensorimotor.data.integrity import validate_dataset
+    from sensorimotor.data.store import open_dataset
+    from sensorimotor.data.summary import summarize_dataset
+
+    dest = Path(args.dest) if args.dest else Path(tempfile.mkdtemp(prefix="sensorimotor-example-")) / args.format
+    src = example_path(args.format)
+    print(f"importing the bundled {args.format} example from {src}", file=sys.stderr)
+    import_dataset(args.format, src, dest, overwrite=args.overwrite)
+    report = validate_dataset(dest)
+    print(summarize_dataset(open_dataset(dest)).render())
+    print(f"\nwrote {dest}: {'valid' if report.ok else 'INVALID'} ({report.arrays_checked} arrays checked)")
+    return EXIT_OK if report.ok else EXIT_PROBLEMS
+
+
+def common_options() -> argparse.ArgumentParser:
+    """Options every command takes (a parent parser)."""
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--quiet", action="store_true", help="no progress output")
+    common.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    return common
+
+
+def _add_data_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    from sensorimotor.data.importers import IMPORTERS
+
+    common = [common_options()]
+
+    data = sub.add_parser("data", help="import, fetch, inspect and validate datasets")
+    dsub = data.add_subparsers(dest="data_command", required=True, metavar="COMMAND")
+
+    p = dsub.add_parser("import", parents=common, help="import a dataset into the store format")
+    p.add_argument("format", metavar="FORMAT", help="one of: " + ", ".join(IMPORTERS))
+    p.add_argument("src", metavar="SRC", help="the source file or directory")
+    p.add_argument("dest", metavar="DEST", help="the dataset directory to write")
+    p.add_argument("--overwrite", action="store_true", help="replace DEST if it exists")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    seen: set[str] = set()
+    for imp in IMPORTERS.values():
+        for o in imp.options:
+            if o.flag in seen:
+                continue
+            seen.add(o.flag)
+            if o.kind == "flag":
+                p.add_argument(o.flag, dest=o.keyword, action="store_true", help=f"({imp.name}) {o.help}")
+            else:
+                kind = float if o.kind == "float" else str
+                p.add_argument(o.flag, dest=o.keyword, type=kind, help=f"({imp.name}) {o.help}")
+    p.set_defaults(func=_cmd_data_import)
+
+    p = dsub.add_parser("info", parents=common, help="summarise a dataset")
+    p.add_argument("dataset", metavar="DATASET")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_data_info)
+
+    p = dsub.add_parser("validate", parents=common, help="re-check schema, shapes and checksums; list every problem")
+    p.add_argument("dataset", metavar="DATASET")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(func=_cmd_data_validate)
+
+    p = dsub.add_parser("fetch", parents=common, help="download a public dataset, verify its checksums, import it")
+    p.add_argument("name", metavar="NAME", help="cy101-bins, cy101-txt, icub-grasp or ijcai2016")
+    p.add_argument("--mirror", help="a local folder or URL laid out like the shared data folder")
+    p.add_argument("--dest", help="dataset directory to write (default: the user data directory)")
+    p.add_argument("--cache", help="download cache (default: the user cache directory)")
+    p.add_argument("--overwrite", action="store_true", help="replace the dataset if it exists")
+    p.set_defaults(func=_cmd_data_fetch)
+
+    p = dsub.add_parser("formats", parents=common, help="list the import formats and their options")
+    p.set_defaults(func=_cmd_data_formats)
+
+    p = dsub.add_parser("example", parents=common, help="import the bundled tiny example dataset (offline)")
+    p.add_argument("dest", metavar="DEST", nargs="?", help="where to write it (default: a temporary folder)")
+    p.add_argument("--format", choices=("features-csv", "csv-wav"), default="csv-wav")
+    p.add_argument("--overwrite", action="store_true", help="replace DEST if it exists")
+    p.set_defaults(func=_cmd_data_example)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sensorimotor",
+        description="Recognise, categorise and order objects from what a robot feels and hears.",
+    )
+    parser.add_argument("--version", action="version", version=f"sensorimotor {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_data_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except SensorimotorError as exc:
+        if getattr(args, "debug", False):
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""Importers: real robot datasets and a user's own recordings into :class:`Dataset`.
+
+Each format is a ``load_*`` function returning an in-memory dataset, registered here
+with its command-line options; :func:`import_dataset` loads and writes it to the store.
+Loaders are imported lazily so that an optional dependency (``rosbags``) is needed only
+by the format that uses it.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path
+from typing import Any, Literal
+
+from sensorimotor.data.dataset import Dataset
+from sensorimotor.errors import DatasetNotFoundError, InvalidOptionError
+
+
+@dataclass(frozen=True)
+class ImporterOption:
+    """A format-specific option, as a command-line flag and a loader keyword."""
+
+    flag: str
+    keyword: str
+    help: str
+    kind: Literal["flag", "path", "str", "float"] = "flag"
+
+
+@dataclass(frozen=True)
+class Importer:
+    """A registered import format."""
+
+    name: str
+    summary: str
+    loader: str  # "module:function", imported on first use
+    options: tuple[ImporterOption, ...] = ()
+
+    def load_function(self) -> Callable[..., Dataset]:
+        module, _, func = self.loader.partition(":")
+        fn: Callable[..., Dataset] = getattr(importlib.import_module(module), func)
+        return fn
+
+
+_PKG = "sensorimotor.data.importers"
+
+#: Every import format by name.
+IMPORTERS: Mapping[str, Importer] = {
+    imp.name: imp
+    for imp in (
+        Importer(
+            "cy101-bins",
+            "CY101 feature vectors, Tatiya's pickled .bin files (audio, haptic, surf, vibro)",
+            f"{_PKG}.cy101:load_cy101_bins",
+        ),
+        Importer(
+            "cy101-txt",
+            "CY101 feature vectors, Sinapov's text files, with weight, height and word labels",
+            f"{_PKG}.cy101:load_cy101_txt",
+        ),
+        Importer(
+            "icub-grasp",
+            "iCub grasp dataset (Soh et al. 2012): hand encoders and tactile taxels as streams",
+            f"{_PKG}.icub:load_icub_grasp",
+            (
+                ImporterOption(
+                    "--include-unreliable",
+                    "include_unreliable",
+                    "also import full_coke, which the dataset's README calls unreliable",
+                ),
+            ),
+        ),
+        Importer(
+            "ijcai2016",
+            "32-object set (Thomason et al. 2016): audio/effort/position features, 105 word labels",
+            f"{_PKG}.ijcai2016:load_ijcai2016",
+        ),
+        Importer(
+            "features-csv",
+            "your own feature vectors: objects.csv plus <behavior>_<modality>.csv (docs/formats.md)",
+            f"{_PKG}.user_csv:load_features_csv",
+        ),
+        Importer(
+            "csv-wav",
+            "your own raw recordings: a manifest CSV of CSV time series and WAV audio (docs/formats.md)",
+            f"{_PKG}.user_csv:load_csv_wav",
+        ),
+        Importer(
+            "rosbag2",
+            "ROS 2 bags (JointState, WrenchStamped, audio) cut by a manifest (docs/formats.md)",
+            f"{_PKG}.rosbag2:load_rosbag2",
+            (
+                ImporterOption(
+                    "--manifest",
+                    "manifest",
+                    "CSV of start,end,object,behavior,trial (seconds from the bag's start)",
+                    "path",
+                ),
+                ImporterOption(
+                    "--objects",
+                    "objects",
+                    "optional objects.csv (name, category, numeric properties)",
+                    "path",
+                ),
+            ),
+        ),
+    )
+}
+
+
+def get_importer(name: str) -> Importer:
+    """The importer registered under ``name``."""
+    try:
+        return IMPORTERS[name]
+    except KeyError:
+        raise InvalidOptionError("format", name, sorted(IMPORTERS)) from None
+
+
+def load_source(format: str, src: str | PathLike[str], **options: Any) -> Dataset:
+    """Read ``src`` in the given import format into an in-memory dataset."""
+    importer = get_importer(format)
+    if not Path(src).exists():
+        raise DatasetNotFoundError(f"{src}: no such file or directory (the {format} source)")
+    return importer.load_function()(src, **options)
+
+
+def import_dataset(
+    format: str,
+    src: str | PathLike[str],
+    dest: str | PathLike[str],
+    *,
+    overwrite: bool = False,
+    **options: Any,
+) -> Path:
+    """Import ``src`` in the given format and write it as a dataset at ``dest``.
+
+    Nothing is written at ``dest`` unless the whole source imported cleanly.
+    """
+    from sensorimotor.data.store import save_dataset
+
+    dataset = load_source(format, src, **options)
+    return save_dataset(dataset, dest, overwrite=overwrite)
+
+
+__all__ = ["IMPORTERS", "Importer", "ImporterOption", "get_importer", "import_dataset", "load_source"]

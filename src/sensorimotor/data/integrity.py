@@ -1,0 +1,223 @@
+"""Full re-check of a stored dataset: schema, manifests, shapes and every array's checksum.
+
+Unlike :func:`~sensorimotor.data.store.open_dataset`, which stops at the first problem,
+:func:`validate_dataset` keeps going and reports every problem it finds.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import zarr
+
+from sensorimotor.data.checksums import array_sha256, file_sha256
+from sensorimotor.data.records import ModalitySpec
+from sensorimotor.data.store import (
+    INTERACTIONS_SCHEMA,
+    SCHEMA_FILE,
+    orphaned_paths,
+    read_feature_part,
+    read_schema,
+    specs_from_schema,
+)
+from sensorimotor.errors import SensorimotorError
+
+
+@dataclass(frozen=True)
+class ValidationReport:
+    """What :func:`validate_dataset` found."""
+
+    path: str
+    problems: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
+    arrays_checked: int = 0
+    interactions: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "path": self.path,
+            "ok": self.ok,
+            "problems": list(self.problems),
+            "warnings": list(self.warnings),
+            "arrays_checked": self.arrays_checked,
+            "interactions": self.interactions,
+        }
+
+
+@dataclass
+class _Collector:
+    root: Path
+    problems: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    def problem(self, where: str, message: str) -> None:
+        self.problems.append(f"{where}: {message}")
+
+
+def _read_table(c: _Collector, rel: str, expected_sha: str | None) -> pa.Table | None:
+    f = c.root / rel
+    if not f.is_file():
+        c.problem(str(f), "missing (named in schema.json)")
+        return None
+    if expected_sha is not None and file_sha256(f) != expected_sha:
+        c.problem(str(f), "SHA-256 differs from the one recorded in schema.json")
+    try:
+        return pq.read_table(f)
+    except (pa.ArrowException, OSError) as exc:
+        c.problem(str(f), f"not a readable Parquet file ({exc})")
+        return None
+
+
+def _check_objects(c: _Collector, table: pa.Table, rel: str, properties: Iterable[str]) -> set[str]:
+    f = str(c.root / rel)
+    cols = set(table.column_names)
+    for col in ("name", "category", *properties):
+        if col not in cols:
+            c.problem(f, f"column {col!r} is missing")
+    if "name" not in cols:
+        return set()
+    names = table.column("name").to_pylist()
+    for name, n in Counter(names).items():
+        if n > 1:
+            c.problem(f, f"object {name!r} appears {n} times")
+    if "category" in cols:
+        for i, cat in enumerate(table.column("category").to_pylist()):
+            if not cat:
+                c.problem(f, f"row {i} ({names[i]!r}): empty category")
+    return {n for n in names if n}
+
+
+def _check_signal(c: _Collector, where: str, e: dict[str, Any], spec: ModalitySpec) -> None:
+    path = c.root / e["path"]
+    try:
+        arr = zarr.open_array(str(path), mode="r")[...]
+    except Exception as exc:  # zarr raises many types for a damaged store
+        c.problem(where, f"signal {path} is unreadable ({type(exc).__name__}: {exc})")
+        return
+    if list(arr.shape) != list(e["shape"]):
+        c.problem(where, f"signal shape {list(arr.shape)} differs from the manifest's {e['shape']}")
+    if arr.ndim != 2 or (spec.channels is not None and arr.shape[1] != len(spec.channels)):
+        c.problem(where, f"signal shape {list(arr.shape)}: expected (n_timepoints, {len(spec.channels or ())})")
+    if arr.dtype.str != e["dtype"]:
+        c.problem(where, f"signal dtype {arr.dtype.str} differs from the manifest's {e['dtype']}")
+    if array_sha256(arr) != e["sha256"]:
+        c.problem(where, "signal SHA-256 differs from the manifest")
+    if not spec.allow_nan and np.issubdtype(arr.dtype, np.floating) and np.isnan(arr).any():
+        c.problem(where, "signal has NaN values and the modality does not allow them")
+
+
+def validate_dataset(
+    path: str | PathLike[str], *, progress: Callable[[Iterable[Any], int], Iterable[Any]] | None = None
+) -> ValidationReport:
+    """Re-check a stored dataset completely and report every problem found.
+
+    Parameters
+    ----------
+    path : path-like
+        The dataset directory.
+    progress : callable, optional
+        ``progress(iterable, total)`` wraps the per-interaction loop (e.g. a progress bar).
+    """
+    root = Path(path)
+    c = _Collector(root)
+    try:
+        schema = read_schema(root)
+        _, modalities, properties = specs_from_schema(schema, root / SCHEMA_FILE)
+    except SensorimotorError as exc:
+        return ValidationReport(str(root), problems=(str(exc),))
+    files = schema["files"]
+    objects_table = _read_table(c, files["objects"], files["objects_sha256"])
+    objects = _check_objects(c, objects_table, files["objects"], properties) if objects_table is not None else set()
+    table = _read_table(c, files["interactions"], files["interactions_sha256"])
+    if table is None:
+        return ValidationReport(str(root), tuple(c.problems), tuple(c.warnings))
+    f = str(root / files["interactions"])
+    missing = [col for col in INTERACTIONS_SCHEMA.names if col not in table.column_names]
+    if missing:
+        c.problem(f, f"columns {missing} are missing")
+        return ValidationReport(str(root), tuple(c.problems), tuple(c.warnings))
+    rows = table.to_pylist()
+    if schema["counts"].get("interactions") != len(rows):
+        c.problem(
+            str(root / SCHEMA_FILE),
+            f"counts.interactions is {schema['counts'].get('interactions')}, manifest has {len(rows)}",
+        )
+    if objects_table is not None and schema["counts"].get("objects") != objects_table.num_rows:
+        c.problem(
+            str(root / SCHEMA_FILE),
+            f"counts.objects is {schema['counts'].get('objects')}, manifest has {objects_table.num_rows}",
+        )
+    behaviors = set(schema["behaviors"])
+    ids = Counter(r["id"] for r in rows)
+    for iid, n in ids.items():
+        if n > 1:
+            c.problem(f, f"interaction id {iid!r} appears {n} times")
+    triples = Counter((r["object"], r["behavior"], r["trial"]) for r in rows)
+    for (o, b, t), n in triples.items():
+        if n > 1:
+            c.problem(f, f"({o!r}, {b!r}, trial {t}) appears {n} times")
+    parts: dict[str, tuple[dict[str, int], np.ndarray] | None] = {}
+    n_arrays = 0
+    loop: Iterable[dict[str, Any]] = progress(rows, len(rows)) if progress else rows
+    for i, r in enumerate(loop):
+        where = f"{f}: row {i} (interaction {r['id']!r})"
+        if objects and r["object"] not in objects:
+            c.problem(where, f"object {r['object']!r} is not in the objects manifest")
+        if r["behavior"] not in behaviors:
+            c.problem(where, f"behavior {r['behavior']!r} is not listed in schema.json")
+        try:
+            json.loads(r["metadata"] or "{}")
+        except json.JSONDecodeError:
+            c.problem(where, "metadata is not valid JSON")
+        if not r["arrays"]:
+            c.problem(where, "has no arrays")
+        for e in r["arrays"] or []:
+            n_arrays += 1
+            spec = modalities.get(e["modality"])
+            if spec is None:
+                c.problem(where, f"modality {e['modality']!r} is not in schema.json")
+                continue
+            if e["kind"] == "signal":
+                _check_signal(c, where, e, spec)
+            elif e["kind"] == "features":
+                rel = e["path"]
+                if rel not in parts:
+                    try:
+                        part_ids, X = read_feature_part(root / rel, spec.dimension or 0)
+                        parts[rel] = ({iid: j for j, iid in enumerate(part_ids)}, X)
+                    except SensorimotorError as exc:
+                        c.problem(where, str(exc))
+                        parts[rel] = None
+                part = parts[rel]
+                if part is None:
+                    continue
+                index, X = part
+                if r["id"] not in index:
+                    c.problem(where, f"feature vector missing from {rel}")
+                    continue
+                v = X[index[r["id"]]]
+                if array_sha256(v) != e["sha256"]:
+                    c.problem(where, f"feature vector ({e['modality']}) SHA-256 differs from the manifest")
+                if not spec.allow_nan and np.isnan(v).any():
+                    c.problem(where, f"feature vector ({e['modality']}) has NaN values")
+            else:
+                c.problem(where, f"unknown array kind {e['kind']!r}")
+    try:
+        for p in orphaned_paths(root):
+            c.warnings.append(f"{p}: not referenced by any manifest (left by an interrupted write; ignored)")
+    except SensorimotorError as exc:
+        c.warnings.append(str(exc))
+    return ValidationReport(str(root), tuple(c.problems), tuple(c.warnings), n_arrays, len(rows))

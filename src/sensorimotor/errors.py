@@ -1,0 +1,56 @@
+"""The package's small exception hierarchy.
+
+Every error a user can cause (a malformed file, an unknown id, a bad option) is a
+:class:`SensorimotorError`; the CLI prints its message without a traceback.
+"""
+
+from __future__ import annotations
+
+from os import PathLike
+
+
+class SensorimotorError(Exception):
+    """Base class of every error caused by user input or user data."""
+
+
+class DataFormatError(SensorimotorError, ValueError):
+    """A file or record does not have the expected content.
+
+    Parameters
+    ----------
+    path : str or path-like or None
+        The file (or directory) that holds the problem.
+    where : str or None
+        Where in it: ``"line 12"``, ``"key 'rate'"``, ``"row 3, column 'trial'"``.
+    expected : str
+        What was expected there, and ideally what was found.
+    """
+
+    def __init__(self, path: str | PathLike[str] | None, where: str | None, expected: str) -> None:
+        self.path = None if path is None else str(path)
+        self.where = where
+        self.expected = expected
+        parts = [p for p in (self.path, where) if p]
+        prefix = ": ".join(parts)
+        super().__init__(f"{prefix}: {expected}" if prefix else expected)
+
+
+class ChecksumError(DataFormatError):
+    """A file or array does not match its recorded SHA-256 sum."""
+
+
+class DatasetNotFoundError(SensorimotorError, FileNotFoundError):
+    """A path that should hold a dataset does not."""
+
+
+class InvalidOptionError(SensorimotorError, ValueError):
+    """An option was given a value outside its allowed set.
+
+    The message lists the allowed values.
+    """
+
+    def __init__(self, name: str, value: object, allowed: object) -> None:
+        self.name = name
+        self.value = value
+        allowed_list = ", ".join(repr(a) for a in allowed)  # type: ignore[attr-defined]
+        super().__init__(f"{name}={value!r} is not one of: {allowed_list}")
