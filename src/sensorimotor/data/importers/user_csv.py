@@ -1,0 +1,878 @@
+"""A user's own data: feature vectors as CSV (``features-csv``), raw recordings as CSV and WAV
+(``csv-wav``).
+
+Both formats share the object table, ``objects.csv``, read by :func:`read_objects_csv`::
+
+    name,category,weight[g],material,words
+    red_cup,cup,120,plastic,red;cup;light
+
+``name`` and ``category`` are required. A column ``<property>[<unit>]`` is a number
+property in that unit (``[1]`` for a unitless number), ``words`` holds ``;``-separated
+word labels, and any other column is a string property. An empty cell means the object
+lacks that property. The full specification, with examples, is ``docs/formats.md``.
+"""
+
+from __future__ import annotations
+
+import re
+import wave
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+
+from sensorimotor.data.dataset import Dataset
+from sensorimotor.data.importers._text import iter_csv_rows, parse_float, parse_int
+from sensorimotor.data.records import (
+    DatasetInfo,
+    Interaction,
+    ModalitySpec,
+    ObjectInfo,
+    PropertySpec,
+    PropertyValue,
+    Quantity,
+    Signal,
+    check_name,
+)
+from sensorimotor.errors import DataFormatError
+
+OBJECTS_FILE = "objects.csv"
+CONTEXTS_FILE = "contexts.csv"
+MANIFEST_FILE = "manifest.csv"
+#: The column of ``objects.csv`` that holds ``;``-separated word labels.
+WORDS_COLUMN = "words"
+WORDS_SEPARATOR = ";"
+#: A time-series CSV's steps may differ from their median by at most this fraction.
+UNIFORM_TOLERANCE = 0.25
+#: Files of one CSV modality may differ in inferred rate by at most this fraction.
+RATE_TOLERANCE = 0.01
+#: An inferred rate this close (relatively) to a whole number of Hz is taken as that number.
+_ROUND_RATE_TOLERANCE = 5e-4
+
+_UNIT_RE = re.compile(r"^(?P<name>[^\[\]]*?)\s*\[(?P<unit>[^\[\]]*)\]$")
+_TIME_HEADERS = ("time", "time[s]")
+_MANIFEST_KEYS = ("object", "behavior", "trial")
+_MANIFEST_OPTIONAL = ("start", "end")
+
+
+# -- shared helpers ------------------------------------------------------------------------
+def _read_header(path: Path) -> tuple[int, list[str], list[tuple[int, list[str]]]]:
+    """(header line number, stripped column names, remaining rows); checks names are unique."""
+    rows = list(iter_csv_rows(path))
+    if not rows:
+        raise DataFormatError(path, None, "expected a header line, found an empty file")
+    line, cells = rows[0]
+    names = [c.strip() for c in cells]
+    seen: dict[str, int] = {}
+    for j, name in enumerate(names, start=1):
+        if not name:
+            raise DataFormatError(
+                path, f"line {line}, column {j}", "expected a column name, found an empty cell"
+            )
+        if name in seen:
+            raise DataFormatError(
+                path,
+                f"line {line}, column {j}",
+                f"duplicate column {name!r} (also column {seen[name]})",
+            )
+        seen[name] = j
+    return line, names, rows[1:]
+
+
+def _check_width(path: Path, line: int, cells: Sequence[str], header: Sequence[str]) -> None:
+    if len(cells) != len(header):
+        raise DataFormatError(
+            path,
+            f"line {line}",
+            f"expected {len(header)} columns as in the header, found {len(cells)}",
+        )
+
+
+def _checked_name(kind: str, name: str, path: Path, where: str) -> str:
+    """``name`` if it is a valid behaviour/modality/property key, else an error at ``where``."""
+    try:
+        return check_name(kind, name)
+    except DataFormatError as exc:
+        raise DataFormatError(path, where, f"{exc.expected}, got {kind} {name!r}") from None
+
+
+def _finite_row(cells: Sequence[str], names: Sequence[str], path: Path, line: int) -> np.ndarray:
+    """Parse numeric cells, errors naming the column by its header name."""
+    try:
+        arr = np.array(cells, dtype=np.float64)
+        if np.isfinite(arr).all():
+            return arr
+    except ValueError:
+        pass
+    # The slow path finds the offending cell (and accepts what float() accepts).
+    out = []
+    for value, name in zip(cells, names, strict=True):
+        if not value.strip():
+            raise DataFormatError(
+                path, f"line {line}, column {name!r}", "expected a number, found an empty cell"
+            )
+        out.append(parse_float(value, path, line, name))
+    return np.array(out, dtype=np.float64)
+
+
+def _round_rate(rate: float) -> float:
+    nearest = round(rate)
+    return (
+        float(nearest)
+        if nearest > 0 and abs(rate - nearest) <= _ROUND_RATE_TOLERANCE * rate
+        else rate
+    )
+
+
+# -- objects.csv ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Column:
+    header: str
+    prop: str
+    type: str  # "number", "string" or "words"
+    unit: str | None = None
+
+
+def _object_column(header: str, path: Path, line: int, j: int) -> _Column:
+    where = f"line {line}, column {j} ({header!r})"
+    match = _UNIT_RE.match(header)
+    if match is not None:
+        prop, unit = match["name"].strip(), match["unit"].strip()
+        if not unit:
+            raise DataFormatError(
+                path, where, "expected a unit inside the brackets, e.g. weight[g] or ratio[1]"
+            )
+        return _Column(header, _checked_name("property", prop, path, where), "number", unit)
+    if "[" in header or "]" in header:
+        raise DataFormatError(path, where, "expected a property column 'name' or 'name[unit]'")
+    kind = "words" if header == WORDS_COLUMN else "string"
+    return _Column(header, _checked_name("property", header, path, where), kind)
+
+
+def read_objects_csv(path: str | PathLike[str]) -> tuple[list[ObjectInfo], dict[str, PropertySpec]]:
+    """Read an ``objects.csv`` table of objects and their properties.
+
+    Parameters
+    ----------
+    path : path
+        The CSV file. Header: ``name``, ``category``, then property columns:
+        ``<property>[<unit>]`` for numbers, ``words`` for ``;``-separated word labels,
+        any other name for strings. An empty property cell means "unknown".
+
+    Returns
+    -------
+    objects : list of ObjectInfo
+        In file order.
+    properties : dict of str to PropertySpec
+        One spec per property column, in column order.
+
+    Raises
+    ------
+    DataFormatError
+        For a missing file, a missing ``name``/``category`` column, a duplicated or
+        malformed column, a row with the wrong number of cells, an empty name or
+        category, a duplicate object, or a non-numeric cell in a number column.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataFormatError(
+            path, None, "expected this objects table to exist (header name,category,...)"
+        )
+    line, header, rows = _read_header(path)
+    for required in ("name", "category"):
+        if required not in header:
+            raise DataFormatError(
+                path,
+                f"line {line}",
+                f"expected a column {required!r} in the header, found {', '.join(header)}",
+            )
+    i_name, i_cat = header.index("name"), header.index("category")
+    columns = {
+        j: _object_column(h, path, line, j + 1)
+        for j, h in enumerate(header)
+        if j not in (i_name, i_cat)
+    }
+    properties = {
+        c.prop: PropertySpec(
+            c.prop,
+            c.type,
+            c.unit,
+            description=f"column {c.header!r} of {path.name}",  # type: ignore[arg-type]
+        )
+        for c in columns.values()
+    }
+    if len(properties) != len(columns):
+        prop = next(p for p in properties if sum(c.prop == p for c in columns.values()) > 1)
+        raise DataFormatError(
+            path, f"line {line}", f"expected one column per property, {prop!r} has two"
+        )
+    objects: list[ObjectInfo] = []
+    first_line: dict[str, int] = {}
+    for row_line, cells in rows:
+        _check_width(path, row_line, cells, header)
+        name, category = cells[i_name].strip(), cells[i_cat].strip()
+        if not name:
+            raise DataFormatError(
+                path,
+                f"line {row_line}, column 'name'",
+                "expected an object name, found an empty cell",
+            )
+        if name in first_line:
+            raise DataFormatError(
+                path,
+                f"line {row_line}, column 'name'",
+                f"duplicate object {name!r} (also on line {first_line[name]})",
+            )
+        if not category:
+            raise DataFormatError(
+                path,
+                f"line {row_line}, column 'category'",
+                "expected a category, found an empty cell",
+            )
+        first_line[name] = row_line
+        props: dict[str, PropertyValue] = {}
+        for j, col in columns.items():
+            cell = cells[j].strip()
+            if not cell:
+                continue
+            if col.type == "number":
+                props[col.prop] = Quantity(
+                    parse_float(cell, path, row_line, col.header), col.unit or ""
+                )
+            elif col.type == "words":
+                words = tuple(w.strip() for w in cell.split(WORDS_SEPARATOR) if w.strip())
+                if words:
+                    props[col.prop] = words
+            else:
+                props[col.prop] = cell
+        objects.append(ObjectInfo(name=name, category=category, properties=props))
+    if not objects:
+        raise DataFormatError(path, None, "expected at least one object after the header")
+    return objects, properties
+
+
+# -- features-csv --------------------------------------------------------------------------
+def _context_map(src: Path) -> dict[Path, tuple[str, str, str]]:
+    """File -> (behavior, modality, where the mapping came from), from ``contexts.csv``."""
+    path = src / CONTEXTS_FILE
+    if not path.is_file():
+        return {}
+    line, header, rows = _read_header(path)
+    wanted = ("file", "behavior", "modality")
+    if sorted(header) != sorted(wanted):
+        raise DataFormatError(
+            path,
+            f"line {line}",
+            f"expected the columns file,behavior,modality, found {','.join(header)}",
+        )
+    idx = {h: header.index(h) for h in wanted}
+    out: dict[Path, tuple[str, str, str]] = {}
+    for row_line, cells in rows:
+        _check_width(path, row_line, cells, header)
+        file, behavior, modality = (cells[idx[h]].strip() for h in wanted)
+        target = src / file
+        if not file or not target.is_file():
+            raise DataFormatError(
+                path,
+                f"line {row_line}, column 'file'",
+                f"expected an existing CSV file, got {file!r}",
+            )
+        if target in out:
+            raise DataFormatError(
+                path, f"line {row_line}, column 'file'", f"file {file!r} is listed twice"
+            )
+        _checked_name("behavior", behavior, path, f"line {row_line}, column 'behavior'")
+        _checked_name("modality", modality, path, f"line {row_line}, column 'modality'")
+        out[target] = (behavior, modality, f"{path.name} line {row_line}")
+    return out
+
+
+def _split_context(path: Path) -> tuple[str, str]:
+    behavior, sep, modality = path.stem.partition("_")
+    if not sep or not behavior or not modality:
+        raise DataFormatError(
+            path,
+            None,
+            "expected a context file named <behavior>_<modality>.csv (or listed in contexts.csv)",
+        )
+    _checked_name("behavior", behavior, path, "file name")
+    _checked_name("modality", modality, path, "file name")
+    return behavior, modality
+
+
+def _read_feature_table(
+    path: Path, objects: Mapping[str, ObjectInfo]
+) -> tuple[int, list[str], dict[tuple[str, int], np.ndarray]]:
+    """Header line, feature names and {(object, trial): vector} of one context file."""
+    line, header, rows = _read_header(path)
+    if header[:2] != ["object", "trial"]:
+        raise DataFormatError(
+            path,
+            f"line {line}",
+            f"expected the header to start with object,trial, found {','.join(header[:2])}",
+        )
+    names = header[2:]
+    if not names:
+        raise DataFormatError(
+            path, f"line {line}", "expected at least one feature column after object,trial"
+        )
+    table: dict[tuple[str, int], np.ndarray] = {}
+    first_line: dict[tuple[str, int], int] = {}
+    for row_line, cells in rows:
+        _check_width(path, row_line, cells, header)
+        obj = cells[0].strip()
+        if obj not in objects:
+            raise DataFormatError(
+                path,
+                f"line {row_line}, column 'object'",
+                f"unknown object {obj!r}: expected a name from {OBJECTS_FILE}",
+            )
+        trial = parse_int(cells[1], path, row_line, "trial")
+        key = (obj, trial)
+        if key in first_line:
+            raise DataFormatError(
+                path,
+                f"line {row_line}",
+                f"duplicate (object, trial) ({obj!r}, {trial}): also on line {first_line[key]}",
+            )
+        first_line[key] = row_line
+        table[key] = _finite_row(cells[2:], names, path, row_line)
+    if not table:
+        raise DataFormatError(path, None, "expected at least one row of features after the header")
+    return line, names, table
+
+
+def _summarise_names(names: Sequence[str], limit: int = 12) -> str:
+    shown = ", ".join(names[:limit])
+    return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
+
+
+def load_features_csv(src: str | PathLike[str]) -> Dataset:
+    """Load a user's own feature vectors.
+
+    Parameters
+    ----------
+    src : path
+        A directory holding ``objects.csv`` and one ``<behavior>_<modality>.csv`` per
+        context, each with the header ``object,trial,<feature names...>`` and one row per
+        (object, trial). The behaviour is the part of the file name before the first
+        ``_``; an optional ``contexts.csv`` (``file,behavior,modality``) names the context
+        of files for which that rule is wrong (a behaviour with ``_`` in its name).
+
+    Returns
+    -------
+    Dataset
+        One interaction per (object, behaviour, trial), id ``<object>/<behavior>/<trial>``,
+        holding a feature vector of shape (n_features,) for each modality of that
+        behaviour recorded for that trial. Feature names are in the modality description
+        and in ``info.extra["feature_names"]``.
+
+    Raises
+    ------
+    DataFormatError
+        For a missing ``objects.csv`` or context file, a malformed header, an unknown
+        object, a duplicate (object, trial), a non-numeric, empty or NaN cell, a row of the
+        wrong width, or a modality whose feature names differ between behaviours.
+    """
+    root = Path(src)
+    if not root.is_dir():
+        raise DataFormatError(
+            root,
+            None,
+            f"expected a directory with {OBJECTS_FILE} and <behavior>_<modality>.csv files",
+        )
+    objects_list, properties = read_objects_csv(root / OBJECTS_FILE)
+    objects = {o.name: o for o in objects_list}
+    mapping = _context_map(root)
+    files = dict.fromkeys(mapping)
+    for p in sorted(root.glob("*.csv")):
+        if p.name not in (OBJECTS_FILE, CONTEXTS_FILE) and not p.name.startswith("."):
+            files.setdefault(p)
+    if not files:
+        raise DataFormatError(
+            root, None, "expected at least one context file <behavior>_<modality>.csv"
+        )
+
+    feature_names: dict[str, tuple[list[str], Path]] = {}
+    context_file: dict[tuple[str, str], Path] = {}
+    values: dict[tuple[str, str, int], dict[str, np.ndarray]] = {}
+    for path in files:
+        behavior, modality = mapping[path][:2] if path in mapping else _split_context(path)
+        if (behavior, modality) in context_file:
+            raise DataFormatError(
+                path,
+                None,
+                f"context {behavior}/{modality} is also read from "
+                f"{context_file[(behavior, modality)].name}",
+            )
+        context_file[(behavior, modality)] = path
+        header_line, names, table = _read_feature_table(path, objects)
+        if modality in feature_names:
+            ref, ref_path = feature_names[modality]
+            if len(names) != len(ref):
+                raise DataFormatError(
+                    path,
+                    f"line {header_line}",
+                    f"expected {len(ref)} features for modality {modality!r} as in "
+                    f"{ref_path.name}, found {len(names)}",
+                )
+            if names != ref:
+                raise DataFormatError(
+                    path,
+                    f"line {header_line}",
+                    f"expected the feature names of modality {modality!r} as in {ref_path.name} "
+                    f"({_summarise_names(ref)}), found {_summarise_names(names)}",
+                )
+        else:
+            feature_names[modality] = (names, path)
+        for (obj, trial), vector in table.items():
+            values.setdefault((obj, behavior, trial), {})[modality] = vector
+
+    order = {name: i for i, name in enumerate(objects)}
+    interactions = [
+        Interaction(
+            id=f"{obj}/{behavior}/{trial}",
+            object=obj,
+            behavior=behavior,
+            trial=trial,
+            features=feats,
+        )
+        for (obj, behavior, trial), feats in sorted(
+            values.items(), key=lambda kv: (kv[0][1], order[kv[0][0]], kv[0][2])
+        )
+    ]
+    modalities = {
+        m: ModalitySpec(
+            m,
+            dimension=len(names),
+            description=(
+                f"{len(names)} features per trial ({_summarise_names(names)}), from features-csv"
+            ),
+        )
+        for m, (names, _) in feature_names.items()
+    }
+    info = DatasetInfo(
+        name=root.resolve().name or "features-csv",
+        description=f"Feature vectors imported from {root.resolve().name}/ (features-csv format)",
+        provenance=f"features-csv import: {OBJECTS_FILE} and {len(files)} context files",
+        extra={"feature_names": {m: names for m, (names, _) in feature_names.items()}},
+    )
+    return Dataset.from_interactions(
+        interactions, objects_list, info=info, modalities=modalities, properties=properties
+    )
+
+
+# -- csv-wav -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Stream:
+    samples: np.ndarray
+    rate: float
+    channels: tuple[str, ...]
+    units: tuple[str, ...]
+    detail: str  # how the rate and values were obtained, for the modality description
+
+
+def read_timeseries_csv(
+    path: str | PathLike[str],
+) -> tuple[np.ndarray, float, tuple[str, ...], tuple[str, ...]]:
+    """Read a time-series CSV: a ``time`` column in seconds, then one column per channel.
+
+    Parameters
+    ----------
+    path : path
+        Header ``time`` (or ``time[s]``) then channel names, each optionally with a unit in
+        brackets (``torque1[N*m]``); one row per sample. Time must increase strictly and
+        near-uniformly (every step within :data:`UNIFORM_TOLERANCE` of the median step).
+
+    Returns
+    -------
+    samples : ndarray of shape (n_timepoints, n_channels)
+    rate : float
+        ``(n - 1) / (t_last - t_first)``, rounded to a whole number of Hz when within 0.05 %.
+    channels, units : tuple of str
+        Channel names and units (``""`` where the header gives none).
+    """
+    path = Path(path)
+    line, header, rows = _read_header(path)
+    if header[0] not in _TIME_HEADERS:
+        raise DataFormatError(
+            path, f"line {line}, column 1", f"expected 'time' (seconds), found {header[0]!r}"
+        )
+    if len(header) < 2:
+        raise DataFormatError(
+            path, f"line {line}", "expected at least one channel column after 'time'"
+        )
+    channels: list[str] = []
+    units: list[str] = []
+    for h in header[1:]:
+        match = _UNIT_RE.match(h)
+        name, unit = (match["name"].strip(), match["unit"].strip()) if match else (h, "")
+        if not name or "[" in name or "]" in name:
+            raise DataFormatError(
+                path, f"line {line}, column {h!r}", "expected a channel 'name' or 'name[unit]'"
+            )
+        channels.append(name)
+        units.append(unit)
+    if len(rows) < 2:
+        raise DataFormatError(
+            path, None, f"expected at least 2 samples to infer the rate, found {len(rows)}"
+        )
+    data = np.empty((len(rows), len(header)))
+    for i, (row_line, cells) in enumerate(rows):
+        _check_width(path, row_line, cells, header)
+        data[i] = _finite_row(cells, header, path, row_line)
+    time = data[:, 0]
+    steps = np.diff(time)
+    if (steps <= 0).any():
+        i = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise DataFormatError(
+            path,
+            f"line {rows[i][0]}, column {header[0]!r}",
+            f"expected time to increase strictly, got {time[i]!r} after {time[i - 1]!r}",
+        )
+    median = float(np.median(steps))
+    off = np.abs(steps - median) > UNIFORM_TOLERANCE * median
+    if off.any():
+        i = int(np.flatnonzero(off)[0]) + 1
+        raise DataFormatError(
+            path,
+            f"line {rows[i][0]}, column {header[0]!r}",
+            f"expected uniform sampling (steps of {median:g} s within {UNIFORM_TOLERANCE:.0%}), "
+            f"got a step of {steps[i - 1]:g} s",
+        )
+    rate = _round_rate((len(time) - 1) / float(time[-1] - time[0]))
+    return data[:, 1:], rate, tuple(channels), tuple(units)
+
+
+def read_wav(path: str | PathLike[str]) -> tuple[np.ndarray, float, int]:
+    """Read a PCM WAV file as float32 in [-1, 1].
+
+    Parameters
+    ----------
+    path : path
+        An uncompressed integer PCM WAV file (8, 16, 24 or 32 bit), mono or multichannel.
+
+    Returns
+    -------
+    samples : ndarray of shape (n_frames, n_channels), float32
+        Integer samples divided by 2**(bits - 1) (8-bit, which is unsigned, first centred).
+    rate : float
+        The header's frame rate in Hz.
+    bits : int
+        Bits per sample.
+    """
+    path = Path(path)
+    try:
+        with wave.open(str(path), "rb") as w:
+            n_channels, width, rate, n_frames = (
+                w.getnchannels(),
+                w.getsampwidth(),
+                w.getframerate(),
+                w.getnframes(),
+            )
+            raw = w.readframes(n_frames)
+    except (wave.Error, EOFError) as exc:
+        raise DataFormatError(
+            path, "header", f"expected an integer PCM WAV file ({exc or 'truncated header'})"
+        ) from None
+    frame_bytes = n_channels * width
+    if n_frames == 0:
+        raise DataFormatError(path, "data", "expected at least one audio frame, found none")
+    if len(raw) != n_frames * frame_bytes:
+        raise DataFormatError(
+            path,
+            "data",
+            f"expected {n_frames} frames as the header says, "
+            f"found {len(raw) // frame_bytes} (truncated file)",
+        )
+    if width == 1:
+        ints = np.frombuffer(raw, dtype=np.uint8).astype(np.int32) - 128
+    elif width == 2:
+        ints = np.frombuffer(raw, dtype="<i2").astype(np.int32)
+    elif width == 3:
+        b = np.frombuffer(raw, dtype=np.uint8).reshape(-1, 3).astype(np.int32)
+        ints = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)
+        ints = np.where(ints >= 1 << 23, ints - (1 << 24), ints)
+    elif width == 4:
+        ints = np.frombuffer(raw, dtype="<i4").astype(np.int64)
+    else:
+        raise DataFormatError(
+            path, "header", f"expected 8, 16, 24 or 32-bit samples, found {8 * width}-bit"
+        )
+    scale = float(1 << (8 * width - 1))
+    samples = (ints / scale).astype(np.float32).reshape(n_frames, n_channels)
+    return samples, float(rate), 8 * width
+
+
+def _read_stream(path: Path, kind: str) -> _Stream:
+    if kind == ".csv":
+        samples, rate, channels, units = read_timeseries_csv(path)
+        return _Stream(
+            samples, rate, channels, units, "CSV time series; rate inferred from the time column"
+        )
+    samples, rate, bits = read_wav(path)
+    n = samples.shape[1]
+    channels = ("audio",) if n == 1 else tuple(f"audio{i}" for i in range(1, n + 1))
+    return _Stream(
+        samples, rate, channels, ("1",) * n, f"WAV audio ({bits}-bit PCM) as float32 in [-1, 1]"
+    )
+
+
+def _manifest_path(src: Path) -> Path:
+    if src.is_dir():
+        manifest = src / MANIFEST_FILE
+        if not manifest.is_file():
+            raise DataFormatError(
+                manifest,
+                None,
+                "expected a manifest object,behavior,trial,<modality>... in this directory",
+            )
+        return manifest
+    if not src.is_file():
+        raise DataFormatError(
+            src, None, "expected a manifest CSV file or a directory holding manifest.csv"
+        )
+    return src
+
+
+def load_csv_wav(src: str | PathLike[str]) -> Dataset:
+    """Load a user's own raw recordings: CSV time series and WAV audio listed in a manifest.
+
+    Parameters
+    ----------
+    src : path
+        The manifest CSV, or a directory holding ``manifest.csv``. Header:
+        ``object,behavior,trial``, optionally ``start,end`` (seconds), then one column per
+        modality whose cells are file paths relative to the manifest: ``.csv`` time series
+        (see :func:`read_timeseries_csv`) or ``.wav`` audio (see :func:`read_wav`). An empty
+        cell means that trial lacks the modality. An optional ``objects.csv`` beside the
+        manifest gives categories and properties (see :func:`read_objects_csv`); without it
+        each object's category is its name.
+
+    Returns
+    -------
+    Dataset
+        One interaction per manifest row, id ``<object>/<behavior>/<trial>``, with a
+        stream of shape (n_timepoints, n_channels) per modality. WAV audio is float32 in
+        [-1, 1] with unit ``"1"``, channels ``audio`` (mono) or ``audio1``, ``audio2``...
+
+    Raises
+    ------
+    DataFormatError
+        For a missing or malformed manifest, a missing referenced file, an unknown file
+        extension, a truncated or non-PCM WAV, a non-numeric CSV cell, time that does not
+        increase (near-uniformly), a duplicate (object, behavior, trial), or files of one
+        modality that differ in kind, channels, units or sample rate.
+    """
+    manifest = _manifest_path(Path(src))
+    base = manifest.parent
+    line, header, rows = _read_header(manifest)
+    for key in _MANIFEST_KEYS:
+        if key not in header:
+            raise DataFormatError(
+                manifest,
+                f"line {line}",
+                f"expected a column {key!r} in the header, found {','.join(header)}",
+            )
+    idx = {h: j for j, h in enumerate(header)}
+    mod_cols = [
+        (j, h) for j, h in enumerate(header) if h not in _MANIFEST_KEYS + _MANIFEST_OPTIONAL
+    ]
+    if not mod_cols:
+        raise DataFormatError(
+            manifest,
+            f"line {line}",
+            "expected at least one modality column after object,behavior,trial",
+        )
+    for j, h in mod_cols:
+        _checked_name("modality", h, manifest, f"line {line}, column {j + 1}")
+
+    objects_file = base / OBJECTS_FILE
+    has_objects = objects_file.is_file()
+    objects_list: list[ObjectInfo] = []
+    properties: dict[str, PropertySpec] = {}
+    if has_objects:
+        objects_list, properties = read_objects_csv(objects_file)
+    known = {o.name for o in objects_list}
+
+    # The first file of each modality is the reference the others must agree with.
+    reference: dict[str, tuple[str, _Stream, Path]] = {}
+    csv_rates: dict[str, list[float]] = {}
+    pending: list[
+        tuple[str, str, str, int, float | None, float | None, dict[str, _Stream], dict[str, str]]
+    ] = []
+    first_line: dict[tuple[str, str, int], int] = {}
+    for row_line, cells in rows:
+        _check_width(manifest, row_line, cells, header)
+        obj = cells[idx["object"]].strip()
+        if not obj:
+            raise DataFormatError(
+                manifest,
+                f"line {row_line}, column 'object'",
+                "expected an object name, found an empty cell",
+            )
+        if has_objects and obj not in known:
+            raise DataFormatError(
+                manifest,
+                f"line {row_line}, column 'object'",
+                f"unknown object {obj!r}: expected a name from {OBJECTS_FILE}",
+            )
+        if not has_objects and obj not in known:
+            known.add(obj)
+            objects_list.append(ObjectInfo(name=obj, category=obj))
+        behavior = _checked_name(
+            "behavior",
+            cells[idx["behavior"]].strip(),
+            manifest,
+            f"line {row_line}, column 'behavior'",
+        )
+        trial = parse_int(cells[idx["trial"]], manifest, row_line, "trial")
+        key = (obj, behavior, trial)
+        if key in first_line:
+            raise DataFormatError(
+                manifest,
+                f"line {row_line}",
+                f"duplicate (object, behavior, trial) {key}: also on line {first_line[key]}",
+            )
+        first_line[key] = row_line
+        bounds: list[float | None] = []
+        for name in _MANIFEST_OPTIONAL:
+            cell = cells[idx[name]].strip() if name in idx else ""
+            bounds.append(parse_float(cell, manifest, row_line, name) if cell else None)
+        start, end = bounds
+        if start is not None and end is not None and end < start:
+            raise DataFormatError(
+                manifest,
+                f"line {row_line}, column 'end'",
+                f"expected end >= start ({start}), got {end}",
+            )
+        streams: dict[str, _Stream] = {}
+        files: dict[str, str] = {}
+        for j, modality in mod_cols:
+            rel = cells[j].strip()
+            if not rel:
+                continue
+            where = f"line {row_line}, column {modality!r}"
+            path = base / rel
+            kind = path.suffix.lower()
+            if kind not in (".csv", ".wav"):
+                raise DataFormatError(
+                    manifest,
+                    where,
+                    f"expected a .csv or .wav file for modality {modality!r}, got {rel!r}",
+                )
+            if not path.is_file():
+                raise DataFormatError(
+                    manifest, where, f"expected the referenced file {rel!r} to exist"
+                )
+            stream = _read_stream(path, kind)
+            _check_against_reference(modality, kind, stream, path, reference)
+            if kind == ".csv":
+                csv_rates.setdefault(modality, []).append(stream.rate)
+            streams[modality] = stream
+            files[modality] = rel
+        if not streams:
+            raise DataFormatError(
+                manifest, f"line {row_line}", "expected at least one file in the modality columns"
+            )
+        pending.append(
+            (f"{obj}/{behavior}/{trial}", obj, behavior, trial, start, end, streams, files)
+        )
+    if not pending:
+        raise DataFormatError(manifest, None, "expected at least one row after the header")
+
+    # Files of one CSV modality agree within RATE_TOLERANCE; give them all one rate.
+    rates = {m: _round_rate(float(np.mean(r))) for m, r in csv_rates.items()}
+    rates.update({m: ref.rate for m, (kind, ref, _) in reference.items() if kind == ".wav"})
+    interactions = [
+        Interaction(
+            id=iid,
+            object=obj,
+            behavior=behavior,
+            trial=trial,
+            signals={
+                m: Signal(s.samples, rates[m], s.channels, s.units) for m, s in streams.items()
+            },
+            start=start,
+            end=end,
+            metadata={"files": files},
+        )
+        for iid, obj, behavior, trial, start, end, streams, files in pending
+    ]
+    modalities = {
+        m: ModalitySpec(
+            m,
+            rate=rates[m],
+            channels=ref.channels,
+            units=ref.units,
+            description=f"{ref.detail}, {rates[m]:g} Hz, from csv-wav",
+        )
+        for m, (_, ref, _) in reference.items()
+    }
+    info = DatasetInfo(
+        name=base.resolve().name or "csv-wav",
+        description=f"Recordings imported from {manifest.name} (csv-wav format)",
+        provenance=f"csv-wav import: {manifest.name}, {len(pending)} trials"
+        + (f", objects from {OBJECTS_FILE}" if has_objects else ""),
+    )
+    return Dataset.from_interactions(
+        interactions, objects_list, info=info, modalities=modalities, properties=properties
+    )
+
+
+def _check_against_reference(
+    modality: str,
+    kind: str,
+    stream: _Stream,
+    path: Path,
+    reference: dict[str, tuple[str, _Stream, Path]],
+) -> None:
+    """Record the first file of a modality; check later ones agree with it."""
+    if modality not in reference:
+        reference[modality] = (kind, stream, path)
+        return
+    ref_kind, ref, ref_path = reference[modality]
+    like = f"as in {ref_path.name}"
+    if kind != ref_kind:
+        raise DataFormatError(
+            path, None, f"expected a {ref_kind} file for modality {modality!r} {like}, got {kind}"
+        )
+    if len(stream.channels) != len(ref.channels):
+        raise DataFormatError(
+            path,
+            None,
+            f"expected {len(ref.channels)} channels for modality {modality!r} {like}, "
+            f"found {len(stream.channels)}",
+        )
+    if stream.channels != ref.channels or stream.units != ref.units:
+        raise DataFormatError(
+            path,
+            "header",
+            f"expected channels {_labels(ref)} for modality {modality!r} {like}, "
+            f"found {_labels(stream)}",
+        )
+    tolerance = 0.0 if kind == ".wav" else RATE_TOLERANCE
+    if abs(stream.rate - ref.rate) > tolerance * ref.rate:
+        raise DataFormatError(
+            path,
+            None,
+            f"expected a sample rate of {ref.rate:g} Hz for modality {modality!r} {like}, "
+            f"found {stream.rate:g} Hz",
+        )
+
+
+def _labels(stream: _Stream) -> str:
+    return ", ".join(
+        f"{c}[{u}]" if u else c for c, u in zip(stream.channels, stream.units, strict=True)
+    )
+
+
+__all__ = [
+    "load_csv_wav",
+    "load_features_csv",
+    "read_objects_csv",
+    "read_timeseries_csv",
+    "read_wav",
+]
