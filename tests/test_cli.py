@@ -71,3 +71,28 @@ def test_formats_lists_every_importer(capsys: pytest.CaptureFixture[str]) -> Non
     assert main(["data", "formats"]) == 0
     out = capsys.readouterr().out
     assert all(name in out for name in IMPORTERS)
+
+
+def test_example_imports_offline(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for fmt in ("csv-wav", "features-csv"):
+        assert main(["data", "example", str(tmp_path / fmt), "--format", fmt]) == 0
+        out = capsys.readouterr().out
+        assert "valid" in out and "INVALID" not in out
+        assert main(["data", "validate", str(tmp_path / fmt)]) == 0
+
+
+@pytest.mark.realdata
+def test_import_cy101_bins_and_info(shared_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    dest = tmp_path / "cy101"
+    src = shared_data / "cy101-tatiya-bins"
+    assert main(["data", "import", "cy101-bins", str(src), str(dest), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["data", "info", str(dest), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert (info["objects"], info["categories"], info["interactions"]) == (100, 20, 4500)
+    assert len(info["behaviors"]) == 9 and info["modalities"] == ["audio", "haptic", "surf", "vibro"]
+    dims = {m["name"]: m["dimension"] for m in info["modality_details"]}
+    assert dims == {"audio": 100, "haptic": 70, "surf": 128, "vibro": 100}
+    # CY101's documented duplicate: basket_cylinder trials 4 and 5.
+    assert any(d["object"] == "basket_cylinder" and d["trials"] == [4, 5] for d in info["duplicate_trials"])
+    assert main(["data", "validate", str(dest)]) == 0

@@ -81,3 +81,17 @@ def test_works_with_scikit_learn(ctx) -> None:
     assert scores.shape == (5,)
     scores = cross_val_score(KNeighborsClassifier(3), ctx.X, ctx.objects, groups=ctx.trials, cv=TrialFoldSplitter())
     assert scores.mean() > 0.2  # objects differ by offsets: well above chance (0.05)
+
+
+@pytest.mark.realdata
+def test_object_fold_on_cy101(shared_data) -> None:
+    from sensorimotor.data.importers import load_source
+
+    ds = load_source("cy101-bins", shared_data / "cy101-tatiya-bins")
+    for b, m in ds.contexts():
+        c = ds.context(b, m)
+        folds = list(ObjectFoldSplitter().split_context(c))
+        assert len(folds) == 5
+        assert all(len(test) == 100 and len(train) == 400 for train, test in folds)
+        for _, test in folds:
+            assert sorted(set(c.categories[test])) == sorted(set(c.categories))

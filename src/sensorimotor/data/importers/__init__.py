@@ -89,13 +89,13 @@ IMPORTERS: Mapping[str, Importer] = {
         ),
         Importer(
             "rosbag2",
-            "ROS 2 bags (JointState, WrenchStamped, audio) cut by a manifest (docs/formats.md)",
+            "ROS 2 bags (JointState, WrenchStamped, audio) cut by a manifest (docs/rosbag2.md)",
             f"{_PKG}.rosbag2:load_rosbag2",
             (
                 ImporterOption(
                     "--manifest",
                     "manifest",
-                    "CSV of start,end,object,behavior,trial (seconds from the bag's start)",
+                    "CSV of start,end,object,behavior,trial: seconds from the bag's first message (or start_abs,end_abs: epoch seconds)",
                     "path",
                 ),
                 ImporterOption(

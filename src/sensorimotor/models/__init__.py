@@ -1,0 +1,5 @@
+"""Estimators: per-context classifiers and the papers' models, scikit-learn style."""
+
+from sensorimotor.models.classifiers import CLASSIFIERS, make_classifier
+
+__all__ = ["CLASSIFIERS", "make_classifier"]

@@ -1,0 +1,63 @@
+"""Per-context classifiers with probability outputs, by name.
+
+Every classifier standardises its input (fitted on the training rows only) and gives
+``predict_proba``. The SVM's probabilities come from ``CalibratedClassifierCV(SVC(),
+ensemble=False)``: scikit-learn 1.9 deprecated ``SVC(probability=True)`` in its favour.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from sklearn.base import ClassifierMixin
+from sklearn.calibration import CalibratedClassifierCV
+from sklearn.linear_model import LogisticRegression
+from sklearn.neighbors import KNeighborsClassifier
+from sklearn.pipeline import Pipeline, make_pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVC
+
+from sensorimotor.errors import InvalidOptionError
+
+#: Classifier names and what they are.
+CLASSIFIERS: Mapping[str, str] = {
+    "svm": "SVM, RBF kernel (C, gamma='scale'), sigmoid-calibrated probabilities (5-fold, ensemble=False)",
+    "knn": "k-nearest neighbours (k=3, Euclidean on standardised features), neighbour-share probabilities",
+    "logreg": "multinomial logistic regression (L2, C)",
+}
+
+
+def make_classifier(
+    name: str, *, C: float = 1.0, k: int = 3, calibration_folds: int = 5, random_state: int | None = 0
+) -> Pipeline:
+    """A fresh, unfitted classifier ``name`` (see :data:`CLASSIFIERS`) behind a StandardScaler.
+
+    Parameters
+    ----------
+    name : {"svm", "knn", "logreg"}
+    C : float
+        Inverse regularisation strength of the SVM and logistic regression.
+    k : int
+        Neighbours of the k-NN.
+    calibration_folds : int
+        Internal folds of the SVM's probability calibration.
+    random_state : int or None
+        Seed where the estimator has randomness.
+    """
+    est: ClassifierMixin
+    if name == "svm":
+        est = CalibratedClassifierCV(SVC(C=C, gamma="scale"), method="sigmoid", cv=calibration_folds, ensemble=False)
+    elif name == "knn":
+        est = KNeighborsClassifier(n_neighbors=k)
+    elif name == "logreg":
+        est = LogisticRegression(C=C, max_iter=5000, random_state=random_state)
+    else:
+        raise InvalidOptionError("classifier", name, sorted(CLASSIFIERS))
+    return make_pipeline(StandardScaler(), est)
+
+
+def classifier_params(name: str, **params: Any) -> dict[str, Any]:
+    """The hyperparameters that matter for ``name`` (for results records)."""
+    keys = {"svm": ("C", "calibration_folds"), "knn": ("k",), "logreg": ("C",)}[name]
+    return {k: params[k] for k in keys if k in params}
