@@ -95,7 +95,8 @@ IMPORTERS: Mapping[str, Importer] = {
                 ImporterOption(
                     "--manifest",
                     "manifest",
-                    "CSV of start,end,object,behavior,trial: seconds from the bag's first message (or start_abs,end_abs: epoch seconds)",
+                    "CSV of start,end,object,behavior,trial: seconds from the bag's first message "
+                    "(or start_abs,end_abs: epoch seconds)",
                     "path",
                 ),
                 ImporterOption(
