@@ -96,3 +96,31 @@ def test_import_cy101_bins_and_info(shared_data: Path, tmp_path: Path, capsys: p
     # CY101's documented duplicate: basket_cylinder trials 4 and 5.
     assert any(d["object"] == "basket_cylinder" and d["trials"] == [4, 5] for d in info["duplicate_trials"])
     assert main(["data", "validate", str(dest)]) == 0
+
+
+def test_experiments_and_reproduce(stored: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["experiments"]) == 0
+    assert "recognition" in capsys.readouterr().out
+    out = tmp_path / "run"
+    argv = [
+        "reproduce",
+        "recognition",
+        "--data",
+        str(stored),
+        "--out",
+        str(out),
+        "--quick",
+        "--scheduler",
+        "serial",
+        "--target",
+        "object",
+        "--seed",
+        "3",
+    ]
+    assert main(argv) == 0
+    assert "accuracy_all_behaviors" in capsys.readouterr().out
+    results = json.loads((out / "results.json").read_text())
+    assert results["config"]["seed"] == 3 and results["config"]["quick"] is True
+    assert (out / "report.html").is_file() and (out / "predictions.parquet").is_file()
+    assert main([*argv, "--set", "C=0.5"]) == 2  # a different config in the same --out
+    assert "--fresh" in capsys.readouterr().err

@@ -192,6 +192,61 @@ def _add_data_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[t
     p.set_defaults(func=_cmd_data_example)
 
 
+def _cmd_experiments(args: argparse.Namespace) -> int:
+    from sensorimotor.experiments import EXPERIMENTS
+
+    for name, cls in sorted(EXPERIMENTS.items()):
+        print(f"{name:<14} {cls.summary}")
+    return EXIT_OK
+
+
+def _parse_set(items: Sequence[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise SensorimotorError(f"--set {item!r}: expected KEY=VALUE (VALUE in JSON, or a plain string)")
+        try:
+            out[key] = json.loads(raw)
+        except json.JSONDecodeError:
+            out[key] = raw
+    return out
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from sensorimotor.experiments.runner import RESULTS_FILE, run_experiment
+    from sensorimotor.report import write_report
+
+    overrides = _parse_set(args.set or [])
+    for key in ("target", "classifier", "fusion"):
+        value = getattr(args, key, None)
+        if value is not None:
+            overrides[key] = value
+    result = run_experiment(
+        args.experiment,
+        args.data,
+        args.out,
+        quick=args.quick,
+        seed=args.seed,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        overrides=overrides,
+        fresh=args.fresh,
+        show_progress=not args.quiet,
+    )
+    page = write_report(args.out)
+    out = Path(args.out)
+    print(
+        f"{result.experiment}: {result.timing.units} units ({result.timing.units_resumed} resumed) "
+        f"in {result.timing.wall_seconds:.1f} s on {result.timing.backend}"
+    )
+    for key, value in result.metrics.items():
+        if isinstance(value, dict) and set(value) == {"mean", "std", "values"}:
+            print(f"  {key}: {value['mean']:.4f} ± {value['std']:.4f}")
+    print(f"wrote {out / RESULTS_FILE} and {page}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sensorimotor",
@@ -200,6 +255,23 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"sensorimotor {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_data_parser(sub)
+    common = [common_options()]
+    p = sub.add_parser("experiments", parents=common, help="list the registered experiments")
+    p.set_defaults(func=_cmd_experiments)
+    p = sub.add_parser("reproduce", parents=common, help="run an experiment and write results and a report")
+    p.add_argument("experiment", metavar="EXPERIMENT", help="see `sensorimotor experiments`")
+    p.add_argument("--data", required=True, help="a dataset directory in the store format")
+    p.add_argument("--out", required=True, help="output directory (results.json, predictions, figures, report.html)")
+    p.add_argument("--quick", action="store_true", help="the experiment's reduced configuration (smoke tests, CI)")
+    p.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
+    p.add_argument("--scheduler", help="serial, processes (default), local:N (Dask LocalCluster) or tcp://HOST:PORT")
+    p.add_argument("--workers", type=int, help="local worker processes (default: up to 2)")
+    p.add_argument("--fresh", action="store_true", help="discard checkpoints of an earlier run in --out")
+    p.add_argument("--target", choices=("object", "category"), help="(recognition) what to recognise")
+    p.add_argument("--classifier", help="(recognition) svm, knn or logreg")
+    p.add_argument("--fusion", help="(recognition) sum, weighted, product or weighted-product")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override any configuration value")
+    p.set_defaults(func=_cmd_reproduce)
     return parser
 
 

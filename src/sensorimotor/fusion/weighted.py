@@ -72,6 +72,13 @@ def fuse_probabilities(
     raise InvalidOptionError("rule", rule, ("sum", "product"))
 
 
+def split_rule(rule: str) -> tuple[bool, str]:
+    """``(weighted, base)`` of a :data:`FUSION_RULES` name: ``"weighted-product"`` -> ``(True, "product")``."""
+    if rule not in FUSION_RULES:
+        raise InvalidOptionError("fusion rule", rule, sorted(FUSION_RULES))
+    return rule.startswith("weighted"), "product" if rule.endswith("product") else "sum"
+
+
 class ReliabilityWeightedFusion:
     """Weights each model by its accuracy on held-out training data, then fuses.
 
@@ -101,8 +108,7 @@ class ReliabilityWeightedFusion:
         classes : ndarray of shape (n_classes,)
             The label of each probability column.
         """
-        if self.rule not in FUSION_RULES:
-            raise InvalidOptionError("rule", self.rule, sorted(FUSION_RULES))
+        split_rule(self.rule)
         stack = _check(oof_probas)
         classes = np.asarray(classes)
         y = np.asarray(y)
@@ -112,8 +118,7 @@ class ReliabilityWeightedFusion:
 
     def predict_proba(self, probas: Sequence[np.ndarray]) -> np.ndarray:
         """Fused probabilities, ``(n_samples, n_classes)``."""
-        weighted = self.rule.startswith("weighted")
-        base = "product" if self.rule.endswith("product") else "sum"
+        weighted, base = split_rule(self.rule)
         return fuse_probabilities(probas, weights=self.weights_ if weighted else None, rule=base)
 
     def predict(self, probas: Sequence[np.ndarray]) -> np.ndarray:

@@ -1,0 +1,5 @@
+"""Metrics and result records shared by the experiments."""
+
+from sensorimotor.evaluation.results import ExperimentResult, Spread, Timing
+
+__all__ = ["ExperimentResult", "Spread", "Timing"]

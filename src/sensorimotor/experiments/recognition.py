@@ -1,0 +1,245 @@
+"""``recognition``: object or category recognition from per-context models and their fusion.
+
+Protocols: trial-fold cross-validation for object recognition (fold k = trial k of every
+object, sinapov2011), object-fold cross-validation for category recognition (fold k =
+object k of every category, Sinapov et al. 2014 / tatiya2019). One model per context;
+fusion of the modalities of each behaviour and of everything, by summed or
+reliability-weighted probabilities (weights from cross-validation inside the training
+folds only), or their product-rule counterparts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from sensorimotor.data.dataset import Dataset
+from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.evaluation.results import Spread
+from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
+from sensorimotor.fusion.weighted import FUSION_RULES
+from sensorimotor.models.classifiers import CLASSIFIERS
+from sensorimotor.tasks.recognition import (
+    accuracy,
+    context_features,
+    fuse_items,
+    protocol_splitter,
+    run_context_fold,
+)
+
+#: Sinapov et al. 2014 SVM baseline on CY101 category recognition, all modalities of a
+#: behaviour combined (as reported later; ../shared/specs/methods.md), by CY101 file name.
+SINAPOV2014_BY_BEHAVIOR = {
+    "grasp": 65.2,
+    "hold": 67.0,
+    "lift_slow": 79.0,
+    "low_drop": 71.0,
+    "poke": 85.4,
+    "push": 88.8,
+    "shake": 76.8,
+    "tap": 82.4,
+    "crush": 77.4,
+}
+MOSAIC_ALL_BEHAVIORS = {"mean": 95.6, "std": 3.9}
+
+
+def _classes(dataset: Dataset, target: str) -> np.ndarray:
+    if target == "object":
+        return np.array(sorted(dataset.object_names), dtype=object)
+    return np.array(sorted(dataset.categories), dtype=object)
+
+
+@register
+class RecognitionExperiment(Experiment):
+    """Per-context models and their fusion; see the module docstring."""
+
+    name = "recognition"
+    summary = "object/category recognition: one model per (behaviour, modality), fused across contexts"
+    paper = "sinapov2011 protocol; Sinapov et al. 2014 baseline for CY101 categories"
+
+    def default_config(self, *, quick: bool) -> dict[str, Any]:
+        return {
+            # "category": object-fold CV; "object": trial-fold CV.
+            "target": "category",
+            # Per-context classifier: svm, knn or logreg (models.classifiers.CLASSIFIERS).
+            "classifier": "logreg",
+            # Inverse regularisation of svm/logreg, neighbours of knn.
+            "C": 1.0,
+            "k": 3,
+            # The fusion rule reported as accuracy_by_behavior / accuracy_all_behaviors;
+            # every rule is reported under accuracy_by_rule.
+            "fusion": "weighted-product",
+            # Behaviours and modalities to use (None: all). quick keeps three behaviours.
+            "behaviors": None,
+            "modalities": None,
+            "max_behaviors": 3 if quick else None,
+            # Temporal bins for contexts that hold streams rather than feature vectors.
+            "stream_bins": 10,
+        }
+
+    def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
+        if config["classifier"] not in CLASSIFIERS:
+            raise InvalidOptionError("classifier", config["classifier"], sorted(CLASSIFIERS))
+        if config["fusion"] not in FUSION_RULES:
+            raise InvalidOptionError("fusion", config["fusion"], sorted(FUSION_RULES))
+        protocol_splitter(config["target"])
+        if not self._contexts(dataset, config):
+            raise SensorimotorError("no contexts left after the behaviors/modalities selection")
+
+    def _contexts(self, dataset: Dataset, config: Mapping[str, Any]) -> list[tuple[str, str]]:
+        behaviors = list(config["behaviors"] or dataset.behaviors)
+        if config["max_behaviors"]:
+            behaviors = behaviors[: int(config["max_behaviors"])]
+        modalities = set(config["modalities"] or dataset.modalities)
+        return [(b, m) for b, m in dataset.contexts() if b in behaviors and m in modalities]
+
+    def _n_folds(self, dataset: Dataset, config: Mapping[str, Any], context: tuple[str, str]) -> int:
+        data = dataset.context(*context, kind="auto")
+        return len(list(protocol_splitter(config["target"]).split_context(data)))
+
+    def units(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Unit]:
+        out = []
+        for b, m in self._contexts(dataset, config):
+            for k in range(self._n_folds(dataset, config, (b, m))):
+                out.append(Unit(f"fold{k}-{b}-{m}", {"fold": k, "behavior": b, "modality": m}))
+        return out
+
+    def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
+        b, m, k = unit.params["behavior"], unit.params["modality"], int(unit.params["fold"])
+        data = context_features(dataset, b, m, n_bins=int(config["stream_bins"]))
+        classes = _classes(dataset, config["target"])
+        params = {"C": config["C"]} if config["classifier"] in ("svm", "logreg") else {"k": config["k"]}
+        res = run_context_fold(
+            data,
+            target=config["target"],
+            fold=k,
+            classes=classes,
+            classifier=config["classifier"],
+            classifier_params=params,
+            seed=seed,
+        )
+        truth = data.labels(config["target"])[res.test_rows]  # type: ignore[arg-type]
+        return UnitOutput(
+            values={
+                "accuracy": accuracy(truth, classes[res.proba.argmax(axis=1)]),
+                "reliability": res.reliability,
+            },
+            arrays={
+                "objects": data.objects[res.test_rows].astype(str),
+                "trials": data.trials[res.test_rows],
+                "truth": truth.astype(str),
+                "proba": res.proba,
+            },
+        )
+
+    def summarize(self, dataset: Dataset, config: Mapping[str, Any], outputs: Mapping[str, UnitOutput]) -> Summary:
+        classes = _classes(dataset, config["target"])
+        units = self.units(dataset, config)
+        folds = sorted({int(u.params["fold"]) for u in units})
+        contexts = self._contexts(dataset, config)
+        behaviors = list(dict.fromkeys(b for b, _ in contexts))
+        by_unit = {(int(u.params["fold"]), u.params["behavior"], u.params["modality"]): outputs[u.key] for u in units}
+
+        acc_context = {
+            f"{b}/{m}": Spread.of(by_unit[(k, b, m)].values["accuracy"] for k in folds if (k, b, m) in by_unit)
+            for b, m in contexts
+        }
+        reliability = {
+            f"{b}/{m}": Spread.of(by_unit[(k, b, m)].values["reliability"] for k in folds if (k, b, m) in by_unit)
+            for b, m in contexts
+        }
+        groups: dict[str, list[tuple[str, str]]] = {b: [c for c in contexts if c[0] == b] for b in behaviors}
+        groups["all"] = contexts
+        truth_of: dict[tuple[str, int], str] = {}
+        for out in outputs.values():
+            for o, t, y in zip(out.arrays["objects"], out.arrays["trials"], out.arrays["truth"], strict=True):
+                truth_of[(str(o), int(t))] = str(y)
+
+        by_rule: dict[str, dict[str, Any]] = {}
+        rows: dict[str, list[Any]] = {
+            k: [] for k in ("rule", "group", "fold", "object", "trial", "truth", "predicted", "confidence")
+        }
+        for rule in FUSION_RULES:
+            per_group: dict[str, list[float]] = {g: [] for g in groups}
+            for k in folds:
+                for g, ctxs in groups.items():
+                    parts = []
+                    for b, m in ctxs:
+                        out = by_unit.get((k, b, m))
+                        if out is None:
+                            continue
+                        keys = [
+                            (str(o), int(t)) for o, t in zip(out.arrays["objects"], out.arrays["trials"], strict=True)
+                        ]
+                        parts.append((keys, out.arrays["proba"], float(out.values["reliability"])))
+                    if not parts:
+                        continue
+                    items, fused = fuse_items(parts, rule=rule, classes=classes)
+                    predicted = classes[fused.argmax(axis=1)]
+                    truth = [truth_of[i] for i in items]
+                    per_group[g].append(accuracy(truth, predicted))
+                    if rule == config["fusion"]:
+                        for (o, t), y, p, conf in zip(items, truth, predicted, fused.max(axis=1), strict=True):
+                            for col, v in zip(rows, (rule, g, k, o, t, y, p, float(conf)), strict=True):
+                                rows[col].append(v)
+            by_rule[rule] = {
+                "by_behavior": {g: Spread.of(v) for g, v in per_group.items() if g != "all"},
+                "all_behaviors": Spread.of(per_group["all"]),
+            }
+        # Per-context rows too, so every prediction can be inspected.
+        for (k, b, m), out in sorted(by_unit.items()):
+            predicted = classes[out.arrays["proba"].argmax(axis=1)]
+            for o, t, y, p, conf in zip(
+                out.arrays["objects"],
+                out.arrays["trials"],
+                out.arrays["truth"],
+                predicted,
+                out.arrays["proba"].max(axis=1),
+                strict=True,
+            ):
+                for col, v in zip(
+                    rows, ("context", f"{b}/{m}", k, str(o), int(t), str(y), p, float(conf)), strict=True
+                ):
+                    rows[col].append(v)
+        primary = by_rule[config["fusion"]]
+        metrics = {
+            "target": config["target"],
+            "chance": 1.0 / len(classes),
+            "n_classes": len(classes),
+            "n_folds": len(folds),
+            "accuracy_by_context": acc_context,
+            "reliability_by_context": reliability,
+            "accuracy_by_behavior": primary["by_behavior"],
+            "accuracy_all_behaviors": primary["all_behaviors"],
+            "accuracy_by_rule": by_rule,
+        }
+        return Summary(metrics=metrics, predictions={k: np.asarray(v, dtype=object) for k, v in rows.items()})
+
+    def reference(self, config: Mapping[str, Any]) -> dict[str, Any]:
+        if config["target"] != "category":
+            return {}
+        return {
+            "dataset": "CY101 (cy101-bins / cy101-txt)",
+            "accuracy_by_behavior": {
+                "source": "Sinapov et al. 2014 SVM baseline, all modalities of a behaviour (percent)",
+                "values": SINAPOV2014_BY_BEHAVIOR,
+            },
+            "accuracy_all_behaviors": {
+                "source": "MOSAIC (2023, with CLIP-based vision), all behaviours combined (percent)",
+                "values": MOSAIC_ALL_BEHAVIORS,
+            },
+        }
+
+    def deviations(self, config: Mapping[str, Any]) -> list[str]:
+        out = [
+            "Public CY101 features (audio, haptic, SURF, vibro) stand in for the 2014 paper's own features; "
+            "the 2014 baseline also had proprioception and colour features.",
+        ]
+        if config["classifier"] != "svm":
+            out.append(
+                f"Per-context classifier is {config['classifier']} (the 2014 baseline used SVMs): "
+                "chosen because it fused better on the public features (docs/deviations.md)."
+            )
+        return out

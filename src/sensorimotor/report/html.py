@@ -1,0 +1,181 @@
+"""The HTML report: one self-contained file with tables, embedded figures and deviations.
+
+Every string that can come from a dataset or a configuration is escaped, so an object
+named ``<script>`` is shown, not run. Figures are embedded as base64 PNG and also written
+under ``figures/`` for use elsewhere.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import os
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pyarrow.parquet as pq
+
+from sensorimotor.errors import SensorimotorError
+from sensorimotor.evaluation.results import ExperimentResult
+from sensorimotor.experiments.runner import PREDICTIONS_FILE, RESULTS_FILE
+
+REPORT_FILE = "report.html"
+FIGURES_DIR = "figures"
+
+
+@dataclass(frozen=True)
+class Table:
+    caption: str
+    header: Sequence[str]
+    rows: Sequence[Sequence[Any]]
+
+
+@dataclass(frozen=True)
+class Figure:
+    name: str  # file name stem, e.g. "accuracy_by_behavior"
+    caption: str
+    png: bytes
+
+
+@dataclass(frozen=True)
+class Section:
+    title: str
+    paragraphs: Sequence[str] = ()
+    tables: Sequence[Table] = ()
+    figures: Sequence[Figure] = ()
+
+
+SectionBuilder = Callable[[ExperimentResult, Mapping[str, list[Any]] | None], list[Section]]
+_BUILDERS: dict[str, SectionBuilder] = {}
+
+
+def section_builder(experiment: str) -> Callable[[SectionBuilder], SectionBuilder]:
+    """Register the report sections of an experiment."""
+
+    def deco(fn: SectionBuilder) -> SectionBuilder:
+        _BUILDERS[experiment] = fn
+        return fn
+
+    return deco
+
+
+def _e(value: Any) -> str:
+    return html.escape(str(value), quote=True)
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.2f}"
+    return str(value)
+
+
+def _flatten(prefix: str, obj: Any, out: list[tuple[str, str]]) -> None:
+    if isinstance(obj, Mapping):
+        if set(obj) == {"mean", "std", "values"}:
+            out.append((prefix, f"{_fmt(obj['mean'])} ± {_fmt(obj['std'])}"))
+            return
+        for k, v in obj.items():
+            _flatten(f"{prefix}.{k}" if prefix else str(k), v, out)
+    elif isinstance(obj, list) and len(obj) > 12:
+        out.append((prefix, f"[{len(obj)} values]"))
+    else:
+        out.append((prefix, _fmt(obj)))
+
+
+def generic_sections(result: ExperimentResult, predictions: Mapping[str, list[Any]] | None) -> list[Section]:
+    """Fallback: every metric as a row of a table."""
+    rows: list[tuple[str, str]] = []
+    _flatten("", result.metrics, rows)
+    return [Section("Metrics", tables=[Table("All metrics", ["metric", "value"], rows)])]
+
+
+def _render_table(t: Table) -> str:
+    head = "".join(f"<th>{_e(h)}</th>" for h in t.header)
+    body = "".join("<tr>" + "".join(f"<td>{_e(_fmt(c))}</td>" for c in r) + "</tr>" for r in t.rows)
+    return f"<table><caption>{_e(t.caption)}</caption><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+_STYLE = """
+body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
+table{border-collapse:collapse;margin:1em 0;font-size:0.9em}
+th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}
+th:first-child,td:first-child{text-align:left}
+caption{text-align:left;font-weight:600;margin-bottom:4px}
+figure{margin:1em 0}
+figcaption{font-size:0.85em;color:#555}
+code,pre{background:#f4f4f4;padding:2px 4px}
+.meta td{text-align:left}
+"""
+
+
+def render_html(result: ExperimentResult, sections: Sequence[Section]) -> str:
+    """The report page as a string (figures embedded)."""
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        f"<title>{_e(result.experiment)} — sensorimotor report</title><style>{_STYLE}</style></head><body>",
+        f"<h1>{_e(result.experiment)}</h1>",
+    ]
+    meta = [
+        ("dataset", result.data.get("name", "")),
+        ("data fingerprint", result.data.get("fingerprint", "")[:16]),
+        ("sensorimotor", result.version),
+        ("finished", result.timing.finished),
+        (
+            "wall time",
+            f"{result.timing.wall_seconds:.1f} s on {result.timing.backend} ({result.timing.units} units, "
+            f"{result.timing.units_resumed} resumed)",
+        ),
+    ]
+    parts.append(
+        "<table class='meta'>" + "".join(f"<tr><td>{_e(k)}</td><td>{_e(v)}</td></tr>" for k, v in meta) + "</table>"
+    )
+    for s in sections:
+        parts.append(f"<h2>{_e(s.title)}</h2>")
+        parts += [f"<p>{_e(p)}</p>" for p in s.paragraphs]
+        parts += [_render_table(t) for t in s.tables]
+        for f in s.figures:
+            data = base64.b64encode(f.png).decode("ascii")
+            parts.append(
+                f"<figure><img alt='{_e(f.caption)}' src='data:image/png;base64,{data}'>"
+                f"<figcaption>{_e(f.caption)}</figcaption></figure>"
+            )
+    parts.append("<h2>Deviations from the paper</h2>")
+    if result.deviations:
+        parts.append("<ul>" + "".join(f"<li>{_e(d)}</li>" for d in result.deviations) + "</ul>")
+    else:
+        parts.append("<p>None for this configuration.</p>")
+    parts.append("<h2>Configuration</h2>")
+    parts.append(f"<pre>{_e(json.dumps(result.config, indent=2))}</pre>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def write_report(out: str | os.PathLike[str]) -> Path:
+    """Build ``report.html`` (and ``figures/*.png``) from a run directory's ``results.json``."""
+    from sensorimotor.report import sections  # noqa: F401 - registers the section builders
+
+    out_dir = Path(out)
+    results = out_dir / RESULTS_FILE
+    if not results.is_file():
+        raise SensorimotorError(f"{out_dir}: no {RESULTS_FILE} (run `sensorimotor reproduce` first)")
+    result = ExperimentResult.load(results)
+    pred_path = out_dir / PREDICTIONS_FILE
+    predictions = pq.read_table(pred_path).to_pydict() if pred_path.is_file() else None
+    builder = _BUILDERS.get(result.experiment, generic_sections)
+    secs = builder(result, predictions)
+    fig_dir = out_dir / FIGURES_DIR
+    fig_dir.mkdir(exist_ok=True)
+    for s in secs:
+        for f in s.figures:
+            (fig_dir / f"{f.name}.png").write_bytes(f.png)
+    page = out_dir / REPORT_FILE
+    tmp = out_dir / f".{REPORT_FILE}.tmp"
+    tmp.write_text(render_html(result, secs), encoding="utf-8")
+    os.replace(tmp, page)
+    return page
+
+
+__all__ = ["Figure", "Section", "Table", "render_html", "section_builder", "write_report"]

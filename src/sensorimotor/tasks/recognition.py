@@ -1,0 +1,170 @@
+"""Object and category recognition from per-context models and their fusion.
+
+One model per context (behaviour, modality) gives class probabilities for each test
+interaction; the contexts applied to the same test item, an (object, trial) pair, are
+fused. Reliability weights come from cross-validation inside the training rows only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from sensorimotor.data.dataset import ContextData, Dataset
+from sensorimotor.data.splits import ObjectFoldSplitter, TrialFoldSplitter
+from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.features.temporal import temporal_bin_means
+from sensorimotor.fusion.weighted import split_rule
+from sensorimotor.models.classifiers import make_classifier
+
+Splitter = ObjectFoldSplitter | TrialFoldSplitter
+
+
+def protocol_splitter(target: str) -> Splitter:
+    """The papers' protocol: trial folds for objects, object folds within categories for categories."""
+    if target == "object":
+        return TrialFoldSplitter()
+    if target == "category":
+        return ObjectFoldSplitter()
+    raise InvalidOptionError("target", target, ("object", "category"))
+
+
+def context_features(dataset: Dataset, behavior: str, modality: str, *, n_bins: int = 10) -> ContextData:
+    """A context with a feature matrix: its own features, or temporal bin means of its streams."""
+    spec = dataset.modality_specs[modality]
+    if spec.has_features:
+        return dataset.context(behavior, modality, kind="features")
+    data = dataset.context(behavior, modality, kind="streams")
+    X = np.stack([temporal_bin_means(s, n_bins=n_bins) for s in data.streams or []])
+    return ContextData(data.behavior, data.modality, data.ids, data.objects, data.categories, data.trials, X=X)
+
+
+def _subset(data: ContextData, rows: np.ndarray) -> ContextData:
+    return ContextData(
+        data.behavior,
+        data.modality,
+        data.ids[rows],
+        data.objects[rows],
+        data.categories[rows],
+        data.trials[rows],
+        X=None if data.X is None else data.X[rows],
+    )
+
+
+def _aligned_proba(model: object, X: np.ndarray, classes: np.ndarray) -> np.ndarray:
+    """``predict_proba`` with columns in ``classes`` order (zeros for classes the model never saw)."""
+    p = model.predict_proba(X)  # type: ignore[attr-defined]
+    out = np.zeros((X.shape[0], classes.shape[0]))
+    index = {c: i for i, c in enumerate(classes.tolist())}
+    for j, c in enumerate(model.classes_.tolist()):  # type: ignore[attr-defined]
+        out[:, index[c]] = p[:, j]
+    return out
+
+
+@dataclass(frozen=True)
+class ContextFold:
+    """One context's predictions in one outer fold."""
+
+    test_rows: np.ndarray  # indices into the context's rows
+    proba: np.ndarray  # (n_test, n_classes)
+    train_rows: np.ndarray
+    oof_proba: np.ndarray  # (n_train, n_classes), NaN when no inner CV was possible
+    reliability: float  # inner-CV accuracy (NaN when no inner CV was possible)
+
+
+def run_context_fold(
+    data: ContextData,
+    *,
+    target: str,
+    fold: int,
+    classes: np.ndarray,
+    classifier: str,
+    classifier_params: Mapping[str, float | int],
+    seed: int,
+) -> ContextFold:
+    """Train on every fold but ``fold`` of the protocol, predict it, and estimate reliability.
+
+    The reliability is the accuracy of out-of-fold predictions of the same protocol run
+    inside the training rows (for category recognition: object folds of the training
+    objects), so no test row influences it.
+    """
+    if data.X is None:
+        raise SensorimotorError(f"context {data.behavior}/{data.modality} has no feature matrix")
+    splitter = protocol_splitter(target)
+    folds = list(splitter.split_context(data))
+    if not 0 <= fold < len(folds):
+        raise SensorimotorError(f"fold {fold} does not exist: the protocol gives {len(folds)} folds")
+    train, test = folds[fold]
+    y = data.labels(target)  # type: ignore[arg-type]
+    model = make_classifier(classifier, random_state=seed, **classifier_params)  # type: ignore[arg-type]
+    model.fit(data.X[train], y[train])
+    proba = _aligned_proba(model, data.X[test], classes)
+
+    inner = _subset(data, train)
+    oof = np.full((train.shape[0], classes.shape[0]), np.nan)
+    reliability = float("nan")
+    try:
+        inner_folds = list(protocol_splitter(target).split_context(inner))
+    except SensorimotorError:
+        inner_folds = []
+    if len(inner_folds) >= 2:
+        for itrain, itest in inner_folds:
+            m = make_classifier(classifier, random_state=seed, **classifier_params)  # type: ignore[arg-type]
+            m.fit(inner.X[itrain], y[train][itrain])  # type: ignore[index]
+            oof[itest] = _aligned_proba(m, inner.X[itest], classes)  # type: ignore[index]
+        reliability = float(np.mean(classes[oof.argmax(axis=1)] == y[train]))
+    return ContextFold(test, proba, train, oof, reliability)
+
+
+def fuse_items(
+    per_context: Sequence[tuple[Sequence[tuple[str, int]], np.ndarray, float]],
+    *,
+    rule: str,
+    classes: np.ndarray,
+) -> tuple[list[tuple[str, int]], np.ndarray]:
+    """Fuse the predictions of several contexts for the test items they share or not.
+
+    Parameters
+    ----------
+    per_context : sequence of (item keys, probabilities, reliability)
+        For each context: the (object, trial) key of each test row, its
+        ``(n_rows, n_classes)`` probabilities, and its reliability weight (NaN: unknown,
+        taken as 1).
+    rule : str
+        A :data:`~sensorimotor.fusion.weighted.FUSION_RULES` name.
+    classes : ndarray of shape (n_classes,)
+
+    Returns
+    -------
+    items : list of (object, trial)
+        Every item any context predicted, in first-appearance order.
+    fused : ndarray of shape (n_items, n_classes)
+        Fused probabilities; an item uses the contexts that saw it.
+    """
+    index: dict[tuple[str, int], int] = {}
+    for keys, _, _ in per_context:
+        for key in keys:
+            index.setdefault(key, len(index))
+    weighted, base = split_rule(rule)
+    score = np.zeros((len(index), classes.shape[0]))
+    for keys, proba, weight in per_context:
+        w = float(weight) if weighted and np.isfinite(weight) else 1.0
+        rows = np.array([index[k] for k in keys], dtype=np.int64)
+        contribution = proba if base == "sum" else np.log(np.clip(proba, 1e-6, 1.0))
+        np.add.at(score, rows, w * contribution)
+    if base == "sum":
+        norm = score.sum(axis=1, keepdims=True)
+        fused = score / np.where(norm > 0, norm, 1.0)
+    else:
+        score -= score.max(axis=1, keepdims=True)
+        fused = np.exp(score)
+        fused /= fused.sum(axis=1, keepdims=True)
+    return list(index), fused
+
+
+def accuracy(truth: Iterable[object], predicted: Iterable[object]) -> float:
+    t = np.asarray(list(truth), dtype=object)
+    p = np.asarray(list(predicted), dtype=object)
+    return float(np.mean(t == p)) if t.size else float("nan")

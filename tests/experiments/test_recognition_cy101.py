@@ -1,0 +1,27 @@
+"""The recognition experiment on the real CY101 features (quick configuration)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sensorimotor.data.importers import import_dataset
+from sensorimotor.experiments.runner import run_experiment
+from sensorimotor.report import write_report
+
+
+@pytest.mark.realdata
+def test_category_recognition_quick(shared_data: Path, tmp_path: Path) -> None:
+    data = import_dataset("cy101-bins", shared_data / "cy101-tatiya-bins", tmp_path / "cy101")
+    r = run_experiment("recognition", data, tmp_path / "out", quick=True, workers=2)
+    m = r.metrics
+    assert r.timing.units == 3 * 4 * 5  # three behaviours x four modalities x five object folds
+    assert m["n_classes"] == 20 and m["n_folds"] == 5
+    for b, spread in m["accuracy_by_behavior"].items():
+        singles = [v["mean"] for c, v in m["accuracy_by_context"].items() if c.startswith(f"{b}/")]
+        # Fusing a behaviour's modalities beats its average single modality, far above chance (5%).
+        assert spread["mean"] > np.mean(singles) > 0.2
+    assert m["accuracy_all_behaviors"]["mean"] > max(v["mean"] for v in m["accuracy_by_behavior"].values())
+    assert "Sinapov et al. 2014" in write_report(tmp_path / "out").read_text()
