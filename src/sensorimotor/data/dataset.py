@@ -8,7 +8,7 @@ at a time from disk.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Literal, Protocol
@@ -419,15 +419,3 @@ class Dataset:
                 continue
             out[o.name] = v.value if isinstance(v, Quantity) else v
         return out
-
-    def where(self, fn: Callable[[InteractionRecord], bool]) -> Dataset:
-        """A view keeping the interactions for which ``fn(record)`` is true."""
-        return Dataset(
-            info=self._info,
-            objects=self._objects,
-            records=[r for r in self._records if fn(r)],
-            modalities=self._modalities,
-            properties=self._properties,
-            source=self._source,
-            behaviors=self._behaviors,
-        )

@@ -13,13 +13,12 @@ import pytest
 pytest.importorskip("rosbags")
 
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from sensorimotor.data.importers import IMPORTERS, load_source
 from sensorimotor.data.importers.rosbag2 import (
-    AUDIO_MSG_DEFINITIONS,
     DEFAULT_AUDIO_FORMAT,
     AudioFormat,
+    _typestore,
     decode_pcm,
     load_rosbag2,
     modality_key,
@@ -35,12 +34,9 @@ CHUNK = 400  # audio frames per AudioData message: 50 ms at 8 kHz
 
 
 def _store() -> Any:
-    store = get_typestore(Stores.ROS2_HUMBLE)
-    types: dict[str, Any] = {}
-    for name, text in AUDIO_MSG_DEFINITIONS.items():
-        types.update(get_types_from_msg(text, name))
-    store.register(types)
-    return store
+    # The importer's own store, with the audio messages registered: the bag is written
+    # with the same definitions it is read with.
+    return _typestore()
 
 
 STORE = _store()
