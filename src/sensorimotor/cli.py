@@ -247,6 +247,120 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# -- simulation and plots -------------------------------------------------------------
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from sensorimotor.sim import generate
+    from sensorimotor.sim.presets import get_preset
+
+    preset = get_preset(args.preset)
+    n_objects = args.objects or preset.n_objects
+    n_trials = args.trials or preset.n_trials
+    if not args.quiet:
+        total = n_objects * len(preset.behaviors) * n_trials
+        print(
+            f"simulating {preset.name}: {n_objects} objects x {len(preset.behaviors)} behaviours x "
+            f"{n_trials} trials = {total} interactions on {args.workers} worker(s) into {args.out}",
+            file=sys.stderr,
+        )
+    report = generate.run_generation(
+        args.preset,
+        args.out,
+        n_objects=args.objects,
+        n_trials=args.trials,
+        workers=args.workers,
+        seed=args.seed,
+        progress=not args.quiet,
+        config_overrides=_parse_set(args.set or []),
+    )
+    resumed = f", {report.resumed} kept from an earlier run" if report.resumed else ""
+    print(f"wrote {report.path}: {report.interactions} interactions ({report.generated} simulated now{resumed})")
+    if report.generated:
+        print(
+            f"{report.sim_seconds:.1f} simulated s in {report.wall_seconds:.1f} wall s: "
+            f"{report.realtime_factor:.1f} simulated s per wall s "
+            f"({report.realtime_factor_per_worker:.1f} per worker, {report.workers} worker(s), "
+            f"audio {'on' if report.audio else 'off'})"
+        )
+    return EXIT_OK
+
+
+def _sanitised_filename(text: str) -> str:
+    """``text`` as a safe file name: runs of other characters become ``_``."""
+    import re
+
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("._") or "interaction"
+
+
+def _write_wav(path: Path, samples: Any, rate: float) -> None:
+    """Write samples ``(n, channels)`` as 16-bit PCM (floats are taken in [-1, 1])."""
+    import io
+    import wave
+
+    import numpy as np
+
+    from sensorimotor.data.store import atomic_write_bytes
+
+    x = np.asarray(samples)
+    if not np.issubdtype(x.dtype, np.integer):
+        x = np.round(np.clip(x, -1.0, 1.0) * 32767.0)
+    pcm = np.clip(x, -32768, 32767).astype("<i2")
+    buf = io.BytesIO()
+    with wave.open(buf, "wb") as w:
+        w.setnchannels(int(pcm.shape[1]))
+        w.setsampwidth(2)
+        w.setframerate(round(rate))
+        w.writeframes(pcm.tobytes())
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def _cmd_plot_interaction(args: argparse.Namespace) -> int:
+    from sensorimotor.data.store import atomic_write_bytes, open_dataset
+    from sensorimotor.report.figures import plot_interaction
+
+    it = open_dataset(args.dataset).interaction(args.id)
+    if args.wav:
+        signal = it.signals.get(args.audio)
+        if signal is None:
+            found = ", ".join(sorted(it.signals)) or "none"
+            raise SensorimotorError(f"interaction {args.id!r} has no {args.audio!r} stream (its streams: {found})")
+        _write_wav(Path(args.wav), signal.samples, signal.rate)
+        print(f"wrote {args.wav} ({signal.duration:.2f} s at {signal.rate:g} Hz)")
+    out = Path(args.out) if args.out else Path(f"{_sanitised_filename(args.id)}.png")
+    atomic_write_bytes(out, plot_interaction(it))
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def _add_sim_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    from sensorimotor.sim.presets import PRESETS
+
+    common = [common_options()]
+    p = sub.add_parser(
+        "simulate",
+        parents=common,
+        help="generate a dataset with the simulated robot (resumes an interrupted run)",
+        description="Presets. " + " ".join(f"{k}: {v.description}" for k, v in PRESETS.items()),
+    )
+    p.add_argument("preset", metavar="PRESET", help="one of: " + ", ".join(PRESETS))
+    p.add_argument("--out", required=True, help="dataset directory to write (or to resume)")
+    p.add_argument("--objects", type=int, help="number of objects (default: the preset's)")
+    p.add_argument("--trials", type=int, help="trials per object and behaviour (default: the preset's)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1); same data for any value")
+    p.add_argument("--seed", type=int, default=0, help="seed of the catalogue and every interaction (default 0)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a SimConfig field (JSON value)")
+    p.set_defaults(func=_cmd_simulate)
+
+    plot = sub.add_parser("plot", help="draw figures of datasets")
+    psub = plot.add_subparsers(dest="plot_command", required=True, metavar="COMMAND")
+    p = psub.add_parser("interaction", parents=common, help="an interaction's streams and spectrogram as a PNG")
+    p.add_argument("dataset", metavar="DATASET")
+    p.add_argument("id", metavar="ID", help="the interaction id, e.g. cup_01/lift/1")
+    p.add_argument("--out", help="PNG file to write (default: ./<id>.png)")
+    p.add_argument("--wav", metavar="PATH", help="also write the interaction's sound as a 16-bit WAV file")
+    p.add_argument("--audio", default="audio", metavar="MODALITY", help="the sound stream for --wav (default audio)")
+    p.set_defaults(func=_cmd_plot_interaction)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sensorimotor",
@@ -272,6 +386,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fusion", help="(recognition) sum, weighted, product or weighted-product")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override any configuration value")
     p.set_defaults(func=_cmd_reproduce)
+    _add_sim_parsers(sub)
     return parser
 
 

@@ -11,6 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from sensorimotor.data.records import Interaction
+from sensorimotor.errors import SensorimotorError
+
 
 def _png(fig: plt.Figure) -> bytes:
     buf = io.BytesIO()
@@ -83,4 +86,112 @@ def heatmap(
                 )
     fig.colorbar(im, ax=ax, fraction=0.05)
     ax.set_title(title)
+    return _png(fig)
+
+
+#: Streams sampled at least this fast are drawn as sound: a waveform and a spectrogram.
+AUDIO_MIN_RATE = 4000.0
+#: Streams come first in this order (the rest alphabetically), sound last.
+_STREAM_ORDER = ("torque", "position", "ft.wrist", "fingers", "haptic", "proprioception")
+
+
+def _stream_label(modality: str, units: Sequence[str]) -> str:
+    distinct = sorted(set(units))
+    return f"{modality} ({distinct[0]})" if len(distinct) == 1 and distinct[0] else modality
+
+
+def _audio_scale(samples: np.ndarray) -> tuple[np.ndarray, str]:
+    """Samples in [-1, 1] where the dtype tells the full scale (integer PCM)."""
+    if np.issubdtype(samples.dtype, np.integer):
+        return samples.astype(np.float64) / float(-np.iinfo(samples.dtype).min), "amplitude (full scale)"
+    return samples.astype(np.float64), "amplitude"
+
+
+def plot_interaction(interaction: Interaction, *, max_points: int = 20000) -> bytes:
+    """Every stream of one interaction, like Figs. 4, 6 and 7 of Sinapov et al. (2011).
+
+    Each slow stream (joint torques, positions, forces...) is a line plot with one line
+    per channel; each sound stream (sampled at :data:`AUDIO_MIN_RATE` Hz or faster) is a
+    waveform (its envelope) and a spectrogram in dB. All panels share the time axis.
+
+    Parameters
+    ----------
+    interaction : Interaction
+        Its signals are drawn; feature vectors are not.
+    max_points : int
+        Longer slow streams are thinned to about this many points per line.
+
+    Returns
+    -------
+    bytes
+        A PNG image.
+
+    Raises
+    ------
+    SensorimotorError
+        If the interaction has no signals.
+    """
+    from scipy.signal import spectrogram
+
+    signals = dict(interaction.signals)
+    if not signals:
+        raise SensorimotorError(f"interaction {interaction.id!r} has no streams to plot (only feature vectors)")
+    audio = sorted(m for m, s in signals.items() if s.rate >= AUDIO_MIN_RATE)
+    rank = {m: i for i, m in enumerate(_STREAM_ORDER)}
+    slow = sorted((m for m in signals if m not in audio), key=lambda m: (rank.get(m, len(rank)), m))
+    heights = [1.0] * len(slow) + [0.7, 1.0] * len(audio)
+    fig, axes = plt.subplots(
+        len(heights),
+        1,
+        figsize=(9.0, 0.4 + 2.1 * sum(heights)),
+        sharex=True,
+        squeeze=False,
+        gridspec_kw={"height_ratios": heights},
+    )
+    panels = iter(axes[:, 0])
+    for m in slow:
+        s = signals[m]
+        ax = next(panels)
+        step = max(1, s.n_timepoints // max_points)
+        t = np.arange(0, s.n_timepoints, step) / s.rate
+        for c, name in enumerate(s.channels):
+            ax.plot(t, s.samples[::step, c], lw=0.8, label=name)
+        ax.set_ylabel(_stream_label(m, s.units))
+        ax.grid(alpha=0.3)
+        if 1 < s.n_channels <= 12:
+            # Outside the axes, so that every panel keeps the same width and time scale.
+            ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=7, frameon=False)
+    for m in audio:
+        s = signals[m]
+        x, ylabel = _audio_scale(s.samples[:, 0])
+        ax = next(panels)
+        # The envelope (min and max per block) shows a long recording as the eye sees it,
+        # without drawing every sample.
+        block = max(1, x.size // 2000)
+        n = (x.size // block) * block
+        if n:
+            blocks = x[:n].reshape(-1, block)
+            t = (np.arange(blocks.shape[0]) * block + block / 2) / s.rate
+            ax.fill_between(t, blocks.min(axis=1), blocks.max(axis=1), color="#3b6ea8", lw=0.3)
+        ax.set_ylabel(f"{m}\n{ylabel}")
+        if np.issubdtype(s.samples.dtype, np.integer):
+            ax.set_ylim(-1.05, 1.05)
+        ax.grid(alpha=0.3)
+        ax = next(panels)
+        nperseg = int(min(1024, max(16, x.size)))
+        if x.size >= nperseg:
+            f, t, sxx = spectrogram(x, fs=s.rate, nperseg=nperseg, noverlap=nperseg // 2)
+            db = 10.0 * np.log10(sxx + 1e-20)
+            top = float(db.max())
+            mesh = ax.pcolormesh(
+                t, f / 1000.0, db, shading="auto", cmap="magma", vmin=top - 90.0, vmax=top, rasterized=True
+            )
+            fig.colorbar(mesh, cax=ax.inset_axes((1.01, 0.0, 0.015, 1.0)), label="dB")
+        ax.set_ylabel(f"{m}\nfrequency (kHz)")
+    axes[-1, 0].set_xlabel("time (s)")
+    axes[0, 0].set_title(
+        f"{interaction.id}: object {interaction.object}, behaviour {interaction.behavior}, "
+        f"trial {interaction.trial}",
+        fontsize=10,
+    )
     return _png(fig)

@@ -15,11 +15,15 @@ import numpy as np
 from sensorimotor.data.dataset import ContextData, Dataset
 from sensorimotor.data.splits import ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.features.spectral import binned_log_spectrogram
 from sensorimotor.features.temporal import temporal_bin_means
 from sensorimotor.fusion.weighted import split_rule
 from sensorimotor.models.classifiers import make_classifier
 
 Splitter = ObjectFoldSplitter | TrialFoldSplitter
+
+#: Streams sampled at least this fast (Hz) are treated as audio.
+AUDIO_RATE_THRESHOLD = 4000.0
 
 
 def protocol_splitter(target: str) -> Splitter:
@@ -32,12 +36,20 @@ def protocol_splitter(target: str) -> Splitter:
 
 
 def context_features(dataset: Dataset, behavior: str, modality: str, *, n_bins: int = 10) -> ContextData:
-    """A context with a feature matrix: its own features, or temporal bin means of its streams."""
+    """A context with a feature matrix: its own features, or fixed-length features of its streams.
+
+    Streams at audio rates (>= 4 kHz) become a binned log spectrogram (``n_bins`` time x
+    10 frequency bins, like CY101's audio features); slower streams become the mean of
+    each channel in ``n_bins`` time bins (like CY101's haptic features).
+    """
     spec = dataset.modality_specs[modality]
     if spec.has_features:
         return dataset.context(behavior, modality, kind="features")
     data = dataset.context(behavior, modality, kind="streams")
-    X = np.stack([temporal_bin_means(s, n_bins=n_bins) for s in data.streams or []])
+    if (spec.rate or 0) >= AUDIO_RATE_THRESHOLD:
+        X = np.stack([binned_log_spectrogram(s, rate=float(spec.rate), n_time_bins=n_bins) for s in data.streams or []])
+    else:
+        X = np.stack([temporal_bin_means(s, n_bins=n_bins) for s in data.streams or []])
     return ContextData(data.behavior, data.modality, data.ids, data.objects, data.categories, data.trials, X=X)
 
 

@@ -1,0 +1,587 @@
+"""Generating simulated datasets: every (object, behaviour, trial) of a preset, into the store.
+
+The generator builds the preset's object catalogue, runs one simulated interaction per
+(object, behaviour, trial) - in this process or in a pool of worker processes - and
+streams the results into a dataset in the store format as they finish, committing every
+few interactions so that an interrupted run resumes where it stopped.
+
+Two things make the dataset independent of how it was produced:
+
+- each interaction's seed derives from ``(seed, object name, behaviour, trial)`` through
+  :class:`numpy.random.SeedSequence` of a SHA-256 digest (not Python's salted ``hash``),
+  so it does not depend on the order, the process or the worker count;
+- interactions are added to the dataset in the canonical order (object, behaviour,
+  trial) whatever order the workers finish them in, so the manifests list the same ids
+  in the same order with the same array checksums for any ``workers``.
+
+The generation parameters are stored in the dataset's ``info.extra["generation"]``; a
+rerun into the same directory with different ones is refused rather than mixing two
+datasets.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import inspect
+import json
+import math
+import multiprocessing
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sensorimotor import __version__
+from sensorimotor.data.records import (
+    DatasetInfo,
+    Interaction,
+    ModalitySpec,
+    ObjectInfo,
+    PropertySpec,
+    Quantity,
+    Signal,
+)
+from sensorimotor.data.store import DatasetWriter, create_dataset, read_schema
+from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.progress import progress as progress_bar
+from sensorimotor.sim.presets import SimPreset, get_preset
+
+#: ``simulate(obj, behavior, trial, *, seed, config) -> Interaction``
+#: (:func:`sensorimotor.sim.episode.simulate_interaction`).
+SimulateFn = Callable[..., Interaction]
+#: ``catalogue(kind, n_objects, *, seed) -> list[ObjectParams]``
+#: (:func:`sensorimotor.sim.catalogue.make_catalogue`).
+CatalogueFn = Callable[..., Sequence[Any]]
+#: ``make_config(**fields) -> SimConfig`` (:class:`sensorimotor.sim.episode.SimConfig`).
+ConfigFn = Callable[..., Any]
+
+#: Key of ``info.extra`` that holds the generation parameters.
+GENERATION_KEY = "generation"
+#: Parameters that must match for a rerun to resume an existing dataset.
+RESUME_KEYS = ("preset", "catalogue", "seed", "n_objects", "n_trials", "behaviors", "config_overrides", "sensorimotor")
+#: Commit after this many interactions: at most this many are lost to a hard crash, and a
+#: commit (which rewrites the small manifests) stays rare next to the simulation.
+COMMIT_EVERY = 10
+#: Results computed ahead of the next one to write, per worker: enough to keep workers busy
+#: behind a slow interaction, few enough to bound the memory of the reorder buffer.
+AHEAD_PER_WORKER = 4
+
+_JOINTS = tuple(f"joint{i}" for i in range(1, 8))
+#: Stream layout of each modality the episode records: channels, units, description.
+_STREAMS: dict[str, tuple[tuple[str, ...], tuple[str, ...], str]] = {
+    "torque": (
+        _JOINTS,
+        ("N*m",) * 7,
+        "joint torques of the 7 arm joints as applied by the actuators, with sensor noise and "
+        "occasional spikes",
+    ),
+    "position": (_JOINTS, ("rad",) * 7, "angles of the 7 arm joints"),
+    "ft.wrist": (
+        ("force.x", "force.y", "force.z", "torque.x", "torque.y", "torque.z"),
+        ("N", "N", "N", "N*m", "N*m", "N*m"),
+        "wrist force/torque sensor between the arm and the gripper, in the sensor frame",
+    ),
+    "fingers": (
+        ("finger_left", "finger_right"),
+        ("m", "m"),
+        "positions of the two gripper finger joints (opening of each finger)",
+    ),
+    "audio": (
+        ("mic",),
+        ("int16 PCM (full scale 32768)",),
+        "sound at a microphone near the workspace, 16-bit, synthesised from the contact events "
+        "(impacts, sliding, rattling contents), motor hum and room noise",
+    ),
+}
+_PROPERTIES: dict[str, PropertySpec] = {
+    "weight": PropertySpec("weight", "number", "g", "mass of the object with its contents"),
+    "height": PropertySpec("height", "number", "mm", "height of the object"),
+    "width": PropertySpec("width", "number", "mm", "outer diameter (cylinder, sphere) or width (box)"),
+    "material": PropertySpec("material", "string", None, "material of the object's shell"),
+    "contents": PropertySpec("contents", "string", None, "what is inside: none, water, beads, rice or screws"),
+    "compliance": PropertySpec(
+        "compliance", "number", "m/N", "1 / stiffness along the crush axis (0 for rigid objects)"
+    ),
+}
+
+
+@dataclass(frozen=True)
+class GenerationReport:
+    """What one generation run did.
+
+    Attributes
+    ----------
+    path : Path
+        The dataset directory.
+    preset : str
+        The preset generated.
+    interactions : int
+        Interactions in the dataset now.
+    generated : int
+        Interactions simulated by this run.
+    resumed : int
+        Interactions already in the dataset from an earlier run, skipped.
+    sim_seconds : float
+        Simulated time of the interactions generated by this run, in seconds.
+    wall_seconds : float
+        Wall-clock time of this run, in seconds.
+    workers : int
+        Processes that simulated (1: this process).
+    audio : bool
+        Whether sound was synthesised.
+    """
+
+    path: Path
+    preset: str
+    interactions: int
+    generated: int
+    resumed: int
+    sim_seconds: float
+    wall_seconds: float
+    workers: int
+    audio: bool
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated seconds per wall-clock second (NaN when nothing was generated)."""
+        if self.generated == 0 or self.wall_seconds <= 0:
+            return math.nan
+        return self.sim_seconds / self.wall_seconds
+
+    @property
+    def realtime_factor_per_worker(self) -> float:
+        """Simulated seconds per wall-clock second and per worker process."""
+        return self.realtime_factor / self.workers
+
+
+@dataclass(frozen=True)
+class _Task:
+    obj: Any  # ObjectParams
+    behavior: str
+    trial: int
+    seed: int
+
+    @property
+    def id(self) -> str:
+        return interaction_id(self.obj.name, self.behavior, self.trial)
+
+
+def interaction_id(object_name: str, behavior: str, trial: int) -> str:
+    """The id of a simulated interaction: ``"<object>/<behavior>/<trial>"``."""
+    return f"{object_name}/{behavior}/{trial}"
+
+
+def interaction_seed(seed: int, object_name: str, behavior: str, trial: int) -> int:
+    """The seed of one interaction, derived from the run's seed and what is simulated.
+
+    The derivation is stable across processes, platforms and Python versions: the
+    object, behaviour and trial are hashed with SHA-256 and fed, with ``seed``, to a
+    :class:`numpy.random.SeedSequence`.
+
+    Returns
+    -------
+    int
+        A seed in ``[0, 2**63)``.
+    """
+    digest = hashlib.sha256(f"{object_name}\x00{behavior}\x00{int(trial)}".encode()).digest()
+    words = [int(w) for w in np.frombuffer(digest, dtype="<u4")]
+    state = np.random.SeedSequence([int(seed), *words]).generate_state(1, np.uint64)[0]
+    return int(state >> np.uint64(1))
+
+
+# -- the physics, resolved lazily ------------------------------------------------------
+def _real_backend() -> tuple[SimulateFn, CatalogueFn, ConfigFn]:
+    # Imported here so that presets, seeds and the resume logic work (and are testable)
+    # without MuJoCo, and so that importing this module stays cheap.
+    try:
+        from sensorimotor.sim.catalogue import make_catalogue
+        from sensorimotor.sim.episode import SimConfig, simulate_interaction
+    except ImportError as exc:
+        need = "" if (exc.name or "").startswith("sensorimotor") else "; it needs MuJoCo (pip install mujoco)"
+        raise SensorimotorError(f"the physics simulation is not available ({exc}){need}") from exc
+    return simulate_interaction, make_catalogue, SimConfig
+
+
+def _build_config(make_config: ConfigFn, preset: SimPreset, overrides: Mapping[str, Any]) -> Any:
+    fields: dict[str, Any] = {"modalities": preset.modalities, "audio": preset.audio}
+    # JSON (the stored parameters, --set) has lists where the config wants tuples.
+    fields.update({k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()})
+    try:
+        params = inspect.signature(make_config).parameters
+    except (TypeError, ValueError):
+        params = None
+    if params is not None and not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        for key in overrides:
+            if key not in params:
+                raise InvalidOptionError("config", key, tuple(params))
+    try:
+        return make_config(**fields)
+    except (TypeError, ValueError) as exc:
+        raise SensorimotorError(f"config_overrides {dict(overrides)!r}: {exc}") from None
+
+
+def _config_value(config: Any, name: str, default: Any) -> Any:
+    if isinstance(config, Mapping):
+        return config.get(name, default)
+    return getattr(config, name, default)
+
+
+def _modality_specs(config: Any) -> dict[str, ModalitySpec]:
+    """Specs of the modalities ``config`` records (unknown ones are inferred on writing)."""
+    control_rate = float(_config_value(config, "control_rate", 500.0))
+    audio_rate = float(_config_value(config, "audio_rate", 44100))
+    audio = bool(_config_value(config, "audio", True))
+    out: dict[str, ModalitySpec] = {}
+    for m in _config_value(config, "modalities", ()):
+        if m not in _STREAMS or (m == "audio" and not audio):
+            continue
+        channels, units, description = _STREAMS[m]
+        rate = audio_rate if m == "audio" else control_rate
+        out[m] = ModalitySpec(m, rate, channels, units, description=description)
+    return out
+
+
+def _property_specs(info: ObjectInfo) -> dict[str, PropertySpec]:
+    """Described specs for the known properties the objects carry with the expected unit."""
+    out: dict[str, PropertySpec] = {}
+    for name, value in info.properties.items():
+        spec = _PROPERTIES.get(name)
+        if spec is None:
+            continue
+        number_ok = spec.type == "number" and isinstance(value, Quantity) and value.unit == spec.unit
+        if number_ok or (spec.type == "string" and isinstance(value, str)):
+            out[name] = spec
+    return out
+
+
+# -- running the interactions ----------------------------------------------------------
+def _pack(it: Interaction) -> dict[str, Any]:
+    # An Interaction holds read-only mapping proxies, which do not pickle: workers send
+    # plain containers back and the parent rebuilds the record.
+    return {
+        "id": it.id,
+        "object": it.object,
+        "behavior": it.behavior,
+        "trial": it.trial,
+        "signals": {m: (np.asarray(s.samples), s.rate, s.channels, s.units) for m, s in it.signals.items()},
+        "features": {m: np.asarray(v) for m, v in it.features.items()},
+        "start": it.start,
+        "end": it.end,
+        "metadata": dict(it.metadata),
+    }
+
+
+def _unpack(p: Mapping[str, Any]) -> Interaction:
+    return Interaction(
+        id=p["id"],
+        object=p["object"],
+        behavior=p["behavior"],
+        trial=p["trial"],
+        signals={m: Signal(*args) for m, args in p["signals"].items()},
+        features=p["features"],
+        start=p["start"],
+        end=p["end"],
+        metadata=p["metadata"],
+    )
+
+
+def _simulate_task(simulate: SimulateFn, task: _Task, config: Any) -> Interaction:
+    try:
+        it = simulate(task.obj, task.behavior, task.trial, seed=task.seed, config=config)
+    except BaseException as exc:
+        exc.add_note(f"while simulating interaction {task.id!r} (seed {task.seed})")
+        raise
+    if it.id != task.id:
+        raise RuntimeError(f"the simulation returned interaction {it.id!r} for {task.id!r}")
+    return it
+
+
+def _run_task(simulate: SimulateFn, task: _Task, config: Any) -> dict[str, Any]:
+    """Worker entry point: one (object, behaviour, trial)."""
+    return _pack(_simulate_task(simulate, task, config))
+
+
+def _init_worker() -> None:
+    # One simulation per core: nested BLAS/FFT threads would only oversubscribe it.
+    with contextlib.suppress(ImportError):
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+
+
+def _results_in_order(
+    tasks: Sequence[_Task], simulate: SimulateFn, config: Any, workers: int
+) -> Iterator[Interaction]:
+    """The interactions of ``tasks``, in the tasks' order, however many processes run them."""
+    if workers <= 1 or len(tasks) <= 1:
+        for task in tasks:
+            yield _simulate_task(simulate, task, config)
+        return
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker)
+    running: dict[Future[dict[str, Any]], int] = {}
+    ready: dict[int, Interaction] = {}
+    submitted = next_out = 0
+    try:
+        while next_out < len(tasks):
+            while submitted < len(tasks) and submitted - next_out < AHEAD_PER_WORKER * workers:
+                running[pool.submit(_run_task, simulate, tasks[submitted], config)] = submitted
+                submitted += 1
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                ready[running.pop(future)] = _unpack(future.result())
+            # Out-of-order results wait here until everything before them is written.
+            while next_out in ready:
+                yield ready.pop(next_out)
+                next_out += 1
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _sim_seconds(it: Interaction) -> float:
+    value = it.metadata.get("sim_seconds")
+    if isinstance(value, int | float) and math.isfinite(value):
+        return float(value)
+    return max((s.duration for s in it.signals.values()), default=0.0)
+
+
+# -- the dataset -----------------------------------------------------------------------
+def _check_positive(name: str, value: int | None) -> None:
+    if value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise SensorimotorError(f"{name} must be a positive integer, got {value!r}")
+
+
+def _json_normalised(overrides: Mapping[str, Any] | None) -> dict[str, Any]:
+    try:
+        return json.loads(json.dumps(dict(overrides or {}), sort_keys=True, allow_nan=False))
+    except (TypeError, ValueError) as exc:
+        raise SensorimotorError(f"config_overrides must be JSON values ({exc})") from None
+
+
+def _check_resumable(root: Path, params: Mapping[str, Any]) -> None:
+    """Refuse to add to a dataset at ``root`` that another generation started."""
+    extra = read_schema(root)["info"].get("extra") or {}
+    stored = extra.get(GENERATION_KEY)
+    if not isinstance(stored, dict):
+        raise SensorimotorError(
+            f"{root}: is a dataset not written by `sensorimotor simulate`; choose another output directory"
+        )
+    diffs = [
+        f"{k}={stored.get(k)!r} (this run: {params[k]!r})" for k in RESUME_KEYS if stored.get(k) != params[k]
+    ]
+    if diffs:
+        raise SensorimotorError(
+            f"{root}: holds a different generation, so it cannot be resumed: "
+            + "; ".join(diffs)
+            + ". Rerun with the same options to resume it, or write to another output directory"
+        )
+
+
+def _is_empty_dir(path: Path) -> bool:
+    return path.is_dir() and not any(path.iterdir())
+
+
+def run_generation(
+    preset: str,
+    out: str | PathLike[str],
+    *,
+    n_objects: int | None = None,
+    n_trials: int | None = None,
+    workers: int = 1,
+    seed: int = 0,
+    progress: bool = True,
+    config_overrides: Mapping[str, Any] | None = None,
+    commit_every: int = COMMIT_EVERY,
+    simulate: SimulateFn | None = None,
+    catalogue: CatalogueFn | None = None,
+    make_config: ConfigFn | None = None,
+) -> GenerationReport:
+    """Generate (or resume generating) a preset's dataset and report what was done.
+
+    Parameters are those of :func:`generate_dataset`, plus:
+
+    commit_every : int
+        Commit the dataset after this many new interactions (what a hard crash can lose).
+    simulate, catalogue, make_config : callable or None
+        The physics: ``simulate_interaction``, ``make_catalogue`` and ``SimConfig`` of
+        :mod:`sensorimotor.sim.episode` / :mod:`sensorimotor.sim.catalogue` by default.
+        Tests pass fast stand-ins; with ``workers > 1``, ``simulate`` must be picklable
+        (a module-level function).
+
+    Returns
+    -------
+    GenerationReport
+    """
+    spec = get_preset(preset)
+    for name, value in (("n_objects", n_objects), ("n_trials", n_trials), ("workers", workers)):
+        _check_positive(name, value)
+    _check_positive("commit_every", commit_every)
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise SensorimotorError(f"seed must be a non-negative integer, got {seed!r}")
+    seed = int(seed)
+    n_objects = int(n_objects or spec.n_objects)
+    n_trials = int(n_trials or spec.n_trials)
+    overrides = _json_normalised(config_overrides)
+    if simulate is None or catalogue is None or make_config is None:
+        real = _real_backend()
+        simulate = simulate or real[0]
+        catalogue = catalogue or real[1]
+        make_config = make_config or real[2]
+    config = _build_config(make_config, spec, overrides)
+
+    objects = list(catalogue(spec.catalogue, n_objects, seed=seed))
+    infos = [o.to_object_info() for o in objects]
+    names = [o.name for o in objects]
+    if len(objects) != n_objects or len(set(names)) != len(names):
+        raise RuntimeError(f"the catalogue returned {len(objects)} objects ({len(set(names))} distinct names)")
+
+    params: dict[str, Any] = {
+        "preset": spec.name,
+        "catalogue": spec.catalogue,
+        "seed": seed,
+        "n_objects": n_objects,
+        "n_trials": n_trials,
+        "behaviors": list(spec.behaviors),
+        "config_overrides": overrides,
+        "sensorimotor": __version__,
+    }
+    extra: dict[str, Any] = {GENERATION_KEY: params}
+    with contextlib.suppress(Exception):
+        from importlib.metadata import version
+
+        extra["simulator"] = f"MuJoCo {version('mujoco')}"
+    info = DatasetInfo(
+        name=spec.name,
+        description=spec.description,
+        provenance=f"simulated by sensorimotor {__version__}, seed {seed}",
+        license="MIT",
+        extra=extra,
+    )
+
+    root = Path(out)
+    if not root.exists() or _is_empty_dir(root):
+        create_dataset(
+            root,
+            info=info,
+            modalities=_modality_specs(config),
+            properties=_property_specs(infos[0]) if infos else {},
+            behaviors=spec.behaviors,
+            overwrite=root.exists(),
+        )
+    else:
+        _check_resumable(root, params)
+
+    tasks = [
+        _Task(o, b, t, interaction_seed(seed, o.name, b, t))
+        for o in objects
+        for b in spec.behaviors
+        for t in range(1, n_trials + 1)
+    ]
+    start = time.perf_counter()
+    used_workers = 1
+    generated = 0
+    sim_seconds = 0.0
+    writer = DatasetWriter(root, commit_every=commit_every)
+    try:
+        stored = writer.objects
+        for o in infos:
+            if o.name in stored and stored[o.name] != o:
+                raise SensorimotorError(
+                    f"{root}: object {o.name!r} differs from the stored one (the catalogue changed since "
+                    "this dataset was started); write to another output directory"
+                )
+        writer.add_objects([o for o in infos if o.name not in stored])
+        done = writer.ids
+        pending = [t for t in tasks if t.id not in done]
+        used_workers = max(1, min(workers, len(pending)))
+        results = _results_in_order(pending, simulate, config, used_workers)
+        desc = f"simulating {spec.name}"
+        for it in progress_bar(results, total=len(pending), desc=desc, enabled=progress):
+            writer.add(it)
+            generated += 1
+            sim_seconds += _sim_seconds(it)
+    except BaseException:
+        # Keep every interaction that finished: a rerun resumes after them.
+        with contextlib.suppress(Exception):
+            writer.commit()
+        writer.close(commit=False)
+        raise
+    writer.close()
+    return GenerationReport(
+        path=root,
+        preset=spec.name,
+        interactions=len(tasks) - len(pending) + generated,
+        generated=generated,
+        resumed=len(tasks) - len(pending),
+        sim_seconds=sim_seconds,
+        wall_seconds=time.perf_counter() - start,
+        workers=used_workers,
+        audio="audio" in _modality_specs(config),
+    )
+
+
+def generate_dataset(
+    preset: str,
+    out: str | PathLike[str],
+    *,
+    n_objects: int | None = None,
+    n_trials: int | None = None,
+    workers: int = 1,
+    seed: int = 0,
+    progress: bool = True,
+    config_overrides: Mapping[str, Any] | None = None,
+) -> Path:
+    """Simulate a preset's interactions into a dataset at ``out``; resume an interrupted run.
+
+    Parameters
+    ----------
+    preset : str
+        A key of :data:`sensorimotor.sim.presets.PRESETS`.
+    out : path-like
+        The dataset directory. If it holds an unfinished (or finished) run with the same
+        parameters, the interactions already there are kept and only the missing ones
+        are simulated.
+    n_objects, n_trials : int or None
+        Size of the catalogue and trials per (object, behaviour); the preset's defaults
+        when None.
+    workers : int
+        Worker processes (spawned); 1 simulates in this process. The dataset is the same
+        for any value. Spawned workers import the main module, so a script that asks for
+        more than one must call this under ``if __name__ == "__main__":``.
+    seed : int
+        Seed of the catalogue and, with (object, behaviour, trial), of each interaction.
+    progress : bool
+        Show a progress bar on stderr (when it is a terminal).
+    config_overrides : mapping or None
+        Fields of :class:`sensorimotor.sim.episode.SimConfig` to change (JSON values).
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    Raises
+    ------
+    InvalidOptionError
+        For an unknown preset or configuration field.
+    SensorimotorError
+        If ``out`` holds another dataset or a generation with other parameters.
+    """
+    return run_generation(
+        preset,
+        out,
+        n_objects=n_objects,
+        n_trials=n_trials,
+        workers=workers,
+        seed=seed,
+        progress=progress,
+        config_overrides=config_overrides,
+    ).path

@@ -1,0 +1,119 @@
+"""Generation presets: which objects, behaviours, trials and sensors a simulated dataset has.
+
+A preset names a catalogue kind (see :func:`sensorimotor.sim.catalogue.make_catalogue`),
+its default size, the behaviours performed in order and the modalities recorded. The
+generator (:mod:`sensorimotor.sim.generate`) turns one into a dataset in the store format.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import MappingProxyType
+
+from sensorimotor.errors import InvalidOptionError
+
+
+@dataclass(frozen=True)
+class SimPreset:
+    """What a simulated dataset contains.
+
+    Attributes
+    ----------
+    name : str
+        Preset key; also the generated dataset's name.
+    description : str
+        One paragraph for the dataset's info and ``sensorimotor simulate --help``.
+    catalogue : str
+        Catalogue kind passed to ``make_catalogue``.
+    n_objects : int
+        Default number of objects (``--objects`` overrides it).
+    behaviors : tuple of str
+        Behaviours performed on every object, in this order.
+    n_trials : int
+        Default trials per (object, behaviour), numbered from 1 (``--trials`` overrides it).
+    modalities : tuple of str
+        Modalities recorded (``SimConfig.modalities``); audio is synthesised only when
+        ``"audio"`` is among them.
+    """
+
+    name: str
+    description: str
+    catalogue: str
+    n_objects: int
+    behaviors: tuple[str, ...]
+    n_trials: int
+    modalities: tuple[str, ...]
+
+    @property
+    def audio(self) -> bool:
+        """Whether this preset records (and so synthesises) sound."""
+        return "audio" in self.modalities
+
+    @property
+    def n_interactions(self) -> int:
+        """Interactions at the default size."""
+        return self.n_objects * len(self.behaviors) * self.n_trials
+
+
+_SINAPOV_BEHAVIORS = ("lift", "shake", "drop", "crush", "push")
+
+PRESETS: MappingProxyType[str, SimPreset] = MappingProxyType(
+    {
+        "sinapov2011": SimPreset(
+            name="sinapov2011",
+            description=(
+                "Simulated 7-DOF arm performing lift, shake, drop, crush and push on 50 household-like "
+                "objects (cups, bottles, cans, balls, boxes, containers with rattling contents, soft "
+                "foam and paper objects, wood and metal objects), 10 trials each, recording the 7 joint "
+                "torques at 500 Hz and sound at 44.1 kHz, after Sinapov et al. (2011), "
+                "'Interactive object recognition using proprioceptive and auditory feedback'."
+            ),
+            catalogue="sinapov2011",
+            n_objects=50,
+            behaviors=_SINAPOV_BEHAVIORS,
+            n_trials=10,
+            modalities=("torque", "audio"),
+        ),
+        "ordering32": SimPreset(
+            name="ordering32",
+            description=(
+                "Simulated 7-DOF arm performing grasp, lift, hold, lower, drop, push and press on 32 "
+                "objects whose weight, height and width are spread roughly uniformly and independently, "
+                "5 trials each, recording joint torques, joint positions and finger positions at 500 Hz "
+                "(no sound), for learning to order objects by a property."
+            ),
+            catalogue="ordering32",
+            n_objects=32,
+            behaviors=("grasp", "lift", "hold", "lower", "drop", "push", "press"),
+            n_trials=5,
+            modalities=("torque", "position", "fingers"),
+        ),
+        "demo": SimPreset(
+            name="demo",
+            description=(
+                "A small simulated dataset for a first look: 10 household-like objects x lift, shake, "
+                "drop, crush and push x 4 trials, with the 7 joint torques at 500 Hz and sound at "
+                "44.1 kHz (the sinapov2011 setting, shrunk to generate in a minute or two)."
+            ),
+            catalogue="sinapov2011",
+            n_objects=10,
+            behaviors=_SINAPOV_BEHAVIORS,
+            n_trials=4,
+            modalities=("torque", "audio"),
+        ),
+    }
+)
+
+
+def get_preset(name: str) -> SimPreset:
+    """The preset called ``name``.
+
+    Raises
+    ------
+    InvalidOptionError
+        If there is no such preset (the message lists the allowed names).
+    """
+    try:
+        return PRESETS[name]
+    except (KeyError, TypeError):
+        raise InvalidOptionError("preset", name, tuple(PRESETS)) from None
