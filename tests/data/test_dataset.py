@@ -122,3 +122,11 @@ def test_repr_and_info() -> None:
     ds = make_synthetic_dataset()
     assert "synthetic" in repr(ds)
     assert isinstance(ds.info, DatasetInfo)
+
+
+def test_context_labels_without_arrays() -> None:
+    ds = make_synthetic_dataset()
+    full = ds.context("lift", "torque")
+    index = ds.context("lift", "torque", kind="labels")
+    assert index.X is None and index.streams is None
+    assert list(index.ids) == list(full.ids) and list(index.trials) == list(full.trials)

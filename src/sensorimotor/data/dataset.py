@@ -367,7 +367,7 @@ class Dataset:
         behavior: str,
         modality: str,
         *,
-        kind: Literal["auto", "features", "streams"] = "auto",
+        kind: Literal["auto", "features", "streams", "labels"] = "auto",
     ) -> ContextData:
         """One context as arrays for learning, rows in dataset order.
 
@@ -375,24 +375,28 @@ class Dataset:
         ----------
         behavior, modality : str
             The context.
-        kind : {"auto", "features", "streams"}
+        kind : {"auto", "features", "streams", "labels"}
             ``"features"`` gives ``X``; ``"streams"`` gives the list of raw streams;
-            ``"auto"`` gives features when the context has them, streams otherwise.
+            ``"auto"`` gives features when the context has them, streams otherwise;
+            ``"labels"`` gives the rows of ``"auto"`` with no arrays loaded.
         """
-        if kind not in ("auto", "features", "streams"):
-            raise InvalidOptionError("kind", kind, ("auto", "features", "streams"))
+        if kind not in ("auto", "features", "streams", "labels"):
+            raise InvalidOptionError("kind", kind, ("auto", "features", "streams", "labels"))
         if (behavior, modality) not in set(self.contexts()):
             raise InvalidOptionError("context", f"{behavior}/{modality}", [f"{b}/{m}" for b, m in self.contexts()])
         feat_rows = [r for r in self._records if r.behavior == behavior and modality in r.feature_modalities]
         sig_rows = [r for r in self._records if r.behavior == behavior and modality in r.signal_modalities]
-        if kind == "auto":
+        labels_only = kind == "labels"
+        if kind in ("auto", "labels"):
             kind = "features" if feat_rows else "streams"
         rows = feat_rows if kind == "features" else sig_rows
         if not rows:
             raise SensorimotorError(f"context {behavior}/{modality} has no {kind} in dataset {self._info.name!r}")
         X = None
         streams = None
-        if kind == "features":
+        if labels_only:
+            pass
+        elif kind == "features":
             table = self._source.load_features(behavior, modality)
             X = np.stack([table[r.id] for r in rows]) if rows else np.empty((0, 0))
         else:

@@ -10,12 +10,13 @@ folds only), or their product-rule counterparts.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from sensorimotor.data.dataset import Dataset
+from sensorimotor.data.dataset import ContextData, Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
@@ -43,6 +44,25 @@ SINAPOV2014_BY_BEHAVIOR = {
     "crush": 77.4,
 }
 MOSAIC_ALL_BEHAVIORS = {"mean": 95.6, "std": 3.9}
+
+
+#: Per-process cache of context feature matrices: the folds of a context share its
+#: features, and computing spectrograms of every audio stream once per fold would
+#: dominate the run.
+_FEATURE_CACHE: OrderedDict[tuple[int, str, str, int], ContextData] = OrderedDict()
+_FEATURE_CACHE_SIZE = 8
+
+
+def _cached_features(dataset: Dataset, behavior: str, modality: str, n_bins: int) -> ContextData:
+    key = (id(dataset), behavior, modality, n_bins)
+    if key in _FEATURE_CACHE:
+        _FEATURE_CACHE.move_to_end(key)
+        return _FEATURE_CACHE[key]
+    data = context_features(dataset, behavior, modality, n_bins=n_bins)
+    _FEATURE_CACHE[key] = data
+    while len(_FEATURE_CACHE) > _FEATURE_CACHE_SIZE:
+        _FEATURE_CACHE.popitem(last=False)
+    return data
 
 
 def _classes(dataset: Dataset, target: str) -> np.ndarray:
@@ -96,7 +116,7 @@ class RecognitionExperiment(Experiment):
         return [(b, m) for b, m in dataset.contexts() if b in behaviors and m in modalities]
 
     def _n_folds(self, dataset: Dataset, config: Mapping[str, Any], context: tuple[str, str]) -> int:
-        data = dataset.context(*context, kind="auto")
+        data = dataset.context(*context, kind="labels")
         return len(list(protocol_splitter(config["target"]).split_context(data)))
 
     def units(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Unit]:
@@ -108,7 +128,7 @@ class RecognitionExperiment(Experiment):
 
     def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
         b, m, k = unit.params["behavior"], unit.params["modality"], int(unit.params["fold"])
-        data = context_features(dataset, b, m, n_bins=int(config["stream_bins"]))
+        data = _cached_features(dataset, b, m, int(config["stream_bins"]))
         classes = _classes(dataset, config["target"])
         params = {"C": config["C"]} if config["classifier"] in ("svm", "logreg") else {"k": config["k"]}
         res = run_context_fold(

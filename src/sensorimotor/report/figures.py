@@ -174,8 +174,11 @@ def plot_interaction(interaction: Interaction, *, max_points: int = 20000) -> by
             t = (np.arange(blocks.shape[0]) * block + block / 2) / s.rate
             ax.fill_between(t, blocks.min(axis=1), blocks.max(axis=1), color="#3b6ea8", lw=0.3)
         ax.set_ylabel(f"{m}\n{ylabel}")
-        if np.issubdtype(s.samples.dtype, np.integer):
-            ax.set_ylim(-1.05, 1.05)
+        # Zoom to the clip's own peak (shown in the label) so quiet sounds stay visible.
+        peak = float(np.abs(x).max()) if x.size else 0.0
+        if peak > 0:
+            ax.set_ylim(-1.1 * peak, 1.1 * peak)
+            ax.set_ylabel(f"{m}\n{ylabel}\npeak {peak:.3g}")
         ax.grid(alpha=0.3)
         ax = next(panels)
         nperseg = int(min(1024, max(16, x.size)))

@@ -448,7 +448,7 @@ def _render_modes(
 
     # 1. Each excitation inside its own block, from its start to the block's end, summed per
     #    block (rows are sorted by block, so a segmented sum does it).
-    head = np.concatenate([b.real, b.imag], axis=1).astype(np.float32) @ basis
+    head = _matmul(np.concatenate([b.real, b.imag], axis=1).astype(np.float32), basis)
     head = np.where(np.arange(B)[None, :] >= offset[:, None], head, np.float32(0.0))
     head = np.add.reduceat(head, first, axis=0)
 
@@ -462,9 +462,31 @@ def _render_modes(
     state[np.abs(state) < _TINY] = 0.0  # dead modes: keep the float32 product normal
 
     # 3. Every block from the states: Re(state @ p^c), plus the heads.
-    body = np.concatenate([state.real, state.imag], axis=1).astype(np.float32) @ basis
+    body = _matmul(np.concatenate([state.real, state.imag], axis=1).astype(np.float32), basis)
     body[blocks_with] += head
     return body.ravel()[:n]
+
+
+_ALIGN = 64  # bytes: the widest SIMD load (AVX-512)
+
+
+def _aligned(a: np.ndarray) -> np.ndarray:
+    """A C-contiguous copy of ``a`` whose data starts on a 64-byte boundary."""
+    buf = np.empty(a.nbytes + _ALIGN, dtype=np.uint8)
+    start = -buf.ctypes.data % _ALIGN
+    out = buf[start : start + a.nbytes].view(a.dtype).reshape(a.shape)
+    out[...] = a
+    return out
+
+
+def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` with both operands 64-byte aligned.
+
+    BLAS kernels take different code paths (and so sum in a different order) depending on
+    where the operands start in memory; aligning them makes the float32 result, and the
+    int16 audio rounded from it, the same in every run and every process.
+    """
+    return _aligned(a) @ _aligned(b)
 
 
 def _scan(inject: np.ndarray, log_step: np.ndarray) -> np.ndarray:
@@ -554,7 +576,7 @@ def _render_noise(
 def _room_shape(f: np.ndarray) -> np.ndarray:
     """Power per bin of the room background: pink (1/f), rolled off above 12 kHz, Pa^2."""
     shape = 1.0 / f / (1.0 + (f / 12000.0) ** 4)
-    return shape * (ac.ROOM_NOISE_PA**2 / shape.sum())
+    return shape * (ac.ROOM_NOISE_PA**2 / math.fsum(shape))
 
 
 def _friction_power(
@@ -593,7 +615,7 @@ def _friction_power(
     ).reshape(n_frames, len(uniq))
     shapes = np.stack([_friction_shape(table, int(sa), int(sb), float(c), f) for sa, sb, c in uniq])
     shapes[shapes < 1e-9] = 0.0
-    power = weights @ shapes
+    power = _matmul(weights, shapes)
     power[power < _TINY**2] = 0.0
     return power
 
@@ -604,7 +626,7 @@ def _friction_shape(table: _SurfaceTable, a: int, b: int, speed_class: float, f:
     inner = f[1:-1]
     # A bump of about +-1.3 octaves in power per octave (hence the 1 / f per linear bin).
     broad = np.exp(-0.5 * (np.log(inner / centre) / 0.9) ** 2) / inner
-    broad /= broad.sum()
+    broad /= math.fsum(broad)  # exactly rounded: a SIMD sum's last bits depend on alignment
     shape = np.zeros_like(f)
     coloring = 0.5 * (table.coloring[a] + table.coloring[b])
     shape[1:-1] = (1.0 - coloring) * broad
@@ -618,8 +640,9 @@ def _friction_shape(table: _SurfaceTable, a: int, b: int, speed_class: float, f:
             bins = np.clip(np.round(fm / df).astype(np.intp), 1, len(f) - 2)
             band = np.exp(-0.5 * (np.log(fm / centre) / 0.9) ** 2)
             np.add.at(modal, bins, table.coloring[s] * wm**2 * band)
-        if modal.sum() > 0:
-            shape += coloring * modal / modal.sum()
+        total = math.fsum(modal)
+        if total > 0:
+            shape += coloring * modal / total
         else:
             shape[1:-1] += coloring * broad
     return shape

@@ -292,8 +292,13 @@ def _unpack(p: Mapping[str, Any]) -> Interaction:
 
 
 def _simulate_task(simulate: SimulateFn, task: _Task, config: Any) -> Interaction:
+    from threadpoolctl import threadpool_limits
+
     try:
-        it = simulate(task.obj, task.behavior, task.trial, seed=task.seed, config=config)
+        # Single-threaded BLAS/FFT everywhere: a multi-threaded reduction sums in another
+        # order, and the dataset must not depend on how many processes made it.
+        with threadpool_limits(1):
+            it = simulate(task.obj, task.behavior, task.trial, seed=task.seed, config=config)
     except BaseException as exc:
         exc.add_note(f"while simulating interaction {task.id!r} (seed {task.seed})")
         raise
