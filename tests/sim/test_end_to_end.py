@@ -53,14 +53,7 @@ def test_generated_dataset_is_valid_and_independent_of_workers(tmp_path: Path) -
     ds = open_dataset(one)
     assert len(ds) == 2 * 5 * 2 and set(ds.modalities) == {"torque", "audio"}
     assert ds.modality_specs["torque"].rate == 500.0 and ds.modality_specs["audio"].rate == 44100.0
-    # Physics is bit-identical whatever the worker count. Audio is not yet: now and then a
-    # friction-noise block differs by a few LSB between runs (a known shortfall, see the
-    # issue's closing note), so it is compared with a tolerance here.
-    sums_one = [(i, e["modality"], e["sha256"]) for i, e in iter_array_entries(one) if e["modality"] != "audio"]
-    sums_two = [(i, e["modality"], e["sha256"]) for i, e in iter_array_entries(two) if e["modality"] != "audio"]
+    # Bit-identical whatever the worker count, audio included.
+    sums_one = [(i, e["modality"], e["sha256"]) for i, e in iter_array_entries(one)]
+    sums_two = [(i, e["modality"], e["sha256"]) for i, e in iter_array_entries(two)]
     assert sums_one == sums_two
-    other = open_dataset(two)
-    for r in ds.records:
-        a = ds.interaction(r.id).signals["audio"].samples.astype(np.int32)
-        b = other.interaction(r.id).signals["audio"].samples.astype(np.int32)
-        assert a.shape == b.shape and np.abs(a - b).max() <= 16

@@ -234,8 +234,10 @@ class _Events:
         by_value: dict[Surface, int] = {}
         self.surfaces: list[Surface] = []
         lut = np.zeros(len(unique_ids), dtype=np.intp)
-        for u, i in enumerate(first):
-            s = both[i]
+        # In order of first appearance, not of memory address (np.unique sorts the ids), so
+        # the surfaces, and every sum over them, come in the same order in every run.
+        for u in np.argsort(first, kind="stable"):
+            s = both[first[u]]
             if s not in by_value:
                 ac.material_acoustics(s.material)  # unknown material: a clear error now
                 by_value[s] = len(self.surfaces)
