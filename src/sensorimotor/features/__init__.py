@@ -1,6 +1,8 @@
-"""Features: pure functions from streams to vectors."""
+"""Features: pure functions from streams to vectors or sequences of vectors."""
 
+from sensorimotor.features.filters import moving_average, remove_spikes
 from sensorimotor.features.spectral import binned_log_spectrogram
+from sensorimotor.features.spectrogram import compute_spectrogram
 from sensorimotor.features.temporal import temporal_bin_means
 
-__all__ = ["binned_log_spectrogram", "temporal_bin_means"]
+__all__ = ["binned_log_spectrogram", "compute_spectrogram", "moving_average", "remove_spikes", "temporal_bin_means"]
