@@ -291,30 +291,9 @@ def _sanitised_filename(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("._") or "interaction"
 
 
-def _write_wav(path: Path, samples: Any, rate: float) -> None:
-    """Write samples ``(n, channels)`` as 16-bit PCM (floats are taken in [-1, 1])."""
-    import io
-    import wave
-
-    import numpy as np
-
-    from sensorimotor.data.store import atomic_write_bytes
-
-    x = np.asarray(samples)
-    if not np.issubdtype(x.dtype, np.integer):
-        x = np.round(np.clip(x, -1.0, 1.0) * 32767.0)
-    pcm = np.clip(x, -32768, 32767).astype("<i2")
-    buf = io.BytesIO()
-    with wave.open(buf, "wb") as w:
-        w.setnchannels(int(pcm.shape[1]))
-        w.setsampwidth(2)
-        w.setframerate(round(rate))
-        w.writeframes(pcm.tobytes())
-    atomic_write_bytes(path, buf.getvalue())
-
-
 def _cmd_plot_interaction(args: argparse.Namespace) -> int:
     from sensorimotor.data.store import atomic_write_bytes, open_dataset
+    from sensorimotor.data.wav import write_wav
     from sensorimotor.report.figures import plot_interaction
 
     it = open_dataset(args.dataset).interaction(args.id)
@@ -323,7 +302,7 @@ def _cmd_plot_interaction(args: argparse.Namespace) -> int:
         if signal is None:
             found = ", ".join(sorted(it.signals)) or "none"
             raise SensorimotorError(f"interaction {args.id!r} has no {args.audio!r} stream (its streams: {found})")
-        _write_wav(Path(args.wav), signal.samples, signal.rate)
+        write_wav(Path(args.wav), signal.samples, signal.rate)
         print(f"wrote {args.wav} ({signal.duration:.2f} s at {signal.rate:g} Hz)")
     out = Path(args.out) if args.out else Path(f"{_sanitised_filename(args.id)}.png")
     atomic_write_bytes(out, plot_interaction(it))

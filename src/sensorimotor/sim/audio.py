@@ -45,8 +45,6 @@ import contextlib
 import functools
 import math
 import os
-import tempfile
-import wave
 from collections.abc import Iterator, Sequence
 from fractions import Fraction
 from operator import attrgetter
@@ -56,6 +54,7 @@ from typing import Any
 import numpy as np
 import scipy.fft
 
+from sensorimotor.data.wav import write_wav as write_pcm16
 from sensorimotor.errors import InvalidOptionError
 from sensorimotor.sim import acoustics as ac
 from sensorimotor.sim.events import ContactEvent, Surface
@@ -174,19 +173,10 @@ def write_wav(path: str | os.PathLike[str], samples: np.ndarray, rate: int) -> N
         raise ValueError(f"samples must be a 1-D int16 array, got {arr.dtype} of shape {arr.shape}")
     if int(rate) != rate or rate <= 0:
         raise ValueError(f"rate must be a positive integer, got {rate!r}")
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh, wave.open(fh, "wb") as w:
-            w.setnchannels(1)
-            w.setsampwidth(2)
-            w.setframerate(int(rate))
-            w.writeframes(arr.astype("<i2", copy=False).tobytes())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    parent = Path(path).parent
+    if not parent.is_dir():
+        raise FileNotFoundError(f"{parent}: no such directory (write_wav does not create folders)")
+    write_pcm16(path, arr, int(rate))
 
 
 # --------------------------------------------------------------------------------------------
