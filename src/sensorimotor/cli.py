@@ -340,6 +340,155 @@ def _add_sim_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[t
     p.set_defaults(func=_cmd_plot_interaction)
 
 
+# -- demo and trained models ------------------------------------------------------------
+#: Bump when the demo's data or configuration change, so an old cache is not reused.
+DEMO_VERSION = 1
+#: The demo's experiment configuration: the sinapov2011 protocol in full on the demo data,
+#: with fewer object-subset sizes for Figs. 9-10.
+DEMO_OVERRIDES: dict[str, Any] = {"object_counts": [2, 5, 10, 15, 20], "n_subsets": 10}
+
+
+def _demo_cache(args: argparse.Namespace) -> Path:
+    import os
+
+    from platformdirs import user_cache_dir
+
+    base = Path(args.cache or os.environ.get("SENSORIMOTOR_CACHE") or user_cache_dir("sensorimotor"))
+    size = "" if args.objects is None and args.trials is None else f"-{args.objects}x{args.trials}"
+    return base / f"demo-v{DEMO_VERSION}-{__version__}-seed{args.seed}{size}"
+
+
+def _print_sinapov_tables(metrics: dict[str, Any], reference: dict[str, Any]) -> None:
+    t1 = metrics["table1"]
+    conds = list(t1["average"])
+    paper = reference.get("table1", {})
+    head = f"{'behaviour':<10}" + "".join(f"{c:>22}" for c in conds)
+    print("\nTable I: accuracy (%) with one behaviour, ours (paper)")
+    print(head)
+    for b, row in t1.items():
+        cells = []
+        for c in conds:
+            v = row.get(c)
+            ours = 100 * (v["mean"] if isinstance(v, dict) else v) if v is not None else float("nan")
+            p = paper.get(b, {}).get(c)
+            cells.append(f"{ours:>14.1f}" + (f" ({p:5.1f})" if p is not None else " " * 8))
+        print(f"{b:<10}" + "".join(cells))
+    print(f"chance: {100 * metrics['chance']:.1f}%")
+    ref_n = reference.get("accuracy_by_n_behaviors", {})
+    print("\nFig. 11: accuracy (%) with 1..N behaviours (mean ± std over behaviour combinations)")
+    for n, v in metrics["accuracy_by_n_behaviors"].items():
+        p = ref_n.get(n)
+        print(f"  {n}: {100 * v['mean']:5.1f} ± {100 * v['std']:4.1f}" + (f"   (paper {p})" if p is not None else ""))
+    online = metrics["active_vs_random_by_k"]
+    print("\nOnline recogniser: accuracy (%) after k behaviours, chosen / random order / best fixed order")
+    for k, a, r, f in zip(online["k"], online["active"], online["random"], online["best_fixed"], strict=True):
+        print(f"  k={k}: {100 * a:5.1f} / {100 * r:5.1f} / {100 * f:5.1f}")
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    import time
+
+    from sensorimotor.experiments.runner import RESULTS_FILE, run_experiment
+    from sensorimotor.report import write_report
+    from sensorimotor.sim import generate
+    from sensorimotor.sim.presets import get_preset
+
+    t0 = time.perf_counter()
+    cache = _demo_cache(args)
+    preset = get_preset("demo")
+    n_objects, n_trials = args.objects or preset.n_objects, args.trials or preset.n_trials
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr))
+    say(
+        f"[1/3] demo data: {n_objects} simulated objects x {len(preset.behaviors)} behaviours x "
+        f"{n_trials} trials in {cache} (simulated once, then reused)"
+    )
+    gen = generate.run_generation(
+        "demo",
+        cache,
+        n_objects=n_objects,
+        n_trials=n_trials,
+        workers=args.workers,
+        seed=args.seed,
+        progress=not args.quiet,
+    )
+    say(f"      {gen.interactions} interactions ({gen.generated} simulated now) after {time.perf_counter() - t0:.0f} s")
+    say("[2/3] sinapov2011: SOM token sequences, Needleman-Wunsch 3-NN, reliability-weighted fusion")
+    result = run_experiment(
+        "sinapov2011",
+        cache,
+        args.out,
+        seed=args.seed,
+        workers=args.workers,
+        overrides=DEMO_OVERRIDES,
+        fresh=args.fresh,
+        show_progress=not args.quiet,
+    )
+    say("[3/3] report")
+    page = write_report(args.out)
+    _print_sinapov_tables(dict(result.metrics), dict(result.reference))
+    print(f"\nwrote {Path(args.out) / RESULTS_FILE} and {page} in {time.perf_counter() - t0:.0f} s")
+    return EXIT_OK
+
+
+def _cmd_model_fit(args: argparse.Namespace) -> int:
+    from sensorimotor.data.store import open_dataset
+    from sensorimotor.tasks.recognizer import InteractiveRecognizer
+
+    dataset = open_dataset(args.data)
+    if args.hold_out_trial is not None:
+        keep = sorted({r.trial for r in dataset.records} - {args.hold_out_trial})
+        if not keep:
+            raise SensorimotorError(f"--hold-out-trial {args.hold_out_trial}: no other trial left to train on")
+        dataset = dataset.select(trial=keep)
+    model = InteractiveRecognizer.fit(
+        dataset,
+        behaviors=args.behaviors.split(",") if args.behaviors else None,
+        modalities=args.modalities.split(",") if args.modalities else None,
+        seed=args.seed,
+    )
+    out = model.save(args.out)
+    weights = ", ".join(f"{b}/{m} {ctx['weight']:.2f}" for (b, m), ctx in model.contexts.items())
+    print(f"trained on {len(dataset)} interactions of {len(model.classes)} objects; reliability weights: {weights}")
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def _cmd_model_recognize(args: argparse.Namespace) -> int:
+    from sensorimotor.data.store import open_dataset
+    from sensorimotor.tasks.recognizer import InteractiveRecognizer
+
+    model = InteractiveRecognizer.load(args.model)
+    dataset = open_dataset(args.data)
+    available = {r.behavior: r.id for r in dataset.records if r.object == args.object and r.trial == args.trial}
+    if not available:
+        raise SensorimotorError(f"{args.data}: no interaction of object {args.object!r} with trial {args.trial}")
+    order = None if args.order == "auto" else args.order.split(",")
+    session = model.session()
+    step = 0
+    while True:
+        left = [b for b in model.behaviors if b not in session.tried and b in available]
+        if not left:
+            break
+        if order is None:
+            pick, expected = session.suggest()
+            if pick not in available:
+                pick = min(left, key=lambda b: expected.get(b, float("inf")))
+            why = "expected entropy " + ", ".join(f"{b} {expected[b]:.2f}" for b in left if b in expected)
+        else:
+            todo = [b for b in order if b in left]
+            if not todo:
+                break
+            pick, why = todo[0], "given order"
+        it = dataset.interaction(available[pick])
+        session.observe(pick, {m: sig.samples for m, sig in it.signals.items()})
+        step += 1
+        top = ", ".join(f"{o} {p:.2f}" for o, p in session.top(3))
+        print(f"{step}. {pick:<8} ({why})\n   posterior: {top}")
+    best = session.top(1)[0][0] if session.tried else "nothing tried"
+    print(f"recognised: {best} (truth: {args.object})")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sensorimotor",
@@ -366,6 +515,44 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override any configuration value")
     p.set_defaults(func=_cmd_reproduce)
     _add_sim_parsers(sub)
+    p = sub.add_parser(
+        "demo",
+        parents=common,
+        help="simulate a small dataset (once), reproduce sinapov2011 on it, print the tables, write the report",
+    )
+    p.add_argument("--out", default="runs/demo", help="output directory (default runs/demo)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the simulation and the experiment (default 0)")
+    p.add_argument(
+        "--cache", help="where the simulated data are kept (default: the user cache, or $SENSORIMOTOR_CACHE)"
+    )
+    p.add_argument("--fresh", action="store_true", help="recompute the experiment (the data stay cached)")
+    p.add_argument("--objects", type=int, help="objects to simulate (default 20)")
+    p.add_argument("--trials", type=int, help="trials per object and behaviour (default 6; at least 2)")
+    p.set_defaults(func=_cmd_demo)
+    model = sub.add_parser("model", help="train an online recogniser, and recognise with it")
+    msub = model.add_subparsers(dest="model_command", required=True, metavar="COMMAND")
+    p = msub.add_parser("fit", parents=common, help="train the sinapov2011 recogniser on a dataset; save arrays + JSON")
+    p.add_argument("--data", required=True, help="a dataset directory with stream modalities")
+    p.add_argument("--out", required=True, help="model directory to write (model.json, arrays.npz)")
+    p.add_argument("--behaviors", help="comma-separated behaviours (default: all)")
+    p.add_argument("--modalities", help="comma-separated stream modalities (default: all)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the SOMs (default 0)")
+    p.add_argument(
+        "--hold-out-trial", type=int, metavar="T", help="train without trial T (to test `model recognize --trial T`)"
+    )
+    p.set_defaults(func=_cmd_model_fit)
+    p = msub.add_parser(
+        "recognize", parents=common, help="feed one object's interactions to a model, one behaviour at a time"
+    )
+    p.add_argument("model", metavar="MODEL", help="a directory written by `sensorimotor model fit`")
+    p.add_argument("--data", required=True, help="dataset holding the test object's interactions")
+    p.add_argument("--object", required=True, help="the test object's name (used only to pick its recordings)")
+    p.add_argument("--trial", type=int, required=True, help="which trial of each behaviour to feed")
+    p.add_argument(
+        "--order", default="auto", help="auto (the model picks the next behaviour) or a comma-separated order"
+    )
+    p.set_defaults(func=_cmd_model_recognize)
     return parser
 
 

@@ -45,3 +45,17 @@ def test_spectrogram_shape_and_band() -> None:
     assert compute_spectrogram((t[:100] * 1000).astype(np.int16), rate=rate).shape == (1, 33)
     with pytest.raises(SensorimotorError):
         compute_spectrogram(np.array([]), rate=rate)
+
+
+@pytest.mark.parametrize("width", [2, 3, 10, 11])
+def test_remove_spikes_matches_a_plain_numpy_window_median(width: int) -> None:
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    rng = np.random.default_rng(width)
+    x = rng.normal(size=(300, 4))
+    x[::37] += 20.0
+    left = (width - 1) // 2
+    windows = sliding_window_view(np.pad(x, ((left, width - 1 - left), (0, 0)), mode="edge"), width, axis=0)
+    median, std = np.median(windows, axis=-1), windows.std(axis=-1)
+    expected = np.where(np.abs(x - median) > 3.0 * std, median, x)
+    assert np.allclose(remove_spikes(x, width=width), expected)

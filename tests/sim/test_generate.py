@@ -137,7 +137,7 @@ def test_presets() -> None:
     assert o.behaviors == ("grasp", "lift", "hold", "lower", "drop", "push", "press")
     assert o.modalities == ("torque", "position", "fingers") and not o.audio
     d = get_preset("demo")
-    assert d.n_interactions <= 200 and d.audio
+    assert d.n_interactions <= 600 and d.audio
     assert all(p.description and p.name == k for k, p in PRESETS.items())
     with pytest.raises(AttributeError):
         s.n_objects = 3  # type: ignore[misc]

@@ -555,6 +555,9 @@ class DatasetWriter:
     def add_objects(self, objects: Iterable[ObjectInfo]) -> None:
         """Add objects (names must be new)."""
         self._check_open()
+        objects = list(objects)
+        if not objects:
+            return  # nothing to commit: a finished dataset reopened stays byte-for-byte as it was
         self._objects = self._builder.add_objects(objects, self._objects)
         self._pending_objects = True
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
+from numba import njit
 from scipy.ndimage import uniform_filter1d
 
 from sensorimotor.errors import SensorimotorError
@@ -42,12 +42,41 @@ def remove_spikes(stream: np.ndarray, *, width: int = 10, n_std: float = 3.0) ->
     if x.shape[0] == 0:
         return x[:, 0] if flat else x
     left = (width - 1) // 2
-    padded = np.pad(x, ((left, width - 1 - left), (0, 0)), mode="edge")
-    windows = sliding_window_view(padded, width, axis=0)  # (T, C, width)
-    median = np.median(windows, axis=-1)
-    std = windows.std(axis=-1)
-    out = np.where(np.abs(x - median) > n_std * std, median, x)
+    padded = np.ascontiguousarray(
+        np.pad(np.asarray(x, dtype=np.float64), ((left, width - 1 - left), (0, 0)), mode="edge")
+    )
+    # Compiled: a window median per sample is the slowest step of loading 2,500 torque streams.
+    out = _spike_kernel(padded, int(width), float(n_std))
     return out[:, 0] if flat else out
+
+
+@njit(cache=True, nogil=True)
+def _spike_kernel(padded: np.ndarray, width: int, n_std: float) -> np.ndarray:  # pragma: no cover - compiled
+    n = padded.shape[0] - width + 1
+    out = np.empty((n, padded.shape[1]))
+    buf = np.empty(width)
+    half = width // 2
+    for c in range(padded.shape[1]):
+        for t in range(n):
+            total = 0.0
+            for i in range(width):
+                v = padded[t + i, c]
+                total += v
+                # Insertion sort: a window of ~10 values sorts faster this way than with sort().
+                j = i
+                while j > 0 and buf[j - 1] > v:
+                    buf[j] = buf[j - 1]
+                    j -= 1
+                buf[j] = v
+            mean = total / width
+            var = 0.0
+            for i in range(width):
+                var += (buf[i] - mean) ** 2
+            std = np.sqrt(var / width)
+            median = buf[half] if width % 2 else 0.5 * (buf[half - 1] + buf[half])
+            x = padded[t + (width - 1) // 2, c]
+            out[t, c] = median if abs(x - median) > n_std * std else x
+    return out
 
 
 def moving_average(stream: np.ndarray, *, width: int = 10) -> np.ndarray:

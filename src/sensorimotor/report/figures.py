@@ -33,6 +33,7 @@ def bars_with_reference(
     ylabel: str = "accuracy (%)",
     title: str = "",
     chance: float | None = None,
+    ylim: tuple[float, float] | None = (0, 100),
 ) -> bytes:
     """Grouped bars: our mean ± std per label, and the reference value beside it when known."""
     x = np.arange(len(labels))
@@ -48,7 +49,8 @@ def bars_with_reference(
         ax.axhline(chance, color="gray", lw=1, ls="--", label="chance")
     ax.set_xticks(x, labels, rotation=30, ha="right")
     ax.set_ylabel(ylabel)
-    ax.set_ylim(0, 100)
+    if ylim is not None:
+        ax.set_ylim(*ylim)
     ax.set_title(title)
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(axis="y", alpha=0.3)
@@ -86,6 +88,62 @@ def heatmap(
                 )
     fig.colorbar(im, ax=ax, fraction=0.05)
     ax.set_title(title)
+    return _png(fig)
+
+
+def lines(
+    x: Sequence[float],
+    series: Mapping[str, tuple[Sequence[float], Sequence[float] | None]],
+    *,
+    xlabel: str,
+    ylabel: str = "accuracy (%)",
+    title: str = "",
+    reference: Mapping[str, tuple[Sequence[float], Sequence[float]]] | None = None,
+    chance: Sequence[float] | float | None = None,
+    ylim: tuple[float, float] | None = (0, 100),
+) -> bytes:
+    """Lines of mean ± std over ``x`` per series; reference points (x, y) as markers."""
+    fig, ax = plt.subplots(figsize=(5.6, 3.6))
+    for label, (mean, std) in series.items():
+        ax.errorbar(x, mean, yerr=std, marker="o", ms=3, capsize=2, lw=1.3, label=label)
+    for label, (rx, ry) in (reference or {}).items():
+        ax.plot(rx, ry, ls="none", marker="*", ms=11, color="#c8873a", label=label)
+    if chance is not None:
+        ax.plot(x, np.broadcast_to(chance, (len(x),)), color="gray", lw=1, ls="--", label="chance")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if ylim is not None:
+        ax.set_ylim(*ylim)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    return _png(fig)
+
+
+def scatter_with_fit(
+    groups: Mapping[str, tuple[Sequence[float], Sequence[float]]],
+    *,
+    slope: float,
+    intercept: float,
+    r: float,
+    xlabel: str,
+    ylabel: str,
+    title: str = "",
+) -> bytes:
+    """Scatter of (x, y) points per group with one fitted line and its r."""
+    fig, ax = plt.subplots(figsize=(5.2, 3.8))
+    xs: list[float] = []
+    for label, (x, y) in groups.items():
+        ax.scatter(x, y, s=22, label=label)
+        xs += list(x)
+    if xs and np.isfinite(slope):
+        grid = np.linspace(min(xs), max(xs), 20)
+        ax.plot(grid, slope * grid + intercept, color="black", lw=1, label=f"fit, r = {r:.2f}")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
     return _png(fig)
 
 
@@ -193,8 +251,7 @@ def plot_interaction(interaction: Interaction, *, max_points: int = 20000) -> by
         ax.set_ylabel(f"{m}\nfrequency (kHz)")
     axes[-1, 0].set_xlabel("time (s)")
     axes[0, 0].set_title(
-        f"{interaction.id}: object {interaction.object}, behaviour {interaction.behavior}, "
-        f"trial {interaction.trial}",
+        f"{interaction.id}: object {interaction.object}, behaviour {interaction.behavior}, trial {interaction.trial}",
         fontsize=10,
     )
     return _png(fig)

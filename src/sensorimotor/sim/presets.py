@@ -91,14 +91,15 @@ PRESETS: MappingProxyType[str, SimPreset] = MappingProxyType(
         "demo": SimPreset(
             name="demo",
             description=(
-                "A small simulated dataset for a first look: 10 household-like objects x lift, shake, "
-                "drop, crush and push x 4 trials, with the 7 joint torques at 500 Hz and sound at "
-                "44.1 kHz (the sinapov2011 setting, shrunk to generate in a minute or two)."
+                "A small simulated dataset for a first look (what `sensorimotor demo` runs on): 20 "
+                "household-like objects x lift, shake, drop, crush and push x 6 trials, with the 7 joint "
+                "torques at 500 Hz and sound at 44.1 kHz (the sinapov2011 setting, shrunk to generate in "
+                "about a minute on 2 cores)."
             ),
             catalogue="sinapov2011",
-            n_objects=10,
+            n_objects=20,
             behaviors=_SINAPOV_BEHAVIORS,
-            n_trials=4,
+            n_trials=6,
             modalities=("torque", "audio"),
         ),
     }

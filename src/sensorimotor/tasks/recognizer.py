@@ -1,0 +1,343 @@
+"""A trained interactive recogniser: feed it interactions as the robot performs them.
+
+:class:`InteractiveRecognizer` holds, per modality, a SOM and, per (behaviour, modality)
+context, the training token sequences, their objects and the context's reliability
+weight; per behaviour it also keeps the out-of-fold contributions of its training
+interactions, which is what the choice of the next behaviour is based on
+(:mod:`sensorimotor.tasks.online`). A session accumulates the weighted neighbour shares of
+every interaction seen so far.
+
+A model is saved as a directory with ``model.json`` (everything that is not an array)
+and ``arrays.npz`` (arrays only, read with ``allow_pickle=False``); loading checks both
+against the schema and names the key that does not match.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sensorimotor.align import alignment_distances, default_gap
+from sensorimotor.data.dataset import Dataset
+from sensorimotor.data.store import atomic_write_bytes
+from sensorimotor.errors import DataFormatError, SensorimotorError
+from sensorimotor.features.som import SOMQuantizer
+from sensorimotor.models.alignment_knn import nearest_codes, neighbour_shares, vote
+from sensorimotor.tasks.interactive import SequenceOptions, modality_vectors, stream_vectors, tokenize
+from sensorimotor.tasks.online import choose_next, normalise
+
+MODEL_KIND = "sensorimotor.interactive-recognizer"
+SCHEMA_VERSION = 1
+MODEL_FILE = "model.json"
+ARRAYS_FILE = "arrays.npz"
+
+
+class InteractiveRecognizer:
+    """SOM tokens + alignment k-NN per context, fused online (see the module docstring).
+
+    Build one with :meth:`fit` or :meth:`load`; start a :meth:`session` per test object.
+    """
+
+    def __init__(
+        self,
+        *,
+        classes: np.ndarray,
+        soms: Mapping[str, SOMQuantizer],
+        rates: Mapping[str, float | None],
+        contexts: Mapping[tuple[str, str], dict[str, Any]],
+        oof: Mapping[str, tuple[np.ndarray, np.ndarray]],
+        k: int,
+        gap: Mapping[str, float],
+        options: SequenceOptions,
+    ) -> None:
+        self.classes = np.asarray(classes, dtype=object)
+        self.soms = dict(soms)
+        self.rates = dict(rates)
+        self.contexts = dict(contexts)
+        self.oof = dict(oof)
+        self.k = int(k)
+        self.gap = dict(gap)
+        self.options = options
+
+    @property
+    def behaviors(self) -> list[str]:
+        return list(dict.fromkeys(b for b, _ in self.contexts))
+
+    @property
+    def modalities(self) -> list[str]:
+        return list(self.soms)
+
+    @classmethod
+    def fit(
+        cls,
+        dataset: Dataset,
+        *,
+        behaviors: Sequence[str] | None = None,
+        modalities: Sequence[str] | None = None,
+        k: int = 3,
+        som_shape: tuple[int, int] = (6, 6),
+        som_epochs: int = 5,
+        options: SequenceOptions | None = None,
+        seed: int = 0,
+        precision: str = "auto",
+    ) -> InteractiveRecognizer:
+        """Train on every interaction of ``dataset`` (reliabilities by leave-one-trial-out).
+
+        Parameters
+        ----------
+        dataset : Dataset
+            Stream modalities of the behaviours to learn.
+        behaviors, modalities : sequence of str, optional
+            Subsets to use (default: all stream modalities and their behaviours).
+        k : int
+            Neighbours of the k-NN.
+        som_shape : (int, int)
+            SOM grid.
+        som_epochs : int
+            SOM training cycles.
+        options : SequenceOptions, optional
+            Stream preprocessing (default: the paper's).
+        seed : int
+            Seed of the SOMs.
+        precision : str
+            Alignment kernel precision.
+        """
+        options = options or SequenceOptions()
+        mods = list(modalities or [m for m, s in dataset.modality_specs.items() if not s.has_features])
+        behs = list(behaviors or dataset.behaviors)
+        classes = np.array(sorted(dataset.object_names), dtype=object)
+        n_classes = len(classes)
+        soms: dict[str, SOMQuantizer] = {}
+        gaps: dict[str, float] = {}
+        contexts: dict[tuple[str, str], dict[str, Any]] = {}
+        contrib: dict[str, dict[tuple[int, int], np.ndarray]] = {}
+        for i, m in enumerate(mods):
+            by_b = modality_vectors(dataset, m, behs, options=options)
+            if not by_b:
+                continue
+            som = SOMQuantizer(n_rows=som_shape[0], n_cols=som_shape[1], n_epochs=som_epochs, random_state=seed + i)
+            som.fit([v for _, vecs in by_b.values() for v in vecs])
+            soms[m] = som
+            costs = som.node_distances()
+            gaps[m] = default_gap(costs)
+            for b, ctx in tokenize(by_b, som, classes).items():
+                D = alignment_distances(ctx.tokens, costs=costs, gap=gaps[m], precision=precision)
+                trials = np.asarray(ctx.trials)
+                nb = nearest_codes(D, ctx.codes, k, mask=trials[:, None] != trials[None, :])
+                shares = neighbour_shares(nb, n_classes)
+                valid = nb[:, 0] >= 0
+                predicted = vote(nb, n_classes)
+                weight = float(np.mean(predicted[valid] == ctx.codes[valid])) if valid.any() else 1.0
+                contexts[(b, m)] = {"tokens": ctx.tokens, "codes": ctx.codes, "weight": weight}
+                per_item = contrib.setdefault(b, {})
+                for r in np.flatnonzero(valid):
+                    key = (int(ctx.codes[r]), int(trials[r]))
+                    per_item[key] = per_item.get(key, np.zeros(n_classes)) + weight * shares[r]
+        if not contexts:
+            raise SensorimotorError("no (behaviour, modality) context with streams to train on")
+        oof = {}
+        for b, per_item in contrib.items():
+            keys = sorted(per_item)
+            oof[b] = (np.stack([per_item[kk] for kk in keys]), np.array([kk[0] for kk in keys], dtype=np.int64))
+        rates = {m: dataset.modality_specs[m].rate for m in soms}
+        return cls(classes=classes, soms=soms, rates=rates, contexts=contexts, oof=oof, k=k, gap=gaps, options=options)
+
+    # -- online use ------------------------------------------------------------------------
+
+    def contribution(self, behavior: str, streams: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Weighted neighbour shares of one interaction, summed over its modalities, shape (n_classes,)."""
+        total = np.zeros(len(self.classes))
+        used = 0
+        for m, stream in streams.items():
+            ctx = self.contexts.get((behavior, m))
+            if ctx is None:
+                continue
+            vecs = stream_vectors(stream, rate=self.rates[m], options=self.options)
+            tokens = np.asarray(self.soms[m].transform(vecs), dtype=np.int64)
+            D = alignment_distances([tokens], ctx["tokens"], costs=self.soms[m].node_distances(), gap=self.gap[m])
+            nb = nearest_codes(D, ctx["codes"], self.k)
+            total += ctx["weight"] * neighbour_shares(nb, len(self.classes))[0]
+            used += 1
+        if not used:
+            known = sorted({f"{b}/{m}" for b, m in self.contexts})
+            given = ", ".join(f"{behavior}/{m}" for m in streams) or "nothing"
+            raise SensorimotorError(f"no trained context for {given}; the model knows {', '.join(known)}")
+        return total
+
+    def session(self) -> RecognitionSession:
+        """A fresh online session (uniform posterior, nothing tried)."""
+        return RecognitionSession(self)
+
+    # -- persistence -----------------------------------------------------------------------
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write ``model.json`` and ``arrays.npz`` into directory ``path`` (each atomically)."""
+        out = Path(path)
+        arrays: dict[str, np.ndarray] = {}
+        meta_soms = {}
+        for m, som in self.soms.items():
+            arr, meta = som.to_arrays()
+            for key, a in arr.items():
+                arrays[f"som/{m}/{key}"] = a
+            meta_soms[m] = meta
+        ctx_meta = []
+        for (b, m), ctx in self.contexts.items():
+            lengths = np.array([t.shape[0] for t in ctx["tokens"]], dtype=np.int64)
+            arrays[f"ctx/{b}/{m}/tokens"] = (
+                np.concatenate(ctx["tokens"]).astype(np.int16) if lengths.sum() else np.zeros(0, np.int16)
+            )
+            arrays[f"ctx/{b}/{m}/lengths"] = lengths
+            arrays[f"ctx/{b}/{m}/codes"] = np.asarray(ctx["codes"], dtype=np.int64)
+            ctx_meta.append({"behavior": b, "modality": m, "weight": float(ctx["weight"])})
+        for b, (c, y) in self.oof.items():
+            arrays[f"oof/{b}/contributions"] = c
+            arrays[f"oof/{b}/codes"] = y
+        meta = {
+            "kind": MODEL_KIND,
+            "schema_version": SCHEMA_VERSION,
+            "classes": [str(c) for c in self.classes],
+            "k": self.k,
+            "modalities": {m: {"rate": self.rates[m], "gap": self.gap[m], "som": meta_soms[m]} for m in self.soms},
+            "contexts": ctx_meta,
+            "oof_behaviors": list(self.oof),
+            "options": asdict(self.options),
+        }
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **arrays)
+        atomic_write_bytes(out / ARRAYS_FILE, buf.getvalue())
+        atomic_write_bytes(out / MODEL_FILE, (json.dumps(meta, indent=2) + "\n").encode())
+        return out
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> InteractiveRecognizer:
+        """Read a model written by :meth:`save`; a file that does not match the schema is refused."""
+        root = Path(path)
+        mfile, afile = root / MODEL_FILE, root / ARRAYS_FILE
+        for f in (mfile, afile):
+            if not f.is_file():
+                raise DataFormatError(f, None, f"a saved interactive recogniser ({MODEL_FILE} and {ARRAYS_FILE})")
+        try:
+            meta = json.loads(mfile.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise DataFormatError(mfile, None, f"JSON ({e})") from None
+        _expect(mfile, meta, "kind", str, equals=MODEL_KIND)
+        _expect(mfile, meta, "schema_version", int, equals=SCHEMA_VERSION)
+        classes = _expect(mfile, meta, "classes", list)
+        k = _expect(mfile, meta, "k", int)
+        mods = _expect(mfile, meta, "modalities", dict)
+        ctx_meta = _expect(mfile, meta, "contexts", list)
+        oof_b = _expect(mfile, meta, "oof_behaviors", list)
+        opts = _expect(mfile, meta, "options", dict)
+        try:
+            options = SequenceOptions(**opts)
+        except TypeError as e:
+            raise DataFormatError(mfile, "options", f"the fields of SequenceOptions ({e})") from None
+        try:
+            with np.load(afile, allow_pickle=False) as z:
+                arrays = {key: z[key] for key in z.files}
+        except (ValueError, OSError) as e:
+            raise DataFormatError(afile, None, f"a NumPy .npz archive of plain arrays ({e})") from None
+
+        def arr(key: str, ndim: int) -> np.ndarray:
+            if key not in arrays:
+                raise DataFormatError(afile, key, "this array (listed by model.json)")
+            a = arrays[key]
+            if a.ndim != ndim:
+                raise DataFormatError(afile, key, f"a {ndim}-D array, found shape {a.shape}")
+            return a
+
+        n_classes = len(classes)
+        soms, rates, gaps = {}, {}, {}
+        for m, info in mods.items():
+            som_keys = [key.split("/", 2)[2] for key in arrays if key.startswith(f"som/{m}/")]
+            try:
+                soms[m] = SOMQuantizer.from_arrays({key: arrays[f"som/{m}/{key}"] for key in som_keys}, info["som"])
+            except (ValueError, KeyError, TypeError) as e:
+                raise DataFormatError(afile, f"som/{m}", f"a SOM matching model.json ({e})") from None
+            rates[m] = info.get("rate")
+            gaps[m] = float(_expect(mfile, info, "gap", float | int))
+        contexts = {}
+        for i, c in enumerate(ctx_meta):
+            b = _expect(mfile, c, "behavior", str, where=f"contexts[{i}]")
+            m = _expect(mfile, c, "modality", str, where=f"contexts[{i}]")
+            if m not in soms:
+                raise DataFormatError(mfile, f"contexts[{i}].modality", f"one of {sorted(soms)}, found {m!r}")
+            flat = arr(f"ctx/{b}/{m}/tokens", 1).astype(np.int64)
+            lengths = arr(f"ctx/{b}/{m}/lengths", 1)
+            codes = arr(f"ctx/{b}/{m}/codes", 1)
+            n_nodes = soms[m].weights_.shape[0]
+            if lengths.sum() != flat.shape[0] or codes.shape != lengths.shape:
+                raise DataFormatError(afile, f"ctx/{b}/{m}", "tokens, lengths and codes of matching sizes")
+            if flat.size and (flat.min() < 0 or flat.max() >= n_nodes):
+                raise DataFormatError(afile, f"ctx/{b}/{m}/tokens", f"tokens in [0, {n_nodes})")
+            if codes.size and (codes.min() < 0 or codes.max() >= n_classes):
+                raise DataFormatError(afile, f"ctx/{b}/{m}/codes", f"object codes in [0, {n_classes})")
+            tokens = np.split(flat, np.cumsum(lengths)[:-1]) if lengths.size else []
+            contexts[(b, m)] = {"tokens": tokens, "codes": codes, "weight": float(c.get("weight", 1.0))}
+        oof = {}
+        for b in oof_b:
+            c = arr(f"oof/{b}/contributions", 2)
+            y = arr(f"oof/{b}/codes", 1)
+            if c.shape[1] != n_classes or c.shape[0] != y.shape[0]:
+                raise DataFormatError(afile, f"oof/{b}", f"(n, {n_classes}) contributions and n codes")
+            oof[b] = (c, y.astype(np.int64))
+        return cls(
+            classes=np.array(classes, dtype=object),
+            soms=soms,
+            rates=rates,
+            contexts=contexts,
+            oof=oof,
+            k=k,
+            gap=gaps,
+            options=options,
+        )
+
+
+def _expect(file: Path, obj: Mapping[str, Any], key: str, typ: Any, *, equals: Any = None, where: str = "") -> Any:
+    name = f"{where}.{key}" if where else key
+    if not isinstance(obj, Mapping) or key not in obj:
+        raise DataFormatError(file, name, "this field")
+    v = obj[key]
+    if not isinstance(v, typ) or (isinstance(v, bool) and typ is int):
+        raise DataFormatError(file, name, f"a value of type {getattr(typ, '__name__', typ)}, found {v!r}")
+    if equals is not None and v != equals:
+        raise DataFormatError(file, name, f"{equals!r}, found {v!r}")
+    return v
+
+
+class RecognitionSession:
+    """One test object: interactions in, posterior and next-behaviour advice out."""
+
+    def __init__(self, model: InteractiveRecognizer) -> None:
+        self.model = model
+        self.score = np.zeros(len(model.classes))
+        self.tried: list[str] = []
+
+    @property
+    def posterior(self) -> np.ndarray:
+        """Normalised fused score over ``model.classes``, shape (n_classes,)."""
+        return normalise(self.score)
+
+    def top(self, n: int = 3) -> list[tuple[str, float]]:
+        """The ``n`` most probable objects and their posterior."""
+        p = self.posterior
+        order = np.argsort(-p, kind="stable")[:n]
+        return [(str(self.model.classes[i]), float(p[i])) for i in order]
+
+    def observe(self, behavior: str, streams: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Add one interaction (its streams by modality); returns the new posterior."""
+        self.score = self.score + self.model.contribution(behavior, streams)
+        self.tried.append(behavior)
+        return self.posterior
+
+    def suggest(self) -> tuple[str, dict[str, float]]:
+        """The untried behaviour with the lowest expected posterior entropy, and every candidate's."""
+        left = {b: self.model.oof[b] for b in self.model.behaviors if b not in self.tried and b in self.model.oof}
+        return choose_next(self.score, left)

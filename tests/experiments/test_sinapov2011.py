@@ -1,0 +1,66 @@
+from pathlib import Path
+
+import pytest
+
+from sensorimotor.data.store import save_dataset
+from sensorimotor.data.synthetic import make_synthetic_recordings
+from sensorimotor.errors import SensorimotorError
+from sensorimotor.experiments.runner import run_experiment
+from sensorimotor.report import write_report
+
+SMALL = {"som_rows": 3, "som_cols": 3, "som_epochs": 2, "object_counts": [2, 4], "n_subsets": 2, "max_objects": None}
+
+
+@pytest.fixture(scope="module")
+def dataset_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = make_synthetic_recordings(n_objects=4, behaviors=("lift", "drop", "push"), n_trials=4, seed=3)
+    return save_dataset(d, tmp_path_factory.mktemp("rec") / "ds")
+
+
+def test_runs_every_protocol_and_reports(dataset_dir: Path, tmp_path: Path) -> None:
+    res = run_experiment("sinapov2011", dataset_dir, tmp_path / "out", scheduler="serial", overrides=SMALL)
+    m = res.metrics
+    t1 = m["table1"]
+    assert set(t1) == {"lift", "drop", "push", "average"}
+    assert set(t1["lift"]) == {"audio", "proprioception", "combined"}
+    for b in ("lift", "drop", "push"):
+        for v in t1[b].values():
+            assert 0.0 <= v["mean"] <= 1.0 and len(v["values"]) == 4  # one per trial fold
+    assert list(m["accuracy_by_n_behaviors"]) == ["1", "2", "3"]
+    assert len(m["accuracy_by_n_behaviors"]["2"]["values"]) == 3  # every pair
+    assert set(m["accuracy_by_n_objects_mean"]["combined"]) == {"2", "4"}
+    ri = m["ri_same_vs_different"]
+    assert len(ri["same"]["values"]) == 3 and len(ri["different"]["values"]) == 3
+    assert len(m["disagreement_points"]) == 9 and -1 <= m["disagreement_fit_r"] <= 1
+    online = m["active_vs_random_by_k"]
+    assert online["k"] == [1, 2, 3] and len(online["active"]) == 3
+    assert all(0 <= a <= 1 for a in online["active"] + online["random"] + online["best_fixed"])
+    # On these easy data the recogniser with everything fused is near perfect.
+    assert m["accuracy_by_n_behaviors"]["3"]["mean"] >= 0.9
+    page = write_report(tmp_path / "out")
+    html = page.read_text()
+    for needle in ("Table I", "Fig. 11", "Fig. 12", "Fig. 13", "online"):
+        assert needle in html
+
+
+def test_same_seed_same_results_and_peers(dataset_dir: Path, tmp_path: Path) -> None:
+    cfg = dict(SMALL, peers=["dtw-knn", "svm-summary"], behaviors=["drop"], object_counts=[4])
+    a = run_experiment("sinapov2011", dataset_dir, tmp_path / "a", scheduler="serial", overrides=cfg, seed=5)
+    b = run_experiment("sinapov2011", dataset_dir, tmp_path / "b", scheduler="serial", overrides=cfg, seed=5)
+    assert a.metrics["table1"] == b.metrics["table1"]
+    peers = a.metrics["peers"]
+    assert set(peers) == {"ours", "dtw-knn", "svm-summary"}
+    for p in peers.values():
+        assert 0 <= p["drop"]["combined"]["mean"] <= 1
+    assert "Peers on the same folds" in write_report(tmp_path / "a").read_text()
+
+
+def test_bad_configuration_is_refused(dataset_dir: Path, tmp_path: Path) -> None:
+    with pytest.raises(SensorimotorError, match="peers"):
+        run_experiment(
+            "sinapov2011", dataset_dir, tmp_path / "x", scheduler="serial", overrides=dict(SMALL, peers=["lstm"])
+        )
+    with pytest.raises(SensorimotorError, match="object_counts"):
+        run_experiment(
+            "sinapov2011", dataset_dir, tmp_path / "y", scheduler="serial", overrides=dict(SMALL, object_counts=[50])
+        )

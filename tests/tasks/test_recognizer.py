@@ -1,0 +1,80 @@
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sensorimotor.data.synthetic import make_synthetic_recordings
+from sensorimotor.errors import DataFormatError, SensorimotorError
+from sensorimotor.tasks.recognizer import ARRAYS_FILE, MODEL_FILE, InteractiveRecognizer
+
+
+@pytest.fixture(scope="module")
+def data():  # type: ignore[no-untyped-def]
+    return make_synthetic_recordings(n_objects=4, behaviors=("lift", "drop"), n_trials=4, seed=2)
+
+
+@pytest.fixture(scope="module")
+def model(data):  # type: ignore[no-untyped-def]
+    return InteractiveRecognizer.fit(data.select(trial=[1, 2, 3]), seed=0, som_shape=(3, 3), som_epochs=2)
+
+
+def _streams(data, obj: str, behavior: str, trial: int) -> dict[str, np.ndarray]:  # type: ignore[no-untyped-def]
+    it = data.interaction(f"{obj}/{behavior}/{trial}")
+    return {m: s.samples for m, s in it.signals.items()}
+
+
+def test_online_session_recognises_held_out_trials(data, model) -> None:  # type: ignore[no-untyped-def]
+    assert model.behaviors == ["lift", "drop"] and set(model.modalities) == {"torque", "audio"}
+    right = 0
+    for obj in data.object_names:
+        s = model.session()
+        first, expected = s.suggest()
+        assert first in ("lift", "drop") and set(expected) == {"lift", "drop"}
+        s.observe(first, _streams(data, obj, first, 4))
+        second, _ = s.suggest()
+        assert second != first
+        p = s.observe(second, _streams(data, obj, second, 4))
+        assert p.shape == (4,) and np.isclose(p.sum(), 1.0)
+        right += s.top(1)[0][0] == obj
+        with pytest.raises(SensorimotorError, match="untried"):
+            s.suggest()
+    assert right >= 3
+
+
+def test_unknown_context_is_refused(data, model) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(SensorimotorError, match="no trained context"):
+        model.session().observe("shake", _streams(data, "o0", "lift", 4))
+
+
+def test_save_load_round_trip_and_schema_checks(data, model, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    out = model.save(tmp_path / "m")
+    again = InteractiveRecognizer.load(out)
+    streams = _streams(data, "o1", "drop", 4)
+    assert np.array_equal(model.contribution("drop", streams), again.contribution("drop", streams))
+    meta = json.loads((out / MODEL_FILE).read_text())
+    assert meta["kind"] == "sensorimotor.interactive-recognizer"
+    with np.load(out / ARRAYS_FILE, allow_pickle=False) as z:
+        assert all(z[k].dtype != object for k in z.files)
+
+    bad = dict(meta, schema_version=99)
+    (out / MODEL_FILE).write_text(json.dumps(bad))
+    with pytest.raises(DataFormatError, match="schema_version"):
+        InteractiveRecognizer.load(out)
+    missing = dict(meta)
+    del missing["classes"]
+    (out / MODEL_FILE).write_text(json.dumps(missing))
+    with pytest.raises(DataFormatError, match="classes"):
+        InteractiveRecognizer.load(out)
+    (out / MODEL_FILE).write_text("{not json")
+    with pytest.raises(DataFormatError, match="JSON"):
+        InteractiveRecognizer.load(out)
+    (out / MODEL_FILE).write_text(json.dumps(meta))
+    with np.load(out / ARRAYS_FILE, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays.pop("ctx/lift/torque/codes")
+    np.savez(out / ARRAYS_FILE, **arrays)
+    with pytest.raises(DataFormatError, match="ctx/lift/torque/codes"):
+        InteractiveRecognizer.load(out)
+    with pytest.raises(DataFormatError, match="saved interactive recogniser"):
+        InteractiveRecognizer.load(tmp_path / "nothing")
