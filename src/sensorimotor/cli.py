@@ -363,7 +363,10 @@ def _print_sinapov_tables(metrics: dict[str, Any], reference: dict[str, Any]) ->
     conds = list(t1["average"])
     paper = reference.get("table1", {})
     head = f"{'behaviour':<10}" + "".join(f"{c:>22}" for c in conds)
-    print("\nTable I: accuracy (%) with one behaviour, ours (paper)")
+    print(
+        f"\nTable I: accuracy (%) with one behaviour, ours on {metrics['n_objects']} objects "
+        "(in brackets the paper's, on 50 real objects)"
+    )
     print(head)
     for b, row in t1.items():
         cells = []
