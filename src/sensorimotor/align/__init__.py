@@ -1,6 +1,6 @@
 """Alignment kernels and distance matrices between token sequences (sinapov2011).
 
-May import only numpy, numba, scipy and :mod:`sensorimotor.errors`.
+May import only numpy, numba (with its llvmlite), scipy and :mod:`sensorimotor.errors`.
 """
 
 from sensorimotor.align.needleman_wunsch import (
