@@ -64,3 +64,24 @@ def test_bad_configuration_is_refused(dataset_dir: Path, tmp_path: Path) -> None
         run_experiment(
             "sinapov2011", dataset_dir, tmp_path / "y", scheduler="serial", overrides=dict(SMALL, object_counts=[50])
         )
+
+
+@pytest.mark.realdata
+def test_real_icub_grasps(shared_data: Path, tmp_path: Path) -> None:
+    from sensorimotor.data.importers.icub import load_icub_grasp
+
+    data = save_dataset(load_icub_grasp(shared_data / "icub-grasp-soh"), tmp_path / "icub")
+    cfg = {
+        "modalities": ["encoders", "tactile"],
+        "folds": 5,
+        "spike_width": 1,
+        "smooth_width": 1,
+        "object_counts": [10],
+        "n_subsets": 1,
+    }
+    res = run_experiment("sinapov2011", data, tmp_path / "out", scheduler="serial", overrides=cfg)
+    grasp = res.metrics["table1"]["grasp"]
+    assert set(grasp) == {"encoders", "tactile", "combined"}
+    # 10 objects, 20 grasps each: every condition is far above the 10% chance.
+    assert all(v["mean"] > 0.8 for v in grasp.values())
+    assert res.metrics["n_objects"] == 10
