@@ -4,3 +4,5 @@ from sensorimotor.models.alignment_knn import AlignmentKNNClassifier
 from sensorimotor.models.classifiers import CLASSIFIERS, make_classifier
 
 __all__ = ["CLASSIFIERS", "AlignmentKNNClassifier", "make_classifier"]
+# The encoder-decoder (sensorimotor.models.encoder_decoder) is not imported here: torch takes
+# seconds to import and only the transfer experiment needs it.

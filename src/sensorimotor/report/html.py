@@ -155,7 +155,11 @@ def render_html(result: ExperimentResult, sections: Sequence[Section]) -> str:
 
 def write_report(out: str | os.PathLike[str]) -> Path:
     """Build ``report.html`` (and ``figures/*.png``) from a run directory's ``results.json``."""
-    from sensorimotor.report import sections, sections_sinapov2011  # noqa: F401 - registers the section builders
+    from sensorimotor.report import (  # noqa: F401 - registers the section builders
+        sections,
+        sections_sinapov2011,
+        sections_tatiya2019,
+    )
 
     out_dir = Path(out)
     results = out_dir / RESULTS_FILE

@@ -1,0 +1,290 @@
+"""``tatiya2019``: cross-behaviour knowledge transfer with encoder-decoder projections.
+
+Per repetition, 5 categories are source-only (drawn at random, seeded by ``draw_seed`` and
+the repetition) and the others shared. For each projection source context -> target context
+(4 modality mappings x 72 behaviour pairs = 288 on CY101) an encoder-decoder learns to map
+the shared objects' source features to their target features (every source trial paired
+with every target trial of the object); the source-only categories' projected features train
+an SVM (and a 3-NN), tested on real target features by object-fold CV; the ideal baseline
+trains on the real target features. Accuracy delta = truth - projected.
+
+One unit per (repetition, source context): its projections to every target are trained
+together in one batched step (:func:`sensorimotor.models.encoder_decoder.fit_many`). The
+``shared-sweep`` mode varies the number of shared categories for one projection (Fig. 6).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from sensorimotor.data.dataset import Dataset
+from sensorimotor.data.splits import CategorySplitter
+from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.evaluation.results import Spread
+from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
+from sensorimotor.tasks.transfer import TRANSFER_CLASSIFIERS, ContextTable, Projector, run_transfer
+
+#: The authors' minimum-delta projections, read off their result images (methods.md §2):
+#: projection -> (truth, projected), SVM accuracy in percent.
+AUTHORS_TOP5 = {
+    "shake-haptic->hold-haptic": (57.4, 58.0),
+    "lift_slow-haptic->shake-haptic": (52.2, 52.4),
+    "lift_slow-haptic->hold-haptic": (56.3, 55.0),
+    "hold-haptic->shake-haptic": (51.0, 48.9),
+    "low_drop-haptic->lift_slow-haptic": (54.7, 50.9),
+}
+MODES = ("projections", "shared-sweep")
+BASELINES = ("kernel-ridge",)
+
+
+def context_name(behavior: str, modality: str) -> str:
+    return f"{behavior}-{modality}"
+
+
+def parse_projection(text: str) -> tuple[tuple[str, str], tuple[str, str]]:
+    """``"shake-haptic->hold-haptic"`` -> (("shake", "haptic"), ("hold", "haptic"))."""
+    try:
+        src, tgt = text.split("->")
+        sb, sm = src.rsplit("-", 1)
+        tb, tm = tgt.rsplit("-", 1)
+    except ValueError:
+        raise SensorimotorError(
+            f"projection {text!r}: expected SOURCEBEHAVIOR-MODALITY->TARGETBEHAVIOR-MODALITY"
+        ) from None
+    return (sb, sm), (tb, tm)
+
+
+def _seed(*parts: object) -> int:
+    return int.from_bytes(hashlib.sha256("/".join(map(str, parts)).encode()).digest()[:4], "little")
+
+
+@register
+class Tatiya2019Experiment(Experiment):
+    """Encoder-decoder projections between contexts; see the module docstring."""
+
+    name = "tatiya2019"
+    summary = "cross-behaviour knowledge transfer: encoder-decoder projections, accuracy delta over 288 projections"
+    paper = "Tatiya, Hosseini, Hughes, Sinapov (2019), Sensorimotor cross-behavior knowledge transfer"
+
+    def default_config(self, *, quick: bool) -> dict[str, Any]:
+        return {
+            # "projections": every selected projection; "shared-sweep": Fig. 6 for one projection.
+            "mode": "projections",
+            # Modalities and behaviours mapped (None: all behaviours).
+            "modalities": ["audio", "haptic"],
+            "behaviors": None,
+            # Projections to run (None: all between the selected contexts, different behaviours).
+            "projections": ["shake-haptic->hold-haptic", "shake-haptic->tap-audio"] if quick else None,
+            # Repetitions (category draws) and source-only categories per draw.
+            "repetitions": 2 if quick else 10,
+            "n_held_out": 5,
+            "draw_seed": 0,
+            # Fig. 6: shared-category counts and the projection swept.
+            "shared_counts": [1, 7, 15] if quick else list(range(1, 16)),
+            "sweep_projection": "shake-haptic->hold-haptic",
+            # Network (the paper's): hidden layers, code, Adam learning rate, full-batch epochs.
+            "hidden": [1000, 500, 250],
+            "code_size": 125,
+            "learning_rate": 1e-4,
+            "epochs": 20 if quick else 1000,
+            # Early stopping on held-out shared objects (False: the paper's fixed epochs).
+            "early_stopping": False,
+            "device": "auto",
+            # Classifiers (svm is the reported one) and closed-form baselines in the same sweep.
+            "classifiers": list(TRANSFER_CLASSIFIERS),
+            "baselines": list(BASELINES),
+        }
+
+    def _contexts(self, dataset: Dataset, config: Mapping[str, Any]) -> list[tuple[str, str]]:
+        behaviors = list(config["behaviors"] or dataset.behaviors)
+        have = set(dataset.contexts())
+        return [(b, m) for b in behaviors for m in config["modalities"] if (b, m) in have]
+
+    def _projections(
+        self, dataset: Dataset, config: Mapping[str, Any]
+    ) -> list[tuple[tuple[str, str], tuple[str, str]]]:
+        if config["mode"] == "shared-sweep":
+            return [parse_projection(config["sweep_projection"])]
+        if config["projections"]:
+            return [parse_projection(p) for p in config["projections"]]
+        ctxs = self._contexts(dataset, config)
+        return [(s, t) for s in ctxs for t in ctxs if s[0] != t[0]]
+
+    def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
+        if config["mode"] not in MODES:
+            raise InvalidOptionError("mode", config["mode"], MODES)
+        for c in config["classifiers"]:
+            if c not in TRANSFER_CLASSIFIERS:
+                raise InvalidOptionError("classifiers", c, TRANSFER_CLASSIFIERS)
+        for b in config["baselines"]:
+            if b not in BASELINES:
+                raise InvalidOptionError("baselines", b, BASELINES)
+        have = set(dataset.contexts())
+        projections = self._projections(dataset, config)
+        if not projections:
+            raise SensorimotorError("no projections selected")
+        for s, t in projections:
+            for c in (s, t):
+                if c not in have:
+                    raise SensorimotorError(f"context {context_name(*c)} is not in the dataset")
+                if not dataset.modality_specs[c[1]].has_features:
+                    raise SensorimotorError(f"context {context_name(*c)} has no feature vectors")
+        n_cat = len(dataset.categories)
+        if not 0 < int(config["n_held_out"]) < n_cat:
+            raise SensorimotorError(f"n_held_out={config['n_held_out']}: expected 1..{n_cat - 1}")
+        if any(not 1 <= int(n) <= n_cat - int(config["n_held_out"]) for n in config["shared_counts"]):
+            raise SensorimotorError(f"shared_counts: expected values in 1..{n_cat - int(config['n_held_out'])}")
+
+    def units(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Unit]:
+        by_source: dict[tuple[str, str], list[tuple[str, str]]] = {}
+        for s, t in self._projections(dataset, config):
+            by_source.setdefault(s, []).append(t)
+        out = []
+        for r in range(int(config["repetitions"])):
+            if config["mode"] == "shared-sweep":
+                (s, t) = self._projections(dataset, config)[0]
+                for n in config["shared_counts"]:
+                    out.append(
+                        Unit(
+                            f"rep{r}-shared{n}", {"rep": r, "source": list(s), "targets": [list(t)], "n_shared": int(n)}
+                        )
+                    )
+            else:
+                for s, ts in by_source.items():
+                    out.append(
+                        Unit(
+                            f"rep{r}-{context_name(*s)}",
+                            {"rep": r, "source": list(s), "targets": [list(t) for t in ts], "n_shared": None},
+                        )
+                    )
+        return out
+
+    def _draw(self, dataset: Dataset, config: Mapping[str, Any], rep: int) -> tuple[list[str], list[str]]:
+        """(shared categories in a seeded random order, source-only categories) of repetition ``rep``."""
+        cats = sorted(dataset.categories)
+        splitter = CategorySplitter(int(config["n_held_out"]), n_repeats=rep + 1, random_state=int(config["draw_seed"]))
+        draw = splitter.draws(cats)[rep]
+        order = np.random.default_rng(_seed(config["draw_seed"], rep, "order")).permutation(len(draw.shared))
+        return [draw.shared[i] for i in order], list(draw.held_out)
+
+    def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
+        from sensorimotor.models.encoder_decoder import fit_many
+
+        rep = int(unit.params["rep"])
+        shared_cats, held_cats = self._draw(dataset, config, rep)
+        if unit.params["n_shared"] is not None:
+            shared_cats = shared_cats[: int(unit.params["n_shared"])]
+        objects = dataset.objects
+        shared = sorted(o for o, info in objects.items() if info.category in shared_cats)
+        held = sorted(o for o, info in objects.items() if info.category in held_cats)
+        source = ContextTable.of(dataset, *unit.params["source"])
+        targets = [ContextTable.of(dataset, *t) for t in unit.params["targets"]]
+        names = [context_name(*t) for t in unit.params["targets"]]
+        t0 = time.perf_counter()
+
+        def trainer(X: np.ndarray, Ys: Sequence[np.ndarray], seeds: Sequence[int]) -> Sequence[Projector]:
+            return fit_many(
+                [X] * len(Ys),
+                list(Ys),
+                seeds=list(seeds),
+                hidden=tuple(int(h) for h in config["hidden"]),
+                code_size=int(config["code_size"]),
+                learning_rate=float(config["learning_rate"]),
+                n_epochs=int(config["epochs"]),
+                early_stopping=bool(config["early_stopping"]),
+                device=str(config["device"]),
+            )
+
+        outcomes = run_transfer(
+            source,
+            targets,
+            shared,
+            held,
+            trainer=trainer,
+            seeds=[_seed(seed, n) for n in names],
+            classifiers=config["classifiers"],
+            baselines=config["baselines"],
+            seed=seed,
+        )
+        values: dict[str, Any] = {
+            "seconds": time.perf_counter() - t0,
+            "shared_categories": shared_cats,
+            "held_out": held_cats,
+        }
+        for name, res in zip(names, outcomes, strict=True):
+            values[name] = {
+                m: {"truth": dict(o.accuracy_truth), "projected": dict(o.accuracy_projected), "rmse": o.rmse}
+                for m, o in res.items()
+            }
+        return UnitOutput(values=values)
+
+    def summarize(self, dataset: Dataset, config: Mapping[str, Any], outputs: Mapping[str, UnitOutput]) -> Summary:
+        units = self.units(dataset, config)
+        main_clf = config["classifiers"][0]
+        # (source, target, method, n_shared) -> list over repetitions of (truth, projected, rmse) for main_clf
+        acc: dict[tuple[str, str, str, Any], dict[str, list[float]]] = {}
+        for u in units:
+            out = outputs[u.key].values
+            src = context_name(*u.params["source"])
+            for t in u.params["targets"]:
+                tgt = context_name(*t)
+                for method, v in out[tgt].items():
+                    for clf in config["classifiers"]:
+                        key = (src, tgt, f"{method}/{clf}", u.params["n_shared"])
+                        d = acc.setdefault(key, {"truth": [], "projected": [], "delta": [], "rmse": []})
+                        d["truth"].append(v["truth"][clf])
+                        d["projected"].append(v["projected"][clf])
+                        d["delta"].append(v["truth"][clf] - v["projected"][clf])
+                        d["rmse"].append(v["rmse"])
+
+        def entry(src: str, tgt: str, method: str, n_shared: Any) -> dict[str, Any]:
+            d = acc[(src, tgt, method, n_shared)]
+            return {
+                "source": src,
+                "target": tgt,
+                "accuracy_truth": Spread.of(d["truth"]),
+                "accuracy_projected": Spread.of(d["projected"]),
+                "accuracy_delta": Spread.of(d["delta"]),
+                "rmse": Spread.of(d["rmse"]),
+            }
+
+        metrics: dict[str, Any] = {
+            "mode": config["mode"],
+            "classifier": main_clf,
+            "chance": 1.0 / int(config["n_held_out"]),
+        }
+        seconds = [float(o.values["seconds"]) for o in outputs.values()]
+        metrics["unit_seconds"] = Spread.of(seconds)
+        keys = sorted({(s, t, n) for s, t, _, n in acc})
+        if config["mode"] == "projections":
+            metrics["projections"] = [entry(s, t, f"encoder-decoder/{main_clf}", n) for s, t, n in keys]
+            metrics["by_method"] = {
+                method: [entry(s, t, method, n) for s, t, n in keys if (s, t, method, n) in acc]
+                for method in sorted({m for _, _, m, _ in acc})
+            }
+        else:
+            metrics["shared_sweep"] = {
+                str(n): entry(s, t, f"encoder-decoder/{main_clf}", n) for s, t, n in sorted(keys, key=lambda k: k[2])
+            }
+        return Summary(metrics=metrics)
+
+    def reference(self, config: Mapping[str, Any]) -> dict[str, Any]:
+        return {
+            "source": "Tatiya et al. (2019) result images, SVM, percent (methods.md §2)",
+            "top5": {k: {"truth": a, "projected": b} for k, (a, b) in AUTHORS_TOP5.items()},
+            "shake-haptic->hold-haptic": {"truth": 57.36, "projected": 58.0},
+            "shared_sweep": "saturates near 7 shared categories",
+        }
+
+    def deviations(self, config: Mapping[str, Any]) -> list[str]:
+        out = ["PyTorch instead of TensorFlow 1.12; see docs/deviations.md for initialisation and standardisation."]
+        if config["early_stopping"]:
+            out.append("Early stopping on held-out shared objects instead of a fixed 1000 epochs.")
+        if int(config["epochs"]) != 1000:
+            out.append(f"{config['epochs']} training epochs instead of the paper's 1000.")
+        return out

@@ -1,0 +1,820 @@
+"""Encoder-decoder projection of one context's features onto another's (tatiya2019).
+
+An MLP maps a source robot's feature vector (e.g. *shake-haptic*, 70-D) to the feature
+vector a target robot would observe on the same object (e.g. *hold-haptic*): encoder
+``d_in -> 1000 -> 500 -> 250 -> code 125``, decoder mirrored ``125 -> 250 -> 500 -> 1000 ->
+d_out``, trained on source/target pairs of shared objects by minimising the RMSE.
+
+Choices, following the paper and the authors' TensorFlow code (``EncoderDecoderNetwork`` in
+gtatiya/Knowledge-Transfer-in-Robots, ``tf.layers.dense`` throughout):
+
+* ELU after every hidden layer of encoder and decoder; the code layer and the output layer
+  are linear (the authors leave ``activation`` unset on both, so the output can take any
+  real value, as the features do).
+* Glorot-uniform weights and zero biases (``tf.layers.dense``'s defaults), drawn from a
+  ``torch.Generator`` seeded from ``random_state``, layer by layer, so that a seed fixes
+  the initial network on every device.
+* Loss ``sqrt(mean((Y_hat - Y)**2))`` over all rows and outputs, full batch, Adam with
+  betas (0.9, 0.999) and eps 1e-8 (TensorFlow's defaults; TF adds eps before the bias
+  correction, torch after, a difference far below anything measurable here), lr 1e-4,
+  1000 epochs.
+* No standardisation of inputs or outputs: the authors feed the feature vectors as they
+  are, and projected features must live in the target's own units for the downstream
+  classifier trained on them.
+* float32 arithmetic for training (TensorFlow's default); :meth:`predict` evaluates the
+  trained float32 weights in float64 so that a row's prediction does not depend on which
+  other rows are predicted with it.
+
+:func:`fit_many` trains P independent networks as one stack (weights of shape
+``(P, fan_in, fan_out)``, ``torch.baddbmm``); the single estimator is the same code with
+P = 1, so a task trained in a batch gets the predictions it would get alone (up to float32
+summation order). Optional early stopping holds out rows (grouped, e.g. by object) and
+keeps the weights with the best validation RMSE.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import json
+import math
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from numbers import Integral, Real
+from typing import Any
+
+import numpy as np
+import torch
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.model_selection import GroupShuffleSplit, ShuffleSplit
+from sklearn.utils import TransformerTags, check_random_state
+from sklearn.utils.validation import check_is_fitted, validate_data
+
+#: Values of ``activation``.
+ACTIVATIONS = ("elu", "relu", "tanh", "sigmoid", "identity")
+#: Values of ``device``.
+DEVICES = ("auto", "cpu", "cuda")
+#: ``meta["format"]`` written by :meth:`EncoderDecoderRegressor.to_arrays`.
+ARRAYS_FORMAT = "sensorimotor.EncoderDecoderRegressor/1"
+
+_TORCH_ACT: dict[str, Callable[[torch.Tensor], torch.Tensor]] = {
+    "elu": torch.nn.functional.elu,
+    "relu": torch.relu,
+    "tanh": torch.tanh,
+    "sigmoid": torch.sigmoid,
+    "identity": lambda t: t,
+}
+
+
+def _np_act(name: str, h: np.ndarray) -> np.ndarray:
+    if name == "elu":
+        return np.where(h > 0, h, np.expm1(np.minimum(h, 0.0)))
+    if name == "relu":
+        return np.maximum(h, 0.0)
+    if name == "tanh":
+        return np.tanh(h)
+    if name == "sigmoid":
+        return 1.0 / (1.0 + np.exp(-h))
+    return h
+
+
+# A floor under the MSE before the square root: sqrt has an infinite slope at 0, so an
+# exact fit would otherwise turn the gradient into NaN.
+_MSE_FLOOR = 1e-30
+
+
+# ----------------------------------------------------------------------------------------
+# Hyperparameter checks, shared by the estimator and fit_many
+# ----------------------------------------------------------------------------------------
+
+
+def _check_int(name: str, value: Any, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
+        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def _check_params(p: dict[str, Any]) -> dict[str, Any]:
+    """Validated copy of the hyperparameters, with clear messages."""
+    hidden = p["hidden"]
+    if isinstance(hidden, str) or not isinstance(hidden, Sequence | np.ndarray):
+        raise ValueError(f"hidden must be a sequence of layer widths (e.g. (1000, 500, 250)), got {hidden!r}")
+    hidden = tuple(_check_int("each entry of hidden", h, 1) for h in hidden)
+    out = dict(p)
+    out["hidden"] = hidden
+    out["code_size"] = _check_int("code_size", p["code_size"], 1)
+    if p["activation"] not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {ACTIVATIONS}, got {p['activation']!r}")
+    lr = p["learning_rate"]
+    if isinstance(lr, bool) or not isinstance(lr, Real) or not (math.isfinite(lr) and lr > 0):
+        raise ValueError(f"learning_rate must be a positive finite number, got {lr!r}")
+    out["n_epochs"] = _check_int("n_epochs", p["n_epochs"], 1)
+    if p["batch_size"] is not None:
+        out["batch_size"] = _check_int("batch_size", p["batch_size"], 1)
+    if p["early_stopping"] not in (True, False):
+        raise ValueError(f"early_stopping must be True or False, got {p['early_stopping']!r}")
+    out["patience"] = _check_int("patience", p["patience"], 1)
+    tol = p["tol"]
+    if isinstance(tol, bool) or not isinstance(tol, Real) or not (0 <= tol < 1):
+        raise ValueError(f"tol must be a number in [0, 1) (a relative improvement), got {tol!r}")
+    vf = p["validation_fraction"]
+    if isinstance(vf, bool) or not isinstance(vf, Real) or not (0 < vf < 1):
+        raise ValueError(f"validation_fraction must be in (0, 1), got {vf!r}")
+    if p["device"] not in DEVICES:
+        raise ValueError(f"device must be one of {DEVICES}, got {p['device']!r}")
+    if p["device"] == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device='cuda' was asked for but torch.cuda.is_available() is False")
+    if p["n_threads"] is not None:
+        out["n_threads"] = _check_int("n_threads", p["n_threads"], 1)
+    return out
+
+
+def _resolve_device(device: str) -> torch.device:
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(device)
+
+
+def _resolve_seed(random_state: Any) -> int:
+    """An integer seed: an int is used as is, otherwise one is drawn from the RandomState."""
+    if isinstance(random_state, Integral) and not isinstance(random_state, bool):
+        if random_state < 0:
+            raise ValueError(f"random_state must be a non-negative integer, got {random_state!r}")
+        return int(random_state)
+    return int(check_random_state(random_state).randint(0, 2**31 - 1))
+
+
+@contextlib.contextmanager
+def _torch_settings(n_threads: int | None) -> Iterator[None]:
+    """Intra-op threads and deterministic algorithms for the duration of a fit, then restore."""
+    old_threads = torch.get_num_threads()
+    old_det = torch.are_deterministic_algorithms_enabled()
+    old_warn = torch.is_deterministic_algorithms_warn_only_enabled()
+    try:
+        if n_threads is not None:
+            torch.set_num_threads(n_threads)
+        # warn_only: an op without a deterministic kernel should not abort a fit on a GPU.
+        torch.use_deterministic_algorithms(True, warn_only=True)
+        yield
+    finally:
+        torch.use_deterministic_algorithms(old_det, warn_only=old_warn)
+        torch.set_num_threads(old_threads)
+
+
+def _layer_sizes(d_in: int, d_out: int, hidden: tuple[int, ...], code_size: int) -> list[int]:
+    return [d_in, *hidden, code_size, *hidden[::-1], d_out]
+
+
+def _activated(n_layers: int, n_hidden: int) -> list[bool]:
+    """Which layers are followed by the activation: all but the code layer and the output."""
+    return [i not in (n_hidden, n_layers - 1) for i in range(n_layers)]
+
+
+def _init_weights(sizes: list[int], seed: int) -> tuple[list[torch.Tensor], list[torch.Tensor], torch.Generator]:
+    """Glorot-uniform weights (fan_in, fan_out) and zero biases, in layer order, from ``seed``.
+
+    Returns the generator too: it goes on to draw the mini-batch shuffles, so one seed
+    fixes the whole fit.
+    """
+    gen = torch.Generator(device="cpu").manual_seed(seed)
+    weights, biases = [], []
+    for fan_in, fan_out in itertools.pairwise(sizes):
+        limit = math.sqrt(6.0 / (fan_in + fan_out))
+        w = (torch.rand((fan_in, fan_out), generator=gen, dtype=torch.float32) * 2.0 - 1.0) * limit
+        weights.append(w)
+        biases.append(torch.zeros(fan_out, dtype=torch.float32))
+    return weights, biases, gen
+
+
+def _validation_split(n: int, fraction: float, groups: np.ndarray | None, seed: int) -> np.ndarray:
+    """Boolean mask of the validation rows (whole groups when ``groups`` is given)."""
+    if groups is None:
+        splitter: Any = ShuffleSplit(n_splits=1, test_size=fraction, random_state=seed)
+        _, val = next(splitter.split(np.zeros(n)))
+    else:
+        if len(np.unique(groups)) < 2:
+            raise ValueError("early stopping with groups needs at least 2 distinct groups")
+        splitter = GroupShuffleSplit(n_splits=1, test_size=fraction, random_state=seed)
+        _, val = next(splitter.split(np.zeros(n), groups=groups))
+    mask = np.zeros(n, dtype=bool)
+    mask[val] = True
+    if mask.all() or not mask.any():
+        raise ValueError(f"validation_fraction={fraction} leaves no training or no validation rows of {n}")
+    return mask
+
+
+# ----------------------------------------------------------------------------------------
+# The batched trainer: P networks of one architecture, padded to common input/output widths
+# ----------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Task:
+    """One network to train: its data, initial weights and bookkeeping."""
+
+    X: np.ndarray  # (n, d_in) float32
+    Y: np.ndarray  # (n, d_out) float32
+    weights: list[torch.Tensor]
+    biases: list[torch.Tensor]
+    gen: torch.Generator
+    val_mask: np.ndarray | None  # (n,) bool, None = no early stopping
+    # results
+    loss_curve: list[float] | None = None
+    val_curve: list[float] | None = None
+    best_epoch: int | None = None
+    final_weights: list[np.ndarray] | None = None
+    final_biases: list[np.ndarray] | None = None
+
+
+def _train_stack(
+    tasks: list[_Task],
+    *,
+    activation: str,
+    n_hidden: int,
+    learning_rate: float,
+    n_epochs: int,
+    batch_size: int | None,
+    patience: int,
+    tol: float,
+    device: torch.device,
+) -> None:
+    """Train all tasks as one stack, writing each task's results into it.
+
+    Every task's loss is its own RMSE over its real (unpadded) outputs and its training
+    rows; the stack minimises their sum, so each task receives exactly its own gradient,
+    and Adam, being elementwise, updates each task as if it were alone. Zero-padded inputs
+    meet zero-initialised weight rows and padded outputs are masked out of the loss, so the
+    padding gets no gradient and never touches the real units. With early stopping a task
+    that stops leaves the stack (its weights, Adam moments included, are cut out), so the
+    remaining ones run on a smaller, cheaper stack until all have stopped.
+    """
+    P = len(tasks)
+    n = tasks[0].X.shape[0]
+    d_in = max(t.X.shape[1] for t in tasks)
+    d_out = max(t.Y.shape[1] for t in tasks)
+    act = _TORCH_ACT[activation]
+    n_layers = len(tasks[0].weights)
+    activated = _activated(n_layers, n_hidden)
+    early = tasks[0].val_mask is not None
+
+    X = torch.zeros((P, n, d_in), dtype=torch.float32)
+    Y = torch.zeros((P, n, d_out), dtype=torch.float32)
+    out_mask = torch.zeros((P, 1, d_out), dtype=torch.float32)
+    train_rows = torch.ones((P, n, 1), dtype=torch.float32)
+    for p, t in enumerate(tasks):
+        X[p, :, : t.X.shape[1]] = torch.from_numpy(t.X)
+        Y[p, :, : t.Y.shape[1]] = torch.from_numpy(t.Y)
+        out_mask[p, 0, : t.Y.shape[1]] = 1.0
+        if t.val_mask is not None:
+            train_rows[p, :, 0] = torch.from_numpy((~t.val_mask).astype(np.float32))
+    val_rows = 1.0 - train_rows
+    n_out = out_mask.sum(dim=(1, 2))  # (P,)
+
+    params: list[torch.Tensor] = []
+    for layer in range(n_layers):
+        fan_in = d_in if layer == 0 else tasks[0].weights[layer].shape[0]
+        fan_out = d_out if layer == n_layers - 1 else tasks[0].weights[layer].shape[1]
+        W = torch.zeros((P, fan_in, fan_out), dtype=torch.float32)
+        b = torch.zeros((P, 1, fan_out), dtype=torch.float32)
+        for p, t in enumerate(tasks):
+            w = t.weights[layer]
+            W[p, : w.shape[0], : w.shape[1]] = w
+            b[p, 0, : w.shape[1]] = t.biases[layer]
+        params += [W, b]
+
+    X, Y, out_mask, train_rows, val_rows, n_out = (a.to(device) for a in (X, Y, out_mask, train_rows, val_rows, n_out))
+    params = [q.to(device).requires_grad_(True) for q in params]
+    optimiser = _adam(params, learning_rate)
+
+    def forward(xb: torch.Tensor, ps: list[torch.Tensor]) -> torch.Tensor:
+        h = xb
+        for layer in range(n_layers):
+            h = torch.baddbmm(ps[2 * layer + 1], h, ps[2 * layer])
+            if activated[layer]:
+                h = act(h)
+        return h
+
+    def rmse(
+        pred: torch.Tensor, y: torch.Tensor, rows: torch.Tensor, om: torch.Tensor, no: torch.Tensor
+    ) -> torch.Tensor:
+        sse = ((pred - y).square() * om * rows).sum(dim=(1, 2))
+        count = rows.sum(dim=(1, 2)).clamp_min(1.0) * no
+        return (sse / count).clamp_min(_MSE_FLOOR).sqrt()
+
+    # "slot" s of the current stack holds task alive[s]
+    alive = list(range(P))
+    for t in tasks:
+        t.loss_curve = []
+        t.val_curve = [] if early else None
+    best = [q.detach().clone() for q in params] if early else None
+    best_val = torch.full((P,), math.inf, device=device)
+    best_epoch = torch.zeros(P, dtype=torch.long, device=device)
+    stale = torch.zeros(P, dtype=torch.long, device=device)
+
+    def record_val(val: torch.Tensor, epoch: int, snapshot: list[torch.Tensor]) -> None:
+        """Keep the weights ``snapshot`` of every slot whose validation RMSE improved by tol."""
+        assert best is not None
+        vals = val.cpu().tolist()
+        for s, a in enumerate(alive):
+            tasks[a].val_curve.append(float(vals[s]))  # type: ignore[union-attr]
+        improved = val < best_val * (1.0 - tol)
+        if bool(improved.any()):
+            idx = improved.nonzero().squeeze(1)
+            for b_q, q in zip(best, snapshot, strict=True):
+                b_q[idx] = q.detach()[idx]
+        best_val.copy_(torch.where(improved, val, best_val))
+        best_epoch.copy_(torch.where(improved, torch.full_like(best_epoch, epoch), best_epoch))
+        stale.copy_(torch.where(improved, torch.zeros_like(stale), stale + 1))
+
+    def finish(slots: list[int]) -> None:
+        src = best if early else params
+        assert src is not None
+        for s in slots:
+            t = tasks[alive[s]]
+            qs = [q[s].detach().cpu().numpy() for q in src]
+            ws, bs = qs[0::2], qs[1::2]
+            ws[0] = ws[0][: t.X.shape[1]]
+            ws[-1] = ws[-1][:, : t.Y.shape[1]]
+            bs = [b[0] for b in bs]
+            bs[-1] = bs[-1][: t.Y.shape[1]]
+            t.final_weights = [np.ascontiguousarray(w) for w in ws]
+            t.final_biases = [np.ascontiguousarray(b) for b in bs]
+            t.best_epoch = int(best_epoch[s]) if early else None
+
+    for epoch in range(1, n_epochs + 1):
+        if batch_size is None or batch_size >= n:
+            pred = forward(X, params)
+            train_loss = rmse(pred, Y, train_rows, out_mask, n_out)
+            if early:
+                # The validation RMSE of the weights this epoch starts from, from the same
+                # forward pass; those weights are the ones kept if it is the best so far.
+                with torch.no_grad():
+                    record_val(rmse(pred.detach(), Y, val_rows, out_mask, n_out), epoch, params)
+            optimiser.zero_grad(set_to_none=True)
+            train_loss.sum().backward()
+            optimiser.step()
+            epoch_loss = train_loss.detach()
+        else:
+            S = len(alive)
+            perms = torch.stack([torch.randperm(n, generator=tasks[a].gen) for a in alive]).to(device)
+            ar = torch.arange(S, device=device)[:, None]
+            total = torch.zeros(S, device=device)
+            n_batches = 0
+            for start in range(0, n, batch_size):
+                idx = perms[:, start : start + batch_size]
+                batch_loss = rmse(forward(X[ar, idx], params), Y[ar, idx], train_rows[ar, idx], out_mask, n_out)
+                optimiser.zero_grad(set_to_none=True)
+                batch_loss.sum().backward()
+                optimiser.step()
+                total += batch_loss.detach()
+                n_batches += 1
+            epoch_loss = total / n_batches
+            if early:
+                with torch.no_grad():
+                    record_val(rmse(forward(X, params), Y, val_rows, out_mask, n_out), epoch, params)
+        losses = epoch_loss.cpu().tolist()
+        for s, a in enumerate(alive):
+            tasks[a].loss_curve.append(float(losses[s]))  # type: ignore[union-attr]
+        if not early:
+            continue
+        stopped = [s for s in range(len(alive)) if int(stale[s]) >= patience]
+        if epoch == n_epochs or not stopped:
+            continue
+        finish(stopped)
+        keep_slots = [s for s in range(len(alive)) if s not in stopped]
+        if not keep_slots:
+            alive = []
+            break
+        keep = torch.tensor(keep_slots, device=device)
+        params, optimiser = _compact(params, optimiser, keep, learning_rate)
+        assert best is not None
+        best = [q[keep].clone() for q in best]
+        X, Y, out_mask, train_rows, val_rows, n_out = (
+            a[keep] for a in (X, Y, out_mask, train_rows, val_rows, n_out)
+        )
+        best_val, best_epoch, stale = best_val[keep], best_epoch[keep], stale[keep]
+        alive = [alive[s] for s in keep_slots]
+    if alive:
+        finish(list(range(len(alive))))
+
+
+def _adam(params: list[torch.Tensor], learning_rate: float) -> torch.optim.Adam:
+    """torch's Adam, fused where the build supports it (3-4x faster steps on a CPU, same rule)."""
+    try:
+        return torch.optim.Adam(params, lr=learning_rate, betas=(0.9, 0.999), eps=1e-8, fused=True)
+    except (RuntimeError, ValueError):
+        return torch.optim.Adam(params, lr=learning_rate, betas=(0.9, 0.999), eps=1e-8)
+
+
+def _compact(
+    params: list[torch.Tensor], optimiser: torch.optim.Adam, keep: torch.Tensor, learning_rate: float
+) -> tuple[list[torch.Tensor], torch.optim.Adam]:
+    """The stack cut down to the slots ``keep``, Adam's moments and step count carried over."""
+    new_params = [q.detach()[keep].clone().requires_grad_(True) for q in params]
+    new_opt = _adam(new_params, learning_rate)
+    for old, new in zip(params, new_params, strict=True):
+        state = optimiser.state.get(old)
+        if state:
+            new_opt.state[new] = {
+                "step": state["step"].clone(),
+                "exp_avg": state["exp_avg"][keep].clone(),
+                "exp_avg_sq": state["exp_avg_sq"][keep].clone(),
+            }
+    return new_params, new_opt
+
+
+# ----------------------------------------------------------------------------------------
+# The estimator
+# ----------------------------------------------------------------------------------------
+
+
+class EncoderDecoderRegressor(RegressorMixin, BaseEstimator):
+    """Encoder-decoder MLP projecting source features onto target features (tatiya2019).
+
+    Parameters
+    ----------
+    hidden : sequence of int, default (1000, 500, 250)
+        Encoder hidden widths; the decoder uses them in reverse.
+    code_size : int, default 125
+        Width of the (linear) code layer.
+    activation : {"elu", "relu", "tanh", "sigmoid", "identity"}, default "elu"
+        Activation after each hidden layer (not after the code or the output layer).
+    learning_rate : float, default 1e-4
+        Adam's step size.
+    n_epochs : int, default 1000
+        Training epochs (the most, with early stopping).
+    batch_size : int or None, default None
+        Rows per Adam step; None trains on the full batch (the paper). Mini-batches are
+        drawn from a per-epoch shuffle seeded by ``random_state``.
+    early_stopping : bool, default False
+        Hold out ``validation_fraction`` of the rows (whole groups when ``fit`` gets
+        ``groups``), stop once the validation RMSE has not improved by ``tol`` (relative)
+        for ``patience`` epochs and keep the best weights. Off in the paper.
+    patience : int, default 50
+    tol : float, default 1e-3
+        An epoch improves when its validation RMSE is below ``best * (1 - tol)``.
+    validation_fraction : float, default 0.2
+    random_state : int, RandomState or None, default None
+        Seeds the initial weights, the validation split and the shuffles: the same seed
+        gives identical weights on the CPU (with the same ``n_threads``).
+    device : {"auto", "cpu", "cuda"}, default "auto"
+        Where to train; "auto" is cuda when available. Prediction runs in numpy.
+    n_threads : int or None, default None
+        torch intra-op threads during ``fit`` (restored afterwards); None leaves torch's.
+
+    Attributes
+    ----------
+    n_features_in_ : int
+    n_outputs_ : int
+    coefs_ : list of ndarray of float32, shapes (fan_in, fan_out)
+        Layer weights, input layer first.
+    intercepts_ : list of ndarray of float32, shapes (fan_out,)
+    loss_curve_ : ndarray of shape (n_epochs_,)
+        Training RMSE per epoch (full batch: of the weights the epoch started from, as the
+        authors' ``cost_log``; mini-batch: the mean over the epoch's batches).
+    validation_curve_ : ndarray of shape (n_epochs_,) or None
+        Validation RMSE per epoch, with early stopping.
+    best_epoch_ : int or None
+        With early stopping, the epoch whose starting weights were kept.
+    n_epochs_ : int
+        Epochs actually run.
+    """
+
+    def __init__(
+        self,
+        *,
+        hidden: Sequence[int] = (1000, 500, 250),
+        code_size: int = 125,
+        activation: str = "elu",
+        learning_rate: float = 1e-4,
+        n_epochs: int = 1000,
+        batch_size: int | None = None,
+        early_stopping: bool = False,
+        patience: int = 50,
+        tol: float = 1e-3,
+        validation_fraction: float = 0.2,
+        random_state: int | np.random.RandomState | None = None,
+        device: str = "auto",
+        n_threads: int | None = None,
+    ) -> None:
+        self.hidden = hidden
+        self.code_size = code_size
+        self.activation = activation
+        self.learning_rate = learning_rate
+        self.n_epochs = n_epochs
+        self.batch_size = batch_size
+        self.early_stopping = early_stopping
+        self.patience = patience
+        self.tol = tol
+        self.validation_fraction = validation_fraction
+        self.random_state = random_state
+        self.device = device
+        self.n_threads = n_threads
+
+    def __sklearn_tags__(self) -> Any:
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = True
+        # At the paper's lr 1e-4 a few epochs do not fit the checks' data well.
+        tags.regressor_tags.poor_score = True
+        # transform (= predict, always 2-D) makes it a transformer to sklearn's checks too
+        tags.transformer_tags = TransformerTags(preserves_dtype=["float64"])
+        return tags
+
+    def _validated_data(self, X: Any, Y: Any, *, reset: bool) -> tuple[np.ndarray, np.ndarray, bool]:
+        X, Y = validate_data(self, X, Y, multi_output=True, y_numeric=True, dtype=np.float64, reset=reset)
+        y_1d = Y.ndim == 1
+        Y = Y.reshape(-1, 1) if y_1d else Y
+        for name, arr in (("X", X), ("Y", Y)):
+            if np.abs(arr).max(initial=0.0) > np.finfo(np.float32).max:
+                raise ValueError(f"{name} has values too large for float32 training")
+        return X, Y, y_1d
+
+    def fit(self, X: Any, y: Any, groups: Any = None) -> EncoderDecoderRegressor:
+        """Train on source/target pairs.
+
+        Parameters
+        ----------
+        X : array-like of shape (n, d_in)
+            Source features.
+        y : array-like of shape (n, d_out) or (n,)
+            Target features of the same rows (1-D = one output); named ``y`` as
+            scikit-learn passes it by keyword.
+        groups : array-like of shape (n,), optional
+            Group of each row (e.g. the object), used only by early stopping so that the
+            validation rows are whole groups.
+
+        Returns
+        -------
+        self
+        """
+        p = _check_params(self.get_params())
+        X, Y, y_1d = self._validated_data(X, y, reset=True)
+        seed = _resolve_seed(self.random_state)
+        task = _make_task(X, Y, p, seed, _check_groups(groups, X.shape[0]))
+        with _torch_settings(p["n_threads"]):
+            _train_stack([task], **_train_kwargs(p))
+        self._set_fitted(task, Y.shape[1], y_1d)
+        return self
+
+    def _set_fitted(self, task: _Task, n_outputs: int, y_1d: bool) -> None:
+        assert task.final_weights is not None and task.final_biases is not None and task.loss_curve is not None
+        self.n_outputs_ = n_outputs
+        self._y_1d = y_1d
+        self.coefs_ = task.final_weights
+        self.intercepts_ = task.final_biases
+        self.loss_curve_ = np.asarray(task.loss_curve, dtype=np.float64)
+        self.validation_curve_ = None if task.val_curve is None else np.asarray(task.val_curve, dtype=np.float64)
+        self.best_epoch_ = task.best_epoch
+        self.n_epochs_ = len(task.loss_curve)
+
+    def _forward(self, X: Any) -> np.ndarray:
+        check_is_fitted(self, "coefs_")
+        X = validate_data(self, X, dtype=np.float64, reset=False)
+        n_layers = len(self.coefs_)
+        activated = _activated(n_layers, len(tuple(self.hidden)))
+        h = X
+        for layer, (w, b) in enumerate(zip(self.coefs_, self.intercepts_, strict=True)):
+            h = h @ w.astype(np.float64) + b.astype(np.float64)
+            if activated[layer]:
+                h = _np_act(self.activation, h)
+        return h
+
+    def predict(self, X: Any) -> np.ndarray:
+        """Projected target features.
+
+        Parameters
+        ----------
+        X : array-like of shape (n, d_in)
+
+        Returns
+        -------
+        ndarray of shape (n, d_out), or (n,) when ``fit`` got a 1-D ``Y``
+        """
+        out = self._forward(X)
+        return out[:, 0] if getattr(self, "_y_1d", False) else out
+
+    def transform(self, X: Any) -> np.ndarray:
+        """Projected target features, always 2-D: ndarray of shape (n, d_out)."""
+        return self._forward(X)
+
+    def fit_transform(self, X: Any, y: Any, groups: Any = None) -> np.ndarray:
+        """``fit(X, y, groups)`` then ``transform(X)``: ndarray of shape (n, d_out)."""
+        return self.fit(X, y, groups=groups).transform(X)
+
+    # -- arrays + JSON, no pickle ------------------------------------------------------
+
+    def to_arrays(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """The fitted model as named arrays and JSON-ready metadata.
+
+        Returns
+        -------
+        arrays : dict of str to ndarray
+            ``coef_<i>`` (fan_in, fan_out) and ``intercept_<i>`` (fan_out,) per layer,
+            ``loss_curve`` (n_epochs_,) and, with early stopping, ``validation_curve``.
+        meta : dict
+            Format tag, hyperparameters and fitted scalars (``json.dumps``-able).
+        """
+        check_is_fitted(self, "coefs_")
+        arrays: dict[str, np.ndarray] = {}
+        for i, (w, b) in enumerate(zip(self.coefs_, self.intercepts_, strict=True)):
+            arrays[f"coef_{i}"] = np.asarray(w)
+            arrays[f"intercept_{i}"] = np.asarray(b)
+        arrays["loss_curve"] = np.asarray(self.loss_curve_)
+        if self.validation_curve_ is not None:
+            arrays["validation_curve"] = np.asarray(self.validation_curve_)
+        params = self.get_params()
+        params["hidden"] = [int(h) for h in params["hidden"]]
+        rs = params["random_state"]
+        params["random_state"] = int(rs) if isinstance(rs, Integral) and not isinstance(rs, bool) else None
+        meta = {
+            "format": ARRAYS_FORMAT,
+            "params": params,
+            "n_features_in": int(self.n_features_in_),
+            "n_outputs": int(self.n_outputs_),
+            "y_1d": bool(self._y_1d),
+            "n_epochs_run": int(self.n_epochs_),
+            "best_epoch": self.best_epoch_,
+        }
+        if hasattr(self, "feature_names_in_"):
+            meta["feature_names_in"] = [str(f) for f in self.feature_names_in_]
+        json.dumps(meta)  # fail here, not at save time, if something is not JSON
+        return arrays, meta
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> EncoderDecoderRegressor:
+        """Rebuild a fitted model from :meth:`to_arrays` output.
+
+        Raises
+        ------
+        ValueError
+            Naming the key that is missing, unexpected or of the wrong shape.
+        """
+        if meta.get("format") != ARRAYS_FORMAT:
+            raise ValueError(f"meta['format'] must be {ARRAYS_FORMAT!r}, got {meta.get('format')!r}")
+        for key in ("params", "n_features_in", "n_outputs", "y_1d", "n_epochs_run"):
+            if key not in meta:
+                raise ValueError(f"meta lacks key {key!r}")
+        try:
+            model = cls(**meta["params"])
+            p = _check_params(model.get_params())
+        except TypeError as exc:
+            raise ValueError(f"meta['params'] is not a set of EncoderDecoderRegressor parameters: {exc}") from exc
+        sizes = _layer_sizes(int(meta["n_features_in"]), int(meta["n_outputs"]), p["hidden"], p["code_size"])
+        n_layers = len(sizes) - 1
+        n_epochs = int(meta["n_epochs_run"])
+        expected: dict[str, tuple[int, ...]] = {"loss_curve": (n_epochs,)}
+        for i in range(n_layers):
+            expected[f"coef_{i}"] = (sizes[i], sizes[i + 1])
+            expected[f"intercept_{i}"] = (sizes[i + 1],)
+        if "validation_curve" in arrays:
+            expected["validation_curve"] = (n_epochs,)
+        for key in arrays:
+            if key not in expected:
+                raise ValueError(f"arrays has unexpected key {key!r}")
+        for key, shape in expected.items():
+            if key not in arrays:
+                raise ValueError(f"arrays lacks key {key!r}")
+            arr = np.asarray(arrays[key])
+            if arr.shape != shape:
+                raise ValueError(f"arrays[{key!r}] has shape {arr.shape}, expected {shape}")
+            if not np.issubdtype(arr.dtype, np.floating) or not np.isfinite(arr).all():
+                raise ValueError(f"arrays[{key!r}] must be finite floats")
+        model.n_features_in_ = int(meta["n_features_in"])
+        if "feature_names_in" in meta:
+            model.feature_names_in_ = np.asarray(meta["feature_names_in"], dtype=object)
+        model.n_outputs_ = int(meta["n_outputs"])
+        model._y_1d = bool(meta["y_1d"])
+        model.coefs_ = [np.asarray(arrays[f"coef_{i}"], dtype=np.float32) for i in range(n_layers)]
+        model.intercepts_ = [np.asarray(arrays[f"intercept_{i}"], dtype=np.float32) for i in range(n_layers)]
+        model.loss_curve_ = np.asarray(arrays["loss_curve"], dtype=np.float64)
+        vc = arrays.get("validation_curve")
+        model.validation_curve_ = None if vc is None else np.asarray(vc, dtype=np.float64)
+        model.best_epoch_ = meta.get("best_epoch")
+        model.n_epochs_ = n_epochs
+        return model
+
+
+def _check_groups(groups: Any, n: int) -> np.ndarray | None:
+    if groups is None:
+        return None
+    g = np.asarray(groups)
+    if g.ndim != 1 or g.shape[0] != n:
+        raise ValueError(f"groups must have shape ({n},), got {g.shape}")
+    return g
+
+
+def _make_task(X: np.ndarray, Y: np.ndarray, p: dict[str, Any], seed: int, groups: np.ndarray | None) -> _Task:
+    sizes = _layer_sizes(X.shape[1], Y.shape[1], p["hidden"], p["code_size"])
+    weights, biases, gen = _init_weights(sizes, seed)
+    val_mask = _validation_split(X.shape[0], p["validation_fraction"], groups, seed) if p["early_stopping"] else None
+    return _Task(
+        X=np.ascontiguousarray(X, dtype=np.float32),
+        Y=np.ascontiguousarray(Y, dtype=np.float32),
+        weights=weights,
+        biases=biases,
+        gen=gen,
+        val_mask=val_mask,
+    )
+
+
+def _train_kwargs(p: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "activation": p["activation"],
+        "n_hidden": len(p["hidden"]),
+        "learning_rate": float(p["learning_rate"]),
+        "n_epochs": p["n_epochs"],
+        "batch_size": p["batch_size"],
+        "patience": p["patience"],
+        "tol": float(p["tol"]),
+        "device": _resolve_device(p["device"]),
+    }
+
+
+def fit_many(
+    X_list: Sequence[Any],
+    Y_list: Sequence[Any],
+    *,
+    seeds: Sequence[int],
+    hidden: Sequence[int] = (1000, 500, 250),
+    code_size: int = 125,
+    activation: str = "elu",
+    learning_rate: float = 1e-4,
+    n_epochs: int = 1000,
+    batch_size: int | None = None,
+    early_stopping: bool = False,
+    patience: int = 50,
+    tol: float = 1e-3,
+    validation_fraction: float = 0.2,
+    groups: Any = None,
+    device: str = "auto",
+    n_threads: int | None = None,
+) -> list[EncoderDecoderRegressor]:
+    """Train P independent encoder-decoders in one batched computation.
+
+    Task ``i`` ends exactly where ``EncoderDecoderRegressor(random_state=seeds[i],
+    ...).fit(X_list[i], Y_list[i], groups=groups)`` would (same initial weights, same
+    validation split, same shuffles, its own gradient and Adam state), up to float32
+    summation order; its early stopping, if on, is its own too.
+
+    Parameters
+    ----------
+    X_list : sequence of P array-likes of shape (n, d_in_i)
+        Source features; all with the same n, widths may differ.
+    Y_list : sequence of P array-likes of shape (n, d_out_i) or (n,)
+        Target features; widths may differ.
+    seeds : sequence of P int
+        Each task's ``random_state``.
+    hidden, code_size, activation, learning_rate, n_epochs, batch_size, early_stopping,
+    patience, tol, validation_fraction, device, n_threads
+        As in :class:`EncoderDecoderRegressor`, shared by all tasks.
+    groups : array-like of shape (n,), optional
+        Row groups for the early-stopping split (shared by all tasks, as their rows are).
+
+    Returns
+    -------
+    list of P fitted EncoderDecoderRegressor
+    """
+    P = len(X_list)
+    if P == 0:
+        raise ValueError("fit_many needs at least one task")
+    if len(Y_list) != P or len(seeds) != P:
+        raise ValueError(f"X_list, Y_list and seeds must have the same length, got {P}, {len(Y_list)}, {len(seeds)}")
+    models = [
+        EncoderDecoderRegressor(
+            hidden=hidden,
+            code_size=code_size,
+            activation=activation,
+            learning_rate=learning_rate,
+            n_epochs=n_epochs,
+            batch_size=batch_size,
+            early_stopping=early_stopping,
+            patience=patience,
+            tol=tol,
+            validation_fraction=validation_fraction,
+            random_state=seed,
+            device=device,
+            n_threads=n_threads,
+        )
+        for seed in seeds
+    ]
+    p = _check_params(models[0].get_params())
+    tasks, shapes = [], []
+    n_rows: int | None = None
+    for i, model in enumerate(models):
+        try:
+            X, Y, y_1d = model._validated_data(X_list[i], Y_list[i], reset=True)
+        except ValueError as exc:
+            raise ValueError(f"task {i}: {exc}") from exc
+        if n_rows is None:
+            n_rows = X.shape[0]
+        elif X.shape[0] != n_rows:
+            raise ValueError(f"task {i} has {X.shape[0]} rows, task 0 has {n_rows}: all tasks need the same n")
+        g = _check_groups(groups, X.shape[0])
+        tasks.append(_make_task(X, Y, p, _resolve_seed(seeds[i]), g))
+        shapes.append((Y.shape[1], y_1d))
+    with _torch_settings(p["n_threads"]):
+        _train_stack(tasks, **_train_kwargs(p))
+    for model, task, (n_out, y_1d) in zip(models, tasks, shapes, strict=True):
+        model._set_fitted(task, n_out, y_1d)
+    return models

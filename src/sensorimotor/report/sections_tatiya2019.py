@@ -1,0 +1,154 @@
+"""Report sections of ``tatiya2019``: minimum-delta projections, delta heatmaps, RMSE vs delta, shared sweep."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from sensorimotor.evaluation.results import ExperimentResult
+from sensorimotor.report.figures import heatmap, lines, scatter_with_fit
+from sensorimotor.report.html import Figure, Section, Table, section_builder
+from sensorimotor.report.sections import _pct, _pm
+
+
+def _split(ctx: str) -> tuple[str, str]:
+    b, m = ctx.rsplit("-", 1)
+    return b, m
+
+
+@section_builder("tatiya2019")
+def tatiya2019_sections(result: ExperimentResult, predictions: Mapping[str, list[Any]] | None) -> list[Section]:
+    m, cfg, ref = result.metrics, result.config, result.reference or {}
+    intro = [
+        f"{cfg['repetitions']} repetitions of {cfg['n_held_out']} source-only categories (chance "
+        f"{100 * m['chance']:.0f}%); encoder-decoder {cfg['hidden']} / code {cfg['code_size']}, Adam "
+        f"{cfg['learning_rate']}, {cfg['epochs']} full-batch epochs; classifier {m['classifier']}. "
+        f"Accuracy delta = truth - projected (percentage points). Mean unit time {m['unit_seconds']['mean']:.1f} s.",
+    ]
+    if m["mode"] == "shared-sweep":
+        sweep = m["shared_sweep"]
+        ns = [int(n) for n in sweep]
+        fig = Figure(
+            "shared_sweep",
+            f"Fig. 6: accuracy vs number of shared categories for {cfg['sweep_projection']}",
+            lines(
+                ns,
+                {
+                    "projected": (
+                        [_pct(sweep[str(n)]["accuracy_projected"])[0] for n in ns],
+                        [_pct(sweep[str(n)]["accuracy_projected"])[1] for n in ns],
+                    ),
+                    "ground truth": (
+                        [_pct(sweep[str(n)]["accuracy_truth"])[0] for n in ns],
+                        [_pct(sweep[str(n)]["accuracy_truth"])[1] for n in ns],
+                    ),
+                },
+                xlabel="shared categories",
+                chance=100 * m["chance"],
+            ),
+        )
+        rows = [[n, _pm(sweep[str(n)]["accuracy_truth"]), _pm(sweep[str(n)]["accuracy_projected"])] for n in ns]
+        return [
+            Section(
+                "Fig. 6: shared categories",
+                paragraphs=intro,
+                tables=[Table("Accuracy (%)", ["shared", "truth", "projected"], rows)],
+                figures=[fig],
+            )
+        ]
+
+    projs = m["projections"]
+    top = sorted(projs, key=lambda p: p["accuracy_delta"]["mean"])[:5]
+    top_ref = ref.get("top5", {})
+    rows = []
+    for p in top:
+        key = f"{p['source']}->{p['target']}"
+        r = top_ref.get(key)
+        rows.append(
+            [
+                key,
+                _pm(p["accuracy_truth"]),
+                _pm(p["accuracy_projected"]),
+                _pm(p["accuracy_delta"]),
+                "—" if r is None else f"{r['truth']:.1f} / {r['projected']:.1f}",
+            ]
+        )
+    top_table = Table(
+        "Fig. 4: the five projections with the smallest accuracy delta (%); "
+        "the authors' truth / projected where they list it",
+        ["projection", "truth", "projected", "delta", "authors"],
+        rows,
+    )
+    ref_rows = []
+    by_key = {f"{p['source']}->{p['target']}": p for p in projs}
+    for key, r in top_ref.items():
+        p = by_key.get(key)
+        ref_rows.append(
+            [
+                key,
+                f"{r['truth']:.1f} / {r['projected']:.1f}",
+                "—" if p is None else f"{_pm(p['accuracy_truth'])} / {_pm(p['accuracy_projected'])}",
+            ]
+        )
+    ref_table = Table(
+        "The authors' top five, ours beside them (truth / projected, %)", ["projection", "authors", "ours"], ref_rows
+    )
+
+    figures = []
+    behaviors = list(
+        dict.fromkeys(_split(p["source"])[0] for p in projs) | dict.fromkeys(_split(p["target"])[0] for p in projs)
+    )
+    mods = list(dict.fromkeys(_split(p["source"])[1] for p in projs))
+    for sm in mods:
+        for tm in mods:
+            grid = np.full((len(behaviors), len(behaviors)), np.nan)
+            for p in projs:
+                (sb, s_m), (tb, t_m) = _split(p["source"]), _split(p["target"])
+                if s_m == sm and t_m == tm:
+                    grid[behaviors.index(sb), behaviors.index(tb)] = _pct(p["accuracy_delta"])[0]
+            if np.isfinite(grid).any():
+                figures.append(
+                    Figure(
+                        f"delta_{sm}_to_{tm}",
+                        f"Fig. 7: accuracy delta, {sm} -> {tm} (rows: source, columns: target)",
+                        heatmap(behaviors, behaviors, grid, title=f"{sm} -> {tm} delta (points)", cmap="magma_r"),
+                    )
+                )
+    x = np.array([p["rmse"]["mean"] for p in projs])
+    y = np.array([_pct(p["accuracy_delta"])[0] for p in projs])
+    if x.size >= 4:
+        coef = np.polyfit(x, y, 3)
+        r = float(np.corrcoef(np.polyval(coef, x), y)[0, 1])
+        figures.append(
+            Figure(
+                "rmse_vs_delta",
+                f"Fig. 8: RMSE vs accuracy delta, cubic fit (r of fit = {r:.2f}); linear line shown",
+                scatter_with_fit(
+                    {"projections": (x.tolist(), y.tolist())},
+                    slope=float(np.polyfit(x, y, 1)[0]),
+                    intercept=float(np.polyfit(x, y, 1)[1]),
+                    r=r,
+                    xlabel="training RMSE",
+                    ylabel="delta (points)",
+                ),
+            )
+        )
+    methods = m.get("by_method", {})
+    mrows = []
+    for name, entries in methods.items():
+        d = [e["accuracy_delta"]["mean"] for e in entries]
+        pr = [e["accuracy_projected"]["mean"] for e in entries]
+        mrows.append(
+            [name, len(entries), f"{100 * np.mean(pr):.1f}", f"{100 * np.mean(d):.1f}", f"{100 * np.median(d):.1f}"]
+        )
+    method_table = Table(
+        "Encoder-decoder vs kernel ridge, per classifier (means over projections)",
+        ["method", "projections", "projected accuracy", "mean delta", "median delta"],
+        mrows,
+    )
+    return [
+        Section("Transfer: minimum-delta projections", paragraphs=intro, tables=[top_table, ref_table, method_table]),
+        Section("Figs. 7-8: every projection", figures=figures),
+    ]

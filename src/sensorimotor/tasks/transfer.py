@@ -1,0 +1,216 @@
+"""Cross-behaviour knowledge transfer (tatiya2019): project source features, learn categories from them.
+
+For one repetition: a draw of shared and source-only categories. A projection (source
+context -> target context) is learnt from paired features of the shared categories' objects
+(every source trial with every target trial of the same object). The source-only categories'
+source features are projected into the target space and train a classifier that is tested on
+the target's real features (object-fold CV inside the source-only categories); the same
+classifier trained on the real target features is the ideal baseline. Accuracy delta =
+accuracy(truth) - accuracy(projected).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from sklearn.kernel_ridge import KernelRidge
+from sklearn.neighbors import KNeighborsClassifier
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVC
+
+from sensorimotor.data.dataset import Dataset
+from sensorimotor.errors import InvalidOptionError, SensorimotorError
+
+#: Classifiers of the protocol: the authors' SVC(gamma="auto") and a 3-NN.
+TRANSFER_CLASSIFIERS = ("svm", "knn")
+
+
+class Projector(Protocol):
+    def predict(self, X: np.ndarray) -> np.ndarray: ...
+
+
+#: Trains one projector per target on the same source rows: (X, [Y_t], [seed_t]) -> [projector_t].
+Trainer = Callable[[np.ndarray, Sequence[np.ndarray], Sequence[int]], Sequence[Projector]]
+
+
+@dataclass(frozen=True)
+class ContextTable:
+    """One context's feature vectors keyed by (object, trial)."""
+
+    X: np.ndarray  # (n, d)
+    objects: np.ndarray  # (n,)
+    categories: np.ndarray  # (n,)
+    trials: np.ndarray  # (n,)
+
+    @classmethod
+    def of(cls, dataset: Dataset, behavior: str, modality: str) -> ContextTable:
+        data = dataset.context(behavior, modality, kind="features")
+        if data.X is None:
+            raise SensorimotorError(f"context {behavior}/{modality} has no feature vectors")
+        return cls(np.asarray(data.X, dtype=np.float64), data.objects, data.categories, data.trials)
+
+    def rows_of(self, objects: Sequence[str]) -> np.ndarray:
+        return np.flatnonzero(np.isin(self.objects, np.asarray(objects, dtype=object)))
+
+
+def paired_rows(source: ContextTable, target: ContextTable, objects: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Every source trial with every target trial of the same object (the authors' pairing).
+
+    Returns
+    -------
+    src, tgt : ndarray of int, shape (n_pairs,)
+        Row indices into ``source`` and ``target``.
+    """
+    src_rows, tgt_rows = [], []
+    for o in objects:
+        s = np.flatnonzero(source.objects == o)
+        t = np.flatnonzero(target.objects == o)
+        src_rows.append(np.repeat(s, t.size))
+        tgt_rows.append(np.tile(t, s.size))
+    if not src_rows:
+        raise SensorimotorError("no shared objects to train a projection on")
+    return np.concatenate(src_rows), np.concatenate(tgt_rows)
+
+
+def make_transfer_classifier(name: str, *, seed: int = 0) -> Any:
+    """The protocol's classifier ``name`` (unfitted): SVC(gamma="auto") as the authors', or a 3-NN."""
+    if name == "svm":
+        return SVC(gamma="auto", random_state=seed)
+    if name == "knn":
+        return KNeighborsClassifier(n_neighbors=3)
+    raise InvalidOptionError("classifier", name, TRANSFER_CLASSIFIERS)
+
+
+def object_folds(objects: np.ndarray, categories: np.ndarray) -> list[np.ndarray]:
+    """Fold k holds the k-th object (sorted by name) of every category; one array of object names per fold."""
+    by_cat: dict[str, list[str]] = {}
+    for o, c in zip(objects.tolist(), categories.tolist(), strict=True):
+        names = by_cat.setdefault(str(c), [])
+        if str(o) not in names:
+            names.append(str(o))
+    n = min(len(v) for v in by_cat.values())
+    return [np.array([sorted(v)[k] for v in by_cat.values()], dtype=object) for k in range(n)]
+
+
+def heldout_accuracy(
+    train_X: Callable[[np.ndarray], np.ndarray],
+    target: ContextTable,
+    source: ContextTable,
+    held_out_objects: Sequence[str],
+    *,
+    classifier: str,
+    seed: int,
+) -> tuple[float, float]:
+    """Object-fold CV inside the source-only categories: (accuracy with real, with transferred features).
+
+    ``train_X(source_rows)`` gives the transferred target-space features of those source rows.
+    """
+    rows_t = target.rows_of(held_out_objects)
+    folds = object_folds(target.objects[rows_t], target.categories[rows_t])
+    accs_truth, accs_proj = [], []
+    for test_objects in folds:
+        test = rows_t[np.isin(target.objects[rows_t], test_objects)]
+        train_t = rows_t[~np.isin(target.objects[rows_t], test_objects)]
+        train_objects = np.unique(target.objects[train_t])
+        train_s = source.rows_of(train_objects.tolist())
+        y_test = target.categories[test].astype(str)
+        truth = make_transfer_classifier(classifier, seed=seed).fit(
+            target.X[train_t], target.categories[train_t].astype(str)
+        )
+        accs_truth.append(float(np.mean(truth.predict(target.X[test]) == y_test)))
+        proj = make_transfer_classifier(classifier, seed=seed).fit(
+            train_X(train_s), source.categories[train_s].astype(str)
+        )
+        accs_proj.append(float(np.mean(proj.predict(target.X[test]) == y_test)))
+    return float(np.mean(accs_truth)), float(np.mean(accs_proj))
+
+
+class KernelRidgeProjector:
+    """Closed-form baseline: RBF kernel ridge regression from standardised source to target features.
+
+    With every source trial paired with every target trial of the object, the least-squares
+    solution equals regression onto each object's mean target with ``alpha`` divided by the
+    number of target trials, which is how it is fitted (n x n instead of n*T x n*T).
+    """
+
+    def __init__(self, *, alpha: float = 0.1, gamma: float | None = None) -> None:
+        self.alpha = alpha
+        self.gamma = gamma
+
+    def fit_pairs(
+        self, Xs: np.ndarray, Xt: np.ndarray, src_rows: np.ndarray, tgt_rows: np.ndarray
+    ) -> KernelRidgeProjector:
+        uniq, inv = np.unique(src_rows, return_inverse=True)
+        counts = np.bincount(inv).astype(np.float64)
+        mean_t = np.zeros((uniq.size, Xt.shape[1]))
+        np.add.at(mean_t, inv, Xt[tgt_rows])
+        mean_t /= counts[:, None]
+        self.scaler_ = StandardScaler().fit(Xs[uniq])
+        Z = self.scaler_.transform(Xs[uniq])
+        gamma = self.gamma if self.gamma is not None else 1.0 / Z.shape[1]
+        # Each source row stood for counts[i] pairs: dividing alpha keeps the paired objective.
+        self.model_ = KernelRidge(alpha=self.alpha / float(counts.mean()), kernel="rbf", gamma=gamma)
+        self.model_.fit(Z, mean_t)
+        return self
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        return np.asarray(self.model_.predict(self.scaler_.transform(X)))
+
+
+@dataclass(frozen=True)
+class TransferOutcome:
+    """One projection in one repetition."""
+
+    accuracy_truth: Mapping[str, float]  # classifier -> accuracy with real target features
+    accuracy_projected: Mapping[str, float]  # classifier -> with transferred features
+    rmse: float  # training RMSE of the projection on its paired features
+    method: str
+
+
+def run_transfer(
+    source: ContextTable,
+    targets: Sequence[ContextTable],
+    shared_objects: Sequence[str],
+    held_out_objects: Sequence[str],
+    *,
+    trainer: Trainer,
+    seeds: Sequence[int],
+    classifiers: Sequence[str] = TRANSFER_CLASSIFIERS,
+    baselines: Sequence[str] = (),
+    seed: int = 0,
+) -> list[dict[str, TransferOutcome]]:
+    """Train and evaluate one projection per target from the same source; per target {method: outcome}.
+
+    All targets' projections are trained together (``trainer`` may batch them). They share the
+    source rows only when every target has the same trials per object; otherwise each target
+    gets its own pairs and the trainer is called once per target.
+    """
+    pairs = [paired_rows(source, t, shared_objects) for t in targets]
+    same_src = all(np.array_equal(p[0], pairs[0][0]) for p in pairs)
+    if same_src:
+        projectors = list(
+            trainer(source.X[pairs[0][0]], [t.X[p[1]] for t, p in zip(targets, pairs, strict=True)], seeds)
+        )
+    else:
+        projectors = [
+            trainer(source.X[p[0]], [t.X[p[1]]], [s])[0] for t, p, s in zip(targets, pairs, seeds, strict=True)
+        ]
+    out = []
+    for t, (sr, tr), proj in zip(targets, pairs, projectors, strict=True):
+        methods: dict[str, Projector] = {"encoder-decoder": proj}
+        if "kernel-ridge" in baselines:
+            methods["kernel-ridge"] = KernelRidgeProjector().fit_pairs(source.X, t.X, sr, tr)
+        res = {}
+        for name, p in methods.items():
+            rmse = float(np.sqrt(np.mean((p.predict(source.X[sr]) - t.X[tr]) ** 2)))
+            truth, projected = {}, {}
+            for clf in classifiers:
+                truth[clf], projected[clf] = heldout_accuracy(
+                    lambda rows, p=p: p.predict(source.X[rows]), t, source, held_out_objects, classifier=clf, seed=seed
+                )
+            res[name] = TransferOutcome(truth, projected, rmse, name)
+        out.append(res)
+    return out

@@ -1,0 +1,97 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sensorimotor.data.store import save_dataset
+from sensorimotor.data.synthetic import make_synthetic_dataset
+from sensorimotor.errors import SensorimotorError
+from sensorimotor.experiments.runner import run_experiment
+from sensorimotor.experiments.tatiya2019 import parse_projection
+from sensorimotor.tasks.transfer import ContextTable, KernelRidgeProjector, object_folds, paired_rows
+
+TINY = {
+    "modalities": ["audio"],
+    "hidden": [16],
+    "code_size": 8,
+    "epochs": 30,
+    "learning_rate": 1e-2,
+    "n_held_out": 2,
+    "repetitions": 2,
+    "projections": ["lift-audio->shake-audio"],
+    "shared_counts": [1, 4],
+}
+
+
+@pytest.fixture(scope="module")
+def dataset_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = make_synthetic_dataset(
+        n_categories=6, objects_per_category=3, behaviors=("lift", "shake"), n_trials=3, streams=False, seed=4
+    )
+    return save_dataset(d, tmp_path_factory.mktemp("tr") / "ds")
+
+
+def test_projection_names() -> None:
+    assert parse_projection("lift_slow-haptic->tap-audio") == (("lift_slow", "haptic"), ("tap", "audio"))
+    with pytest.raises(SensorimotorError, match="expected"):
+        parse_projection("lift")
+
+
+def test_pairs_and_folds(dataset_dir: Path) -> None:
+    from sensorimotor.data.store import open_dataset
+
+    d = open_dataset(dataset_dir)
+    s, t = ContextTable.of(d, "lift", "audio"), ContextTable.of(d, "shake", "audio")
+    src, tgt = paired_rows(s, t, ["c0_o0", "c0_o1"])
+    assert src.size == 2 * 3 * 3 and (s.objects[src] == t.objects[tgt]).all()
+    folds = object_folds(t.objects, t.categories)
+    assert len(folds) == 3 and all(len(f) == 6 for f in folds)
+    krr = KernelRidgeProjector().fit_pairs(s.X, t.X, src, tgt)
+    assert krr.predict(s.X[:4]).shape == (4, t.X.shape[1])
+
+
+def test_runs_projections_and_shared_sweep(dataset_dir: Path, tmp_path: Path) -> None:
+    res = run_experiment("tatiya2019", dataset_dir, tmp_path / "a", scheduler="serial", overrides=TINY, seed=1)
+    (p,) = res.metrics["projections"]
+    assert (p["source"], p["target"]) == ("lift-audio", "shake-audio")
+    for key in ("accuracy_truth", "accuracy_projected", "accuracy_delta", "rmse"):
+        assert len(p[key]["values"]) == 2
+    delta = np.array(p["accuracy_truth"]["values"]) - np.array(p["accuracy_projected"]["values"])
+    assert np.allclose(delta, p["accuracy_delta"]["values"])
+    assert set(res.metrics["by_method"]) == {
+        "encoder-decoder/svm",
+        "encoder-decoder/knn",
+        "kernel-ridge/svm",
+        "kernel-ridge/knn",
+    }
+    from sensorimotor.report import write_report
+
+    html = write_report(tmp_path / "a").read_text()
+    assert "minimum-delta" in html and "kernel-ridge" in html
+    again = run_experiment("tatiya2019", dataset_dir, tmp_path / "b", scheduler="serial", overrides=TINY, seed=1)
+    assert again.metrics["projections"] == res.metrics["projections"]
+    sweep = run_experiment(
+        "tatiya2019",
+        dataset_dir,
+        tmp_path / "c",
+        scheduler="serial",
+        overrides=dict(TINY, mode="shared-sweep", sweep_projection="lift-audio->shake-audio", repetitions=1),
+        seed=1,
+    )
+    assert list(sweep.metrics["shared_sweep"]) == ["1", "4"]
+    assert "Fig. 6" in write_report(tmp_path / "c").read_text()
+
+
+def test_bad_configuration(dataset_dir: Path, tmp_path: Path) -> None:
+    with pytest.raises(SensorimotorError, match="not in the dataset"):
+        run_experiment(
+            "tatiya2019",
+            dataset_dir,
+            tmp_path / "x",
+            scheduler="serial",
+            overrides=dict(TINY, projections=["tap-audio->lift-audio"]),
+        )
+    with pytest.raises(SensorimotorError, match="shared_counts"):
+        run_experiment(
+            "tatiya2019", dataset_dir, tmp_path / "y", scheduler="serial", overrides=dict(TINY, shared_counts=[9])
+        )
