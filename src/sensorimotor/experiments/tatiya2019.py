@@ -95,6 +95,8 @@ class Tatiya2019Experiment(Experiment):
             # Early stopping on held-out shared objects (False: the paper's fixed epochs).
             "early_stopping": False,
             "device": "auto",
+            # torch threads per unit (units run in parallel, one per worker, like the runner's BLAS).
+            "threads": 1,
             # Classifiers (svm is the reported one) and closed-form baselines in the same sweep.
             "classifiers": list(TRANSFER_CLASSIFIERS),
             "baselines": list(BASELINES),
@@ -198,6 +200,7 @@ class Tatiya2019Experiment(Experiment):
                 n_epochs=int(config["epochs"]),
                 early_stopping=bool(config["early_stopping"]),
                 device=str(config["device"]),
+                n_threads=None if config["threads"] is None else int(config["threads"]),
             )
 
         outcomes = run_transfer(
