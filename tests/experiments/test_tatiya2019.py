@@ -20,6 +20,7 @@ TINY = {
     "repetitions": 2,
     "projections": ["lift-audio->shake-audio"],
     "shared_counts": [1, 4],
+    "sweep_projection": "lift-audio->shake-audio",
 }
 
 
@@ -67,7 +68,9 @@ def test_runs_projections_and_shared_sweep(dataset_dir: Path, tmp_path: Path) ->
     from sensorimotor.report import write_report
 
     html = write_report(tmp_path / "a").read_text()
-    assert "minimum-delta" in html and "kernel-ridge" in html
+    assert "minimum-delta" in html and "kernel-ridge" in html and "Fig. 5" in html
+    pca = res.metrics["pca"]
+    assert len(pca["real"]) == len(pca["real_labels"]) == 2 * 3 * 3 and len(pca["real"][0]) == 2
     again = run_experiment("tatiya2019", dataset_dir, tmp_path / "b", scheduler="serial", overrides=TINY, seed=1)
     assert again.metrics["projections"] == res.metrics["projections"]
     sweep = run_experiment(

@@ -59,6 +59,21 @@ def parse_projection(text: str) -> tuple[tuple[str, str], tuple[str, str]]:
     return (sb, sm), (tb, tm)
 
 
+def _pca_points(arrays: Mapping[str, np.ndarray], projection: str) -> dict[str, Any]:
+    """Fig. 5: real and projected features of the source-only categories in the real features' 2-D PCA."""
+    from sklearn.decomposition import PCA
+
+    pca = PCA(n_components=2).fit(arrays["pca.real"])
+    return {
+        "projection": projection,
+        "real": pca.transform(arrays["pca.real"]).tolist(),
+        "real_labels": [str(c) for c in arrays["pca.real_labels"]],
+        "projected": pca.transform(arrays["pca.projected"]).tolist(),
+        "projected_labels": [str(c) for c in arrays["pca.projected_labels"]],
+        "explained_variance": pca.explained_variance_ratio_.tolist(),
+    }
+
+
 def _seed(*parts: object) -> int:
     return int.from_bytes(hashlib.sha256("/".join(map(str, parts)).encode()).digest()[:4], "little")
 
@@ -213,18 +228,33 @@ class Tatiya2019Experiment(Experiment):
             classifiers=config["classifiers"],
             baselines=config["baselines"],
             seed=seed,
+            keep_features=rep == 0 and config["mode"] == "projections",
         )
         values: dict[str, Any] = {
             "seconds": time.perf_counter() - t0,
             "shared_categories": shared_cats,
             "held_out": held_cats,
         }
+        arrays: dict[str, np.ndarray] = {}
         for name, res in zip(names, outcomes, strict=True):
             values[name] = {
                 m: {"truth": dict(o.accuracy_truth), "projected": dict(o.accuracy_projected), "rmse": o.rmse}
                 for m, o in res.items()
             }
-        return UnitOutput(values=values)
+            o = res["encoder-decoder"]
+            if (
+                f"{context_name(*unit.params['source'])}->{name}" == config["sweep_projection"]
+                and o.projected is not None
+            ):
+                arrays.update(
+                    {
+                        "pca.projected": o.projected,
+                        "pca.real": o.real,
+                        "pca.projected_labels": o.projected_labels,
+                        "pca.real_labels": o.real_labels,
+                    }
+                )
+        return UnitOutput(values=values, arrays=arrays)
 
     def summarize(self, dataset: Dataset, config: Mapping[str, Any], outputs: Mapping[str, UnitOutput]) -> Summary:
         units = self.units(dataset, config)
@@ -270,6 +300,9 @@ class Tatiya2019Experiment(Experiment):
                 method: [entry(s, t, method, n) for s, t, n in keys if (s, t, method, n) in acc]
                 for method in sorted({m for _, _, m, _ in acc})
             }
+            for o in outputs.values():
+                if "pca.real" in o.arrays:
+                    metrics["pca"] = _pca_points(o.arrays, config["sweep_projection"])
         else:
             metrics["shared_sweep"] = {
                 str(n): entry(s, t, f"encoder-decoder/{main_clf}", n) for s, t, n in sorted(keys, key=lambda k: k[2])

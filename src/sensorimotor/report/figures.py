@@ -147,6 +147,34 @@ def scatter_with_fit(
     return _png(fig)
 
 
+def pca_scatter(
+    real: np.ndarray,
+    real_labels: Sequence[str],
+    projected: np.ndarray,
+    projected_labels: Sequence[str],
+    *,
+    title: str = "",
+) -> bytes:
+    """Two panels of 2-D points coloured by label: real features and projected ones, on the same axes."""
+    labels = sorted(set(real_labels) | set(projected_labels))
+    colours = {lab: plt.get_cmap("tab10")(i % 10) for i, lab in enumerate(labels)}
+    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.8), sharex=True, sharey=True)
+    for ax, pts, labs, name in (
+        (axes[0], real, real_labels, "ground truth"),
+        (axes[1], projected, projected_labels, "projected"),
+    ):
+        pts = np.asarray(pts)
+        for lab in labels:
+            sel = np.array([x == lab for x in labs])
+            if sel.any():
+                ax.scatter(pts[sel, 0], pts[sel, 1], s=14, color=colours[lab], label=lab)
+        ax.set_title(name)
+        ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=7, loc="best")
+    fig.suptitle(title)
+    return _png(fig)
+
+
 #: Streams sampled at least this fast are drawn as sound: a waveform and a spectrogram.
 AUDIO_MIN_RATE = 4000.0
 #: Streams come first in this order (the rest alphabetically), sound last.

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from sensorimotor.evaluation.results import ExperimentResult
-from sensorimotor.report.figures import heatmap, lines, scatter_with_fit
+from sensorimotor.report.figures import heatmap, lines, pca_scatter, scatter_with_fit
 from sensorimotor.report.html import Figure, Section, Table, section_builder
 from sensorimotor.report.sections import _pct, _pm
 
@@ -132,6 +132,18 @@ def tatiya2019_sections(result: ExperimentResult, predictions: Mapping[str, list
                     r=r,
                     xlabel="training RMSE",
                     ylabel="delta (points)",
+                ),
+            )
+        )
+    if m.get("pca"):
+        pca = m["pca"]
+        figures.append(
+            Figure(
+                "pca_real_vs_projected",
+                f"Fig. 5: {pca['projection']}, source-only categories in the 2-D PCA of the real target features "
+                f"(first repetition; explained variance {100 * sum(pca['explained_variance']):.0f}%)",
+                pca_scatter(
+                    pca["real"], pca["real_labels"], pca["projected"], pca["projected_labels"], title=pca["projection"]
                 ),
             )
         )

@@ -168,6 +168,11 @@ class TransferOutcome:
     accuracy_projected: Mapping[str, float]  # classifier -> with transferred features
     rmse: float  # training RMSE of the projection on its paired features
     method: str
+    # With keep_features: the source-only categories' projected and real target features (Fig. 5).
+    projected: np.ndarray | None = None
+    real: np.ndarray | None = None
+    projected_labels: np.ndarray | None = None
+    real_labels: np.ndarray | None = None
 
 
 def run_transfer(
@@ -181,6 +186,7 @@ def run_transfer(
     classifiers: Sequence[str] = TRANSFER_CLASSIFIERS,
     baselines: Sequence[str] = (),
     seed: int = 0,
+    keep_features: bool = False,
 ) -> list[dict[str, TransferOutcome]]:
     """Train and evaluate one projection per target from the same source; per target {method: outcome}.
 
@@ -211,6 +217,15 @@ def run_transfer(
                 truth[clf], projected[clf] = heldout_accuracy(
                     lambda rows, p=p: p.predict(source.X[rows]), t, source, held_out_objects, classifier=clf, seed=seed
                 )
-            res[name] = TransferOutcome(truth, projected, rmse, name)
+            extra = {}
+            if keep_features:
+                rows_s, rows_t = source.rows_of(held_out_objects), t.rows_of(held_out_objects)
+                extra = {
+                    "projected": p.predict(source.X[rows_s]),
+                    "real": t.X[rows_t],
+                    "projected_labels": source.categories[rows_s].astype(str),
+                    "real_labels": t.categories[rows_t].astype(str),
+                }
+            res[name] = TransferOutcome(truth, projected, rmse, name, **extra)
         out.append(res)
     return out
