@@ -98,3 +98,20 @@ def test_bad_configuration(dataset_dir: Path, tmp_path: Path) -> None:
         run_experiment(
             "tatiya2019", dataset_dir, tmp_path / "y", scheduler="serial", overrides=dict(TINY, shared_counts=[9])
         )
+
+
+def test_mean_target_pairing_collapses_the_pairs(dataset_dir: Path, tmp_path: Path) -> None:
+    from sensorimotor.data.store import open_dataset
+    from sensorimotor.tasks.transfer import mean_target_rows
+
+    d = open_dataset(dataset_dir)
+    s, t = ContextTable.of(d, "lift", "audio"), ContextTable.of(d, "shake", "audio")
+    src, tgt = paired_rows(s, t, ["c0_o0"])
+    rows, mean = mean_target_rows(s, t, src, tgt)
+    assert rows.size == 3 and np.allclose(mean, t.X[t.objects == "c0_o0"].mean(axis=0))
+    res = run_experiment(
+        "tatiya2019", dataset_dir, tmp_path / "m", scheduler="serial", overrides=dict(TINY, pairing="mean-target")
+    )
+    assert len(res.metrics["projections"]) == 1
+    with pytest.raises(SensorimotorError, match="pairing"):
+        run_experiment("tatiya2019", dataset_dir, tmp_path / "n", scheduler="serial", overrides=dict(TINY, pairing="x"))

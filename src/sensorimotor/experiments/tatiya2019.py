@@ -27,7 +27,7 @@ from sensorimotor.data.splits import CategorySplitter
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
-from sensorimotor.tasks.transfer import TRANSFER_CLASSIFIERS, ContextTable, Projector, run_transfer
+from sensorimotor.tasks.transfer import PAIRINGS, TRANSFER_CLASSIFIERS, ContextTable, Projector, run_transfer
 
 #: The authors' minimum-delta projections, read off their result images (methods.md §2):
 #: projection -> (truth, projected), SVM accuracy in percent.
@@ -107,6 +107,9 @@ class Tatiya2019Experiment(Experiment):
             "code_size": 125,
             "learning_rate": 1e-4,
             "epochs": 20 if quick else 1000,
+            # Training rows: "all-pairs" (the authors': every source trial with every target trial
+            # of the object) or "mean-target" (each source trial with the object's mean target).
+            "pairing": "all-pairs",
             # Early stopping on held-out shared objects (False: the paper's fixed epochs).
             "early_stopping": False,
             "device": "auto",
@@ -138,6 +141,8 @@ class Tatiya2019Experiment(Experiment):
         for c in config["classifiers"]:
             if c not in TRANSFER_CLASSIFIERS:
                 raise InvalidOptionError("classifiers", c, TRANSFER_CLASSIFIERS)
+        if config["pairing"] not in PAIRINGS:
+            raise InvalidOptionError("pairing", config["pairing"], PAIRINGS)
         for b in config["baselines"]:
             if b not in BASELINES:
                 raise InvalidOptionError("baselines", b, BASELINES)
@@ -229,6 +234,7 @@ class Tatiya2019Experiment(Experiment):
             baselines=config["baselines"],
             seed=seed,
             keep_features=rep == 0 and config["mode"] == "projections",
+            pairing=str(config["pairing"]),
         )
         values: dict[str, Any] = {
             "seconds": time.perf_counter() - t0,
@@ -321,6 +327,8 @@ class Tatiya2019Experiment(Experiment):
         out = ["PyTorch instead of TensorFlow 1.12; see docs/deviations.md for initialisation and standardisation."]
         if config["early_stopping"]:
             out.append("Early stopping on held-out shared objects instead of a fixed 1000 epochs.")
+        if config["pairing"] != "all-pairs":
+            out.append("Each source trial trained against its object's mean target trial instead of all 5x5 pairs.")
         if int(config["epochs"]) != 1000:
             out.append(f"{config['epochs']} training epochs instead of the paper's 1000.")
         return out

@@ -26,6 +26,26 @@ from sensorimotor.errors import InvalidOptionError, SensorimotorError
 
 #: Classifiers of the protocol: the authors' SVC(gamma="auto") and a 3-NN.
 TRANSFER_CLASSIFIERS = ("svm", "knn")
+#: How the projection's training rows are built: every source trial with every target trial
+#: of the object (the authors'), or every source trial with the mean of the object's target
+#: trials (the same least-squares optimum with as many rows as source trials).
+PAIRINGS = ("all-pairs", "mean-target")
+
+
+def mean_target_rows(
+    source: ContextTable, target: ContextTable, src_rows: np.ndarray, tgt_rows: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Collapse all-pairs rows to (unique source rows, mean paired target feature of each).
+
+    Returns
+    -------
+    rows : ndarray of int, shape (n_unique,)
+    mean : ndarray of shape (n_unique, d_target)
+    """
+    rows, inv = np.unique(src_rows, return_inverse=True)
+    mean = np.zeros((rows.size, target.X.shape[1]))
+    np.add.at(mean, inv, target.X[tgt_rows])
+    return rows, mean / np.bincount(inv).astype(np.float64)[:, None]
 
 
 class Projector(Protocol):
@@ -187,6 +207,7 @@ def run_transfer(
     baselines: Sequence[str] = (),
     seed: int = 0,
     keep_features: bool = False,
+    pairing: str = "all-pairs",
 ) -> list[dict[str, TransferOutcome]]:
     """Train and evaluate one projection per target from the same source; per target {method: outcome}.
 
@@ -194,16 +215,22 @@ def run_transfer(
     source rows only when every target has the same trials per object; otherwise each target
     gets its own pairs and the trainer is called once per target.
     """
+    if pairing not in PAIRINGS:
+        raise InvalidOptionError("pairing", pairing, PAIRINGS)
     pairs = [paired_rows(source, t, shared_objects) for t in targets]
-    same_src = all(np.array_equal(p[0], pairs[0][0]) for p in pairs)
+    # Training inputs and outputs per target (the RMSE below is always over all pairs).
+    train = []
+    for t, (sr, tr) in zip(targets, pairs, strict=True):
+        if pairing == "all-pairs":
+            train.append((sr, t.X[tr]))
+        else:
+            rows, mean = mean_target_rows(source, t, sr, tr)
+            train.append((rows, mean))
+    same_src = all(np.array_equal(r, train[0][0]) for r, _ in train)
     if same_src:
-        projectors = list(
-            trainer(source.X[pairs[0][0]], [t.X[p[1]] for t, p in zip(targets, pairs, strict=True)], seeds)
-        )
+        projectors = list(trainer(source.X[train[0][0]], [y for _, y in train], seeds))
     else:
-        projectors = [
-            trainer(source.X[p[0]], [t.X[p[1]]], [s])[0] for t, p, s in zip(targets, pairs, seeds, strict=True)
-        ]
+        projectors = [trainer(source.X[r], [y], [s])[0] for (r, y), s in zip(train, seeds, strict=True)]
     out = []
     for t, (sr, tr), proj in zip(targets, pairs, projectors, strict=True):
         methods: dict[str, Projector] = {"encoder-decoder": proj}
