@@ -6,6 +6,7 @@ import numpy as np
 from scipy.signal import stft
 
 from sensorimotor.errors import SensorimotorError
+from sensorimotor.features.spectrogram import mono_float
 
 
 def binned_log_spectrogram(
@@ -33,14 +34,7 @@ def binned_log_spectrogram(
     ndarray of shape (n_time_bins * n_freq_bins,)
         ``out.reshape(n_time_bins, n_freq_bins)[t, f]``: mean log10 power (+1e-10) in the cell.
     """
-    x = np.asarray(samples)
-    if np.issubdtype(x.dtype, np.integer):
-        x = x.astype(np.float64) / float(np.iinfo(x.dtype).max + 1)
-    x = np.asarray(x, dtype=np.float64)
-    if x.ndim == 2:
-        x = x.mean(axis=1)
-    if x.ndim != 1 or x.size == 0:
-        raise SensorimotorError(f"expected a non-empty audio stream, got shape {np.shape(samples)}")
+    x = mono_float(samples)
     if rate <= 0 or n_time_bins < 1 or n_freq_bins < 1:
         raise SensorimotorError("rate, n_time_bins and n_freq_bins must be positive")
     nperseg = max(16, round(window_s * rate))

@@ -10,6 +10,28 @@ from numpy.lib.stride_tricks import sliding_window_view
 from sensorimotor.errors import SensorimotorError
 
 
+def mono_float(samples: np.ndarray) -> np.ndarray:
+    """Audio as one float64 channel: integer PCM scaled by its full range, channels averaged.
+
+    Parameters
+    ----------
+    samples : ndarray of shape (n_samples,) or (n_samples, n_channels)
+
+    Returns
+    -------
+    ndarray of shape (n_samples,)
+    """
+    x = np.asarray(samples)
+    if np.issubdtype(x.dtype, np.integer):
+        x = x.astype(np.float64) / float(np.iinfo(x.dtype).max + 1)
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim == 2:
+        x = x.mean(axis=1)
+    if x.ndim != 1 or x.size == 0:
+        raise SensorimotorError(f"expected a non-empty audio stream, got shape {np.shape(samples)}")
+    return x
+
+
 def compute_spectrogram(
     samples: np.ndarray,
     *,
@@ -42,14 +64,7 @@ def compute_spectrogram(
         Row t is the column vector of frame t (a sequence of ``n_bins``-D vectors, the input
         of the auditory SOM). A clip shorter than one window gives one frame.
     """
-    x = np.asarray(samples)
-    if np.issubdtype(x.dtype, np.integer):
-        x = x.astype(np.float64) / float(np.iinfo(x.dtype).max + 1)
-    x = np.asarray(x, dtype=np.float64)
-    if x.ndim == 2:
-        x = x.mean(axis=1)
-    if x.ndim != 1 or x.size == 0:
-        raise SensorimotorError(f"expected a non-empty audio stream, got shape {np.shape(samples)}")
+    x = mono_float(samples)
     if rate <= 0 or n_bins < 1 or window_s <= 0 or hop_s <= 0:
         raise SensorimotorError("rate, n_bins, window_s and hop_s must be positive")
     win = max(2, round(window_s * rate))

@@ -23,9 +23,7 @@ from sensorimotor.features.filters import moving_average, remove_spikes
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.features.spectrogram import compute_spectrogram
 from sensorimotor.models.alignment_knn import nearest_codes, neighbour_shares, vote
-
-#: Streams sampled at least this fast (Hz) are sound and become spectrogram columns.
-AUDIO_RATE_THRESHOLD = 4000.0
+from sensorimotor.tasks.recognition import AUDIO_RATE_THRESHOLD
 
 
 @dataclass(frozen=True)
