@@ -31,6 +31,7 @@ from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.features.som import SOMQuantizer
+from sensorimotor.models.alignment_knn import neighbour_shares
 from sensorimotor.tasks.interactive import (
     ContextScores,
     FoldNeighbours,
@@ -41,6 +42,7 @@ from sensorimotor.tasks.interactive import (
     modality_vectors,
     object_subsets,
     reliabilities,
+    tie_broken_score,
     tokenize,
 )
 from sensorimotor.tasks.online import evaluate_orders
@@ -78,6 +80,16 @@ class _RunOutputs:
     @property
     def n_classes(self) -> int:
         return len(self.classes)
+
+
+def _fold_spread(parts: list[ContextScores], truth: np.ndarray, fold_of_item: np.ndarray, folds: list[int]) -> Spread:
+    """Accuracy of the fused parts in each Table I fold (folds without items are skipped)."""
+    pred, present = fuse_scores(parts)
+    return Spread.of(
+        float(np.mean(pred[present & (fold_of_item == f)] == truth[present & (fold_of_item == f)]))
+        for f in folds
+        if (present & (fold_of_item == f)).any()
+    )
 
 
 def _classes(dataset: Dataset) -> np.ndarray:
@@ -337,12 +349,7 @@ class Sinapov2011Experiment(Experiment):
         folds = sorted(set(fold_of_item[fold_of_item >= 0].tolist()))
 
         def acc_by_fold(parts: list[ContextScores]) -> Spread:
-            pred, present = fuse_scores(parts)
-            return Spread.of(
-                float(np.mean(pred[present & (fold_of_item == f)] == truth[present & (fold_of_item == f)]))
-                for f in folds
-                if (present & (fold_of_item == f)).any()
-            )
+            return _fold_spread(parts, truth, fold_of_item, folds)
 
         def correct(parts: list[ContextScores]) -> tuple[np.ndarray, np.ndarray]:
             pred, present = fuse_scores(parts)
@@ -520,12 +527,7 @@ class Sinapov2011Experiment(Experiment):
                     parts = [scores[(b, m)] for m in ms if (b, m) in scores]
                     if not parts:
                         continue
-                    pred, present = fuse_scores(parts)
-                    rows[b][cond] = Spread.of(
-                        float(np.mean(pred[present & (fold_of_item == f)] == truth[present & (fold_of_item == f)]))
-                        for f in folds
-                        if (present & (fold_of_item == f)).any()
-                    )
+                    rows[b][cond] = _fold_spread(parts, truth, fold_of_item, folds)
             out[peer] = rows
         return out
 
@@ -544,11 +546,7 @@ class Sinapov2011Experiment(Experiment):
             nb = FoldNeighbours(a[f"{b}.p5.folds"], a[f"{b}.p5.test"], a[f"{b}.p5.inner"])
             w = reliabilities(nb, a[f"{b}.codes"], n_classes)
             cs = context_scores(items, a[f"{b}.codes"], a[f"{b}.trials"], nb.test, nb.folds, w, n_classes)
-            # Tie-break as in fuse_scores: a negligible weighted nearest-neighbour vote.
-            tie = np.zeros_like(cs.proba)
-            ok = cs.nearest >= 0
-            tie[np.flatnonzero(ok), cs.nearest[ok]] = 1e-9
-            score[(b, m)] = cs.weight[:, None] * cs.proba + tie * cs.weight[:, None]
+            score[(b, m)] = tie_broken_score(cs)
             present[(b, m)] = cs.present
             for r, (c, t) in enumerate(zip(a[f"{b}.codes"].tolist(), a[f"{b}.trials"].tolist(), strict=True)):
                 fold_of[items[(c, t)]] = nb.folds[r]
@@ -606,21 +604,23 @@ class Sinapov2011Experiment(Experiment):
         """Online recogniser (10-fold): chosen order vs random order vs best fixed order."""
         arr, ctxs, behaviors, items, truth = run.arr, run.ctxs, run.behaviors, run.items, run.truth
         fold_of_item, folds, n_classes = run.fold_of_item, run.folds, run.n_classes
-        from sensorimotor.models.alignment_knn import neighbour_shares
-
         results = []
         n_items = len(items)
+        # Per context, once: its neighbours, every fold's reliability and its rows' item indices.
+        per_ctx = {}
+        for b, m in ctxs:
+            a = arr[m]
+            nb = FoldNeighbours(a[f"{b}.p10.folds"], a[f"{b}.p10.test"], a[f"{b}.p10.inner"])
+            idx = np.array(
+                [items[(c, t)] for c, t in zip(a[f"{b}.codes"].tolist(), a[f"{b}.trials"].tolist(), strict=True)]
+            )
+            per_ctx[(b, m)] = (nb, reliabilities(nb, a[f"{b}.codes"], n_classes), idx)
         for f in folds:
             test_c = {b: np.zeros((n_items, n_classes)) for b in behaviors}
             train_c = {b: np.zeros((n_items, n_classes)) for b in behaviors}
             for b, m in ctxs:
-                a = arr[m]
-                nb = FoldNeighbours(a[f"{b}.p10.folds"], a[f"{b}.p10.test"], a[f"{b}.p10.inner"])
-                w = reliabilities(nb, a[f"{b}.codes"], n_classes)[f]
-                w = 1.0 if not np.isfinite(w) else float(w)
-                idx = np.array(
-                    [items[(c, t)] for c, t in zip(a[f"{b}.codes"].tolist(), a[f"{b}.trials"].tolist(), strict=True)]
-                )
+                nb, rel, idx = per_ctx[(b, m)]
+                w = 1.0 if not np.isfinite(rel[f]) else float(rel[f])
                 test_rows = np.flatnonzero(nb.folds == f)
                 test_c[b][idx[test_rows]] += w * neighbour_shares(nb.test[test_rows], n_classes)
                 train_rows = np.flatnonzero((nb.folds != f) & (nb.inner[f][:, 0] >= 0))

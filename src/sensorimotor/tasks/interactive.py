@@ -260,6 +260,22 @@ def context_scores(
     return ContextScores(proba, nearest, weight, present)
 
 
+def tie_broken_score(part: ContextScores) -> np.ndarray:
+    """One context's weighted probabilities plus a negligible weighted nearest-neighbour vote.
+
+    Summing these over contexts and taking the argmax decides like :func:`fuse_scores`
+    wherever the fused scores are not exactly tied.
+
+    Returns
+    -------
+    ndarray of shape (n_items, n_classes)
+    """
+    tie = np.zeros_like(part.proba)
+    ok = part.nearest >= 0
+    tie[np.flatnonzero(ok), part.nearest[ok]] = 1e-9
+    return part.weight[:, None] * part.proba + tie * part.weight[:, None]
+
+
 def fuse_scores(parts: Sequence[ContextScores], *, weighted: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The paper's rule: sum of reliability-weighted probabilities over the contexts of an item.
 
