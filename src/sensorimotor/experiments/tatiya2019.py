@@ -15,7 +15,6 @@ together in one batched step (:func:`sensorimotor.models.encoder_decoder.fit_man
 
 from __future__ import annotations
 
-import hashlib
 import time
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -26,7 +25,7 @@ from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.splits import CategorySplitter
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
-from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
+from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
 from sensorimotor.tasks.transfer import PAIRINGS, TRANSFER_CLASSIFIERS, ContextTable, Projector, run_transfer
 
 #: The authors' minimum-delta projections, read off their result images (methods.md §2):
@@ -72,10 +71,6 @@ def _pca_points(arrays: Mapping[str, np.ndarray], projection: str) -> dict[str, 
         "projected_labels": [str(c) for c in arrays["pca.projected_labels"]],
         "explained_variance": pca.explained_variance_ratio_.tolist(),
     }
-
-
-def _seed(*parts: object) -> int:
-    return int.from_bytes(hashlib.sha256("/".join(map(str, parts)).encode()).digest()[:4], "little")
 
 
 @register
@@ -191,7 +186,7 @@ class Tatiya2019Experiment(Experiment):
         cats = sorted(dataset.categories)
         splitter = CategorySplitter(int(config["n_held_out"]), n_repeats=rep + 1, random_state=int(config["draw_seed"]))
         draw = splitter.draws(cats)[rep]
-        order = np.random.default_rng(_seed(config["draw_seed"], rep, "order")).permutation(len(draw.shared))
+        order = np.random.default_rng(unit_seed(int(config["draw_seed"]), f"{rep}/order")).permutation(len(draw.shared))
         return [draw.shared[i] for i in order], list(draw.held_out)
 
     def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
@@ -229,7 +224,7 @@ class Tatiya2019Experiment(Experiment):
             shared,
             held,
             trainer=trainer,
-            seeds=[_seed(seed, n) for n in names],
+            seeds=[unit_seed(seed, n) for n in names],
             classifiers=config["classifiers"],
             baselines=config["baselines"],
             seed=seed,

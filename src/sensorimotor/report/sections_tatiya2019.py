@@ -120,6 +120,7 @@ def tatiya2019_sections(result: ExperimentResult, predictions: Mapping[str, list
     y = np.array([_pct(p["accuracy_delta"])[0] for p in projs])
     if x.size >= 4:
         coef = np.polyfit(x, y, 3)
+        slope, intercept = np.polyfit(x, y, 1)
         r = float(np.corrcoef(np.polyval(coef, x), y)[0, 1])
         figures.append(
             Figure(
@@ -127,8 +128,8 @@ def tatiya2019_sections(result: ExperimentResult, predictions: Mapping[str, list
                 f"Fig. 8: RMSE vs accuracy delta, cubic fit (r of fit = {r:.2f}); linear line shown",
                 scatter_with_fit(
                     {"projections": (x.tolist(), y.tolist())},
-                    slope=float(np.polyfit(x, y, 1)[0]),
-                    intercept=float(np.polyfit(x, y, 1)[1]),
+                    slope=float(slope),
+                    intercept=float(intercept),
                     r=r,
                     xlabel="training RMSE",
                     ylabel="delta (points)",
