@@ -107,7 +107,7 @@ def test_mean_target_pairing_collapses_the_pairs(dataset_dir: Path, tmp_path: Pa
     d = open_dataset(dataset_dir)
     s, t = ContextTable.of(d, "lift", "audio"), ContextTable.of(d, "shake", "audio")
     src, tgt = paired_rows(s, t, ["c0_o0"])
-    rows, mean = mean_target_rows(s, t, src, tgt)
+    rows, mean = mean_target_rows(t.X, src, tgt)
     assert rows.size == 3 and np.allclose(mean, t.X[t.objects == "c0_o0"].mean(axis=0))
     res = run_experiment(
         "tatiya2019", dataset_dir, tmp_path / "m", scheduler="serial", overrides=dict(TINY, pairing="mean-target")

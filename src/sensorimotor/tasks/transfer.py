@@ -32,10 +32,10 @@ TRANSFER_CLASSIFIERS = ("svm", "knn")
 PAIRINGS = ("all-pairs", "mean-target")
 
 
-def mean_target_rows(
-    source: ContextTable, target: ContextTable, src_rows: np.ndarray, tgt_rows: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def mean_target_rows(Xt: np.ndarray, src_rows: np.ndarray, tgt_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Collapse all-pairs rows to (unique source rows, mean paired target feature of each).
+
+    ``Xt`` holds the target features that ``tgt_rows`` index.
 
     Returns
     -------
@@ -43,8 +43,8 @@ def mean_target_rows(
     mean : ndarray of shape (n_unique, d_target)
     """
     rows, inv = np.unique(src_rows, return_inverse=True)
-    mean = np.zeros((rows.size, target.X.shape[1]))
-    np.add.at(mean, inv, target.X[tgt_rows])
+    mean = np.zeros((rows.size, Xt.shape[1]))
+    np.add.at(mean, inv, Xt[tgt_rows])
     return rows, mean / np.bincount(inv).astype(np.float64)[:, None]
 
 
@@ -163,16 +163,13 @@ class KernelRidgeProjector:
     def fit_pairs(
         self, Xs: np.ndarray, Xt: np.ndarray, src_rows: np.ndarray, tgt_rows: np.ndarray
     ) -> KernelRidgeProjector:
-        uniq, inv = np.unique(src_rows, return_inverse=True)
-        counts = np.bincount(inv).astype(np.float64)
-        mean_t = np.zeros((uniq.size, Xt.shape[1]))
-        np.add.at(mean_t, inv, Xt[tgt_rows])
-        mean_t /= counts[:, None]
+        uniq, mean_t = mean_target_rows(Xt, src_rows, tgt_rows)
+        pairs_per_row = src_rows.size / uniq.size
         self.scaler_ = StandardScaler().fit(Xs[uniq])
         Z = self.scaler_.transform(Xs[uniq])
         gamma = self.gamma if self.gamma is not None else 1.0 / Z.shape[1]
-        # Each source row stood for counts[i] pairs: dividing alpha keeps the paired objective.
-        self.model_ = KernelRidge(alpha=self.alpha / float(counts.mean()), kernel="rbf", gamma=gamma)
+        # Each source row stood for pairs_per_row pairs: dividing alpha keeps the paired objective.
+        self.model_ = KernelRidge(alpha=self.alpha / pairs_per_row, kernel="rbf", gamma=gamma)
         self.model_.fit(Z, mean_t)
         return self
 
@@ -224,7 +221,7 @@ def run_transfer(
         if pairing == "all-pairs":
             train.append((sr, t.X[tr]))
         else:
-            rows, mean = mean_target_rows(source, t, sr, tr)
+            rows, mean = mean_target_rows(t.X, sr, tr)
             train.append((rows, mean))
     same_src = all(np.array_equal(r, train[0][0]) for r, _ in train)
     if same_src:
