@@ -195,3 +195,24 @@ def test_two_classes_and_checks() -> None:
         ModalityScorer().fit(Xs[0][:9], [*y[:8].tolist(), "lid"])
     with pytest.raises(InvalidOptionError, match="loo"):
         ModalityScorer(train_scores="oob").fit(Xs[0], y)
+
+
+def test_batched_rbf_pairs_equal_one_fit_per_pair() -> None:
+    # Unequal classes: pairs of 3 sizes, so several batches; scores as the per-pair loop gives them.
+    rng = np.random.default_rng(5)
+    sizes = {"a": 5, "b": 7, "c": 7, "d": 9}
+    y = np.concatenate([[k] * n for k, n in sizes.items()])
+    X = rng.normal(size=(y.size, 3)) + np.searchsorted(sorted(sizes), y)[:, None] * 0.7
+    sc = ModalityScorer("pairwise", **FAST).fit(X, y)
+    assert sc.batches_ is not None and len(sc.batches_) == 3
+    query = rng.normal(size=(5, 3))
+    got = sc.decision_function(query)
+    codes = np.searchsorted(sc.classes_, y)
+    for p, (i, j) in enumerate(sc.pairs_):
+        rows = (codes == i) | (codes == j)
+        ref = RLSClassifier("rbf", **FAST).fit(X[rows], codes[rows])
+        assert sc.models_[p].lambda_ == pytest.approx(ref.lambda_, rel=1e-10)
+        assert np.allclose(got[:, p], -ref.decision_function(query), atol=1e-9)
+        assert np.allclose(sc.train_scores_[~rows, p], -ref.decision_function(X[~rows]), atol=1e-9)
+        loo = loo_class_scores(ref, X[rows], (codes[rows] == j).astype(np.int64))
+        assert np.allclose(sc.train_scores_[rows, p], 0.5 * (loo[:, 0] - loo[:, 1]), atol=1e-9)

@@ -11,6 +11,7 @@ from sklearn.exceptions import NotFittedError
 from sensorimotor.models.rls import (
     LAMBDA_FLOOR,
     RLSClassifier,
+    fit_rbf_batch,
     kernel_spectrum,
     lambda_grid,
     linear_spectrum,
@@ -228,3 +229,30 @@ def test_arrays_round_trip(kernel: str) -> None:
         RLSClassifier.from_arrays({**arrays, "extra": np.zeros(1)}, meta)
     with pytest.raises(ValueError, match="format"):
         RLSClassifier.from_arrays(arrays, {**meta, "format": "other"})
+
+
+@pytest.mark.parametrize("n_rows", [6, 13])
+def test_batch_fit_chooses_and_scores_as_single_fits(n_rows: int) -> None:
+    rng = np.random.default_rng(n_rows)
+    P, d = 30, 5
+    X = rng.normal(size=(P, n_rows, d))
+    codes = np.zeros((P, n_rows), dtype=np.int64)
+    codes[:, n_rows // 2 :] = 1
+    X[codes == 1] += rng.uniform(0.0, 1.5, size=(P, 1, 1)).repeat(n_rows, axis=1)[codes == 1]
+    X[3] = X[3, :1]  # all rows equal: no positive distance, a zero-rank corner
+    classes = np.tile(np.array(["lid", "mug"]), (P, 1))
+    batch = fit_rbf_batch(X, codes, classes, n_lambdas=9, n_sigmas=7)
+    query = rng.normal(size=(4, d))
+    scores = batch.scores(query)
+    models = batch.models({"n_lambdas": 9, "n_sigmas": 7})
+    for p in range(P):
+        single = RLSClassifier("rbf", n_lambdas=9, n_sigmas=7).fit(X[p], classes[p][codes[p]])
+        assert batch.lambda_[p] == pytest.approx(single.lambda_, rel=1e-10)
+        assert batch.sigma[p] == pytest.approx(single.sigma_, rel=1e-10)
+        assert np.allclose(batch.loo_scores[p], single.loo_scores_, atol=1e-12)
+        assert np.allclose(batch.dual_coef[p], single.dual_coef_, atol=1e-9)
+        assert np.allclose(scores[p], single._scores(query), atol=1e-9)
+        K = rbf_kernel(X[p], sigma=single.sigma_)
+        assert np.allclose(batch.loo_residuals[p], loo_residuals(K, one_vs_all(codes[p], 2), [single.lambda_])[0])
+        assert list(models[p].classes_) == ["lid", "mug"]
+        assert np.array_equal(models[p].predict(query), single.predict(query))

@@ -2,8 +2,10 @@
 
 from sensorimotor.experiments import (  # noqa: F401 - registers the experiments
     higy2016,
+    koonce,
     recognition,
     sinapov2011,
+    sinapov2016,
     tatiya2019,
 )
 from sensorimotor.experiments.base import EXPERIMENTS, Experiment, Unit, UnitOutput, get_experiment, register

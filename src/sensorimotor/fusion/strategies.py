@@ -47,7 +47,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.fusion.coupling import COUPLING_METHODS, couple, one_vs_one_pairs, pairwise_from_binary_scores
-from sensorimotor.models.rls import KERNELS, RLSClassifier, loo_residuals, one_vs_all, rbf_kernel
+from sensorimotor.models.rls import KERNELS, RLSClassifier, fit_rbf_batch, loo_residuals, one_vs_all, rbf_kernel
 
 #: Names of the combination strategies of :class:`ModalityFusionClassifier`.
 STRATEGIES: tuple[str, ...] = (
@@ -243,6 +243,9 @@ class ModalityScorer(BaseEstimator):
         Class-index pairs of the binary models (``kind="pairwise"``).
     models_ : list of RLSClassifier
         One (multiclass) or one per pair.
+    batches_ : list of (ndarray of int, RLSBatch) or None
+        RBF pair models as fitted, in batches of pairs with as many rows (pair indices,
+        batch); ``decision_function`` scores through them. None otherwise.
     train_scores_ : ndarray of shape (n_train, n_outputs)
         Out-of-sample scores of the training rows (unless ``train_scores="fitted"``).
     pair_counts_ : ndarray of shape (n_classes, n_classes)
@@ -308,12 +311,17 @@ class ModalityScorer(BaseEstimator):
         self.pair_counts_ = (counts[:, None] + counts[None, :]).astype(np.float64) * (1 - np.eye(classes.size))
         if self.kind == "multiclass":
             self.pairs_ = None
+            self.batches_ = None
             model = self._rls().fit(X, codes)
             self.models_ = [model]
             own = loo_class_scores(model, X, codes) if self.train_scores == "loo" else None
+        elif self.kernel == "rbf":
+            self.pairs_ = one_vs_one_pairs(classes.size)
+            own = self._fit_rbf_pairs(X, codes, counts)
         else:
             self.pairs_ = one_vs_one_pairs(classes.size)
             self.models_ = []
+            self.batches_ = None
             own = np.empty((X.shape[0], len(self.pairs_))) if self.train_scores == "loo" else None
             for p, (i, j) in enumerate(self.pairs_):
                 rows = (codes == i) | (codes == j)
@@ -332,6 +340,44 @@ class ModalityScorer(BaseEstimator):
         else:
             self.train_scores_ = self._inner_cv_scores(X, codes, counts)
         return self
+
+    def _fit_rbf_pairs(self, X: np.ndarray, codes: np.ndarray, counts: np.ndarray) -> np.ndarray | None:
+        """The RBF pair models, fitted in batches of pairs with as many rows (:func:`fit_rbf_batch`).
+
+        Returns the pairs' out-of-sample training scores with ``train_scores="loo"``.
+        """
+        assert self.pairs_ is not None
+        pairs = np.asarray(self.pairs_, dtype=np.int64).reshape(-1, 2)
+        sizes = counts[pairs[:, 0]] + counts[pairs[:, 1]]
+        own = np.empty((X.shape[0], len(pairs))) if self.train_scores == "loo" else None
+        models: list[RLSClassifier | None] = [None] * len(pairs)
+        self.batches_ = []
+        params = self._rls().get_params()
+        for size in np.unique(sizes):
+            same = np.flatnonzero(sizes == size)
+            # Bound the (pairs, rows, training rows) score arrays to about 4 M values.
+            step = max(1, int(4_000_000 // (int(size) * max(int(size), X.shape[0]))))
+            for start in range(0, same.size, step):
+                ps = same[start : start + step]
+                idx = np.stack([np.flatnonzero((codes == i) | (codes == j)) for i, j in pairs[ps]])
+                batch = fit_rbf_batch(
+                    X[idx],
+                    (codes[idx] == pairs[ps, 1][:, None]).astype(np.int64),
+                    pairs[ps],
+                    n_lambdas=self.n_lambdas,
+                    n_sigmas=self.n_sigmas,
+                )
+                self.batches_.append((ps, batch))
+                for p, model in zip(ps, batch.models(params), strict=True):
+                    models[p] = model
+                if own is not None:
+                    S = batch.scores(X)  # (P, n, 2): the other classes' rows are out of sample
+                    own[:, ps] = 0.5 * (S[:, :, 0] - S[:, :, 1]).T
+                    Y = np.where(codes[idx][:, :, None] == pairs[ps][:, None, :], 1.0, -1.0)
+                    loo = Y - batch.loo_residuals  # its own rows: leave-one-out
+                    own[idx, ps[:, None]] = 0.5 * (loo[:, :, 0] - loo[:, :, 1])
+        self.models_ = [m for m in models if m is not None]
+        return own
 
     @staticmethod
     def _pair_score(model: RLSClassifier, X: np.ndarray) -> np.ndarray:
@@ -371,6 +417,12 @@ class ModalityScorer(BaseEstimator):
             raise SensorimotorError(f"X: expected {self.n_features_in_} features, got {X.shape[1]}")
         if self.pairs_ is None:
             return class_scores(self.models_[0], X)
+        if self.batches_ is not None:
+            out = np.empty((X.shape[0], len(self.pairs_)))
+            for ps, batch in self.batches_:
+                S = batch.scores(X)
+                out[:, ps] = 0.5 * (S[:, :, 0] - S[:, :, 1]).T
+            return out
         return np.column_stack([self._pair_score(m, X) for m in self.models_])
 
 

@@ -31,12 +31,14 @@ Choices, following methods.md section 3 and GURLS' ``paramsel_loocvdual`` /
 * Linear kernel with more rows than features: the thin SVD ``X = U S V^T`` gives the
   spectrum of ``K = X X^T`` (``L = S^2`` on ``U``, 0 on the complement), so the same formulas
   run in ``O(n d^2)`` instead of ``O(n^3)``; results equal the kernel form.
+* Many small RBF problems of one size (higy2016's one-vs-one pairs) are fitted together by
+  :func:`fit_rbf_batch`: the same arithmetic on stacked arrays, the same choices.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from numbers import Integral
 from typing import Any
@@ -500,20 +502,42 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
                 best, best_coef = cand, C[k]
         assert best is not None
 
-        self.classes_ = classes
-        self.X_fit_ = np.array(X, dtype=np.float64, copy=True)
-        self.dual_coef_ = np.ascontiguousarray(best_coef)
-        self.lambda_ = best[1]
-        self.sigmas_ = sigmas
-        self.sigma_ = None if sigmas is None else float(sigmas[best[2]])
-        self.lambdas_ = grids
-        self.loo_scores_ = scores
-        self._set_primal()
-        return self
+        return self._set_fitted(
+            classes=classes,
+            X_fit=np.array(X, dtype=np.float64, copy=True),
+            dual_coef=best_coef,
+            lambda_=best[1],
+            sigmas=sigmas,
+            sigma=None if sigmas is None else float(sigmas[best[2]]),
+            lambdas=grids,
+            loo_scores=scores,
+        )
 
-    def _set_primal(self) -> None:
+    def _set_fitted(
+        self,
+        *,
+        classes: np.ndarray,
+        X_fit: np.ndarray,
+        dual_coef: np.ndarray,
+        lambda_: float,
+        sigmas: np.ndarray | None,
+        sigma: float | None,
+        lambdas: np.ndarray,
+        loo_scores: np.ndarray,
+    ) -> RLSClassifier:
+        """The one place the fitted state is set (:meth:`fit`, :meth:`from_arrays`, :func:`fit_rbf_batch`)."""
+        self.n_features_in_ = int(X_fit.shape[1])
+        self.classes_ = classes
+        self.X_fit_ = np.asarray(X_fit, dtype=np.float64)
+        self.dual_coef_ = np.ascontiguousarray(dual_coef, dtype=np.float64)
+        self.lambda_ = float(lambda_)
+        self.sigmas_ = sigmas
+        self.sigma_ = sigma
+        self.lambdas_ = lambdas
+        self.loo_scores_ = loo_scores
         # Linear scores X_test (X_fit^T c): O(d T) per row instead of O(n d).
         self._primal = self.X_fit_.T @ self.dual_coef_ if self.kernel == "linear" else None
+        return self
 
     def _scores(self, X: Any) -> np.ndarray:
         check_is_fitted(self, "dual_coef_")
@@ -642,16 +666,197 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
             raise ValueError(f"classes: expected at least 2 labels, got shape {classes.shape}")
         if rbf and (meta["sigma"] is None or not float(meta["sigma"]) > 0):
             raise ValueError(f"meta['sigma'] must be > 0 for the rbf kernel, got {meta['sigma']!r}")
-        model.n_features_in_ = d
         if "feature_names_in" in meta:
             model.feature_names_in_ = np.asarray(meta["feature_names_in"], dtype=object)
-        model.classes_ = classes
-        model.X_fit_ = X_fit
-        model.dual_coef_ = np.asarray(arrays["dual_coef"], dtype=np.float64)
-        model.lambda_ = float(meta["lambda"])
-        model.sigma_ = float(meta["sigma"]) if rbf else None
-        model.sigmas_ = np.asarray(arrays["sigmas"], dtype=np.float64) if rbf else None
-        model.lambdas_ = np.asarray(arrays["lambdas"], dtype=np.float64)
-        model.loo_scores_ = np.asarray(arrays["loo_scores"], dtype=np.float64)
-        model._set_primal()
-        return model
+        return model._set_fitted(
+            classes=classes,
+            X_fit=X_fit,
+            dual_coef=np.asarray(arrays["dual_coef"], dtype=np.float64),
+            lambda_=float(meta["lambda"]),
+            sigmas=np.asarray(arrays["sigmas"], dtype=np.float64) if rbf else None,
+            sigma=float(meta["sigma"]) if rbf else None,
+            lambdas=np.asarray(arrays["lambdas"], dtype=np.float64),
+            loo_scores=np.asarray(arrays["loo_scores"], dtype=np.float64),
+        )
+
+
+@dataclass(frozen=True)
+class RLSBatch:
+    """Many RBF :class:`RLSClassifier` fits of equal size, done together (:func:`fit_rbf_batch`).
+
+    Attributes
+    ----------
+    X_fit : ndarray of shape (P, n, d)
+        Training rows of each problem.
+    classes : ndarray of shape (P, T)
+        Labels of each problem's classes (its ``classes_``).
+    dual_coef : ndarray of shape (P, n, T)
+        Selected coefficients.
+    sigma, lambda_ : ndarray of shape (P,)
+        Selected width and regularisation.
+    sigmas : ndarray of shape (P, n_sigmas)
+    lambdas, loo_scores : ndarray of shape (P, n_sigmas, n_lambdas)
+        The grids searched and their leave-one-out macro recall.
+    loo_residuals : ndarray of shape (P, n, T)
+        Leave-one-out residuals at the selected parameters (:func:`loo_residuals`).
+    """
+
+    X_fit: np.ndarray
+    classes: np.ndarray
+    dual_coef: np.ndarray
+    sigma: np.ndarray
+    lambda_: np.ndarray
+    sigmas: np.ndarray
+    lambdas: np.ndarray
+    loo_scores: np.ndarray
+    loo_residuals: np.ndarray
+
+    def scores(self, X: np.ndarray) -> np.ndarray:
+        """One-vs-all scores of the same rows under every problem's model.
+
+        Parameters
+        ----------
+        X : ndarray of shape (m, d)
+
+        Returns
+        -------
+        ndarray of shape (P, m, T)
+            ``scores[p]`` is ``RLSClassifier._scores`` of problem ``p``'s model.
+        """
+        X = np.asarray(X, dtype=np.float64)
+        sq_q = (X * X).sum(axis=1)
+        sq_f = (self.X_fit * self.X_fit).sum(axis=2)
+        D = sq_q[None, :, None] + sq_f[:, None, :] - 2.0 * np.matmul(X[None], self.X_fit.transpose(0, 2, 1))
+        np.clip(D, 0.0, None, out=D)
+        K = np.exp(-D / (self.sigma**2)[:, None, None])
+        return np.matmul(K, self.dual_coef)
+
+    def models(self, kernel_params: Mapping[str, Any]) -> list[RLSClassifier]:
+        """The problems as fitted :class:`RLSClassifier` objects (``kernel_params``: its ``__init__`` keywords)."""
+        out = []
+        for p in range(self.X_fit.shape[0]):
+            model = RLSClassifier(**{**kernel_params, "kernel": "rbf"})
+            out.append(
+                model._set_fitted(
+                    classes=self.classes[p],
+                    X_fit=self.X_fit[p],
+                    dual_coef=self.dual_coef[p],
+                    lambda_=float(self.lambda_[p]),
+                    sigmas=self.sigmas[p],
+                    sigma=float(self.sigma[p]),
+                    lambdas=self.lambdas[p],
+                    loo_scores=self.loo_scores[p],
+                )
+            )
+        return out
+
+
+def fit_rbf_batch(
+    X: np.ndarray, codes: np.ndarray, classes: np.ndarray, *, n_lambdas: int = 20, n_sigmas: int = 26
+) -> RLSBatch:
+    """Fit ``P`` RBF RLS problems of the same size at once, choosing as :meth:`RLSClassifier.fit` does.
+
+    The one-vs-one first layer of higy2016's hierarchical strategies is hundreds to thousands
+    of small problems (one per object pair); stacking them turns a Python loop of ``P x
+    n_sigmas`` eigendecompositions into ``n_sigmas`` batched ones with the same arithmetic,
+    so every problem gets the lambda and sigma its own ``RLSClassifier().fit`` would choose
+    (a test checks this) at a fraction of the overhead.
+
+    Parameters
+    ----------
+    X : ndarray of shape (P, n, d)
+        Each problem's training rows (already validated: finite floats).
+    codes : ndarray of int, shape (P, n)
+        Each row's class index in ``[0, T)``; every problem has every class.
+    classes : ndarray of shape (P, T)
+        The labels those indices stand for.
+    n_lambdas, n_sigmas : int
+        The automatic grids' sizes (GURLS': 20 and 26).
+
+    Returns
+    -------
+    RLSBatch
+    """
+    X = np.asarray(X, dtype=np.float64)
+    codes = np.asarray(codes, dtype=np.int64)
+    n_l, n_s = _check_int("n_lambdas", n_lambdas, 1), _check_int("n_sigmas", n_sigmas, 1)
+    if X.ndim != 3 or codes.shape != X.shape[:2]:
+        raise ValueError(f"X: expected (P, n, d) and codes (P, n), got {X.shape} and {codes.shape}")
+    P, n, _ = X.shape
+    T = int(np.asarray(classes).shape[1])
+    # Squared distances, as squared_distances() computes them for each problem.
+    sq = (X * X).sum(axis=2)
+    D = sq[:, :, None] + sq[:, None, :] - 2.0 * np.matmul(X, X.transpose(0, 2, 1))
+    np.clip(D, 0.0, None, out=D)
+    D = 0.5 * (D + D.transpose(0, 2, 1))
+    D[:, np.arange(n), np.arange(n)] = 0.0
+    # sigma_grid() per problem.
+    iu = np.triu_indices(n, k=1)
+    pairs = np.sort(D[:, iu[0], iu[1]], axis=1)
+    positive = np.where(pairs > 0, pairs, np.inf).min(axis=1) if pairs.shape[1] else np.full(P, np.inf)
+    low = pairs[:, int(SIGMA_PERCENTILE * pairs.shape[1])] if pairs.shape[1] else np.zeros(P)
+    low = np.where(low > 0, low, positive)
+    has = np.isfinite(low)
+    smin = np.sqrt(np.where(has, low, 1.0))
+    smax = np.sqrt(np.where(has, pairs[:, -1] if pairs.shape[1] else 1.0, 1.0))
+    sigmas = smin[:, None] * (smax / smin)[:, None] ** np.linspace(0.0, 1.0, n_s)[None, :]
+    sigmas[~has] = 1.0
+
+    Y = -np.ones((P, n, T))
+    np.put_along_axis(Y, codes[:, :, None], 1.0, axis=2)
+    onehot = (Y > 0).astype(np.float64)
+    support = onehot.sum(axis=1)  # (P, T)
+    present = support > 0
+    powers = np.linspace(0.0, 1.0, n_l)
+    eps_n = n * np.finfo(np.float64).eps
+    grids = np.empty((P, n_s, n_l))
+    scores = np.empty((P, n_s, n_l))
+    best_score = np.full(P, -np.inf)
+    best_lam = np.full(P, -np.inf)
+    best_j = np.zeros(P, dtype=np.int64)
+    best_coef = np.empty((P, n, T))
+    best_res = np.empty((P, n, T))
+    rows = np.arange(P)
+    for j in range(n_s):
+        K = np.exp(-D / (sigmas[:, j] ** 2)[:, None, None])
+        L, Q = np.linalg.eigh(0.5 * (K + K.transpose(0, 2, 1)))
+        L, Q = np.clip(L[:, ::-1], 0.0, None), Q[:, :, ::-1]
+        # lambda_grid() per problem, with _rank()'s rank.
+        top = L[:, 0]
+        rank = np.where(top > 0, np.count_nonzero((top * eps_n)[:, None] < L, axis=1), 0)
+        l_r = np.where(rank >= 1, L[rows, np.maximum(rank - 1, 0)], 0.0)
+        lmin = np.maximum(np.minimum(top * SMALL_NUMBER, l_r), LAMBDA_FLOOR)
+        lmax = np.maximum(top, lmin)
+        grid = lmin[:, None] * (lmax / lmin)[:, None] ** powers[None, :] / n  # (P, n_l)
+        # _spectral_path(loo=True) per problem.
+        inv = 1.0 / (L[:, None, :] + (n * grid)[:, :, None])  # (P, n_l, n)
+        QtY = np.matmul(Q.transpose(0, 2, 1), Y)  # (P, n, T)
+        C = np.matmul(Q[:, None], inv[:, :, :, None] * QtY[:, None, :, :])  # (P, n_l, n, T)
+        G = np.matmul(Q * Q, inv.transpose(0, 2, 1)).transpose(0, 2, 1)  # (P, n_l, n): diag of (K + mu I)^-1
+        R = C / G[:, :, :, None]
+        hit = (np.argmax(Y[:, None] - R, axis=3) == codes[:, None, :]).astype(np.float64)  # (P, n_l, n)
+        recall = np.matmul(hit, onehot) / np.where(present, support, 1.0)[:, None, :]
+        score = np.where(present[:, None, :], recall, 0.0).sum(axis=2) / present.sum(axis=1)[:, None]
+        grids[:, j], scores[:, j] = grid, score
+        # RLSClassifier.fit's choice: the lexicographic maximum of (score, lambda, sigma).
+        rounded = np.round(score, _SCORE_DECIMALS)
+        k = np.argmax(np.where(rounded == rounded.max(axis=1, keepdims=True), grid, -np.inf), axis=1)
+        c_score, c_lam = rounded[rows, k], grid[rows, k]
+        better = (c_score > best_score) | ((c_score == best_score) & (c_lam > best_lam))
+        tie = (c_score == best_score) & (c_lam == best_lam) & (sigmas[:, j] >= sigmas[rows, best_j])
+        take = better | tie | (j == 0)
+        best_score, best_lam = np.where(take, c_score, best_score), np.where(take, c_lam, best_lam)
+        best_j = np.where(take, j, best_j)
+        best_coef[take] = C[rows[take], k[take]]
+        best_res[take] = R[rows[take], k[take]]
+    return RLSBatch(
+        X_fit=X,
+        classes=np.asarray(classes),
+        dual_coef=best_coef,
+        sigma=sigmas[rows, best_j],
+        lambda_=best_lam,
+        sigmas=sigmas,
+        lambdas=grids,
+        loo_scores=scores,
+        loo_residuals=best_res,
+    )

@@ -15,7 +15,8 @@ from sensorimotor.data.records import Interaction
 from sensorimotor.errors import SensorimotorError
 
 
-def _png(fig: plt.Figure) -> bytes:
+def figure_png(fig: plt.Figure) -> bytes:
+    """The figure as PNG bytes (110 dpi, tight bounding box); the figure is closed."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
     plt.close(fig)
@@ -54,7 +55,11 @@ def bars_with_reference(
     ax.set_title(title)
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(axis="y", alpha=0.3)
-    return _png(fig)
+    return figure_png(fig)
+
+
+#: Largest row or column count whose heatmap cells are annotated.
+HEATMAP_ANNOTATE_MAX = 30
 
 
 def heatmap(
@@ -66,15 +71,24 @@ def heatmap(
     fmt: str = "{:.0f}",
     cmap: str = "viridis",
 ) -> bytes:
-    """A labelled matrix of values (NaN cells blank), each cell annotated."""
+    """A labelled matrix of values (NaN cells blank), each cell annotated.
+
+    Past :data:`HEATMAP_ANNOTATE_MAX` rows or columns (a 100-object pair table), the figure
+    stops growing, the cells are not annotated and the tick labels shrink.
+    """
     values = np.asarray(values, dtype=float)
-    fig, ax = plt.subplots(figsize=(1.0 * len(cols) + 2.5, 0.45 * len(rows) + 1.5))
+    big = max(len(rows), len(cols)) > HEATMAP_ANNOTATE_MAX
+    width, height = 1.0 * len(cols) + 2.5, 0.45 * len(rows) + 1.5
+    if big:
+        width, height = min(width, 16.0), min(height, 14.0)
+    fig, ax = plt.subplots(figsize=(width, height))
     im = ax.imshow(values, cmap=cmap, aspect="auto")
-    ax.set_xticks(range(len(cols)), cols, rotation=30, ha="right")
-    ax.set_yticks(range(len(rows)), rows)
+    tick = {"fontsize": 5} if big else {}
+    ax.set_xticks(range(len(cols)), cols, rotation=90 if big else 30, ha="center" if big else "right", **tick)
+    ax.set_yticks(range(len(rows)), rows, **tick)
     finite = values[np.isfinite(values)]
     mid = (finite.max() + finite.min()) / 2 if finite.size else 0
-    for i in range(len(rows)):
+    for i in range(len(rows)) if not big else ():
         for j in range(len(cols)):
             if np.isfinite(values[i, j]):
                 ax.text(
@@ -88,7 +102,7 @@ def heatmap(
                 )
     fig.colorbar(im, ax=ax, fraction=0.05)
     ax.set_title(title)
-    return _png(fig)
+    return figure_png(fig)
 
 
 def lines(
@@ -117,7 +131,7 @@ def lines(
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
-    return _png(fig)
+    return figure_png(fig)
 
 
 def scatter_with_fit(
@@ -144,7 +158,7 @@ def scatter_with_fit(
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    return _png(fig)
+    return figure_png(fig)
 
 
 def pca_scatter(
@@ -172,7 +186,7 @@ def pca_scatter(
         ax.grid(alpha=0.3)
     axes[1].legend(fontsize=7, loc="best")
     fig.suptitle(title)
-    return _png(fig)
+    return figure_png(fig)
 
 
 #: Streams sampled at least this fast are drawn as sound: a waveform and a spectrogram.
@@ -282,4 +296,4 @@ def plot_interaction(interaction: Interaction, *, max_points: int = 20000) -> by
         f"{interaction.id}: object {interaction.object}, behaviour {interaction.behavior}, trial {interaction.trial}",
         fontsize=10,
     )
-    return _png(fig)
+    return figure_png(fig)

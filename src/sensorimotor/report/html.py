@@ -158,7 +158,9 @@ def write_report(out: str | os.PathLike[str]) -> Path:
     from sensorimotor.report import (  # noqa: F401 - registers the section builders
         sections,
         sections_higy2016,
+        sections_koonce,
         sections_sinapov2011,
+        sections_sinapov2016,
         sections_tatiya2019,
     )
 

@@ -226,6 +226,19 @@ def _handheld_backend() -> tuple[SimulateFn, CatalogueFn, ConfigFn]:
     return simulate_handheld_interaction, make_catalogue, HandheldConfig
 
 
+def _shapesorter_backend() -> tuple[SimulateFn, CatalogueFn, ConfigFn]:
+    """The physics of the shape-sorter scene (presets with ``scene="shape-sorter"``)."""
+    try:
+        from sensorimotor.sim.shapesorter import (
+            ShapeSorterConfig,
+            make_shapesorter_catalogue,
+            simulate_shapesorter_interaction,
+        )
+    except ImportError as exc:
+        raise _physics_missing(exc) from exc
+    return simulate_shapesorter_interaction, make_shapesorter_catalogue, ShapeSorterConfig
+
+
 def _physics_missing(exc: ImportError) -> SensorimotorError:
     need = "" if (exc.name or "").startswith("sensorimotor") else "; it needs MuJoCo (pip install mujoco)"
     return SensorimotorError(f"the physics simulation is not available ({exc}){need}")
@@ -463,7 +476,8 @@ def run_generation(
     n_trials = int(n_trials or spec.n_trials)
     overrides = _json_normalised(config_overrides)
     if simulate is None or catalogue is None or make_config is None:
-        real = (_handheld_backend if spec.scene == "handheld" else _real_backend)()
+        backends = {"handheld": _handheld_backend, "shape-sorter": _shapesorter_backend}
+        real = backends.get(spec.scene, _real_backend)()
         simulate = simulate or real[0]
         catalogue = catalogue or real[1]
         make_config = make_config or real[2]

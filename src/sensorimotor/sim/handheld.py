@@ -131,6 +131,8 @@ class HandheldConfig:
         Which streams an interaction carries (of :data:`HANDHELD_MODALITIES`).
     finger_noise : float
         Std of the finger joint encoders' noise, rad (it is in both fingers and springs).
+        0.01 rad (0.6 deg): the iCub's finger encoders are Hall-effect sensors, coarser than
+        the arm's optical encoders.
     ft_force_noise, ft_torque_noise : float
         Std of the F/T sensor's white noise, N and N*m.
     ft_force_drift, ft_torque_drift : float
@@ -155,7 +157,12 @@ class HandheldConfig:
         Std of the object's placement offset along and across the palm, m (clipped at
         :data:`MAX_OFFSET`).
     yaw_range : float
-        The object is placed turned about the palm normal by up to this, rad.
+        The object is placed turned about the palm normal by up to this, rad. The default,
+        1 rad, is the "varying pose" of the paper's placements by hand: a cylinder lying
+        askew across the palm presents an elliptical section up to 1/cos(1) = 1.85 times
+        its diameter, so how far the fingers close depends on the placement as much as on
+        the object (with 0.3 rad the finger snapshot alone recognised 95% of the grasps,
+        twice the paper's best single modality).
     drop_range : tuple of float
         The object is let go between these heights above the palm, m.
     speed_std : float
@@ -168,7 +175,7 @@ class HandheldConfig:
     record_rate: float = 100.0
     audio: bool = False
     modalities: tuple[str, ...] = HANDHELD_MODALITIES
-    finger_noise: float = 0.003
+    finger_noise: float = 0.01
     ft_force_noise: float = 0.08
     ft_torque_noise: float = 0.004
     ft_force_drift: float = 0.5
@@ -182,7 +189,7 @@ class HandheldConfig:
     weigh_frequency: float = 2.0
     rotate_angle: float = 1.3
     placement_std: tuple[float, float] = (0.005, 0.008)
-    yaw_range: float = 0.3
+    yaw_range: float = 1.0
     drop_range: tuple[float, float] = (0.001, 0.004)
     speed_std: float = 0.03
     settle_time: float = 0.3

@@ -35,10 +35,11 @@ class SimPreset:
     modalities : tuple of str
         Modalities recorded (``SimConfig.modalities``); audio is synthesised only when
         ``"audio"`` is among them.
-    scene : {"arm", "handheld"}
+    scene : {"arm", "handheld", "shape-sorter"}
         What performs the behaviours: the table-top arm and gripper
-        (:mod:`sensorimotor.sim.episode`) or the hand holding an object
-        (:mod:`sensorimotor.sim.handheld`).
+        (:mod:`sensorimotor.sim.episode`), the hand holding an object
+        (:mod:`sensorimotor.sim.handheld`) or the arm exploring a plate with holes with a block
+        (:mod:`sensorimotor.sim.shapesorter`).
     sessions : bool
         Whether a trial is one session in which all the behaviours are performed in turn on
         one placement of the object: its interactions then share one seed, from (seed,
@@ -71,7 +72,7 @@ class SimPreset:
 
 
 #: Scenes a preset can be simulated in.
-SCENES = ("arm", "handheld")
+SCENES = ("arm", "handheld", "shape-sorter")
 _SINAPOV_BEHAVIORS = ("lift", "shake", "drop", "crush", "push")
 
 PRESETS: MappingProxyType[str, SimPreset] = MappingProxyType(
@@ -137,6 +138,22 @@ PRESETS: MappingProxyType[str, SimPreset] = MappingProxyType(
             modalities=("fingers", "springs", "ft.raw", "ft.wrist", "ft.root"),
             scene="handheld",
             sessions=True,
+        ),
+        "shape-sorter": SimPreset(
+            name="shape-sorter",
+            description=(
+                "Simulated 7-DOF arm holding a block (circle, cross or hexagon) and exploring a plate with "
+                "three holes (circle, cross, hexagon; 2 mm clearance) by random pushes and slides, 3 blocks x "
+                "3 holes x 20 trials, recording the 7 joint torques at 500 Hz; each trial records when the block "
+                "enters its hole (mismatched pairs never fit) and goes on for five more behaviours, after "
+                "Koonce et al., 'Learning to Solve Insertion Tasks Using Exploratory Behaviors'."
+            ),
+            catalogue="shape-sorter",
+            n_objects=9,
+            behaviors=("explore",),
+            n_trials=20,
+            modalities=("torque",),
+            scene="shape-sorter",
         ),
     }
 )

@@ -84,7 +84,7 @@ _DAMPING = (1.0, 1.0, 0.6, 0.6, 0.3, 0.2, 0.1)
 #: Flange to the hand body (where the force/torque sensor sits), m.
 _FLANGE = 0.08
 #: Hand body origin to the grip site, m.
-_GRIP_Z = 0.07
+GRIP_Z = 0.07
 
 
 def _f(x: float) -> str:
@@ -95,7 +95,7 @@ def _vec(v: Sequence[float]) -> str:
     return " ".join(_f(x) for x in v)
 
 
-def _arm_xml() -> str:
+def arm_xml() -> str:
     """The arm and gripper as nested MJCF bodies (children of the base, ``link0``)."""
     parts = []
     indent = "    "
@@ -116,20 +116,20 @@ def _arm_xml() -> str:
     parts.append(
         f'{indent}<body name="hand" pos="0 0 {_f(_FLANGE)}">\n'
         f'{indent}  <site name="ft" pos="0 0 0" size="0.01"/>\n'
-        f'{indent}  <site name="grip" pos="0 0 {_f(_GRIP_Z)}" size="0.005"/>\n'
+        f'{indent}  <site name="grip" pos="0 0 {_f(GRIP_Z)}" size="0.005"/>\n'
         f'{indent}  <inertial pos="0 0 0.015" mass="0.6" diaginertia="0.0008 0.0008 0.0006"/>\n'
         f'{indent}  <geom name="palm" class="gripper" type="box" size="0.03 0.08 0.0145" pos="0 0 0.0155"/>\n'
         f'{indent}  <body name="finger_left" pos="0 0 0">\n'
         f'{indent}    <joint name="finger_left" type="slide" axis="0 1 0" range="0 {_f(FINGER_MAX)}" '
         'armature="0.1" damping="15"/>\n'
-        f'{indent}    <inertial pos="0 0.01 {_f(_GRIP_Z)}" mass="0.05" diaginertia="2e-5 2e-5 1e-5"/>\n'
-        f"{indent}    {pad.format(side='left', sy=_f(0.005), pz=_f(_GRIP_Z), ph=_f(PAD_HALF))}\n"
+        f'{indent}    <inertial pos="0 0.01 {_f(GRIP_Z)}" mass="0.05" diaginertia="2e-5 2e-5 1e-5"/>\n'
+        f"{indent}    {pad.format(side='left', sy=_f(0.005), pz=_f(GRIP_Z), ph=_f(PAD_HALF))}\n"
         f"{indent}  </body>\n"
         f'{indent}  <body name="finger_right" pos="0 0 0">\n'
         f'{indent}    <joint name="finger_right" type="slide" axis="0 -1 0" range="0 {_f(FINGER_MAX)}" '
         'armature="0.1" damping="15"/>\n'
-        f'{indent}    <inertial pos="0 -0.01 {_f(_GRIP_Z)}" mass="0.05" diaginertia="2e-5 2e-5 1e-5"/>\n'
-        f"{indent}    {pad.format(side='right', sy=_f(-0.005), pz=_f(_GRIP_Z), ph=_f(PAD_HALF))}\n"
+        f'{indent}    <inertial pos="0 -0.01 {_f(GRIP_Z)}" mass="0.05" diaginertia="2e-5 2e-5 1e-5"/>\n'
+        f"{indent}    {pad.format(side='right', sy=_f(-0.005), pz=_f(GRIP_Z), ph=_f(PAD_HALF))}\n"
         f"{indent}  </body>\n"
         f"{indent}</body>\n"
     )
@@ -399,7 +399,7 @@ def build_mjcf(obj: ObjectParams) -> str:
     <site name="mic" pos="{_vec(MIC_POS)}" size="0.01"/>
     <body name="link0" pos="0 0 0">
       <geom class="visual" type="cylinder" size="0.08 0.075" pos="0 0 0.075"/>
-{_arm_xml()}    </body>
+{arm_xml()}    </body>
     {obj_body}
   </worldbody>
   <actuator>

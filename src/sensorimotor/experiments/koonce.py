@@ -1,0 +1,501 @@
+"""``koonce``: detecting a fit in peg-in-hole insertion from joint torque correlations.
+
+Koonce, Dutell, Farrington, Sukhoy, Griffith & Stoytchev, "Learning to Solve Insertion Tasks
+Using Exploratory Behaviors"; methods.md section 5. Each trial's 7 joint torques are cut
+into 10 s segments overlapping by 50 %, labelled fit (the segment starts after the block
+entered its hole) or no fit (it ends before, or the block never entered); a segment that
+contains the entry is left out by default (``label_rule``). Each segment becomes its 7 x 7
+Pearson correlation matrix; the Frobenius distances between all matrices are embedded by
+Isomap in 1..10 dimensions:
+
+* Fig. 7: residual variance ``1 - r^2`` between the geodesic and the embedding's distances
+  (``residual_variance``);
+* Fig. 6: the 3-D embedding coloured by label, and how well the labels separate in it
+  (``embedding_separation``: silhouette, centroid distance, nearest-neighbour purity).
+
+Past the paper:
+
+* a fit detector with trial-held-out CV (whole trials per fold, stratified so fits spread
+  over the folds) on the 21 correlations or on an Isomap embedding fitted on the training
+  folds only (``detector``; headline ``detector_auc``, ``detector_accuracy``), per block
+  shape (``detector_by_block``);
+* unsupervised clustering of the segments scored against the labels (``clustering``);
+* a streaming detector: trained per fold on the training trials' segments, it slides a
+  window (``stream_windows``, step ``stream_hop``) along each held-out trial and raises an
+  alarm after ``stream_consecutive`` scores above a threshold; delay from the true entry to
+  the first alarm after it and false alarms per minute of non-fit exploration
+  (``streaming``; headline ``streaming_delay_s``, ``false_alarms_per_min``);
+* a new shape: trained on two block shapes, tested on the third (``held_out_shape_auc``).
+
+Units: ``embedding`` (distances, Isomap, clustering), one ``detector-<features>-<model>`` per
+detector, one ``streaming-w<window>`` per window and ``held-out-shape``; each computes the
+segments from the dataset (cheap) so units are independent.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from sensorimotor.data.dataset import Dataset
+from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
+from sensorimotor.features.correlation import frobenius_distances
+from sensorimotor.tasks.fit_detection import (
+    CLUSTERING_METHODS,
+    DETECTOR_FEATURES,
+    DETECTOR_MODELS,
+    FIT,
+    LABEL_RULES,
+    DetectorResult,
+    StreamingResult,
+    build_segments,
+    cluster_segments,
+    cross_validate_detector,
+    evaluate_streaming,
+    held_out_shape,
+    isomap_embedding,
+    load_trials,
+    residual_variance,
+    trial_fold_indices,
+)
+
+#: The paper's numbers: 2020 segments from 180 trials; Fig. 7 shows residual variance
+#: falling with dimension (too high in 2-D, useful in 3-D); no value is given in the text.
+PAPER_SEGMENTS = 2020
+PAPER_TRIALS = 180
+
+
+def _fold_seed(config: Mapping[str, Any]) -> int:
+    # Every detector and the streaming evaluation share the folds: derived from the run's seed only.
+    return unit_seed(int(config.get("seed", 0)), "koonce/folds")
+
+
+@register
+class KoonceExperiment(Experiment):
+    """Torque correlations, Isomap, fit detection (static, streaming, new shape); see the module docstring."""
+
+    name = "koonce"
+    summary = (
+        "fit detection in insertion: 10 s torque correlation matrices, Isomap (Figs 6-7), trial-held-out fit "
+        "detector, clustering, streaming detector, held-out block shape"
+    )
+    paper = (
+        "Koonce, Dutell, Farrington, Sukhoy, Griffith, Stoytchev, Learning to Solve Insertion Tasks Using "
+        "Exploratory Behaviors"
+    )
+
+    def default_config(self, *, quick: bool) -> dict[str, Any]:
+        return {
+            # The context: the exploration's joint torques.
+            "behavior": "explore",
+            "modality": "torque",
+            # Segments: length (s), overlap fraction; a segment containing the entry: "exclude" or "majority".
+            "segment_length": 10.0,
+            "overlap": 0.5,
+            "label_rule": "exclude",
+            # Isomap: neighbours of the graph (the paper gives none) and the largest dimension (Fig. 7: 10).
+            "n_neighbors": 10,
+            "max_dimension": 10,
+            # Detectors: models x features; the headline one; trial-held-out folds.
+            "detector_models": ["logistic"] if quick else list(DETECTOR_MODELS),
+            "detector_features": list(DETECTOR_FEATURES),
+            "headline_model": "logistic",
+            "headline_features": "correlation",
+            "isomap_dimensions": 3,
+            "n_folds": 3 if quick else 5,
+            # Unsupervised clustering (2 clusters).
+            "clustering": list(CLUSTERING_METHODS),
+            # Streaming: window lengths (s; the first is the headline), step (s), alarm rule.
+            "stream_windows": [10.0] if quick else [10.0, 5.0],
+            "stream_hop": 1.0 if quick else 0.5,
+            "stream_thresholds": [0.5] if quick else [0.2, 0.3, 0.5, 0.7, 0.8, 0.9, 0.95],
+            "stream_threshold": 0.5,
+            "stream_consecutive": 3,
+            "stream_model": "logistic",
+            # New shape: the model trained on two block shapes, tested on the third.
+            "held_out_model": "logistic",
+        }
+
+    def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
+        if (config["behavior"], config["modality"]) not in set(dataset.contexts()):
+            raise InvalidOptionError(
+                "behavior/modality",
+                f"{config['behavior']}/{config['modality']}",
+                [f"{b}/{m}" for b, m in dataset.contexts()],
+            )
+        if config["label_rule"] not in LABEL_RULES:
+            raise InvalidOptionError("label_rule", config["label_rule"], LABEL_RULES)
+        for key, allowed in (("detector_models", DETECTOR_MODELS), ("detector_features", DETECTOR_FEATURES)):
+            for v in config[key]:
+                if v not in allowed:
+                    raise InvalidOptionError(key, v, allowed)
+        for key in ("headline_model", "stream_model", "held_out_model"):
+            if config[key] not in DETECTOR_MODELS:
+                raise InvalidOptionError(key, config[key], DETECTOR_MODELS)
+        if config["headline_model"] not in config["detector_models"]:
+            raise InvalidOptionError("headline_model", config["headline_model"], config["detector_models"])
+        if config["headline_features"] not in config["detector_features"]:
+            raise InvalidOptionError("headline_features", config["headline_features"], config["detector_features"])
+        for m in config["clustering"]:
+            if m not in CLUSTERING_METHODS:
+                raise InvalidOptionError("clustering", m, CLUSTERING_METHODS)
+        if float(config["stream_threshold"]) not in [float(t) for t in config["stream_thresholds"]]:
+            raise SensorimotorError(
+                f"stream_threshold={config['stream_threshold']} must be one of stream_thresholds "
+                f"{config['stream_thresholds']}"
+            )
+        if not config["stream_windows"]:
+            raise SensorimotorError("stream_windows: expected at least one window length")
+        for key in ("n_folds", "n_neighbors", "max_dimension", "isomap_dimensions", "stream_consecutive"):
+            if int(config[key]) < 1:
+                raise SensorimotorError(f"{key}={config[key]}: expected an integer >= 1")
+        by_id = {r.id: r for r in dataset.records if r.behavior == config["behavior"]}
+        missing = [i for i, r in by_id.items() if "entry_time" not in r.metadata]
+        if missing:
+            raise SensorimotorError(
+                f"interaction {missing[0]!r} (and {len(missing) - 1} more) has no 'entry_time' metadata: koonce "
+                "needs trials that record when the block entered its hole (the shape-sorter preset)"
+            )
+        n_entries = sum(r.metadata["entry_time"] is not None for r in by_id.values())
+        if n_entries < int(config["n_folds"]):
+            raise SensorimotorError(
+                f"{n_entries} trial(s) with an entry: n_folds={config['n_folds']} needs at least that many"
+            )
+
+    def units(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Unit]:
+        out = [Unit("embedding")]
+        for f in config["detector_features"]:
+            for m in config["detector_models"]:
+                out.append(Unit(f"detector-{f}-{m}", {"features": f, "model": m}))
+        for w in config["stream_windows"]:
+            out.append(Unit(f"streaming-w{float(w):g}", {"window": float(w)}))
+        out.append(Unit("held-out-shape"))
+        return out
+
+    # -- one unit ---------------------------------------------------------------------------
+    def _trials(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Any]:
+        return load_trials(dataset, behavior=str(config["behavior"]), modality=str(config["modality"]))
+
+    def _segments(self, trials: list[Any], config: Mapping[str, Any], length: float | None = None) -> Any:
+        return build_segments(
+            trials,
+            length=float(config["segment_length"] if length is None else length),
+            overlap=float(config["overlap"]),
+            rule=str(config["label_rule"]),
+        )
+
+    def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
+        t0 = time.perf_counter()
+        trials = self._trials(dataset, config)
+        if unit.key == "embedding":
+            out = self._embedding_unit(trials, config, seed)
+        elif unit.key.startswith("detector-"):
+            segs = self._segments(trials, config)
+            result, scores = cross_validate_detector(
+                segs,
+                model=str(unit.params["model"]),
+                features=str(unit.params["features"]),
+                n_folds=int(config["n_folds"]),
+                seed=_fold_seed(config),
+                n_components=int(config["isomap_dimensions"]),
+                n_neighbors=int(config["n_neighbors"]),
+            )
+            out = UnitOutput(values={"result": result.to_json()}, arrays={"scores": scores})
+        elif unit.key.startswith("streaming-"):
+            out = self._streaming_unit(trials, config, float(unit.params["window"]))
+        elif unit.key == "held-out-shape":
+            segs = self._segments(trials, config)
+            out = UnitOutput(values={"result": held_out_shape(segs, model=str(config["held_out_model"]), seed=seed)})
+        else:
+            raise SensorimotorError(f"unknown unit {unit.key!r}")
+        return UnitOutput(values={**out.values, "seconds": time.perf_counter() - t0}, arrays=out.arrays)
+
+    def _embedding_unit(self, trials: list[Any], config: Mapping[str, Any], seed: int) -> UnitOutput:
+        segs = self._segments(trials, config)
+        D = frobenius_distances(segs.matrices)
+        dmax = int(config["max_dimension"])
+        emb, geo = isomap_embedding(D, n_components=dmax, n_neighbors=int(config["n_neighbors"]))
+        rv = residual_variance(geo, emb, range(1, dmax + 1))
+        clusters = [
+            cluster_segments(segs, method=m, seed=seed, distances=D, embedding=emb) for m in config["clustering"]
+        ]
+        return UnitOutput(
+            values={
+                "residual_variance": {str(k): v for k, v in rv.items()},
+                "separation": _separation(emb[:, :3], segs.labels, segs.trial),
+                "mean_abs_correlation": {
+                    name: float(np.mean(np.abs(segs.features[mask]))) if np.any(mask) else math.nan
+                    for name, mask in (("fit", segs.labels == FIT), ("no_fit", segs.labels != FIT))
+                },
+                "clustering": clusters,
+                "n_mixed": segs.n_mixed,
+            },
+            arrays={
+                "embedding": emb[:, :3],
+                "labels": segs.labels,
+                "trial": segs.trial,
+                "starts": segs.starts,
+                "mean_matrix_fit": segs.matrices[segs.labels == FIT].mean(axis=0)
+                if np.any(segs.labels == FIT)
+                else np.full(segs.matrices.shape[1:], np.nan),
+                "mean_matrix_no_fit": segs.matrices[segs.labels != FIT].mean(axis=0),
+            },
+        )
+
+    def _streaming_unit(self, trials: list[Any], config: Mapping[str, Any], window: float) -> UnitOutput:
+        folds = trial_fold_indices(trials, int(config["n_folds"]), seed=_fold_seed(config))
+        every = np.arange(len(trials))
+        thresholds = [float(t) for t in config["stream_thresholds"]]
+        results, traces = evaluate_streaming(
+            trials,
+            [np.setdiff1d(every, f) for f in folds],
+            folds,
+            model=str(config["stream_model"]),
+            window=window,
+            hop=float(config["stream_hop"]),
+            overlap=float(config["overlap"]),
+            rule=str(config["label_rule"]),
+            thresholds=thresholds,
+            consecutive=int(config["stream_consecutive"]),
+            seed=_fold_seed(config),
+        )
+        lengths = np.array([len(t) for t in traces["times"]], dtype=np.int64)
+        flat_t = np.concatenate([np.asarray(t, dtype=np.float64) for t in traces["times"]]) if len(lengths) else []
+        flat_s = np.concatenate([np.asarray(s, dtype=np.float64) for s in traces["scores"]]) if len(lengths) else []
+        return UnitOutput(
+            values={
+                "results": [r.to_json() for r in results],
+                "trials": list(traces["trial"]),
+                "entry_times": list(traces["entry_time"]),
+            },
+            arrays={"lengths": lengths, "times": np.asarray(flat_t), "scores": np.asarray(flat_s)},
+        )
+
+    # -- summary -------------------------------------------------------------------------------
+    def summarize(self, dataset: Dataset, config: Mapping[str, Any], outputs: Mapping[str, UnitOutput]) -> Summary:
+        trials = self._trials(dataset, config)
+        segs = self._segments(trials, config)
+        emb_out = outputs["embedding"]
+        rv = {int(k): float(v) for k, v in emb_out.values["residual_variance"].items()}
+
+        detectors = {}
+        for f in config["detector_features"]:
+            for m in config["detector_models"]:
+                detectors[f"{f}/{m}"] = DetectorResult.from_json(outputs[f"detector-{f}-{m}"].values["result"])
+        head_key = f"{config['headline_features']}/{config['headline_model']}"
+        head = detectors[head_key]
+
+        streaming: dict[str, list[dict[str, Any]]] = {}
+        head_stream: StreamingResult | None = None
+        for i, w in enumerate(config["stream_windows"]):
+            res = [StreamingResult.from_json(r) for r in outputs[f"streaming-w{float(w):g}"].values["results"]]
+            streaming[f"{float(w):g}"] = [r.to_json() for r in res]
+            if i == 0:
+                head_stream = next(r for r in res if math.isclose(r.threshold, float(config["stream_threshold"])))
+        assert head_stream is not None
+
+        held = outputs["held-out-shape"].values["result"]
+        by_pair: dict[str, dict[str, Any]] = {}
+        for t in trials:
+            d = by_pair.setdefault(t.object, {"block": t.block, "hole": t.hole, "trials": 0, "entries": 0})
+            d["trials"] += 1
+            d["entries"] += int(t.entry_time is not None)
+        entry_times = [t.entry_time for t in trials if t.entry_time is not None]
+        mismatched_entries = sum(d["entries"] for d in by_pair.values() if d["block"] != d["hole"])
+
+        metrics: dict[str, Any] = {
+            "n_trials": len(trials),
+            "n_trials_with_entry": len(entry_times),
+            "entries_by_pair": by_pair,
+            "mismatched_entries": int(mismatched_entries),
+            "entry_time_s": {
+                "median": float(np.median(entry_times)) if entry_times else math.nan,
+                "min": float(np.min(entry_times)) if entry_times else math.nan,
+                "max": float(np.max(entry_times)) if entry_times else math.nan,
+            },
+            "trial_seconds": {
+                "mean": float(np.mean([t.duration for t in trials])),
+                "total": float(np.sum([t.duration for t in trials])),
+            },
+            "n_segments": len(segs),
+            "n_fit": int((segs.labels == FIT).sum()),
+            "n_no_fit": int((segs.labels != FIT).sum()),
+            "n_mixed_dropped": int(segs.n_mixed),
+            "residual_variance": {str(k): v for k, v in sorted(rv.items())},
+            "embedding_separation": emb_out.values["separation"],
+            "mean_correlation": emb_out.values["mean_abs_correlation"],
+            "mean_matrices": {
+                "fit": np.round(emb_out.arrays["mean_matrix_fit"], 6).tolist(),
+                "no_fit": np.round(emb_out.arrays["mean_matrix_no_fit"], 6).tolist(),
+            },
+            "detector": {k: r.to_json() for k, r in detectors.items()},
+            "detector_headline": head_key,
+            "detector_auc": head.auc,
+            "detector_accuracy": head.accuracy,
+            "detector_balanced_accuracy": head.balanced_accuracy,
+            "detector_by_block": head.by_block,
+            "clustering": emb_out.values["clustering"],
+            "streaming": streaming,
+            "streaming_delay_s": head_stream.median_delay,
+            "streaming_detection_rate": head_stream.detection_rate,
+            "false_alarms_per_min": head_stream.false_alarms_per_min,
+            "held_out_shape": held,
+            "held_out_shape_auc": {b: float(v["auc"]) for b, v in held.items()},
+            "unit_seconds": {k: float(o.values["seconds"]) for k, o in outputs.items()},
+        }
+        metrics["shape_checks"] = _shape_checks(metrics)
+
+        emb = emb_out.arrays["embedding"]
+        head_scores = outputs[f"detector-{config['headline_features']}-{config['headline_model']}"].arrays["scores"]
+        predictions = {
+            "trial": segs.trial_ids.astype(object),
+            "block": segs.blocks.astype(object),
+            "hole": segs.holes.astype(object),
+            "start": segs.starts,
+            "label": segs.labels,
+            "x": emb[:, 0],
+            "y": emb[:, 1] if emb.shape[1] > 1 else np.zeros(len(segs)),
+            "z": emb[:, 2] if emb.shape[1] > 2 else np.zeros(len(segs)),
+            "score": head_scores,
+        }
+        first = f"{float(config['stream_windows'][0]):g}"
+        stream_out = outputs[f"streaming-w{first}"]
+        metrics["stream_traces"] = _example_traces(stream_out, n=4)
+        return Summary(metrics=metrics, predictions=predictions)
+
+    def reference(self, config: Mapping[str, Any]) -> dict[str, Any]:
+        return {
+            "source": (
+                "Koonce et al., Barrett WAM, 3 blocks x 3 holes x 20 trials, 10 s segments with 50% overlap; "
+                "the paper gives figures, not values"
+            ),
+            "n_trials": PAPER_TRIALS,
+            "n_segments": PAPER_SEGMENTS,
+            "residual_variance": "falls with dimension; the 2-D embedding's too high to be useful (Fig. 7)",
+            "embedding": "fit segments clearly separated from the mass of no-fit segments in 3-D (Fig. 6)",
+            "detector": "none (the paper stops at the embedding; a detector, clustering and real-time detection "
+            "are its future work)",
+        }
+
+    def deviations(self, config: Mapping[str, Any]) -> list[str]:
+        out = [
+            "Simulated data (the shape-sorter preset): a 7-DOF torque-controlled arm in MuJoCo holding the block "
+            "rigidly, not a Barrett WAM with a BarrettHand; the entry time is the simulation's geometric fact "
+            "(block bottom below the plate's top inside the hole), not an experimenter's key press.",
+            "Segments containing the entry are "
+            + ("left out" if config["label_rule"] == "exclude" else "labelled by their larger part")
+            + " (the paper labels every segment by the experimenter's log and does not say how).",
+            f"Isomap with {config['n_neighbors']} neighbours (the paper gives none); residual variance from the full "
+            "geodesic and embedding distance matrices.",
+            f"Detectors ({', '.join(config['detector_models'])}; on the 21 correlations or a "
+            f"{config['isomap_dimensions']}-D Isomap fitted on the training folds only), clustering, the streaming "
+            "detector and the held-out shape are additions: the paper has none of them.",
+            f"Trial-held-out CV: {config['n_folds']} folds of whole trials (stratified by fit), the same folds for "
+            "every detector and the streaming evaluation.",
+        ]
+        return out
+
+
+def _separation(emb: np.ndarray, labels: np.ndarray, trial: np.ndarray, k: int = 10) -> dict[str, float]:
+    """How far apart fits and no-fits lie in the 3-D embedding (descriptive: the embedding saw every segment).
+
+    ``silhouette`` of the two labels; ``centroid_distance``: distance between the classes'
+    centroids over the no-fit segments' RMS distance to their centroid; ``fit_knn_purity``:
+    mean share of fits among each fit segment's ``k`` nearest segments of other trials (chance:
+    the share of fits); ``axis_auc``: ROC AUC of each coordinate alone (0.5: no separation,
+    either direction counts).
+    """
+    from sklearn.metrics import roc_auc_score, silhouette_score
+
+    y = np.asarray(labels)
+    if len(np.unique(y)) < 2:
+        return {
+            "silhouette": math.nan,
+            "centroid_distance": math.nan,
+            "fit_knn_purity": math.nan,
+            "fit_share": 0.0,
+            "axis_auc": [],
+        }
+    mu_f, mu_n = emb[y == FIT].mean(0), emb[y != FIT].mean(0)
+    spread = math.sqrt(float(((emb[y != FIT] - mu_n) ** 2).sum(1).mean()))
+    d = np.sqrt(((emb[:, None, :] - emb[None, :, :]) ** 2).sum(-1))
+    d[trial[:, None] == trial[None, :]] = np.inf
+    fits = np.flatnonzero(y == FIT)
+    nn = np.argsort(d[fits], axis=1)[:, :k]
+    return {
+        "silhouette": float(silhouette_score(emb, y)),
+        "centroid_distance": float(np.linalg.norm(mu_f - mu_n) / spread) if spread > 0 else math.nan,
+        "fit_knn_purity": float(np.mean(y[nn] == FIT)),
+        "fit_share": float(np.mean(y == FIT)),
+        "axis_auc": [float(max(a, 1.0 - a)) for a in (roc_auc_score(y == FIT, emb[:, i]) for i in range(emb.shape[1]))],
+    }
+
+
+def _example_traces(out: UnitOutput, n: int) -> list[dict[str, Any]]:
+    """A few streamed trials with an entry (the first ``n`` in trial order), for the report's figure."""
+    lengths = out.arrays["lengths"]
+    ends = np.cumsum(lengths)
+    starts = ends - lengths
+    picked = []
+    for i, (tid, entry) in enumerate(zip(out.values["trials"], out.values["entry_times"], strict=True)):
+        if entry is None and len([p for p in picked if p["entry_time"] is None]) >= 1:
+            continue
+        if entry is not None and len([p for p in picked if p["entry_time"] is not None]) >= n - 1:
+            continue
+        picked.append(
+            {
+                "trial": tid,
+                "entry_time": entry,
+                "times": out.arrays["times"][starts[i] : ends[i]].tolist(),
+                "scores": out.arrays["scores"][starts[i] : ends[i]].tolist(),
+            }
+        )
+        if len(picked) >= n:
+            break
+    return picked
+
+
+def _shape_checks(m: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The paper's qualitative findings next to ours."""
+    dims = sorted(m["residual_variance"], key=int)
+    rv = [m["residual_variance"][k] for k in dims]
+    falling = all(b <= a + 1e-9 for a, b in itertools.pairwise(rv))
+    sep = m["embedding_separation"]
+    out = [
+        {
+            "fact": "residual variance falls with the embedding's dimension (Fig. 7)",
+            "paper": "falls; 2-D too high, 3-D useful",
+            "ours": ", ".join(f"{k}: {m['residual_variance'][k]:.3f}" for k in dims[:4]) + " ...",
+            "holds": falling,
+        },
+        {
+            "fact": "fit segments lie apart from the no-fit mass in the 3-D embedding (Fig. 6); holds: fits' nearest "
+            "neighbours (other trials) are mostly fits",
+            "paper": "clearly separated",
+            "ours": f"silhouette {sep['silhouette']:.2f}, centroid distance {sep['centroid_distance']:.2f} x spread, "
+            f"fit k-NN purity {sep['fit_knn_purity']:.2f} (fit share {sep['fit_share']:.2f})",
+            "holds": bool(sep["fit_knn_purity"] > 0.5),
+        },
+        {
+            "fact": "torques in fit segments are more correlated (Figs. 4-5)",
+            "paper": "more correlated",
+            "ours": f"mean |r| fit {m['mean_correlation']['fit']:.3f}, no fit {m['mean_correlation']['no_fit']:.3f}",
+            "holds": bool(m["mean_correlation"]["fit"] > m["mean_correlation"]["no_fit"]),
+        },
+        {
+            "fact": "mismatched blocks never fit",
+            "paper": "each block fits only one hole",
+            "ours": f"{m['mismatched_entries']} entries in mismatched pairs",
+            "holds": m["mismatched_entries"] == 0,
+        },
+    ]
+    return out
+
+
+__all__ = ["KoonceExperiment"]
