@@ -94,3 +94,18 @@ def test_unknown_behaviour() -> None:
         make_script("juggle", CYL, var)
     with pytest.raises(InvalidOptionError):
         describe("juggle")
+
+
+@pytest.mark.parametrize("behavior", ["lift", "hold", "lower"])
+def test_lift_to_holds_every_object_at_one_height(behavior: str) -> None:
+    heights = []
+    for obj in (SHORT, CYL, TALL):
+        var = draw_variation(obj, np.random.default_rng(1))
+        relative = make_script(behavior, obj, var)
+        absolute = make_script(behavior, obj, var, lift_to=0.35)
+        lift_rel = next(s for s in relative.segments if s.label == "lift")
+        lift_abs = next(s for s in absolute.segments if s.label == "lift")
+        assert lift_rel.position[2] == pytest.approx(var.grasp_height + var.lift_height)
+        heights.append(lift_abs.position[2])
+    # The same seed: the same jitter, so the same height whatever the object.
+    assert heights == pytest.approx([heights[0]] * 3) and abs(heights[0] - 0.35) < 0.01

@@ -136,6 +136,10 @@ def test_presets() -> None:
     assert (o.catalogue, o.n_objects, o.n_trials) == ("ordering32", 32, 5)
     assert o.behaviors == ("grasp", "lift", "hold", "lower", "drop", "push", "press")
     assert o.modalities == ("torque", "position", "fingers") and not o.audio
+    # The preset's own config, under --set overrides.
+    built = generate._build_config(dict, o, {})
+    assert built["lift_to"] == 0.35 and generate._build_config(dict, o, {"lift_to": 0.3})["lift_to"] == 0.3
+    assert "lift_to" not in generate._build_config(dict, s, {})
     d = get_preset("demo")
     assert d.n_interactions <= 600 and d.audio
     assert all(p.description and p.name == k for k, p in PRESETS.items())

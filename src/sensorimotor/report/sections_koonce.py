@@ -20,6 +20,18 @@ def _f(x: Any, digits: int = 3) -> str:
     return f"{float(x):.{digits}f}"
 
 
+def _per_block_table(title: str, first: str, rows: Mapping[str, Mapping[str, Any]]) -> Table:
+    """Segments, AUC and accuracies per block shape (the detector's, or the held-out shape's)."""
+    return Table(
+        title,
+        [first, "fit segments", "no-fit segments", "ROC AUC", "accuracy", "balanced accuracy"],
+        [
+            [b, v["n_fit"], v["n_no_fit"], _f(v["auc"]), _f(v["accuracy"]), _f(v["balanced_accuracy"])]
+            for b, v in rows.items()
+        ],
+    )
+
+
 def embedding_3d(points: np.ndarray, labels: Sequence[int], *, title: str = "") -> bytes:
     """Fig. 6: the 3-D Isomap embedding, no-fit segments grey, fit segments red (drawn on top)."""
     pts = np.asarray(points, dtype=float)
@@ -176,14 +188,8 @@ def koonce_sections(result: ExperimentResult, predictions: Mapping[str, list[Any
         ["detector", "ROC AUC", "accuracy", "balanced accuracy", "AUC per fold"],
         det_rows,
     )
-    blocks = m["detector_by_block"]
-    t_block = Table(
-        f"Headline detector ({m['detector_headline']}) per block shape",
-        ["block", "fit segments", "no-fit segments", "ROC AUC", "accuracy", "balanced accuracy"],
-        [
-            [b, v["n_fit"], v["n_no_fit"], _f(v["auc"]), _f(v["accuracy"]), _f(v["balanced_accuracy"])]
-            for b, v in blocks.items()
-        ],
+    t_block = _per_block_table(
+        f"Headline detector ({m['detector_headline']}) per block shape", "block", m["detector_by_block"]
     )
     t_clu = Table(
         "Unsupervised clustering (2 clusters) scored against the labels",
@@ -201,14 +207,10 @@ def koonce_sections(result: ExperimentResult, predictions: Mapping[str, list[Any
             for c in m["clustering"]
         ],
     )
-    held = m["held_out_shape"]
-    t_held = Table(
+    t_held = _per_block_table(
         f"A new shape: trained on the other two block shapes, tested on this one ({cfg['held_out_model']})",
-        ["held-out block", "fit segments", "no-fit segments", "ROC AUC", "accuracy", "balanced accuracy"],
-        [
-            [b, v["n_fit"], v["n_no_fit"], _f(v["auc"]), _f(v["accuracy"]), _f(v["balanced_accuracy"])]
-            for b, v in held.items()
-        ],
+        "held-out block",
+        m["held_out_shape"],
     )
     detector = Section(
         "Beyond the paper: a fit detector, clustering and a new shape",

@@ -35,6 +35,8 @@ BEHAVIORS = ("lift", "shake", "drop", "crush", "push", "grasp", "hold", "poke", 
 MAX_OFFSET = 0.011
 #: Wrist force (N) at which a crush/press stops pressing.
 PRESS_FORCE = 30.0
+#: How far lift raises a grasped object (m), before the trial's jitter.
+LIFT_HEIGHT = 0.15
 #: Deepest a crush/press goes below the object's top: this fraction of its height...
 PRESS_DEPTH_FRACTION = 0.4
 #: ...but no more than this (m).
@@ -219,7 +221,7 @@ def draw_variation(
         aim_dy=aim_dy,
         aim_yaw=aim_yaw,
         grasp_height=grasp,
-        lift_height=float(0.15 + rng.normal(0.0, 0.002)),
+        lift_height=float(LIFT_HEIGHT + rng.normal(0.0, 0.002)),
         speed=speed,
         shake_frequency=float(2.5 + rng.normal(0.0, 0.03)),
     )
@@ -244,8 +246,13 @@ def _above(obj: ObjectParams, var: TrialVariation, clearance: float) -> tuple[fl
     return (OBJECT_HOME[0] + var.aim_dx, OBJECT_HOME[1] + var.aim_dy, obj.height + PAD_HALF + clearance)
 
 
-def make_script(behavior: str, obj: ObjectParams, var: TrialVariation) -> Script:
+def make_script(behavior: str, obj: ObjectParams, var: TrialVariation, *, lift_to: float | None = None) -> Script:
     """The script of ``behavior`` on ``obj`` for one trial.
+
+    ``lift_to``: lift the grasped object until the grip site is this high above the table
+    (m, plus the trial's jitter of ``var.lift_height``) instead of ``var.lift_height`` above
+    the grasp. The arm then holds every object in the same posture, so the held torques differ
+    by the object's weight and not by how high it was grasped.
 
     Raises
     ------
@@ -267,7 +274,8 @@ def make_script(behavior: str, obj: ObjectParams, var: TrialVariation) -> Script
         # object: the descent through free air would cost simulation time and change nothing.
         start = Script(behavior, (x, y, var.grasp_height), yaw, _open_width(obj))
         segs = segs[1:]
-        lifted = (x, y, var.grasp_height + var.lift_height)
+        lift_z = var.grasp_height + var.lift_height if lift_to is None else lift_to + var.lift_height - LIFT_HEIGHT
+        lifted = (x, y, lift_z)
         # An unrecorded lift (before a shake, say) goes a little faster.
         lift_time = 1.2 / sp if behavior == "lift" else 0.9 / sp
         lift = Segment("move", lift_time, lifted, yaw, record=behavior == "lift", label="lift")

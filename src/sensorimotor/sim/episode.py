@@ -92,6 +92,9 @@ class SimConfig:
         Least approach speed (m/s) of a recorded impact or rattle event.
     slide_speed : float
         Least slip speed (m/s) of a recorded slide event.
+    lift_to : float or None
+        Lift grasped objects to this grip-site height above the table (m) rather than
+        a fixed distance above the grasp (see :func:`~sensorimotor.sim.behaviors.make_script`).
     """
 
     control_rate: float = 500.0
@@ -114,6 +117,7 @@ class SimConfig:
     settle_time: float = 0.15
     impact_speed: float = 0.01
     slide_speed: float = 0.01
+    lift_to: float | None = None
 
     def __post_init__(self) -> None:
         if not math.isclose(self.control_rate * TIMESTEP, 1.0, rel_tol=1e-9):
@@ -229,7 +233,7 @@ def run_episode(
         track_object=config.track_object,
         speed_std=config.speed_std,
     )
-    script = make_script(behavior, obj, var)
+    script = make_script(behavior, obj, var, lift_to=config.lift_to)
     world = make_world(obj)
     m, d = world.model, world.data
     rate = config.control_rate

@@ -245,7 +245,7 @@ def _physics_missing(exc: ImportError) -> SensorimotorError:
 
 
 def _build_config(make_config: ConfigFn, preset: SimPreset, overrides: Mapping[str, Any]) -> Any:
-    fields: dict[str, Any] = {"modalities": preset.modalities, "audio": preset.audio}
+    fields: dict[str, Any] = {"modalities": preset.modalities, "audio": preset.audio, **preset.config}
     # JSON (the stored parameters, --set) has lists where the config wants tuples.
     fields.update({k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()})
     try:

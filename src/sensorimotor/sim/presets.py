@@ -8,8 +8,10 @@ dataset in the store format.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import Any
 
 from sensorimotor.errors import InvalidOptionError
 
@@ -44,6 +46,8 @@ class SimPreset:
         Whether a trial is one session in which all the behaviours are performed in turn on
         one placement of the object: its interactions then share one seed, from (seed,
         object, trial).
+    config : mapping
+        The preset's own settings of the scene's config (``--set`` overrides them).
     """
 
     name: str
@@ -55,6 +59,7 @@ class SimPreset:
     modalities: tuple[str, ...]
     scene: str = "arm"
     sessions: bool = False
+    config: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.scene not in SCENES:
@@ -97,14 +102,18 @@ PRESETS: MappingProxyType[str, SimPreset] = MappingProxyType(
             description=(
                 "Simulated 7-DOF arm performing grasp, lift, hold, lower, drop, push and press on 32 "
                 "objects whose weight, height and width are spread roughly uniformly and independently, "
-                "5 trials each, recording joint torques, joint positions and finger positions at 500 Hz "
-                "(no sound), for learning to order objects by a property."
+                "5 trials each, lifted to one height so the arm holds each in the same posture, recording "
+                "joint torques, joint positions and finger positions at 500 Hz (no sound), for learning to "
+                "order objects by a property."
             ),
             catalogue="ordering32",
             n_objects=32,
             behaviors=("grasp", "lift", "hold", "lower", "drop", "push", "press"),
             n_trials=5,
             modalities=("torque", "position", "fingers"),
+            # Every object held in one posture: the torques of lift, hold and lower then show
+            # its weight (sinapov2016's robot lifted objects from one table spot likewise).
+            config={"lift_to": 0.35},
         ),
         "demo": SimPreset(
             name="demo",

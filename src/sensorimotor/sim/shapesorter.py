@@ -614,25 +614,29 @@ def run_trial(pair: ShapeSorterPair, *, seed: int, config: ShapeSorterConfig = S
     moves: list[dict[str, Any]] = []
     q_cmd = np.array(q_home)
 
-    def hold(duration: float) -> None:
+    def step(command: np.ndarray) -> None:
+        """One control step with feed-forward ``command`` (gravity added), recorded at row i."""
         nonlocal i, entry
+        step1(m, d)
+        position[i] = arm_q
+        np.add(command, bias, out=arm_ctrl)
+        step2(m, d)
+        torque[i] = act
+        block[i] = site_pos
+        in_hole[i] = world.block_in_hole()
+        if in_hole[i] and entry is None:
+            entry = i / rate
+        i += 1
+
+    def hold(duration: float) -> None:
         ff = kp * q_cmd
         for _ in range(max(round(duration * rate), 1)):
             if i >= n_max:
                 return
-            step1(m, d)
-            position[i] = arm_q
-            np.add(ff, bias, out=arm_ctrl)
-            step2(m, d)
-            torque[i] = act
-            block[i] = site_pos
-            in_hole[i] = world.block_in_hole()
-            if in_hole[i] and entry is None:
-                entry = i / rate
-            i += 1
+            step(ff)
 
     def move(target: np.ndarray, yaw: float, kind: str, behavior: int) -> None:
-        nonlocal i, entry, q_cmd
+        nonlocal q_cmd
         p0 = kin.forward(q_cmd)[0]
         duration = float(np.clip(np.linalg.norm(target - p0) / config.move_speed, *config.move_time))
         traj = cartesian_segment(kin, q_cmd, target, down_orientation(yaw), duration, rate=rate)
@@ -643,16 +647,7 @@ def run_trial(pair: ShapeSorterPair, *, seed: int, config: ShapeSorterConfig = S
         for k in range(len(traj)):
             if i >= n_max:
                 break
-            step1(m, d)
-            position[i] = arm_q
-            np.add(ff[k], bias, out=arm_ctrl)
-            step2(m, d)
-            torque[i] = act
-            block[i] = site_pos
-            in_hole[i] = world.block_in_hole()
-            if in_hole[i] and entry is None:
-                entry = i / rate
-            i += 1
+            step(ff[k])
             load += alpha * (act - bias - load)
             if np.any(np.abs(load) > limits):
                 stopped = True
