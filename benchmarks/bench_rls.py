@@ -24,7 +24,14 @@ another candidate with our best LOO score (scikit-learn compares raw scores, and
 macro recalls from different per-class hits can differ in the last bit; RLSClassifier
 rounds them to 12 decimals first), "NO" otherwise (exit status 1).
 
+A second table times higy2016's one-vs-one first layer: one binary RBF RLS per pair of
+classes, fitted (d) as stacked arrays by ``fit_rbf_batch`` or (e) one ``RLSClassifier.fit``
+per pair, on ``--pair-classes`` classes with ``--pair-rows`` training rows each (CY101:
+100 objects x 3 sessions; handheld11: 11 objects x 21). "same choice" counts the pairs
+whose (lambda, sigma) agree to 1e-9.
+
     python benchmarks/bench_rls.py            # n = 110, 330, 660, 1001
+    python benchmarks/bench_rls.py --only pairs --n-sigmas 26   # the one-vs-one table at GURLS' grid
     python benchmarks/bench_rls.py --smoke    # tiny, for CI
 
 Not collected by pytest (its testpaths are ``tests``).
@@ -43,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from sensorimotor.models.rls import RLSClassifier, macro_recall, one_vs_all, rbf_kernel
+from sensorimotor.models.rls import RLSClassifier, fit_rbf_batch, macro_recall, one_vs_all, rbf_kernel
 
 N_CLASSES = 11
 
@@ -175,10 +182,16 @@ def main(argv: list[str] | None = None) -> int:
     add("--loo-max", type=int, default=110, help="largest n for LeaveOneOut GridSearchCV (5-fold above)")
     add("--repeats", type=int, default=3, help="timed calls per method (median)")
     add("--seed", type=int, default=0)
+    add("--pair-classes", type=int, nargs="+", default=[11, 100], help="classes of the one-vs-one table")
+    add("--pair-rows", type=int, nargs="+", default=[21, 3], help="training rows per class, one per --pair-classes")
+    add("--only", choices=["selection", "pairs"], default=None, help="run one of the two tables")
     add("--smoke", action="store_true", help="a tiny run (n = 44, d = 10, small grids) to check it works")
     args = parser.parse_args(argv)
     if args.smoke:
         args.sizes, args.dims, args.n_lambdas, args.n_sigmas, args.repeats, args.loo_max = [44], 10, 6, 3, 1, 44
+        args.pair_classes, args.pair_rows = [6], [4]
+    if len(args.pair_classes) != len(args.pair_rows):
+        parser.error("--pair-classes and --pair-rows need as many values")
 
     threads = os.environ.get("OMP_NUM_THREADS", "unset")
     print(
@@ -192,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
         "| n | method | wall s (median) | vs RLSClassifier | lambda | sigma | LOO macro recall | test accuracy "
         "| same choice |\n|---|---|---|---|---|---|---|---|---|"
     )
-    for kernel in ("linear", "rbf"):
+    for kernel in ("linear", "rbf") if args.only != "pairs" else ():
         print(f"\n### {kernel} kernel\n\n{header}")
         for n in args.sizes:
             X, y = make_clusters(max(1, n // N_CLASSES), args.dims, args.seed)
@@ -229,7 +242,48 @@ def main(argv: list[str] | None = None) -> int:
                     f"| {n} | {name} | {t:.3f} | {t / t_ours:.1f}x | {c.lam:.4g} | {sig} | {c.loo:.4f} "
                     f"| {c.test_acc:.4f} | {same} |"
                 )
-    print("\n'vs RLSClassifier' is the method's time over RLSClassifier's (higher: RLSClassifier is faster).")
+    if args.only == "selection":
+        return status
+    if args.only is None:
+        print("\n'vs RLSClassifier' is the method's time over RLSClassifier's (higher: RLSClassifier is faster).")
+    status |= bench_pairs(args.pair_classes, args.pair_rows, args.dims, args.n_lambdas, args.n_sigmas, args.seed)
+    return status
+
+
+def bench_pairs(classes: list[int], rows: list[int], d: int, n_lambdas: int, n_sigmas: int, seed: int) -> int:
+    """The one-vs-one layer, batched against one fit per pair (same data, same run); 1 if they disagree."""
+    print(
+        "\n### one-vs-one RBF layer (higy2016's hierarchical binary)\n\n| classes | rows per class | pairs "
+        "| method | wall s | vs batched | same choice |\n|---|---|---|---|---|---|---|"
+    )
+    status = 0
+    for T, r in zip(classes, rows, strict=True):
+        rng = np.random.default_rng(seed)
+        centres = rng.normal(0.0, 1.0, size=(T, d))
+        X = np.repeat(centres, r, axis=0) + rng.normal(0.0, 1.0, size=(T * r, d))
+        codes = np.repeat(np.arange(T), r)
+        pairs = np.array([(i, j) for i in range(T) for j in range(i + 1, T)])
+        idx = np.stack([np.flatnonzero((codes == i) | (codes == j)) for i, j in pairs])
+        t0 = time.perf_counter()
+        batch = fit_rbf_batch(
+            X[idx], (codes[idx] == pairs[:, 1:2]).astype(np.int64), pairs, n_lambdas=n_lambdas, n_sigmas=n_sigmas
+        )
+        t_batch = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        single = [
+            RLSClassifier("rbf", n_lambdas=n_lambdas, n_sigmas=n_sigmas).fit(X[rows_p], codes[rows_p]) for rows_p in idx
+        ]
+        t_single = time.perf_counter() - t0
+        same = sum(
+            bool(np.isclose(m.lambda_, batch.lambda_[p], rtol=1e-9) and np.isclose(m.sigma_, batch.sigma[p], rtol=1e-9))
+            for p, m in enumerate(single)
+        )
+        if same != len(pairs):
+            status = 1
+        agree = f"{same}/{len(pairs)}"
+        print(f"| {T} | {r} | {len(pairs)} | (d) fit_rbf_batch | {t_batch:.3f} | 1.0x | {agree} |")
+        slower = t_single / t_batch
+        print(f"| {T} | {r} | {len(pairs)} | (e) RLSClassifier per pair | {t_single:.3f} | {slower:.1f}x | |")
     return status
 
 
