@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-import json
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -49,6 +48,8 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.model_selection import GroupShuffleSplit, ShuffleSplit
 from sklearn.utils import TransformerTags, check_random_state
 from sklearn.utils.validation import check_is_fitted, validate_data
+
+from sensorimotor.models.saved import check_float_arrays, check_keys, check_meta, finish_meta
 
 #: Values of ``activation``.
 ACTIVATIONS = ("elu", "relu", "tanh", "sigmoid", "identity")
@@ -731,10 +732,7 @@ class EncoderDecoderRegressor(RegressorMixin, BaseEstimator):
             "n_epochs_run": int(self.n_epochs_),
             "best_epoch": self.best_epoch_,
         }
-        if hasattr(self, "feature_names_in_"):
-            meta["feature_names_in"] = [str(f) for f in self.feature_names_in_]
-        json.dumps(meta)  # fail here, not at save time, if something is not JSON
-        return arrays, meta
+        return arrays, finish_meta(meta, self)
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> EncoderDecoderRegressor:
@@ -745,11 +743,7 @@ class EncoderDecoderRegressor(RegressorMixin, BaseEstimator):
         ValueError
             Naming the key that is missing, unexpected or of the wrong shape.
         """
-        if meta.get("format") != ARRAYS_FORMAT:
-            raise ValueError(f"meta['format'] must be {ARRAYS_FORMAT!r}, got {meta.get('format')!r}")
-        for key in ("params", "n_features_in", "n_outputs", "y_1d", "n_epochs_run"):
-            if key not in meta:
-                raise ValueError(f"meta lacks key {key!r}")
+        check_meta(meta, ARRAYS_FORMAT, ("params", "n_features_in", "n_outputs", "y_1d", "n_epochs_run"))
         try:
             model = cls(**meta["params"])
             p = _check_params(model.get_params())
@@ -764,17 +758,8 @@ class EncoderDecoderRegressor(RegressorMixin, BaseEstimator):
             expected[f"intercept_{i}"] = (sizes[i + 1],)
         if "validation_curve" in arrays:
             expected["validation_curve"] = (n_epochs,)
-        for key in arrays:
-            if key not in expected:
-                raise ValueError(f"arrays has unexpected key {key!r}")
-        for key, shape in expected.items():
-            if key not in arrays:
-                raise ValueError(f"arrays lacks key {key!r}")
-            arr = np.asarray(arrays[key])
-            if arr.shape != shape:
-                raise ValueError(f"arrays[{key!r}] has shape {arr.shape}, expected {shape}")
-            if not np.issubdtype(arr.dtype, np.floating) or not np.isfinite(arr).all():
-                raise ValueError(f"arrays[{key!r}] must be finite floats")
+        check_keys(arrays, expected)
+        check_float_arrays(arrays, expected)
         model.n_features_in_ = int(meta["n_features_in"])
         if "feature_names_in" in meta:
             model.feature_names_in_ = np.asarray(meta["feature_names_in"], dtype=object)

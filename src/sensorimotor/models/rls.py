@@ -37,7 +37,6 @@ Choices, following methods.md section 3 and GURLS' ``paramsel_loocvdual`` /
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from numbers import Integral
@@ -47,6 +46,8 @@ import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
+
+from sensorimotor.models.saved import check_float_arrays, check_keys, check_meta, finish_meta
 
 #: Values of ``kernel``.
 KERNELS = ("linear", "rbf")
@@ -608,10 +609,7 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
             meta["classes"] = [str(c) for c in self.classes_]
         else:
             raise ValueError(f"classes_ of dtype {self.classes_.dtype} are neither numbers nor strings: cannot save")
-        if hasattr(self, "feature_names_in_"):
-            meta["feature_names_in"] = [str(f) for f in self.feature_names_in_]
-        json.dumps(meta)  # fail here, not at save time, if something is not JSON
-        return arrays, meta
+        return arrays, finish_meta(meta, self)
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> RLSClassifier:
@@ -622,11 +620,7 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
         ValueError
             Naming the key that is missing, unexpected or of the wrong shape.
         """
-        if meta.get("format") != ARRAYS_FORMAT:
-            raise ValueError(f"meta['format'] must be {ARRAYS_FORMAT!r}, got {meta.get('format')!r}")
-        for key in ("params", "n_features_in", "lambda", "sigma"):
-            if key not in meta:
-                raise ValueError(f"meta lacks key {key!r}")
+        check_meta(meta, ARRAYS_FORMAT, ("params", "n_features_in", "lambda", "sigma"))
         try:
             model = cls(**meta["params"])
             model._check_params()
@@ -636,12 +630,7 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
         expected = {"dual_coef", "X_fit", "lambdas", "loo_scores"} | ({"sigmas"} if rbf else set())
         if "classes" not in meta:
             expected.add("classes")
-        for key in arrays:
-            if key not in expected:
-                raise ValueError(f"arrays has unexpected key {key!r}")
-        for key in expected:
-            if key not in arrays:
-                raise ValueError(f"arrays lacks key {key!r}")
+        check_keys(arrays, expected)
         classes = np.asarray(meta["classes"], dtype=object) if "classes" in meta else np.asarray(arrays["classes"])
         d = int(meta["n_features_in"])
         X_fit = np.asarray(arrays["X_fit"], dtype=np.float64)
@@ -656,12 +645,7 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
         }
         if rbf:
             shapes["sigmas"] = (n_k,)
-        for key, shape in shapes.items():
-            arr = np.asarray(arrays[key])
-            if arr.shape != shape:
-                raise ValueError(f"arrays[{key!r}] has shape {arr.shape}, expected {shape}")
-            if not np.issubdtype(arr.dtype, np.floating) or not np.isfinite(arr).all():
-                raise ValueError(f"arrays[{key!r}] must be finite floats")
+        check_float_arrays(arrays, shapes)
         if classes.ndim != 1 or classes.shape[0] < 2:
             raise ValueError(f"classes: expected at least 2 labels, got shape {classes.shape}")
         if rbf and (meta["sigma"] is None or not float(meta["sigma"]) > 0):

@@ -32,7 +32,7 @@ from sensorimotor.sim.control import (
     oscillation_segment,
 )
 from sensorimotor.sim.events import ContactEvent
-from sensorimotor.sim.sensors import ContactEventDetector, add_sensor_noise
+from sensorimotor.sim.sensors import ContactEventDetector, add_sensor_noise, seed_streams
 from sensorimotor.sim.world import ARM_JOINTS, FINGER_JOINTS, TIMESTEP, make_world
 
 __all__ = ["BEHAVIORS", "EpisodeResult", "SimConfig", "run_episode", "simulate_interaction"]
@@ -184,9 +184,7 @@ class EpisodeResult:
 
 
 def _streams(seed: int) -> dict[str, np.random.Generator]:
-    names = ("variation", "pieces", "sensors", "audio")
-    seqs = np.random.SeedSequence(int(seed)).spawn(len(names))
-    return {n: np.random.default_rng(s) for n, s in zip(names, seqs, strict=True)}
+    return seed_streams(seed, ("variation", "pieces", "sensors", "audio"))
 
 
 def _trajectory(seg: Segment, kin: Kinematics, q_cmd: np.ndarray, rate: float) -> JointTrajectory:

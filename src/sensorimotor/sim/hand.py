@@ -40,6 +40,8 @@ import numpy as np
 
 from sensorimotor.sim.catalogue import ObjectParams
 from sensorimotor.sim.materials import material_props
+from sensorimotor.sim.world import mjcf_number as _f
+from sensorimotor.sim.world import mjcf_vector as _vec
 
 #: MuJoCo time step in seconds.
 HAND_TIMESTEP = 0.002
@@ -83,12 +85,6 @@ HAND_FRICTION = 1.0
 _HAND_BITS, _OBJECT_BITS = 1, 2
 
 
-def _f(x: float) -> str:
-    return f"{x:.6g}"
-
-
-def _vec(v: Sequence[float]) -> str:
-    return " ".join(_f(x) for x in v)
 
 
 def object_extent(obj: ObjectParams) -> tuple[float, float, float]:

@@ -60,7 +60,7 @@ from sensorimotor.sim.hand import (
     PROXIMAL_MAX,
     make_hand_world,
 )
-from sensorimotor.sim.sensors import add_sensor_noise
+from sensorimotor.sim.sensors import add_sensor_noise, seed_streams
 
 __all__ = [
     "HANDHELD_BEHAVIORS",
@@ -340,9 +340,7 @@ class ProcedureRecord:
 
 
 def _streams(seed: int) -> dict[str, np.random.Generator]:
-    names = ("session", *HANDHELD_BEHAVIORS)
-    seqs = np.random.SeedSequence(int(seed)).spawn(len(names))
-    return {n: np.random.default_rng(s) for n, s in zip(names, seqs, strict=True)}
+    return seed_streams(seed, ("session", *HANDHELD_BEHAVIORS))
 
 
 def _min_jerk(s: np.ndarray) -> np.ndarray:

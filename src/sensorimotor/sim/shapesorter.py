@@ -56,8 +56,17 @@ import numpy as np
 from sensorimotor.data import Interaction, ObjectInfo, Signal
 from sensorimotor.errors import InvalidOptionError
 from sensorimotor.sim.control import DEFAULT_KD, DEFAULT_KP, Q_NOMINAL, Kinematics, cartesian_segment, down_orientation
-from sensorimotor.sim.sensors import add_sensor_noise
-from sensorimotor.sim.world import ARM_JOINTS, FINGER_MAX, GRIP_Z, TIMESTEP, TORQUE_LIMITS, arm_xml
+from sensorimotor.sim.sensors import add_sensor_noise, seed_streams
+from sensorimotor.sim.world import (
+    ARM_JOINTS,
+    FINGER_MAX,
+    GRIP_Z,
+    TIMESTEP,
+    TORQUE_LIMITS,
+    arm_xml,
+)
+from sensorimotor.sim.world import mjcf_number as _f
+from sensorimotor.sim.world import mjcf_vector as _vec
 
 __all__ = [
     "BLOCK_SHAPES",
@@ -110,12 +119,6 @@ ENTRY_DEPTH = 0.004
 _BLOCK_BITS = 2
 
 
-def _f(x: float) -> str:
-    return f"{x:.6g}"
-
-
-def _vec(v: Any) -> str:
-    return " ".join(_f(float(x)) for x in v)
 
 
 def check_sizes(clearance: float = CLEARANCE) -> None:
@@ -538,9 +541,7 @@ class TrialRecord:
 
 
 def _streams(seed: int) -> dict[str, np.random.Generator]:
-    names = ("exploration", "sensors")
-    seqs = np.random.SeedSequence(int(seed)).spawn(len(names))
-    return {n: np.random.default_rng(s) for n, s in zip(names, seqs, strict=True)}
+    return seed_streams(seed, ("exploration", "sensors"))
 
 
 def _torque_limits(world: ShapeSorterWorld, q: np.ndarray, config: ShapeSorterConfig) -> np.ndarray:

@@ -87,12 +87,20 @@ _FLANGE = 0.08
 GRIP_Z = 0.07
 
 
-def _f(x: float) -> str:
+def mjcf_number(x: float) -> str:
+    """A number as MJCF text (6 significant digits), shared by every scene's model builder."""
     return f"{x:.6g}"
 
 
-def _vec(v: Sequence[float]) -> str:
-    return " ".join(_f(x) for x in v)
+def mjcf_vector(v: Sequence[float]) -> str:
+    """Numbers as space-separated MJCF text."""
+    return " ".join(mjcf_number(float(x)) for x in v)
+
+
+# Short names for the f-strings of the model builders.
+_f, _vec = mjcf_number, mjcf_vector
+
+
 
 
 def arm_xml() -> str:
