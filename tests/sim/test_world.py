@@ -94,6 +94,28 @@ def test_geom_roles_and_surfaces() -> None:
     assert len(world.mic_position) == 3
 
 
+def test_the_objects_contact_parameters_win_over_the_tables_and_the_pads_over_the_objects() -> None:
+    # Metal's friction (0.35) is below the table's (0.36): a max rule would give the table's.
+    metal = dataclasses.replace(CYL, material="metal")
+    world = make_world(metal)
+    m, d = world.model, world.data
+    world.reset(Q_NOMINAL, 0.05, (0.0, 0.0, 0.0), np.random.default_rng(0))
+    q0 = d.qpos[:7].copy()
+    for _ in range(100):  # the arm held still, the object settles onto the table
+        mujoco.mj_step1(m, d)
+        d.ctrl[:7] = DEFAULT_KP * q0 + d.qfrc_bias[:7]
+        mujoco.mj_step2(m, d)
+    table = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "table")
+    shell = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "obj_shell")
+    pad = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "pad_left")
+    assert m.geom_priority[pad] > m.geom_priority[shell] > m.geom_priority[table]
+    on_table = [c for c in d.contact[: d.ncon] if {int(c.geom1), int(c.geom2)} == {table, shell}]
+    assert on_table, "the object stands on the table"
+    for c in on_table:
+        assert c.friction[0] == pytest.approx(m.geom_friction[shell, 0]) != pytest.approx(m.geom_friction[table, 0])
+        assert np.allclose(c.solref, m.geom_solref[shell]) and np.allclose(c.solimp, m.geom_solimp[shell])
+
+
 def test_content_layout_follows_fill() -> None:
     box = ObjectParams("c", "container", "box", 0.07, 0.09, 0.09, 0.05, "cardboard", "beads", 0.2, math.inf)
     low = content_layout(box)

@@ -65,6 +65,10 @@ TORQUE_LIMITS = (176.0, 176.0, 110.0, 110.0, 110.0, 40.0, 40.0)
 SOFT_TIMECONST = 20.0
 #: Contact dimension of content pieces (1: frictionless, far cheaper with many contacts).
 PIECE_CONDIM = 1
+#: Contact priorities (MuJoCo's geom ``priority``): the geom with the higher one supplies a
+#: contact's friction, solref and solimp. Objects over the table, floor and palm (0); the finger
+#: pads over objects.
+OBJECT_PRIORITY, PAD_PRIORITY = 1, 2
 #: Collision bits: 1 = the outside world (table, gripper, object), 2 = content pieces.
 _WORLD_BITS, _CONTENT_BITS = 1, 2
 
@@ -235,10 +239,11 @@ def _contact_attrs(material: str, stiffness: float) -> str:
         # mass rather than its stiffness, and let a squeezed light object creep out of the
         # grip; the fingers' pads win over the object's contact parameters instead.)
         timeconst = float(np.clip(0.01 + SOFT_TIMECONST / stiffness, 0.01, 0.04))
-    # solmix: the object's parameters dominate its contacts with the table.
+    # The object's contact parameters are used in its contacts with the table, the floor and
+    # the palm: its geoms' class has the higher priority (see build_mjcf).
     return (
         f'friction="{_f(props.friction)} 0.005 0.0001" solref="{_f(timeconst)} {_f(zeta)}" '
-        'solimp="0.9 0.95 0.001" solmix="10"'
+        'solimp="0.9 0.95 0.001"'
     )
 
 
@@ -364,8 +369,8 @@ def _piece_xml(obj: ObjectParams, layout: ContentLayout, i: int) -> str:
         f'<body name="piece{i}" pos="0 0 {_f(t + iz)}">{joints}'
         f'<geom name="piece{i}" type="sphere" size="{_f(r)}" mass="{_f(layout.piece_mass)}" '
         f'contype="{_CONTENT_BITS}" conaffinity="{_CONTENT_BITS}" condim="{PIECE_CONDIM}" '
-        f'friction="{_f(props.friction)} 0.005 0.0001" solref="0.01 {_f(zeta)}" solimp="0.9 0.95 0.001" '
-        f'solmix="10"/></body>'
+        f'friction="{_f(props.friction)} 0.005 0.0001" solref="0.01 {_f(zeta)}" solimp="0.9 0.95 0.001"/>'
+        "</body>"
     )
 
 
@@ -390,11 +395,13 @@ def build_mjcf(obj: ObjectParams) -> str:
     <geom contype="{_WORLD_BITS}" conaffinity="{_WORLD_BITS}" condim="3"/>
     <default class="visual"><geom contype="0" conaffinity="0" group="1" density="0" rgba="0.7 0.7 0.75 1"/></default>
     <default class="gripper"><geom friction="0.6 0.005 0.0001" solref="0.006 0.8" rgba="0.3 0.3 0.3 1"/></default>
-    <!-- The pads' stiff, well-damped contact parameters win over the object's (priority),
-         which keeps a saturated finger from chattering on a hard surface. -->
+    <!-- Contact parameters come from the geom of higher priority. The pads' stiff, well-damped
+         ones win over the object's, which keeps a saturated finger from chattering on a hard
+         surface; the object's (its material's friction, restitution and compliance) win over
+         the table's, the floor's and the palm's. -->
     <default class="pad"><geom friction="1.2 0.02 0.0001" condim="4" solref="0.006 0.9" solimp="0.9 0.95 0.001"
-      priority="1" rgba="0.1 0.1 0.1 1"/></default>
-    <default class="object"><geom rgba="0.8 0.5 0.2 1"/></default>
+      priority="{PAD_PRIORITY}" rgba="0.1 0.1 0.1 1"/></default>
+    <default class="object"><geom priority="{OBJECT_PRIORITY}" rgba="0.8 0.5 0.2 1"/></default>
   </default>
   <asset>{assets}</asset>
   <worldbody>
