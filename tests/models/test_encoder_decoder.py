@@ -6,10 +6,11 @@ import json
 
 import numpy as np
 import pytest
-import torch
 from sklearn.exceptions import NotFittedError
 
-from sensorimotor.models.encoder_decoder import EncoderDecoderRegressor, fit_many
+torch = pytest.importorskip("torch", reason="the torch extra is not installed")
+
+from sensorimotor.models.encoder_decoder import EncoderDecoderRegressor, fit_many  # noqa: E402
 
 TINY = {"hidden": (16, 8), "code_size": 4, "learning_rate": 1e-2, "n_epochs": 30}
 
@@ -22,6 +23,28 @@ def _linear_data(n: int = 60, d_in: int = 7, d_out: int = 5, seed: int = 0) -> t
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.abs(a - b).max() / np.abs(a).max())
+
+
+#: A task trained in a batch sums in another order than alone, so the two end apart by however
+#: much training amplifies float32 rounding. That amplification is measured, not assumed: the
+#: batched result may be this many times further from the single one than the single training
+#: ends from itself when its inputs move by one float32 ulp.
+ROUNDING_FACTOR = 4.0
+
+
+def _one_ulp(a: np.ndarray) -> np.ndarray:
+    a32 = np.asarray(a, dtype=np.float32)
+    return np.nextafter(a32, np.float32(np.inf)).astype(np.float64)
+
+
+def _rounding_spread(params: dict, x: np.ndarray, y: np.ndarray, seed: int, **fit_kw: object) -> float:
+    """How far one training's predictions move when its X or its Y moves by one float32 ulp."""
+    ref = EncoderDecoderRegressor(**params, random_state=seed).fit(x, y, **fit_kw).predict(x)
+    moved = [
+        EncoderDecoderRegressor(**params, random_state=seed).fit(xp, yp, **fit_kw).predict(x)
+        for xp, yp in ((_one_ulp(x), y), (x, _one_ulp(y)))
+    ]
+    return max([_rel(ref, m) for m in moved] + [float(np.finfo(np.float32).eps)])
 
 
 def test_shapes_and_fitted_attributes() -> None:
@@ -98,7 +121,7 @@ def test_batched_equals_unbatched_with_different_dims(batch_size: int | None) ->
         alone = EncoderDecoderRegressor(**params, random_state=seed).fit(x, y)
         assert batched.n_features_in_ == x.shape[1]
         assert batched.predict(x).shape == alone.predict(x).shape
-        assert _rel(alone.predict(x), batched.predict(x)) < 1e-4
+        assert _rel(alone.predict(x), batched.predict(x)) <= ROUNDING_FACTOR * _rounding_spread(params, x, y, seed)
         assert np.allclose(alone.loss_curve_, batched.loss_curve_, rtol=1e-3)
         assert [w.shape for w in alone.coefs_] == [w.shape for w in batched.coefs_]
 
@@ -109,7 +132,8 @@ def test_padding_never_changes_a_task() -> None:
     wide = np.hstack([X, X])
     narrow, wide_model = fit_many([X[:, :2], wide], [Y[:, :1], np.hstack([Y, Y])], seeds=[5, 6], **TINY)
     alone = EncoderDecoderRegressor(**TINY, random_state=5).fit(X[:, :2], Y[:, :1])
-    assert _rel(alone.predict(X[:, :2]), narrow.predict(X[:, :2])) < 1e-4
+    spread = _rounding_spread(TINY, X[:, :2], Y[:, :1], 5)
+    assert _rel(alone.predict(X[:, :2]), narrow.predict(X[:, :2])) <= ROUNDING_FACTOR * spread
     assert wide_model.n_outputs_ == 10
 
 
@@ -159,7 +183,8 @@ def test_fit_many_early_stopping_each_task_on_its_own() -> None:
         alone = EncoderDecoderRegressor(**params, random_state=seed).fit(X, y, groups=groups)
         assert batched.n_epochs_ == alone.n_epochs_
         assert batched.best_epoch_ == alone.best_epoch_
-        assert _rel(alone.predict(X), batched.predict(X)) < 1e-4
+        spread = _rounding_spread(params, X, y, seed, groups=groups)
+        assert _rel(alone.predict(X), batched.predict(X)) <= ROUNDING_FACTOR * spread
     assert len({m.n_epochs_ for m in models}) > 1
 
 
@@ -293,7 +318,8 @@ def test_fit_many_checkpoints_match_each_task_alone() -> None:
     X, Y = _linear_data()
     models = fit_many([X, X[:, :4]], [Y, Y[:, :2]], seeds=[1, 2], checkpoints=(12,), **TINY)
     alone = EncoderDecoderRegressor(**{**TINY, "n_epochs": 12}, random_state=2).fit(X[:, :4], Y[:, :2])
-    assert _rel(alone.predict(X[:, :4]), models[1].at_epoch(12).predict(X[:, :4])) < 1e-5
+    spread = _rounding_spread({**TINY, "n_epochs": 12}, X[:, :4], Y[:, :2], 2)
+    assert _rel(alone.predict(X[:, :4]), models[1].at_epoch(12).predict(X[:, :4])) <= ROUNDING_FACTOR * spread
 
 
 def test_bfloat16_products_train_like_float32() -> None:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
+from sensorimotor.features.distances import squared_distances
 from sensorimotor.models.rls import (
     LAMBDA_FLOOR,
     RLSClassifier,
@@ -16,12 +17,13 @@ from sensorimotor.models.rls import (
     lambda_grid,
     linear_spectrum,
     loo_residuals,
+    loo_tie_tolerance,
     macro_recall,
     one_vs_all,
+    prediction_credit,
     rbf_kernel,
     rls_path,
     sigma_grid,
-    squared_distances,
 )
 
 LAMBDAS = np.array([1e-4, 1e-2, 0.3])
@@ -170,6 +172,32 @@ def test_selection_maximises_loo_macro_recall() -> None:
     # macro recall on its own: recalls 1/2 and 1 -> 0.75 (accuracy would be 2/3)
     scores = one_vs_all(np.array([0, 1, 1]), 2)
     assert macro_recall(np.array([0, 0, 1]), scores) == pytest.approx(0.75)
+
+
+def test_rounding_level_differences_are_ties_credited_evenly() -> None:
+    scores = np.array([[1.0, 1.0 + 2e-15, -1.0], [0.2, 0.9, 0.9], [0.5, 0.1, 0.4]])
+    credit = prediction_credit(scores, np.array([0, 1, 0]), tolerance=1e-14)
+    np.testing.assert_array_equal(credit, [0.5, 0.5, 1.0])
+    assert prediction_credit(scores, np.array([2, 0, 1]), tolerance=1e-14).tolist() == [0.0, 0.0, 0.0]
+    # Without a tolerance only exact ties are ties.
+    np.testing.assert_array_equal(prediction_credit(scores, np.array([0, 1, 0])), [0.0, 0.5, 1.0])
+    # The tolerance grows as lambda shrinks (the amplification 1 + L_1 / (n lambda)) and with |R|.
+    R = np.ones((2, 4, 3))
+    tol = loo_tie_tolerance(R, 10.0, np.array([1e-6, 10.0]))
+    assert tol.shape == (2, 4, 1) and tol[0, 0, 0] / tol[1, 0, 0] == pytest.approx((1 + 1e7) / 2)
+
+
+def test_selection_does_not_depend_on_the_order_of_identical_rows() -> None:
+    # Every row equal: each leave-one-out prediction is an exact tie or a miss in exact
+    # arithmetic, and its computed sign is rounding noise that the row order changes.
+    rng = np.random.default_rng(13)
+    X = np.repeat(rng.normal(size=(1, 5)), 13, axis=0)
+    y = np.array(["lid"] * 7 + ["mug"] * 6)
+    fits = [RLSClassifier("rbf", n_lambdas=9, n_sigmas=7).fit(X[p], y[p]) for p in (np.arange(13), rng.permutation(13))]
+    assert fits[0].lambda_ == fits[1].lambda_ and fits[0].sigma_ == fits[1].sigma_
+    np.testing.assert_array_equal(fits[0].loo_scores_, fits[1].loo_scores_)
+    # lid rows: 6 lid and 6 mug left, a tie (credit 1/2); mug rows: lid is the majority, a miss.
+    assert np.all(fits[0].loo_scores_ == 0.25)
 
 
 def test_ties_go_to_the_larger_lambda() -> None:

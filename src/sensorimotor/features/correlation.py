@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from sensorimotor.errors import SensorimotorError
+from sensorimotor.features.distances import squared_distances
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -167,13 +168,7 @@ def frobenius_distances(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarra
     fb = fa if same else np.asarray(b, dtype=np.float64).reshape(np.shape(b)[0], -1)
     if fb.shape[1] != fa.shape[1]:
         raise SensorimotorError(f"matrices of different sizes: {np.shape(a)[1:]} and {np.shape(b)[1:]}")
-    sq = (fa * fa).sum(1)[:, None] + (fb * fb).sum(1)[None, :] - 2.0 * (fa @ fb.T)
-    d = np.sqrt(np.maximum(sq, 0.0))
-    if same:
-        # The expansion leaves round-off on the diagonal and asymmetry: restore both exactly.
-        d = 0.5 * (d + d.T)
-        np.fill_diagonal(d, 0.0)
-    return d
+    return np.sqrt(squared_distances(fa, None if same else fb))
 
 
 __all__ = [

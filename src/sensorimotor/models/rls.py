@@ -23,7 +23,10 @@ Choices, following methods.md section 3 and GURLS' ``paramsel_loocvdual`` /
   squared distances (GURLS' order statistic: sorted value number ``floor(0.01 N)`` of the
   ``N = n (n - 1) / 2`` distinct pairs) to the square root of the largest.
 * Selection: the largest leave-one-out mean per-class recall (GURLS' "macroavg"), the LOO
-  prediction of a row being the argmax of ``Y_i - c_i / G_ii``. Ties go to the larger
+  prediction of a row being the argmax of ``Y_i - c_i / G_ii``; classes whose scores differ by
+  less than the rounding of the sums behind them are tied, and a tie of ``m`` classes earns
+  ``1/m`` (:func:`prediction_credit`), so the choice does not hang on the last bits of a BLAS
+  build. Ties between (lambda, sigma) go to the larger
   ``lambda`` (the more regularised model), then to the larger ``sigma`` (the smoother
   kernel). GURLS picks one lambda per class and averages them; this module picks one pair
   for all classes, as the spec asks.
@@ -47,6 +50,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from sensorimotor.features.distances import squared_distances
 from sensorimotor.models.saved import check_float_arrays, check_keys, check_meta, finish_meta
 
 #: Values of ``kernel``.
@@ -59,6 +63,9 @@ SMALL_NUMBER = 1e-8
 LAMBDA_FLOOR = 200.0 * float(np.sqrt(np.finfo(np.float64).eps))
 #: Share of the pairwise squared distances below the smallest sigma's square.
 SIGMA_PERCENTILE = 0.01
+_U = float(np.finfo(np.float64).eps) / 2.0
+#: Multiple of ``n u |K|`` taken as the eigensolver's backward error (:func:`loo_tie_tolerance`).
+TIE_SAFETY = 8.0
 # LOO scores are means of a few ratios; rounding them before comparing keeps a 1-ulp
 # difference in summation order from overriding the tie rule.
 _SCORE_DECIMALS = 12
@@ -169,31 +176,6 @@ def lambda_grid(eigenvalues: np.ndarray, n_samples: int, *, n_lambdas: int = 20,
     return lmin * (lmax / lmin) ** powers / int(n_samples)
 
 
-def squared_distances(A: np.ndarray, B: np.ndarray | None = None) -> np.ndarray:
-    """Squared Euclidean distances between rows.
-
-    Parameters
-    ----------
-    A : ndarray of shape (n_a, d)
-    B : ndarray of shape (n_b, d) or None
-        None: ``A`` itself, with an exactly zero, symmetric result.
-
-    Returns
-    -------
-    ndarray of shape (n_a, n_b)
-        Non-negative (``|a|^2 + |b|^2 - 2 a.b``, clipped at 0).
-    """
-    A = np.asarray(A, dtype=np.float64)
-    same = B is None
-    Bm = A if same else np.asarray(B, dtype=np.float64)
-    D = (A * A).sum(axis=1)[:, None] + (Bm * Bm).sum(axis=1)[None, :] - 2.0 * (A @ Bm.T)
-    np.clip(D, 0.0, None, out=D)
-    if same:
-        D = 0.5 * (D + D.T)
-        np.fill_diagonal(D, 0.0)
-    return D
-
-
 def rbf_kernel(A: np.ndarray, B: np.ndarray | None = None, *, sigma: float) -> np.ndarray:
     """GURLS' Gaussian kernel ``exp(-|a - b|^2 / sigma^2)``.
 
@@ -261,8 +243,63 @@ def one_vs_all(codes: np.ndarray, n_classes: int) -> np.ndarray:
     return Y
 
 
-def macro_recall(codes: np.ndarray, scores: np.ndarray, n_classes: int | None = None) -> np.ndarray:
-    """Mean per-class recall of argmax predictions (GURLS' "macroavg").
+def prediction_credit(scores: np.ndarray, codes: np.ndarray, tolerance: Any = 0.0) -> np.ndarray:
+    """Credit of each row's argmax prediction: 1 for the true class, 0 for another, 1/m for a tie of m.
+
+    Classes whose scores are within ``tolerance`` of the row's largest are tied, and a tie is
+    credited as breaking it at random would be on average. For leave-one-out scores,
+    :func:`loo_tie_tolerance` gives the rounding of the computation behind them: a difference
+    below it is an artefact of the arithmetic (a BLAS build, a batched or a single fit, the
+    order of the rows), not of the data.
+
+    Parameters
+    ----------
+    scores : ndarray of shape (..., n, n_outputs)
+    codes : ndarray of int, broadcastable to shape (..., n)
+        True class index of each row.
+    tolerance : float or ndarray broadcastable to shape (..., n, 1)
+
+    Returns
+    -------
+    ndarray of shape (..., n)
+    """
+    S = np.asarray(scores, dtype=np.float64)
+    codes = np.broadcast_to(np.asarray(codes, dtype=np.int64), S.shape[:-1])
+    tied = S.max(axis=-1, keepdims=True) - np.asarray(tolerance, dtype=np.float64) <= S
+    own = np.take_along_axis(tied, codes[..., None], axis=-1)[..., 0]
+    return own / tied.sum(axis=-1)
+
+
+def loo_tie_tolerance(residuals: np.ndarray, top_eigenvalue: Any, mu: Any) -> np.ndarray:
+    """How far apart two leave-one-out scores ``Y_ik - R_ik`` can be from rounding alone.
+
+    The residuals come from an eigendecomposition of ``K``, whose backward error is a small
+    multiple (:data:`TIE_SAFETY`) of ``n u |K|`` (``u = 2^-53``, ``n`` rows), amplified by
+    ``|(K + mu I)^-1| <= 1 / mu`` (``mu = n lambda``) against the size of the terms,
+    ``max(|Y|, |R|) = max(1, |R_i|)``.
+
+    Parameters
+    ----------
+    residuals : ndarray of shape (..., n_lambdas, n, n_outputs)
+    top_eigenvalue : float or ndarray broadcastable to shape (..., 1)
+        ``L_1``, the largest eigenvalue of the kernel.
+    mu : ndarray of shape (..., n_lambdas)
+        ``n lambda`` of each regularisation.
+
+    Returns
+    -------
+    ndarray of shape (..., n_lambdas, n, 1)
+    """
+    R = np.asarray(residuals, dtype=np.float64)
+    amplification = 1.0 + np.asarray(top_eigenvalue, dtype=np.float64) / np.asarray(mu, dtype=np.float64)
+    size = np.maximum(1.0, np.abs(R).max(axis=-1, keepdims=True))
+    return TIE_SAFETY * R.shape[-2] * _U * amplification[..., None, None] * size
+
+
+def macro_recall(
+    codes: np.ndarray, scores: np.ndarray, n_classes: int | None = None, tolerance: Any = 0.0
+) -> np.ndarray:
+    """Mean per-class recall of argmax predictions (GURLS' "macroavg"), ties as :func:`prediction_credit`.
 
     Parameters
     ----------
@@ -272,6 +309,8 @@ def macro_recall(codes: np.ndarray, scores: np.ndarray, n_classes: int | None = 
         Scores per row and class; the prediction is the argmax over the last axis.
     n_classes : int or None
         Classes to average over (those with at least one row count); None: ``n_outputs``.
+    tolerance : float or ndarray
+        Ties of scores, as :func:`prediction_credit` takes them.
 
     Returns
     -------
@@ -281,12 +320,11 @@ def macro_recall(codes: np.ndarray, scores: np.ndarray, n_classes: int | None = 
     codes = np.asarray(codes, dtype=np.int64)
     S = np.asarray(scores, dtype=np.float64)
     k = S.shape[-1] if n_classes is None else int(n_classes)
-    hit = np.argmax(S, axis=-1) == codes  # (..., n)
     support = np.bincount(codes, minlength=k).astype(np.float64)
     present = support > 0
     onehot = np.zeros((codes.shape[0], k))
     onehot[np.arange(codes.shape[0]), codes] = 1.0
-    recall = (hit.astype(np.float64) @ onehot)[..., present] / support[present]
+    recall = (prediction_credit(S, codes, tolerance) @ onehot)[..., present] / support[present]
     return recall.mean(axis=-1)
 
 
@@ -492,7 +530,8 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
             grid = lambda_grid(spec.values, n, n_lambdas=n_l, rank=spec.rank) if lam_given is None else lam_given
             C, R = _spectral_path(spec, Y, grid, loo=True)
             assert R is not None
-            grids[j], scores[j] = grid, macro_recall(codes, Y[None] - R, T)
+            tol = loo_tie_tolerance(R, spec.values[0] if spec.values.size else 0.0, n * grid)
+            grids[j], scores[j] = grid, macro_recall(codes, Y[None] - R, T, tol)
             rounded = np.round(scores[j], _SCORE_DECIMALS)
             # The lexicographic maximum of (score, lambda, sigma): within this kernel, then across.
             top = np.flatnonzero(rounded == rounded.max())
@@ -768,12 +807,7 @@ def fit_rbf_batch(
         raise ValueError(f"X: expected (P, n, d) and codes (P, n), got {X.shape} and {codes.shape}")
     P, n, _ = X.shape
     T = int(np.asarray(classes).shape[1])
-    # Squared distances, as squared_distances() computes them for each problem.
-    sq = (X * X).sum(axis=2)
-    D = sq[:, :, None] + sq[:, None, :] - 2.0 * np.matmul(X, X.transpose(0, 2, 1))
-    np.clip(D, 0.0, None, out=D)
-    D = 0.5 * (D + D.transpose(0, 2, 1))
-    D[:, np.arange(n), np.arange(n)] = 0.0
+    D = squared_distances(X)  # (P, n, n)
     # sigma_grid() per problem.
     iu = np.triu_indices(n, k=1)
     pairs = np.sort(D[:, iu[0], iu[1]], axis=1)
@@ -818,7 +852,8 @@ def fit_rbf_batch(
         C = np.matmul(Q[:, None], inv[:, :, :, None] * QtY[:, None, :, :])  # (P, n_l, n, T)
         G = np.matmul(Q * Q, inv.transpose(0, 2, 1)).transpose(0, 2, 1)  # (P, n_l, n): diag of (K + mu I)^-1
         R = C / G[:, :, :, None]
-        hit = (np.argmax(Y[:, None] - R, axis=3) == codes[:, None, :]).astype(np.float64)  # (P, n_l, n)
+        tol = loo_tie_tolerance(R, top[:, None], n * grid)
+        hit = prediction_credit(Y[:, None] - R, codes[:, None, :], tol)  # (P, n_l, n)
         recall = np.matmul(hit, onehot) / np.where(present, support, 1.0)[:, None, :]
         score = np.where(present[:, None, :], recall, 0.0).sum(axis=2) / present.sum(axis=1)[:, None]
         grids[:, j], scores[:, j] = grid, score

@@ -35,6 +35,7 @@ from sensorimotor.features.correlation import (
     stream_correlations,
     upper_triangle,
 )
+from sensorimotor.features.distances import squared_distances
 
 #: Label of a segment wholly after the entry, wholly before it (or of a trial without one),
 #: and of a segment that contains the entry.
@@ -306,8 +307,7 @@ def residual_variance(geodesic: np.ndarray, embedding: np.ndarray, dims: Sequenc
         if not 1 <= int(d) <= emb.shape[1]:
             raise SensorimotorError(f"dimension {d} outside 1..{emb.shape[1]}")
         x = emb[:, : int(d)]
-        sq = (x * x).sum(1)
-        e = np.sqrt(np.maximum(sq[:, None] + sq[None, :] - 2 * x @ x.T, 0.0)).ravel()
+        e = np.sqrt(squared_distances(x)).ravel()
         r = np.corrcoef(g, e)[0, 1]
         out[int(d)] = float(1.0 - r * r)
     return out

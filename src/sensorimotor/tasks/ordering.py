@@ -34,6 +34,7 @@ from sklearn.svm import SVC
 from sklearn.tree import DecisionTreeClassifier
 
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.features.distances import squared_distances
 from sensorimotor.models.structural_form import ChainFormOrder, SpectralSeriation
 
 #: Order discovery methods of :func:`discover_order`.
@@ -79,8 +80,7 @@ def knn_count_similarity(
         owner = np.array([code[o] for o in objects], dtype=np.int64)
     except KeyError as exc:
         raise SensorimotorError(f"knn_count_similarity: trial object {exc.args[0]!r} is not in object_names") from None
-    sq = np.einsum("ij,ij->i", X, X)
-    D = sq[:, None] + sq[None, :] - 2.0 * (X @ X.T)
+    D = squared_distances(X)
     D[owner[:, None] == owner[None, :]] = np.inf  # only other objects' trials count
     n_obj = len(object_names)
     R = np.zeros((n_obj, n_obj))
