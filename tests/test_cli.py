@@ -124,3 +124,72 @@ def test_experiments_and_reproduce(stored: Path, tmp_path: Path, capsys: pytest.
     assert (out / "report.html").is_file() and (out / "predictions.parquet").is_file()
     assert main([*argv, "--set", "C=0.5"]) == 2  # a different config in the same --out
     assert "--fresh" in capsys.readouterr().err
+
+
+def test_an_unexpected_error_is_one_line_and_debug_shows_the_traceback(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sensorimotor import cli
+
+    def broken(args: object) -> int:
+        raise ValueError("XML Error: Schema violation\nElement 'geom', line 83")
+
+    monkeypatch.setattr(cli, "_cmd_experiments", broken)
+    assert main(["experiments"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith("error: ValueError: XML Error: Schema violation; Element 'geom', line 83 (rerun with --debug")
+    with pytest.raises(ValueError, match="Schema violation"):
+        main(["--debug", "experiments"])
+
+
+def test_quiet_and_debug_go_before_or_after_the_command(capsys: pytest.CaptureFixture[str]) -> None:
+    for argv in (["--quiet", "experiments"], ["experiments", "--quiet"], ["--debug", "--quiet", "experiments"]):
+        assert main(argv) == 0
+        assert "sinapov2011" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["--loud", "experiments"])
+
+
+def test_python_dash_m_and_a_closed_pipe_end_quietly() -> None:
+    argv = [sys.executable, "-m", "sensorimotor", "--version"]
+    run = subprocess.run(argv, capture_output=True, text=True, check=False)
+    assert run.returncode == 0 and run.stdout.startswith("sensorimotor ")
+    # The reader goes away before anything is written (as `| head` does once it has its lines).
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sensorimotor", "data", "formats"], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141
+    assert err == ""
+
+
+def test_a_missing_extra_is_one_line_naming_it(stored: Path, tmp_path: Path) -> None:
+    # torch hidden from the import system, as in an install without the torch extra.
+    code = (
+        "import sys\n"
+        "class NoTorch:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] == 'torch':\n"
+        "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n"
+        "sys.meta_path.insert(0, NoTorch())\n"
+        "from sensorimotor.cli import main\n"
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
+    argv = ["reproduce", "tatiya2019", "--data", str(stored), "--out", str(tmp_path / "out"), "--quiet"]
+    run = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, check=False)
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.count("\n") == 1 and "pip install 'sensorimotor[torch]'" in run.stderr
+    assert not (tmp_path / "out" / "results.json").exists()
+
+
+def test_the_core_never_imports_the_optional_parts() -> None:
+    code = (
+        "import sys, sensorimotor.cli, sensorimotor.experiments, sensorimotor.sim.generate, sensorimotor.report; "
+        "from sensorimotor.experiments.base import EXPERIMENTS; "
+        "print(sorted(m for m in ('torch', 'tslearn', 'rosbags', 'distributed') if m in sys.modules))"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.strip() == "[]"

@@ -46,3 +46,13 @@ def test_model_fit_and_recognize(demo, tmp_path: Path, capsys) -> None:  # type:
     assert (
         main(["model", "recognize", str(tmp_path / "none"), "--data", str(cache), "--object", obj, "--trial", "4"]) == 2
     )
+
+
+def test_the_demo_cache_is_keyed_by_the_engine_version(tmp_path: Path) -> None:
+    import argparse
+
+    from sensorimotor.cli import _demo_cache
+    from sensorimotor.sim.generate import engine_version
+
+    args = argparse.Namespace(cache=str(tmp_path), objects=None, trials=None, seed=0)
+    assert f"-mujoco{engine_version()}-" in _demo_cache(args).name

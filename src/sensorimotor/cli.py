@@ -15,11 +15,13 @@ from pathlib import Path
 from typing import Any
 
 from sensorimotor import __version__
-from sensorimotor.errors import SensorimotorError
+from sensorimotor.errors import SensorimotorError, SimulationError, one_line
 
 EXIT_OK = 0
 EXIT_PROBLEMS = 1
 EXIT_USAGE = 2
+#: Exit status after the reader of stdout closed the pipe (128 + SIGPIPE, as a shell reports it).
+EXIT_BROKEN_PIPE = 141
 
 
 def _print_json(obj: Any) -> None:
@@ -341,8 +343,9 @@ def _add_sim_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[t
 
 
 # -- demo and trained models ------------------------------------------------------------
-#: Bump when the demo's data or configuration change, so an old cache is not reused.
-DEMO_VERSION = 1
+#: Bump when the demo's data or configuration change, so an old cache is not reused (2: the
+#: scenes' contact priorities of MuJoCo 4.1). The engine's version is part of the key too.
+DEMO_VERSION = 2
 #: The demo's experiment configuration: the sinapov2011 protocol in full on the demo data,
 #: with fewer object-subset sizes for Figs. 9-10.
 DEMO_OVERRIDES: dict[str, Any] = {"object_counts": [2, 5, 10, 15, 20], "n_subsets": 10}
@@ -353,9 +356,11 @@ def _demo_cache(args: argparse.Namespace) -> Path:
 
     from platformdirs import user_cache_dir
 
+    from sensorimotor.sim.generate import engine_version
+
     base = Path(args.cache or os.environ.get("SENSORIMOTOR_CACHE") or user_cache_dir("sensorimotor"))
     size = "" if args.objects is None and args.trials is None else f"-{args.objects}x{args.trials}"
-    return base / f"demo-v{DEMO_VERSION}-{__version__}-seed{args.seed}{size}"
+    return base / f"demo-v{DEMO_VERSION}-{__version__}-mujoco{engine_version()}-seed{args.seed}{size}"
 
 
 def _print_sinapov_tables(metrics: dict[str, Any], reference: dict[str, Any]) -> None:
@@ -498,6 +503,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Recognise, categorise and order objects from what a robot feels and hears.",
     )
     parser.add_argument("--version", action="version", version=f"sensorimotor {__version__}")
+    parser.add_argument("--quiet", dest="global_quiet", action="store_true", help="no progress output")
+    parser.add_argument("--debug", dest="global_debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_data_parser(sub)
     common = [common_options()]
@@ -559,19 +566,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _quiet_broken_pipe() -> int:
+    """The reader of stdout went away (``| head``): stop without a word, as a pipe's writer should."""
+    import os
+
+    # Python flushes stdout again at exit; point it at /dev/null so that flush cannot fail too.
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    return EXIT_BROKEN_PIPE
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # --quiet / --debug may come before the command too (sensorimotor --quiet experiments).
+    args.quiet = bool(getattr(args, "quiet", False) or args.global_quiet)
+    args.debug = bool(getattr(args, "debug", False) or args.global_debug)
     try:
-        return int(args.func(args))
-    except SensorimotorError as exc:
-        if getattr(args, "debug", False):
-            raise
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        code = int(args.func(args))
+        sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
+        return code
+    except BrokenPipeError:
+        return _quiet_broken_pipe()
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except SensorimotorError as exc:
+        if args.debug:
+            raise
+        # Notes say where it happened ("while simulating interaction ...").
+        notes = [n.strip() for n in getattr(exc, "__notes__", ()) if n.strip()]
+        print("error: " + "; ".join([str(exc), *notes]), file=sys.stderr)
+        return EXIT_PROBLEMS if isinstance(exc, SimulationError) else EXIT_USAGE
+    except Exception as exc:
+        # A dependency's or our own bug: still one line, the traceback only with --debug.
+        if args.debug:
+            raise
+        print(f"error: {one_line(exc)} (rerun with --debug for the traceback)", file=sys.stderr)
+        return EXIT_PROBLEMS
 
 
 if __name__ == "__main__":

@@ -13,6 +13,21 @@ class SensorimotorError(Exception):
     """Base class of every error caused by user input or user data."""
 
 
+def one_line(exc: BaseException) -> str:
+    """An exception as one line: its type, its message's lines joined with "; ", and its notes.
+
+    For errors that come from a dependency (a MuJoCo XML error is three lines), so that the CLI
+    can still report them in a line of its own.
+    """
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    lines += [n.strip() for n in getattr(exc, "__notes__", ()) if n.strip()]
+    return f"{type(exc).__name__}: " + "; ".join(lines) if lines else type(exc).__name__
+
+
+class SimulationError(SensorimotorError):
+    """The physics engine failed while simulating one interaction (the message names it)."""
+
+
 class DataFormatError(SensorimotorError, ValueError):
     """A file or record does not have the expected content.
 

@@ -7,6 +7,7 @@ The physics is replaced by a fast deterministic fake (same signature as
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import time
@@ -19,7 +20,7 @@ import pytest
 
 from sensorimotor.data import Interaction, ObjectInfo, Quantity, Signal, open_dataset, save_dataset
 from sensorimotor.data.synthetic import make_synthetic_dataset
-from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.errors import InvalidOptionError, SensorimotorError, SimulationError
 from sensorimotor.sim import generate
 from sensorimotor.sim.generate import generate_dataset, interaction_seed, run_generation
 from sensorimotor.sim.presets import PRESETS, get_preset
@@ -100,6 +101,13 @@ class ExitingSimulate(CrashingSimulate):
         if self.calls >= self.after:
             os._exit(3)
         return super().__call__(*args, **kwargs)
+
+
+def engine_failure(obj: FakeObject, behavior: str, trial: int, *, seed: int, config: FakeConfig) -> Interaction:
+    """What MuJoCo raises on a model its schema rejects (three lines of text)."""
+    if behavior == "shake":
+        raise ValueError("XML Error: Schema violation: unrecognized attribute: 'solmix'\nElement 'geom', line 83\n")
+    return fake_simulate(obj, behavior, trial, seed=seed, config=config)
 
 
 def run(out: Path, **kwargs: Any) -> generate.GenerationReport:
@@ -229,9 +237,8 @@ def test_resume_after_an_exception_matches_an_uninterrupted_run(tmp_path: Path) 
     whole = tmp_path / "whole"
     run(whole)
     part = tmp_path / "part"
-    with pytest.raises(RuntimeError, match="simulated crash") as exc:
+    with pytest.raises(SimulationError, match=r"'obj_01/drop/1' of scene 'arm'.*RuntimeError: simulated crash"):
         run(part, simulate=CrashingSimulate(7), commit_every=3)
-    assert any("obj_01/drop/1" in note for note in exc.value.__notes__)
     # Every interaction that finished before the failure is kept.
     assert len(open_dataset(part)) == 7
     report = run(part)
@@ -285,6 +292,42 @@ def test_a_mismatched_rerun_is_refused(finished: Path, kwargs: dict[str, Any], m
     with pytest.raises(SensorimotorError, match=match):
         run(finished, **kwargs)
     assert fingerprint(finished) == before
+
+
+def test_the_engine_version_is_recorded_and_another_one_cannot_extend_the_dataset(
+    finished: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    ds = open_dataset(finished)
+    made = generate.engine_version()
+    assert ds.info.extra["generation"]["mujoco"] == made and ds.info.extra["simulator"] == f"MuJoCo {made}"
+    assert f"MuJoCo {made}" in ds.info.provenance and ds.info.extra["generation"]["sensorimotor"]
+    before = fingerprint(finished)
+    monkeypatch.setattr(generate, "engine_version", lambda: "9.9.0")
+    for kwargs in ({}, {"n_objects": 3}):  # neither resumed nor extended
+        with pytest.raises(SensorimotorError, match=f"simulated with MuJoCo {made} and this is MuJoCo 9.9.0") as exc:
+            run(finished, **kwargs)
+        assert "\n" not in str(exc.value) and f"mujoco=={made}" in str(exc.value)
+    assert fingerprint(finished) == before
+
+
+def test_older_datasets_name_their_engine_in_the_simulator_field() -> None:
+    assert generate._stored_engine({}, {"simulator": "MuJoCo 4.0.1"}) == "4.0.1"
+    assert generate._stored_engine({"mujoco": "4.1.0"}, {"simulator": "MuJoCo 4.0.1"}) == "4.1.0"
+    assert generate._stored_engine({}, {}) is None
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_an_engine_error_is_one_line_naming_the_interaction_and_scene(tmp_path: Path, workers: int) -> None:
+    with pytest.raises(SimulationError) as exc:
+        run(tmp_path / "ds", simulate=engine_failure, workers=workers)
+    text = str(exc.value)
+    assert "\n" not in text
+    # With two workers either object's shake may fail first.
+    assert re.match(r"simulating interaction 'obj_0[01]/shake/1' of scene 'arm' \(seed \d+\) failed", text)
+    assert text.endswith("failed: ValueError: XML Error: Schema violation: unrecognized attribute: 'solmix'; "
+                         "Element 'geom', line 83")
+    if workers == 1:  # what finished before the failure is kept for a rerun
+        assert [r.id for r in open_dataset(tmp_path / "ds").records] == ["obj_00/lift/1"]
 
 
 def test_other_directories_are_refused_or_used(tmp_path: Path) -> None:

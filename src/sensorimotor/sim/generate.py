@@ -49,7 +49,7 @@ from sensorimotor.data.records import (
     Signal,
 )
 from sensorimotor.data.store import DatasetWriter, create_dataset, read_schema
-from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.errors import InvalidOptionError, SensorimotorError, SimulationError, one_line
 from sensorimotor.progress import progress as progress_bar
 from sensorimotor.sim.presets import SimPreset, get_preset
 
@@ -64,8 +64,19 @@ ConfigFn = Callable[..., Any]
 
 #: Key of ``info.extra`` that holds the generation parameters.
 GENERATION_KEY = "generation"
-#: Parameters that must match for a rerun to resume an existing dataset.
-RESUME_KEYS = ("preset", "catalogue", "seed", "n_objects", "n_trials", "behaviors", "config_overrides", "sensorimotor")
+#: Parameters that must match for a rerun to resume an existing dataset (the engine's version
+#: first: another MuJoCo release moves the numbers, so one dataset must not mix two).
+RESUME_KEYS = (
+    "mujoco",
+    "preset",
+    "catalogue",
+    "seed",
+    "n_objects",
+    "n_trials",
+    "behaviors",
+    "config_overrides",
+    "sensorimotor",
+)
 #: Commit after this many interactions: at most this many are lost to a hard crash, and a
 #: commit (which rewrites the small manifests) stays rare next to the simulation.
 COMMIT_EVERY = 10
@@ -167,6 +178,7 @@ class _Task:
     behavior: str
     trial: int
     seed: int
+    scene: str = "arm"
 
     @property
     def id(self) -> str:
@@ -205,6 +217,25 @@ def session_seed(seed: int, object_name: str, trial: int) -> int:
 
 
 # -- the physics, resolved lazily ------------------------------------------------------
+def engine_version() -> str | None:
+    """The version of the MuJoCo that simulates (``None`` without MuJoCo)."""
+    try:
+        import mujoco
+    except ImportError:
+        return None
+    return str(mujoco.__version__)
+
+
+def _stored_engine(generation: Mapping[str, Any], extra: Mapping[str, Any]) -> str | None:
+    if generation.get("mujoco"):
+        return str(generation["mujoco"])
+    # Datasets made before the version was a generation parameter: "MuJoCo 4.0.1".
+    simulator = str(extra.get("simulator") or "")
+    if not simulator.startswith("MuJoCo "):
+        return None
+    return simulator.removeprefix("MuJoCo ").strip() or None
+
+
 def _real_backend() -> tuple[SimulateFn, CatalogueFn, ConfigFn]:
     # Imported here so that presets, seeds and the resume logic work (and are testable)
     # without MuJoCo, and so that importing this module stays cheap.
@@ -339,9 +370,15 @@ def _simulate_task(simulate: SimulateFn, task: _Task, config: Any) -> Interactio
         # order, and the dataset must not depend on how many processes made it.
         with threadpool_limits(1):
             it = simulate(task.obj, task.behavior, task.trial, seed=task.seed, config=config)
-    except BaseException as exc:
-        exc.add_note(f"while simulating interaction {task.id!r} (seed {task.seed})")
+    except SensorimotorError as exc:
+        exc.add_note(f"while simulating interaction {task.id!r} of scene {task.scene!r} (seed {task.seed})")
         raise
+    except Exception as exc:
+        # The engine's (or our physics code's) own error, as one line of ours that says where;
+        # the original stays chained for --debug.
+        raise SimulationError(
+            f"simulating interaction {task.id!r} of scene {task.scene!r} (seed {task.seed}) failed: {one_line(exc)}"
+        ) from exc
     if it.id != task.id:
         raise RuntimeError(f"the simulation returned interaction {it.id!r} for {task.id!r}")
     return it
@@ -419,6 +456,14 @@ def _check_resumable(root: Path, params: Mapping[str, Any]) -> None:
         raise SensorimotorError(
             f"{root}: is a dataset not written by `sensorimotor simulate`; choose another output directory"
         )
+    engine = _stored_engine(stored, extra)
+    if engine != params["mujoco"]:
+        made = f"MuJoCo {engine}" if engine else "an unrecorded MuJoCo version"
+        raise SensorimotorError(
+            f"{root}: was simulated with {made} and this is MuJoCo {params['mujoco']}; another engine "
+            "version moves the numbers, so it cannot be resumed or extended: write to another output "
+            + (f"directory, or install mujoco=={engine} to resume it" if engine else "directory")
+        )
     diffs = [
         f"{k}={stored.get(k)!r} (this run: {params[k]!r})" for k in RESUME_KEYS if stored.get(k) != params[k]
     ]
@@ -490,6 +535,7 @@ def run_generation(
         raise RuntimeError(f"the catalogue returned {len(objects)} objects ({len(set(names))} distinct names)")
 
     params: dict[str, Any] = {
+        "mujoco": engine_version(),
         "preset": spec.name,
         "catalogue": spec.catalogue,
         "seed": seed,
@@ -499,15 +545,11 @@ def run_generation(
         "config_overrides": overrides,
         "sensorimotor": __version__,
     }
-    extra: dict[str, Any] = {GENERATION_KEY: params}
-    with contextlib.suppress(Exception):
-        from importlib.metadata import version
-
-        extra["simulator"] = f"MuJoCo {version('mujoco')}"
+    extra: dict[str, Any] = {GENERATION_KEY: params, "simulator": f"MuJoCo {params['mujoco']}"}
     info = DatasetInfo(
         name=spec.name,
         description=spec.description,
-        provenance=f"simulated by sensorimotor {__version__}, seed {seed}",
+        provenance=f"simulated by sensorimotor {__version__} with MuJoCo {params['mujoco']}, seed {seed}",
         license="MIT",
         extra=extra,
     )
@@ -531,7 +573,7 @@ def run_generation(
         return interaction_seed(seed, name, behavior, trial)
 
     tasks = [
-        _Task(o, b, t, task_seed(o.name, b, t))
+        _Task(o, b, t, task_seed(o.name, b, t), spec.scene)
         for o in objects
         for b in spec.behaviors
         for t in range(1, n_trials + 1)
