@@ -20,6 +20,8 @@ def test_benchmark_smoke_run(script: str) -> None:
     if script == "bench_alignment.py":
         pytest.importorskip("parasail", reason="parasail (the bench extra) is not installed")
         pytest.importorskip("Bio", reason="biopython (the bench extra) is not installed")
+    if script == "bench_encoder_decoder.py":
+        pytest.importorskip("torch", reason="the torch extra is not installed")
     if script == "bench_som.py":
         pytest.importorskip("minisom", reason="minisom (the bench extra) is not installed")
     run = subprocess.run(

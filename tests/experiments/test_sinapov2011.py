@@ -1,3 +1,4 @@
+import importlib.util
 from pathlib import Path
 
 import pytest
@@ -43,6 +44,7 @@ def test_runs_every_protocol_and_reports(dataset_dir: Path, tmp_path: Path) -> N
         assert needle in html
 
 
+@pytest.mark.skipif(importlib.util.find_spec("tslearn") is None, reason="the peers extra (tslearn) is not installed")
 def test_same_seed_same_results_and_peers(dataset_dir: Path, tmp_path: Path) -> None:
     cfg = dict(SMALL, peers=["dtw-knn", "svm-summary"], behaviors=["drop"], object_counts=[4])
     a = run_experiment("sinapov2011", dataset_dir, tmp_path / "a", scheduler="serial", overrides=cfg, seed=5)

@@ -1,3 +1,4 @@
+import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,8 @@ from sensorimotor.errors import SensorimotorError
 from sensorimotor.experiments.runner import run_experiment
 from sensorimotor.experiments.tatiya2019 import parse_projection
 from sensorimotor.tasks.transfer import ContextTable, KernelRidgeProjector, object_folds, paired_rows
+
+needs_torch = pytest.mark.skipif(importlib.util.find_spec("torch") is None, reason="the torch extra is not installed")
 
 TINY = {
     "modalities": ["audio"],
@@ -51,6 +54,7 @@ def test_pairs_and_folds(dataset_dir: Path) -> None:
     assert krr.predict(s.X[:4]).shape == (4, t.X.shape[1])
 
 
+@needs_torch
 def test_runs_projections_and_shared_sweep(dataset_dir: Path, tmp_path: Path) -> None:
     res = run_experiment("tatiya2019", dataset_dir, tmp_path / "a", scheduler="serial", overrides=TINY, seed=1)
     (p,) = res.metrics["projections"]
@@ -85,6 +89,7 @@ def test_runs_projections_and_shared_sweep(dataset_dir: Path, tmp_path: Path) ->
     assert "Fig. 6" in write_report(tmp_path / "c").read_text()
 
 
+@needs_torch
 def test_bad_configuration(dataset_dir: Path, tmp_path: Path) -> None:
     with pytest.raises(SensorimotorError, match="not in the dataset"):
         run_experiment(
@@ -100,6 +105,7 @@ def test_bad_configuration(dataset_dir: Path, tmp_path: Path) -> None:
         )
 
 
+@needs_torch
 def test_mean_target_pairing_collapses_the_pairs(dataset_dir: Path, tmp_path: Path) -> None:
     from sensorimotor.data.store import open_dataset
     from sensorimotor.tasks.transfer import mean_target_rows
@@ -138,6 +144,7 @@ def test_concatenated_sources_table() -> None:
         ContextTable.concatenate([])
 
 
+@needs_torch
 def test_concatenated_sources_and_checkpoints_in_the_sweep(dataset_dir: Path, tmp_path: Path) -> None:
     res = run_experiment(
         "tatiya2019",

@@ -5,7 +5,10 @@ learning rate of 1e-4 do not fit the checks' data (learning is tested in
 test_encoder_decoder.py). No check is expected to fail.
 """
 
+import pytest
 from sklearn.utils.estimator_checks import parametrize_with_checks
+
+pytest.importorskip("torch", reason="the torch extra is not installed")
 
 from sensorimotor.models.encoder_decoder import EncoderDecoderRegressor
 

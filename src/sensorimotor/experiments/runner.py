@@ -39,6 +39,7 @@ from sensorimotor.data.store import open_dataset, read_schema
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import ExperimentResult, Timing
 from sensorimotor.experiments.base import Experiment, Unit, UnitOutput, get_experiment, merge_config, unit_seed
+from sensorimotor.optional import missing_extra
 from sensorimotor.progress import progress as progress_bar
 
 RESULTS_FILE = "results.json"
@@ -195,8 +196,8 @@ def _run_dask(
     try:
         from distributed import Client, LocalCluster
         from distributed import as_completed as dask_completed
-    except ImportError:
-        raise SensorimotorError("the Dask backend needs 'distributed': pip install 'sensorimotor[dask]'") from None
+    except ImportError as exc:
+        raise missing_extra("dask", exc) from None
     name, path, config, seed = args
     cluster = None
     if backend.address is None:

@@ -32,6 +32,7 @@ from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.models.alignment_knn import neighbour_shares
+from sensorimotor.optional import require
 from sensorimotor.tasks.interactive import (
     ContextScores,
     FoldNeighbours,
@@ -185,6 +186,8 @@ class Sinapov2011Experiment(Experiment):
         for p in config["peers"]:
             if p not in PEERS:
                 raise InvalidOptionError("peers", p, sorted(PEERS))
+        if "dtw-knn" in config["peers"]:
+            require("peers")  # before any work, not at the first fold
         if config["costs"] not in COSTS:
             raise InvalidOptionError("costs", config["costs"], COSTS)
         if int(config["k"]) < 1:

@@ -26,6 +26,7 @@ from sensorimotor.data.splits import CategorySplitter
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
+from sensorimotor.optional import require
 from sensorimotor.tasks.transfer import PAIRINGS, TRANSFER_CLASSIFIERS, ContextTable, Projector, run_transfer
 
 #: The authors' minimum-delta projections, read off their result images (methods.md §2):
@@ -141,6 +142,7 @@ class Tatiya2019Experiment(Experiment):
         return [(s, t) for s in ctxs for t in ctxs if s[0] != t[0]]
 
     def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
+        require("torch")  # the networks: fail before any work, naming the extra
         if config["mode"] not in MODES:
             raise InvalidOptionError("mode", config["mode"], MODES)
         for c in config["classifiers"]:

@@ -43,13 +43,18 @@ from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
-import torch
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.model_selection import GroupShuffleSplit, ShuffleSplit
 from sklearn.utils import TransformerTags, check_random_state
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from sensorimotor.models.saved import check_float_arrays, check_keys, check_meta, finish_meta
+from sensorimotor.optional import missing_extra
+
+try:
+    import torch
+except ImportError as _exc:  # the torch extra
+    raise missing_extra("torch", _exc) from None
 
 #: Values of ``activation``.
 ACTIVATIONS = ("elu", "relu", "tanh", "sigmoid", "identity")

@@ -16,6 +16,7 @@ import numpy as np
 
 from sensorimotor.data.splits import TrialFoldSplitter
 from sensorimotor.models.classifiers import make_classifier
+from sensorimotor.optional import missing_extra
 
 #: Peer method names and what they are.
 PEERS = {
@@ -53,8 +54,11 @@ def dtw_distances(sequences: Sequence[np.ndarray]) -> np.ndarray:
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # tslearn warns at import when h5py is missing
-        from tslearn.metrics import cdist_dtw
-        from tslearn.utils import to_time_series_dataset
+        try:
+            from tslearn.metrics import cdist_dtw
+            from tslearn.utils import to_time_series_dataset
+        except ImportError as exc:
+            raise missing_extra("peers", exc) from None
     pooled = np.concatenate([np.asarray(s, dtype=np.float64) for s in sequences])
     mu, sd = pooled.mean(0), pooled.std(0)
     sd = np.where(sd > 0, sd, 1.0)

@@ -54,6 +54,7 @@ from sensorimotor.data.records import (
     check_name,
 )
 from sensorimotor.errors import DataFormatError, SensorimotorError
+from sensorimotor.optional import missing_extra
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
@@ -698,10 +699,8 @@ def _typestore() -> Any:
 def _open_reader(bag: Path) -> Any:
     try:
         from rosbags.rosbag2 import Reader
-    except ImportError:  # pragma: no cover - rosbags is an optional dependency
-        raise SensorimotorError(
-            "the rosbag2 importer needs the 'rosbags' package: pip install 'sensorimotor[ros]'"
-        ) from None
+    except ImportError as exc:  # rosbags is an optional dependency
+        raise missing_extra("ros", exc) from None
     expected = "expected a ROS 2 bag: a directory with metadata.yaml and its .db3 or .mcap files"
     try:
         reader = Reader(bag)
