@@ -8,7 +8,13 @@ projected wall time of the full preset with the same workers. The target
 included, and the 2,500-interaction ``sinapov2011`` preset in under 10 minutes on 2 cores.
 
     python benchmarks/bench_sim.py --preset sinapov2011 --objects 4 --trials 2 --workers 2
+    python benchmarks/bench_sim.py --engine --no-audio --objects 10   # MuJoCo's share, one process
     python benchmarks/bench_sim.py --smoke
+
+``--engine`` times every call into MuJoCo's stepping functions (in one process) and adds the
+engine's seconds, microseconds per step and share of the wall time to the row: what a faster
+MuJoCo release can gain, next to the Python control, sensors and sound around it. To compare
+two MuJoCo versions, run it in two environments one after the other on an idle machine.
 
 Not collected by pytest (its testpaths are ``tests``).
 """
@@ -20,10 +26,40 @@ import os
 import shutil
 import sys
 import tempfile
+import time
+from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from sensorimotor.sim.generate import run_generation
 from sensorimotor.sim.presets import PRESETS, get_preset
+
+#: MuJoCo's stepping functions that the scenes call (each step is mj_step, or mj_step1 + mj_step2).
+ENGINE_CALLS = ("mj_step", "mj_step1", "mj_step2", "mj_forward")
+
+
+def time_engine_calls() -> tuple[Counter[str], Counter[str]]:
+    """Wrap MuJoCo's stepping functions to add up their time (seconds) and calls, in this process."""
+    import mujoco
+
+    seconds: Counter[str] = Counter()
+    calls: Counter[str] = Counter()
+
+    def timed(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def call(*args: Any) -> Any:
+            t0 = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                seconds[name] += time.perf_counter() - t0
+                calls[name] += 1
+
+        return call
+
+    for name in ENGINE_CALLS:
+        setattr(mujoco, name, timed(name, getattr(mujoco, name)))
+    return seconds, calls
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,7 +73,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--full", action="store_true", help="the preset's full size")
     parser.add_argument("--smoke", action="store_true", help="a tiny run (2 objects x 1 trial) to check it works")
     parser.add_argument("--out", help="keep the dataset here instead of a temporary directory")
+    parser.add_argument("--engine", action="store_true", help="also time MuJoCo's own stepping (one process)")
     args = parser.parse_args(argv)
+    if args.engine:
+        args.workers = 1
+        engine_seconds, engine_calls = time_engine_calls()
 
     preset = get_preset(args.preset)
     if args.smoke:
@@ -81,6 +121,15 @@ def main(argv: list[str] | None = None) -> int:
         f"{report.sim_seconds:>9.1f} {report.wall_seconds:>9.1f} {report.realtime_factor:>9.1f} "
         f"{report.realtime_factor_per_worker:>9.1f} {projected / 60:>10.1f} m"
     )
+    if args.engine:
+        import mujoco
+
+        spent = sum(engine_seconds.values())
+        steps = engine_calls["mj_step"] + engine_calls["mj_step2"]
+        print(
+            f"\nMuJoCo {mujoco.__version__}: {spent:.2f} s in its stepping functions, {steps} steps, "
+            f"{1e6 * spent / max(steps, 1):.1f} us per step, {100 * spent / report.wall_seconds:.0f}% of the wall time"
+        )
     print(
         f"\n'full preset': projected wall time of all {preset.n_interactions} {preset.name} interactions "
         f"with {report.workers} worker(s); 'per core' is sim/wall per worker process "

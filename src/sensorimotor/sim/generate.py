@@ -64,19 +64,10 @@ ConfigFn = Callable[..., Any]
 
 #: Key of ``info.extra`` that holds the generation parameters.
 GENERATION_KEY = "generation"
-#: Parameters that must match for a rerun to resume an existing dataset (the engine's version
-#: first: another MuJoCo release moves the numbers, so one dataset must not mix two).
-RESUME_KEYS = (
-    "mujoco",
-    "preset",
-    "catalogue",
-    "seed",
-    "n_objects",
-    "n_trials",
-    "behaviors",
-    "config_overrides",
-    "sensorimotor",
-)
+#: Parameters that must match for a rerun to resume an existing dataset. The engine's version
+#: ("mujoco") must match too, and is checked first, with a message of its own: another MuJoCo
+#: release moves the numbers, so one dataset must not mix two.
+RESUME_KEYS = ("preset", "catalogue", "seed", "n_objects", "n_trials", "behaviors", "config_overrides", "sensorimotor")
 #: Commit after this many interactions: at most this many are lost to a hard crash, and a
 #: commit (which rewrites the small manifests) stays rare next to the simulation.
 COMMIT_EVERY = 10
