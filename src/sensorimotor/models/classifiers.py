@@ -29,7 +29,12 @@ CLASSIFIERS: Mapping[str, str] = {
 
 
 def make_classifier(
-    name: str, *, C: float = 1.0, k: int = 3, calibration_folds: int = 5, random_state: int | None = 0
+    name: str,
+    *,
+    C: float = 1.0,
+    k: int = 3,
+    calibration_folds: int | None = 5,
+    random_state: int | None = 0,
 ) -> Pipeline:
     """A fresh, unfitted classifier ``name`` (see :data:`CLASSIFIERS`) behind a StandardScaler.
 
@@ -40,14 +45,17 @@ def make_classifier(
         Inverse regularisation strength of the SVM and logistic regression.
     k : int
         Neighbours of the k-NN.
-    calibration_folds : int
-        Internal folds of the SVM's probability calibration.
+    calibration_folds : int or None
+        Internal folds of the SVM's probability calibration; None: the bare SVM (votes, no
+        probabilities), for training sets with a single row of some class.
     random_state : int or None
         Seed where the estimator has randomness.
     """
     est: ClassifierMixin
     if name == "svm":
-        est = CalibratedClassifierCV(SVC(C=C, gamma="scale"), method="sigmoid", cv=calibration_folds, ensemble=False)
+        est = SVC(C=C, gamma="scale")
+        if calibration_folds is not None:
+            est = CalibratedClassifierCV(est, method="sigmoid", cv=calibration_folds, ensemble=False)
     elif name == "knn":
         est = KNeighborsClassifier(n_neighbors=k)
     elif name == "logreg":

@@ -98,10 +98,16 @@ def svm_fold_probabilities(
         if labels.size == 1:
             out[:, labels[0]] = 1.0
             return out
-        # Calibration needs a few rows per class; fall back to fewer folds on tiny sets.
-        per_class = np.bincount(codes[train]).astype(float)
-        cal = int(max(2, min(5, per_class[per_class > 0].min())))
-        model = make_classifier("svm", C=C, calibration_folds=cal, random_state=seed)
+        # Calibration needs a few rows per class; fall back to fewer folds on tiny sets, and
+        # with one row of some class (one training trial) to the SVM's votes: no calibration
+        # fold could hold that class.
+        per_class = np.bincount(codes[train])
+        fewest = int(per_class[per_class > 0].min())
+        if fewest < 2:
+            votes = make_classifier("svm", C=C, calibration_folds=None).fit(X[train], codes[train]).predict(X[test])
+            out[np.arange(test.size), votes] = 1.0
+            return out
+        model = make_classifier("svm", C=C, calibration_folds=min(5, fewest), random_state=seed)
         model.fit(X[train], codes[train])
         out[:, model.classes_] = model.predict_proba(X[test])
         return out
