@@ -350,6 +350,16 @@ def test_existing_dest_fails_before_downloading(
     assert download_counter == []
 
 
+def test_overwrite_of_a_users_folder_fails_before_downloading(
+    toy: dict[str, Path], download_counter: list[str]
+) -> None:
+    toy["dest"].mkdir(parents=True)
+    (toy["dest"] / "thesis.tex").write_text("mine")
+    with pytest.raises(SensorimotorError, match="refusing to overwrite it"):
+        fetch_dataset("toy", mirror=toy["mirror"], cache_dir=toy["cache"], dest=toy["dest"], overwrite=True)
+    assert download_counter == [] and (toy["dest"] / "thesis.tex").read_text() == "mine"
+
+
 def test_environment_sets_default_locations(
     toy: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Literal, Protocol
 
@@ -240,6 +241,12 @@ class Dataset:
     @property
     def property_specs(self) -> Mapping[str, PropertySpec]:
         return self._properties
+
+    @property
+    def stored_at(self) -> Path | None:
+        """The dataset directory its arrays are read from; None for an in-memory dataset."""
+        root = getattr(self._source, "root", None)
+        return Path(root) if root is not None else None
 
     @property
     def behaviors(self) -> tuple[str, ...]:

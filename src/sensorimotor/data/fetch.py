@@ -45,6 +45,7 @@ from tqdm.auto import tqdm
 from sensorimotor import __version__
 from sensorimotor.data import importers as _importers
 from sensorimotor.data.checksums import file_sha256
+from sensorimotor.data.store import reserve_destination
 from sensorimotor.errors import (
     ChecksumError,
     DataFormatError,
@@ -498,11 +499,12 @@ def fetch_dataset(
     target = Path(dest).expanduser() if dest is not None else default_data_dir() / name
     if target.exists() and not overwrite:
         raise SensorimotorError(f"{target}: already exists (pass overwrite to replace it)")
-    cache = download_dataset(
-        name, mirror=mirror, cache_dir=cache_dir, progress=progress, timeout=timeout
-    )
-    # Looked up on the module at call time so tests can replace the import step.
-    return _importers.import_dataset(entry.format, cache, target, overwrite=overwrite)
+    # Held from before the download: a destination that may not be written (a user's folder
+    # for --overwrite, one another process is writing) is refused before anything is fetched.
+    with reserve_destination(target, overwrite=overwrite):
+        cache = download_dataset(name, mirror=mirror, cache_dir=cache_dir, progress=progress, timeout=timeout)
+        # Looked up on the module at call time so tests can replace the import step.
+        return _importers.import_dataset(entry.format, cache, target, overwrite=overwrite)
 
 
 def clear_cache(name: str, *, cache_dir: str | PathLike[str] | None = None) -> bool:

@@ -24,10 +24,13 @@ from sensorimotor.data.records import ModalitySpec
 from sensorimotor.data.store import (
     INTERACTIONS_SCHEMA,
     SCHEMA_FILE,
+    legacy_temp_paths,
     orphaned_paths,
     read_feature_part,
     read_schema,
     specs_from_schema,
+    stale_temp_paths,
+    verify_schema_checksum,
 )
 from sensorimotor.errors import SensorimotorError
 
@@ -119,6 +122,28 @@ def _check_signal(c: _Collector, where: str, e: dict[str, Any], spec: ModalitySp
         c.problem(where, "signal has NaN values and the modality does not allow them")
 
 
+def _check_beside(c: _Collector) -> None:
+    """Warn of what killed writers left beside the dataset (temporary directories, a lock)."""
+    moved_aside = not c.root.exists()
+    for p in stale_temp_paths(c.root):
+        if moved_aside and ".old-" in p.name:
+            c.warnings.append(
+                f"{p}: the dataset as it was before an interrupted overwrite; the next write of {c.root} moves it back"
+            )
+        else:
+            c.warnings.append(f"{p}: left by an interrupted write (its process is gone); the next write removes it")
+    for p in legacy_temp_paths(c.root):
+        if moved_aside and ".old-" in p.name:
+            c.warnings.append(
+                f"{p}: the dataset as it was before an interrupted overwrite (by an earlier version); "
+                f"rename it to {c.root} to get it back"
+            )
+        else:
+            c.warnings.append(
+                f"{p}: left by an interrupted write of an earlier version; remove it if no write is running"
+            )
+
+
 def validate_dataset(
     path: str | PathLike[str], *, progress: Callable[[Iterable[Any], int], Iterable[Any]] | None = None
 ) -> ValidationReport:
@@ -133,11 +158,21 @@ def validate_dataset(
     """
     root = Path(path)
     c = _Collector(root)
+    _check_beside(c)
     try:
-        schema = read_schema(root)
+        # The checksum is checked below, as one problem among the others.
+        schema = read_schema(root, verify_checksum=False)
         _, modalities, properties = specs_from_schema(schema, root / SCHEMA_FILE)
     except SensorimotorError as exc:
-        return ValidationReport(str(root), problems=(str(exc),))
+        return ValidationReport(str(root), problems=(str(exc),), warnings=tuple(c.warnings))
+    try:
+        if not verify_schema_checksum(root / SCHEMA_FILE, schema):
+            c.warnings.append(
+                f"{root / SCHEMA_FILE}: has no checksum (written by an earlier version), so an edit of it "
+                "cannot be detected; the next write of this dataset adds one"
+            )
+    except SensorimotorError as exc:
+        c.problems.append(str(exc))
     files = schema["files"]
     objects_table = _read_table(c, files["objects"], files["objects_sha256"])
     objects = _check_objects(c, objects_table, files["objects"], properties) if objects_table is not None else set()

@@ -20,21 +20,42 @@ either the old dataset or the new one, never a half-written one. A directory wit
 interactions' arrays and a new generation of manifests; nothing already stored is
 rewritten. Arrays left by an interrupted append are not in any manifest: readers ignore
 them, ``validate`` reports them and the next writer removes them.
+
+Every byte a reader sees is covered by a SHA-256: ``schema.json`` carries the checksum of
+its own canonical JSON, the sums of the two manifests, and the manifests the sum of every
+array; readers verify each array the first time they read it.
+
+A whole-dataset write (:func:`write_dataset`, :func:`create_dataset`) builds the dataset in
+a hidden sibling directory and renames it into place, holding a lock file beside DEST
+(``.<name>.lock``) from before the build until after the rename, so that two writers of one
+DEST cannot both succeed. Temporary names carry their writer's PID
+(``.<name>.new-<pid>-<token>``): what a killed writer leaves is recognised and removed by
+the next writer of that DEST. ``--overwrite`` replaces only a dataset of ours (or an empty
+directory), never a user's files.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
+import re
 import secrets
 import shutil
+import stat
+import threading
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import asdict
 from functools import lru_cache
 from os import PathLike
 from pathlib import Path
 from typing import Any
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: fall back to PID lock files without a kernel lock
+    fcntl = None  # type: ignore[assignment]
 
 import numpy as np
 import pyarrow as pa
@@ -54,7 +75,7 @@ from sensorimotor.data.records import (
     Signal,
 )
 from sensorimotor.data.validation import SchemaBuilder
-from sensorimotor.errors import DataFormatError, DatasetNotFoundError, SensorimotorError
+from sensorimotor.errors import ChecksumError, DataFormatError, DatasetNotFoundError, SensorimotorError, one_line
 
 SCHEMA_FILE = "schema.json"
 SIGNALS_DIR = "signals.zarr"
@@ -96,9 +117,27 @@ INTERACTIONS_SCHEMA = pa.schema(
 )
 
 
+#: A temporary name of ours beside a path: ``.<stem>.<tag>-<pid>-<token>``.
+_TMP_NAME = re.compile(r"^\.(?P<stem>.+)\.(?P<tag>new|old|tmp)-(?P<pid>[0-9]+)-(?P<token>[0-9a-f]{8})$")
+#: The same of versions before the PID was in the name (the owner cannot be told).
+_LEGACY_TMP_NAME = re.compile(r"^\.(?P<stem>.+)\.(?P<tag>new|old)-(?P<token>[0-9a-f]{8})$")
+#: Longer names are shortened in temporary names: a file name has at most 255 bytes.
+_MAX_STEM_BYTES = 160
+
+
 # -- small file helpers -------------------------------------------------------------
+def _sibling_stem(name: str) -> str:
+    """``name`` as it appears in its temporary siblings' names: shortened, but still unique."""
+    raw = name.encode()
+    if len(raw) <= _MAX_STEM_BYTES:
+        return name
+    return raw[:64].decode(errors="ignore") + "~" + hashlib.sha256(raw).hexdigest()[:16]
+
+
 def _tmp_sibling(path: Path, tag: str) -> Path:
-    return path.with_name(f".{path.name}.{tag}-{secrets.token_hex(4)}")
+    # The writer's PID in the name lets a later writer tell a killed writer's leftovers
+    # (removed) from a live writer's (kept).
+    return path.with_name(f".{_sibling_stem(path.name)}.{tag}-{os.getpid()}-{secrets.token_hex(4)}")
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -131,6 +170,349 @@ def _json_dumps(obj: Any) -> str:
     return json.dumps(obj, indent=2, sort_keys=False, allow_nan=False) + "\n"
 
 
+# -- locks --------------------------------------------------------------------------
+class _LockFile:
+    """An exclusive lock on a file that holds its owner's PID.
+
+    The lock itself is the kernel's (``flock``): it is released when its owner dies, however
+    it dies, so a killed writer's lock never blocks the next one and two writers that both
+    find a stale lock cannot both take it over. The PID is only for the message.
+    """
+
+    def __init__(self, path: Path, owner: str | PathLike[str]) -> None:
+        self.path = path
+        self.owner = owner  # what the lock protects, for the message
+        self._fd: int | None = None
+
+    def acquire(self) -> None:
+        """Take the lock, or raise :class:`SensorimotorError` naming the live holder's PID."""
+        if fcntl is None:
+            self._acquire_by_pid()
+            return
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                pid = _read_pid(fd)
+                os.close(fd)
+                raise self._busy(pid) from None
+            # The holder may have released (unlinked) the file between our open and our
+            # flock: then we hold a lock on a file nobody else will open, and must retry.
+            try:
+                current = os.stat(self.path).st_ino
+            except FileNotFoundError:
+                current = None
+            if current != os.fstat(fd).st_ino:
+                os.close(fd)
+                continue
+            os.ftruncate(fd, 0)
+            os.write(fd, str(os.getpid()).encode())
+            self._fd = fd
+            return
+
+    def _acquire_by_pid(self) -> None:
+        try:
+            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            pid = lock_holder(self.path)
+            if pid is not None:
+                raise self._busy(pid) from None
+            self.path.unlink(missing_ok=True)
+            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        os.write(fd, str(os.getpid()).encode())
+        self._fd = fd
+
+    def _busy(self, pid: int) -> SensorimotorError:
+        who = f"another process (pid {pid})" if pid else "another process"
+        return SensorimotorError(f"{self.owner}: {who} is writing this dataset; try again when it has finished")
+
+    def release(self) -> None:
+        """Give the lock back and remove its file (unless the file is no longer ours)."""
+        fd, self._fd = self._fd, None
+        if fd is None:
+            return
+        try:
+            if os.stat(self.path).st_ino == os.fstat(fd).st_ino:
+                self.path.unlink()
+        except FileNotFoundError:
+            pass  # moved away with its directory (a replaced dataset) or removed
+        finally:
+            os.close(fd)
+
+
+def _read_pid(fd: int) -> int:
+    try:
+        return int(os.pread(fd, 32, 0).decode().strip() or "0")
+    except (OSError, ValueError, UnicodeDecodeError):
+        return 0
+
+
+def lock_holder(path: str | PathLike[str]) -> int | None:
+    """The PID of the live process that holds the lock file at ``path``, or None if it is free.
+
+    A lock file left by a process that died is free. The PID is 0 when the holder is alive
+    but its PID could not be read.
+    """
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        pid = _read_pid(fd)
+        if fcntl is None:
+            return pid if pid and _pid_alive(pid) else None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return pid
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return None
+    finally:
+        os.close(fd)
+
+
+#: Destination locks this process holds, by lock path: the holding thread's id. A writer
+#: that holds DEST (import_dataset, around loading and saving) may call another (save_dataset).
+_HELD_DESTINATIONS: dict[str, int] = {}
+
+
+# -- destinations -------------------------------------------------------------------
+def _lstat(path: Path) -> os.stat_result | None:
+    try:
+        return os.lstat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+
+
+def _is_replaceable(root: Path) -> bool:
+    """Whether ``--overwrite`` may replace the directory ``root``: a dataset of ours, or empty."""
+    if not any(root.iterdir()):
+        return True
+    f = root / SCHEMA_FILE
+    st = _lstat(f)
+    if st is None or not stat.S_ISREG(st.st_mode) or st.st_size > 64 << 20:
+        return False
+    try:
+        schema = json.loads(f.read_bytes())
+    except (OSError, ValueError):
+        return False
+    return isinstance(schema, dict) and schema.get("format") == FORMAT_NAME
+
+
+def _check_destination(root: Path, shown: str | PathLike[str], *, overwrite: bool) -> None:
+    """Raise unless a dataset may be written at ``root``: a new path, or (with ``overwrite``) ours.
+
+    ``shown`` is the path as the user gave it, for the messages. OSError (a name too long,
+    no permission) propagates for the caller to report.
+    """
+    st = _lstat(root)
+    if st is not None:
+        if stat.S_ISLNK(st.st_mode):
+            if overwrite:
+                raise SensorimotorError(
+                    f"{shown}: is a symbolic link; refusing to replace it (give the directory it points to)"
+                )
+            raise SensorimotorError(f"{shown}: already exists (pass overwrite to replace it)")
+        if not stat.S_ISDIR(st.st_mode):
+            raise SensorimotorError(
+                f"{shown}: is a file, not a dataset directory; expected a new path (or a dataset to overwrite)"
+            )
+        if not overwrite:
+            raise SensorimotorError(f"{shown}: already exists (pass overwrite to replace it)")
+        if not _is_replaceable(root):
+            raise SensorimotorError(
+                f"{shown}: not a sensorimotor dataset (no {SCHEMA_FILE} of ours); "
+                "refusing to overwrite it: overwrite replaces only a dataset or an empty directory"
+            )
+        return
+    for parent in root.parents:
+        try:
+            pst = os.stat(parent)
+        except (FileNotFoundError, NotADirectoryError):
+            continue
+        if not stat.S_ISDIR(pst.st_mode):
+            raise SensorimotorError(f"{shown}: cannot be created: {parent} is a file, not a directory")
+        return
+
+
+def _make_dirs(path: Path) -> list[Path]:
+    """Create ``path`` and its missing parents; return those created, outermost first."""
+    missing: list[Path] = []
+    for p in (path, *path.parents):
+        if os.path.lexists(p):
+            break
+        missing.append(p)
+    made: list[Path] = []
+    for p in reversed(missing):
+        try:
+            p.mkdir()
+        except FileExistsError:
+            continue
+        made.append(p)
+    return made
+
+
+def _remove_dirs(made: list[Path]) -> None:
+    for p in reversed(made):
+        with contextlib.suppress(OSError):
+            p.rmdir()  # only if still empty: something else may have been put there since
+
+
+def _our_temp_siblings(root: Path) -> Iterator[tuple[Path, re.Match[str]]]:
+    stem = _sibling_stem(root.name)
+    try:
+        entries = list(root.parent.iterdir())
+    except OSError:
+        return
+    for p in sorted(entries):
+        m = _TMP_NAME.match(p.name)
+        if m and m["stem"] == stem:
+            yield p, m
+
+
+def stale_temp_paths(path: str | PathLike[str]) -> list[Path]:
+    """What killed writers of the dataset at ``path`` left beside it.
+
+    Temporary directories of ours whose writer (the PID in their name) is dead, and a lock
+    file nobody holds. The next write of this dataset removes them (a dataset moved aside by a
+    killed overwrite is moved back if nothing replaced it); they never affect reading.
+    """
+    root = Path(os.path.abspath(path))
+    if not root.name:
+        return []
+    out = [p for p, m in _our_temp_siblings(root) if not _pid_alive(int(m["pid"]))]
+    lock = _destination_lock_path(root)
+    if lock.is_file() and lock_holder(lock) is None:
+        out.append(lock)
+    return sorted(out)
+
+
+def legacy_temp_paths(path: str | PathLike[str]) -> list[Path]:
+    """Temporary directories beside ``path`` named by versions that did not record their writer."""
+    root = Path(os.path.abspath(path))
+    if not root.name:
+        return []
+    stem = _sibling_stem(root.name)
+    try:
+        entries = sorted(root.parent.iterdir())
+    except OSError:
+        return []
+    return [p for p in entries if (m := _LEGACY_TMP_NAME.match(p.name)) and m["stem"] == stem]
+
+
+def _remove_stale_temps(root: Path) -> None:
+    """Remove what killed writers of ``root`` left beside it (the caller holds its lock)."""
+    for p, m in _our_temp_siblings(root):
+        if _pid_alive(int(m["pid"])):
+            continue
+        if m["tag"] == "old" and not os.path.lexists(root):
+            # Killed between moving the old dataset aside and moving the new one in: the
+            # old one is the user's dataset, so it goes back (or, failing that, stays).
+            with contextlib.suppress(OSError):
+                os.replace(p, root)
+            continue
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p, ignore_errors=True)
+        else:
+            with contextlib.suppress(OSError):
+                p.unlink()
+
+
+def _destination_lock_path(root: Path) -> Path:
+    return root.with_name(f".{_sibling_stem(root.name)}.lock")
+
+
+def check_not_source(dest: str | PathLike[str], src: str | PathLike[str]) -> None:
+    """Raise unless ``dest`` is neither ``src`` nor a directory that holds it.
+
+    Writing a dataset there would replace (with ``overwrite``, delete) what it is made from.
+    """
+
+    def resolved(p: str | PathLike[str]) -> Path:
+        # Resolved, so that another spelling of the same directory (a symlink, "..") is caught;
+        # a symlink loop cannot be resolved (RuntimeError) and is left for its reader to report.
+        try:
+            return Path(p).resolve()
+        except (OSError, RuntimeError):
+            return Path(os.path.abspath(p))
+
+    src_resolved, dest_resolved = resolved(src), resolved(dest)
+    if dest_resolved == src_resolved or dest_resolved in src_resolved.parents:
+        raise SensorimotorError(
+            f"{dest}: is the source {src} or holds it; refusing to write the dataset there (choose another DEST)"
+        )
+
+
+def _create_error(shown: str | PathLike[str], exc: OSError) -> SensorimotorError:
+    return SensorimotorError(f"{shown}: cannot be created ({exc.strerror or exc})")
+
+
+@contextlib.contextmanager
+def reserve_destination(path: str | PathLike[str], *, overwrite: bool = False) -> Iterator[Path]:
+    """Hold a dataset destination for one writer, from before its build until after its rename.
+
+    On entering: check that a dataset may be written at ``path`` (see :func:`write_dataset`),
+    create its missing parents, take the lock beside it and remove what killed writers of it
+    left. On leaving by an error, the parents it created are removed again. A thread that
+    holds a destination may reserve it again (``import_dataset`` holds it while it loads and
+    saves).
+
+    Yields
+    ------
+    Path
+        ``path`` made absolute (not resolved: a symlink in it stays).
+
+    Raises
+    ------
+    SensorimotorError
+        ``path`` may not be written (it exists, is a file, is under a file, cannot be created,
+        or is not a dataset of ours to overwrite), or another process is writing it.
+    """
+    shown = path
+    root = Path(os.path.abspath(path))
+    try:
+        _check_destination(root, shown, overwrite=overwrite)
+        if not root.name:  # "/" of all things, and not a dataset of ours
+            raise SensorimotorError(f"{shown}: expected a directory that a dataset can be written to")
+        lock = _LockFile(_destination_lock_path(root), shown)
+        key = str(lock.path)
+        nested = _HELD_DESTINATIONS.get(key) == threading.get_ident()
+        made = [] if nested else _make_dirs(root.parent)
+    except OSError as exc:
+        raise _create_error(shown, exc) from None
+    if nested:
+        yield root
+        return
+    try:
+        try:
+            lock.acquire()
+        except OSError as exc:
+            raise _create_error(shown, exc) from None
+        _HELD_DESTINATIONS[key] = threading.get_ident()
+        try:
+            try:
+                _remove_stale_temps(root)
+                # Again, under the lock: another writer may have finished in the meantime,
+                # and a name too long shows only once its parent exists.
+                _check_destination(root, shown, overwrite=overwrite)
+            except OSError as exc:
+                raise _create_error(shown, exc) from None
+            # An appending writer holds the dataset's own lock: fail now, not after the build
+            # (the final rename checks again, holding that lock).
+            pid = lock_holder(root / LOCK_FILE) if overwrite and root.is_dir() else None
+            if pid is not None:
+                raise _LockFile(root / LOCK_FILE, shown)._busy(pid)
+            yield root
+        finally:
+            del _HELD_DESTINATIONS[key]
+            lock.release()
+    except BaseException:
+        if not os.path.lexists(root):
+            _remove_dirs(made)
+        raise
+
+
 # -- schema -------------------------------------------------------------------------
 def _schema_json(
     *,
@@ -155,8 +537,55 @@ def _schema_json(
     }
 
 
-def read_schema(path: str | PathLike[str]) -> dict[str, Any]:
-    """The parsed ``schema.json`` of the dataset at ``path``, checked for its required keys."""
+def _canonical_json(obj: Any) -> bytes:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode()
+
+
+def schema_checksum(schema: Mapping[str, Any]) -> str:
+    """The checksum of a schema: ``"sha256:"`` and the SHA-256 of its canonical JSON.
+
+    Canonical: keys sorted, no whitespace, the ``checksum`` key left out. A change of any
+    value (a rate, a channel name, a unit) changes it; reformatting the file does not.
+    """
+    return "sha256:" + hashlib.sha256(_canonical_json({k: v for k, v in schema.items() if k != "checksum"})).hexdigest()
+
+
+def verify_schema_checksum(f: Path, schema: Mapping[str, Any]) -> bool:
+    """Check a parsed ``schema.json`` against the checksum it carries.
+
+    Returns
+    -------
+    bool
+        True if it was verified, False if it has no checksum (written by an earlier version).
+
+    Raises
+    ------
+    ChecksumError
+        The schema was changed after it was written.
+    """
+    recorded = schema.get("checksum")
+    if recorded is None:
+        return False
+    try:
+        actual = schema_checksum(schema)
+    except ValueError:  # NaN or inf edited in: no canonical JSON, and certainly not what was written
+        actual = "(none: the file holds NaN or infinity)"
+    if recorded != actual:
+        raise ChecksumError(
+            f,
+            "key 'checksum'",
+            f"expected {actual} (the checksum of the file's content), got {recorded!r}: "
+            f"{SCHEMA_FILE} was changed after it was written; restore it or import the dataset again",
+        )
+    return True
+
+
+def read_schema(path: str | PathLike[str], *, verify_checksum: bool = True) -> dict[str, Any]:
+    """The parsed ``schema.json`` of the dataset at ``path``, checked for its required keys.
+
+    Unless ``verify_checksum`` is false, a schema that carries a checksum is verified against
+    it (:class:`ChecksumError` on a mismatch); one without (from an earlier version) is accepted.
+    """
     root = Path(path)
     f = root / SCHEMA_FILE
     if not root.exists():
@@ -178,6 +607,8 @@ def read_schema(path: str | PathLike[str]) -> dict[str, Any]:
         raise DataFormatError(
             f, "key 'format_version'", f"expected {FORMAT_VERSION} (this version of sensorimotor), got {version!r}"
         )
+    if verify_checksum:
+        verify_schema_checksum(f, schema)
     for key, kind in (
         ("generation", int),
         ("info", dict),
@@ -291,7 +722,7 @@ def _read_manifest(root: Path, name: str, expected_sha: str) -> pa.Table:
         raise DataFormatError(f, None, "expected this manifest file (named in schema.json)")
     actual = file_sha256(f)
     if actual != expected_sha:
-        raise DataFormatError(f, None, f"expected SHA-256 {expected_sha} (from schema.json), got {actual}")
+        raise ChecksumError(f, None, f"expected SHA-256 {expected_sha} (from schema.json), got {actual}")
     try:
         return pq.read_table(f)
     except (pa.ArrowException, OSError) as exc:
@@ -300,20 +731,30 @@ def _read_manifest(root: Path, name: str, expected_sha: str) -> pa.Table:
 
 # -- reading ------------------------------------------------------------------------
 class StoreSource:
-    """Reads a stored dataset's arrays lazily: one signal or one context at a time."""
+    """Reads a stored dataset's arrays lazily: one signal or one context at a time.
+
+    Attributes
+    ----------
+    root : Path
+        The dataset directory.
+    """
 
     def __init__(
         self, root: Path, modalities: Mapping[str, ModalitySpec], arrays: Mapping[str, list[dict[str, Any]]]
     ) -> None:
+        self.root = root
         self._root = root
         self._modalities = modalities
         self._arrays = arrays
-        self._feature_parts: dict[tuple[str, str], set[str]] = {}
-        for entries in arrays.values():
+        # Per context: interaction id -> (its part file, its vector's SHA-256).
+        self._feature_entries: dict[tuple[str, str], dict[str, tuple[str, str]]] = {}
+        for iid, entries in arrays.items():
             for e in entries:
                 if e["kind"] == "features":
                     behavior = e["path"].split("/")[1]
-                    self._feature_parts.setdefault((behavior, e["modality"]), set()).add(e["path"])
+                    self._feature_entries.setdefault((behavior, e["modality"]), {})[iid] = (e["path"], e["sha256"])
+        # Signals whose SHA-256 was checked: each is hashed once however often it is read.
+        self._verified: set[tuple[str, str]] = set()
         self.load_features = lru_cache(maxsize=64)(self._load_features)  # type: ignore[method-assign]
 
     def _entry(self, interaction_id: str, modality: str, kind: str) -> dict[str, Any]:
@@ -327,23 +768,64 @@ class StoreSource:
         return e["sha256"], int(e.get("nan_count") or 0)
 
     def load_signal(self, interaction_id: str, modality: str) -> Signal:
+        """Read one stream; the first read of each is verified against its manifest SHA-256.
+
+        Raises
+        ------
+        ChecksumError
+            The stored array differs from the one written (a changed byte, a deleted chunk
+            that Zarr would read back as zeros).
+        DataFormatError
+            The array cannot be read (a truncated chunk, missing metadata).
+        """
         e = self._entry(interaction_id, modality, "signal")
         path = self._root / e["path"]
+        where = f"interaction {interaction_id!r}, modality {modality!r}"
         try:
             arr = zarr.open_array(str(path), mode="r")[...]
-        except (FileNotFoundError, KeyError, ValueError, OSError) as exc:
-            raise DataFormatError(path, None, f"expected a readable Zarr array ({exc})") from None
+        except MemoryError:
+            raise
+        except Exception as exc:  # zarr and its codecs raise many types for a damaged store (Zstd: RuntimeError)
+            raise DataFormatError(path, where, f"expected a readable Zarr array ({one_line(exc)})") from None
+        if (interaction_id, modality) not in self._verified:
+            actual = array_sha256(arr)
+            if actual != e["sha256"]:
+                raise ChecksumError(
+                    path,
+                    where,
+                    f"expected SHA-256 {e['sha256']} (from the manifest), got {actual}: the stored array is damaged",
+                )
+            self._verified.add((interaction_id, modality))
         spec = self._modalities[modality]
         return Signal(arr, spec.rate or 1.0, spec.channels or (), spec.units or ())
 
     def _load_features(self, behavior: str, modality: str) -> Mapping[str, np.ndarray]:
+        """All committed feature vectors of a context, each verified against its manifest SHA-256."""
         out: dict[str, np.ndarray] = {}
         dim = self._modalities[modality].dimension or 0
-        for rel in sorted(self._feature_parts.get((behavior, modality), ())):
+        expected = self._feature_entries.get((behavior, modality), {})
+        for rel in sorted({rel for rel, _ in expected.values()}):
             path = self._root / rel
             ids, X = read_feature_part(path, dim)
             for i, iid in enumerate(ids):
+                want = expected.get(iid)
+                if want is None or want[0] != rel:
+                    continue  # not committed in this part: ignored, as every uncommitted array is
+                actual = array_sha256(X[i])
+                if actual != want[1]:
+                    raise ChecksumError(
+                        path,
+                        f"interaction {iid!r}, modality {modality!r}",
+                        f"expected SHA-256 {want[1]} (from the manifest), got {actual}: the stored vector is damaged",
+                    )
                 out[iid] = X[i]
+        for iid, (rel, _) in expected.items():
+            if iid not in out:
+                raise DataFormatError(
+                    self._root / rel,
+                    f"interaction {iid!r}, modality {modality!r}",
+                    "expected its feature vector in this part file (the manifest names it)",
+                )
         return out
 
 
@@ -407,39 +889,69 @@ def create_dataset(
     behaviors: Iterable[str] = (),
     overwrite: bool = False,
 ) -> Path:
-    """Create an empty dataset at ``path`` (atomically) and return its path."""
+    """Create an empty dataset at ``path`` (atomically) and return its path.
+
+    ``path`` is checked and locked as by :func:`write_dataset`.
+    """
     root = Path(path)
-    if root.exists() and not overwrite:
-        raise SensorimotorError(f"{root}: already exists (pass overwrite to replace it)")
-    tmp = _tmp_sibling(root, "new")
-    try:
-        tmp.mkdir(parents=True)
-        _commit(
-            tmp,
-            info=info,
-            generation=0,
-            behaviors=list(behaviors),
-            modalities=dict(modalities or {}),
-            properties=dict(properties or {}),
-            objects=[],
-            rows=[],
-        )
-        _replace_dir(tmp, root)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+    with reserve_destination(root, overwrite=overwrite) as target:
+        tmp = _tmp_sibling(target, "new")
+        try:
+            _create_empty(tmp, info=info, modalities=modalities, properties=properties, behaviors=behaviors)
+            _replace_dir(tmp, target, root)
+        except OSError as exc:
+            raise _write_error(root, exc) from None
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
     return root
 
 
-def _replace_dir(new: Path, dest: Path) -> None:
-    if dest.exists():
+def _create_empty(
+    tmp: Path,
+    *,
+    info: DatasetInfo,
+    modalities: Mapping[str, ModalitySpec] | None,
+    properties: Mapping[str, PropertySpec] | None,
+    behaviors: Iterable[str],
+) -> None:
+    tmp.mkdir()
+    _commit(
+        tmp,
+        info=info,
+        generation=0,
+        behaviors=list(behaviors),
+        modalities=dict(modalities or {}),
+        properties=dict(properties or {}),
+        objects=[],
+        rows=[],
+    )
+
+
+def _write_error(shown: str | PathLike[str], exc: OSError) -> SensorimotorError:
+    where = f": {exc.filename}" if exc.filename else ""
+    return SensorimotorError(f"{shown}: cannot be written ({exc.strerror or exc}{where}); it was left as it was")
+
+
+def _replace_dir(new: Path, dest: Path, shown: str | PathLike[str]) -> None:
+    """Move the finished dataset ``new`` to ``dest`` (replacing a dataset there)."""
+    if not os.path.lexists(dest):
+        os.replace(new, dest)
+        return
+    # An appending writer holds the dataset's own lock: it must not see its directory vanish.
+    lock = _LockFile(dest / LOCK_FILE, shown)
+    lock.acquire()
+    try:
         old = _tmp_sibling(dest, "old")
         os.replace(dest, old)
-        os.replace(new, dest)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        os.replace(new, dest)
+        try:
+            os.replace(new, dest)
+        except BaseException:
+            os.replace(old, dest)
+            raise
+    finally:
+        lock.release()
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def _commit(
@@ -471,6 +983,9 @@ def _commit(
         },
         counts={"objects": len(objects), "interactions": len(rows)},
     )
+    # Over the schema as a reader will parse it: JSON turns tuples into lists and int keys
+    # (in info.extra) into strings, which sort differently.
+    schema["checksum"] = schema_checksum(json.loads(_json_dumps(schema)))
     atomic_write_bytes(root / SCHEMA_FILE, _json_dumps(schema).encode())
 
 
@@ -493,7 +1008,7 @@ class DatasetWriter:
     def __init__(self, path: str | PathLike[str], *, commit_every: int | None = None) -> None:
         self.root = Path(path)
         schema = read_schema(self.root)
-        self._lock = self.root / LOCK_FILE
+        self._lock = _LockFile(self.root / LOCK_FILE, self.root)
         self._acquire_lock()
         try:
             ds = open_dataset(self.root)
@@ -517,22 +1032,10 @@ class DatasetWriter:
 
     # -- locking and cleanup ---------------------------------------------------------
     def _acquire_lock(self) -> None:
-        try:
-            fd = os.open(self._lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            try:
-                pid = int(self._lock.read_text().strip() or "0")
-            except (OSError, ValueError):
-                pid = 0
-            if pid and _pid_alive(pid):
-                raise SensorimotorError(f"{self.root}: another process (pid {pid}) is writing this dataset") from None
-            self._lock.unlink(missing_ok=True)
-            fd = os.open(self._lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        with os.fdopen(fd, "w") as f:
-            f.write(str(os.getpid()))
+        self._lock.acquire()
 
     def _release_lock(self) -> None:
-        self._lock.unlink(missing_ok=True)
+        self._lock.release()
 
     def _cleanup_orphans(self) -> None:
         """Remove arrays and manifests that no committed manifest refers to."""
@@ -714,8 +1217,8 @@ def _pid_alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except PermissionError:
-        return True
+    except (PermissionError, OverflowError):
+        return True  # alive but not ours, or no PID at all: either way, not to be touched
     return True
 
 
@@ -764,25 +1267,49 @@ def write_dataset(
 
     The dataset is built in a temporary sibling directory and renamed into place at the
     end; on any error the temporary directory is removed and ``path`` is untouched.
+
+    Parameters
+    ----------
+    path : path-like
+        A new path (its missing parents are created), or with ``overwrite`` a dataset of
+        ours or an empty directory. Never a file, a symbolic link or a directory of other files.
+    overwrite : bool
+        Replace the dataset at ``path``.
+
+    Raises
+    ------
+    SensorimotorError
+        ``path`` may not be written (see above, or it cannot be created), or another process
+        is writing it: a lock beside it (``.<name>.lock``) is held from before the build until
+        after the rename, and the dataset's own lock (held by appending writers) is respected.
+    DataFormatError
+        A record is invalid.
     """
     root = Path(path)
-    if root.exists() and not overwrite:
-        raise SensorimotorError(f"{root}: already exists (pass overwrite to replace it)")
-    tmp = _tmp_sibling(root, "new")
-    try:
-        create_dataset(tmp, info=info, modalities=modalities, properties=properties, behaviors=behaviors)
-        with DatasetWriter(tmp) as writer:
-            writer.add_objects(objects)
-            writer.add_all(interactions)
-        _replace_dir(tmp, root)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+    with reserve_destination(root, overwrite=overwrite) as target:
+        tmp = _tmp_sibling(target, "new")
+        try:
+            _create_empty(tmp, info=info, modalities=modalities, properties=properties, behaviors=behaviors)
+            with DatasetWriter(tmp) as writer:
+                writer.add_objects(objects)
+                writer.add_all(interactions)
+            _replace_dir(tmp, target, root)
+        except OSError as exc:
+            raise _write_error(root, exc) from None
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
     return root
 
 
 def save_dataset(dataset: Dataset, path: str | PathLike[str], *, overwrite: bool = False) -> Path:
-    """Write an in-memory (or another stored) dataset to ``path``."""
+    """Write an in-memory (or another stored) dataset to ``path``.
+
+    ``path`` is checked and locked as by :func:`write_dataset`; for a stored dataset it may be
+    neither the dataset's own directory nor one that holds it.
+    """
+    if dataset.stored_at is not None:
+        check_not_source(path, dataset.stored_at)
     return write_dataset(
         path,
         info=dataset.info,
@@ -803,3 +1330,33 @@ def iter_array_entries(path: str | PathLike[str]) -> Iterator[tuple[str, dict[st
     for iid, entries in zip(table.column("id").to_pylist(), table.column("arrays").to_pylist(), strict=True):
         for e in entries or []:
             yield iid, e
+
+
+def dataset_fingerprint(path: str | PathLike[str]) -> str:
+    """A SHA-256 that identifies the data a reader of the dataset at ``path`` sees.
+
+    It covers ``schema.json`` (info, behaviours, modality and property specs, the manifests'
+    sums) and both manifests, which hold every array's SHA-256. Readers verify each array
+    against those sums as they read it, so two runs with one fingerprint read the same data.
+
+    Raises
+    ------
+    ChecksumError
+        ``schema.json`` or a manifest differs from its recorded checksum.
+    DatasetNotFoundError, DataFormatError
+        ``path`` is not a (readable) dataset.
+    """
+    root = Path(path)
+    schema = read_schema(root)
+    files = schema["files"]
+    h = hashlib.sha256(b"sensorimotor-dataset-fingerprint/1\n")
+    h.update(_canonical_json({k: v for k, v in schema.items() if k != "checksum"}))
+    for key in ("objects", "interactions"):
+        f = root / files[key]
+        if not f.is_file():
+            raise DataFormatError(f, None, "expected this manifest file (named in schema.json)")
+        actual = file_sha256(f)
+        if actual != files[f"{key}_sha256"]:
+            raise ChecksumError(f, None, f"expected SHA-256 {files[key + '_sha256']} (from schema.json), got {actual}")
+        h.update(actual.encode())
+    return h.hexdigest()

@@ -17,17 +17,22 @@ same results as an uninterrupted one.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
-import hashlib
 import json
+import logging
 import os
+import socket
 import time
+import warnings
+import zipfile
 from collections.abc import Iterator, Mapping
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit
 
 import numpy as np
 import pyarrow as pa
@@ -35,11 +40,12 @@ import pyarrow.parquet as pq
 
 from sensorimotor import __version__
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.store import open_dataset, read_schema
-from sensorimotor.errors import SensorimotorError
+from sensorimotor.data.store import dataset_fingerprint, open_dataset
+from sensorimotor.errors import SensorimotorError, SensorimotorWarning, one_line
 from sensorimotor.evaluation.results import ExperimentResult, Timing
 from sensorimotor.experiments.base import Experiment, Unit, UnitOutput, get_experiment, merge_config, unit_seed
 from sensorimotor.optional import missing_extra
+from sensorimotor.processes import check_workers, init_worker, stop_pool
 from sensorimotor.progress import progress as progress_bar
 
 RESULTS_FILE = "results.json"
@@ -47,6 +53,8 @@ PREDICTIONS_FILE = "predictions.parquet"
 RUN_FILE = "run.json"
 CHECKPOINT_DIR = "checkpoints"
 _VALUES_KEY = "__values__"
+#: Seconds to wait for a Dask scheduler at a given address (Dask's own default is 30).
+DASK_CONNECT_TIMEOUT_S = 5
 
 
 @dataclass(frozen=True)
@@ -59,6 +67,7 @@ class Backend:
 
     @classmethod
     def parse(cls, scheduler: str | None, workers: int | None) -> Backend:
+        check_workers(workers)
         if scheduler in (None, "", "processes"):
             n = workers or min(os.cpu_count() or 1, 2)
             return cls("serial", 1) if n <= 1 else cls("processes", n)
@@ -82,17 +91,6 @@ class Backend:
         if self.kind == "dask":
             return f"dask {self.address}" if self.address else f"dask LocalCluster({self.workers} workers)"
         return self.kind
-
-
-def data_fingerprint(path: str | os.PathLike[str]) -> str:
-    """SHA-256 over a stored dataset's manifest sums: changes whenever any array or record does."""
-    schema = read_schema(path)
-    files = schema["files"]
-    h = hashlib.sha256()
-    for key in ("objects_sha256", "interactions_sha256"):
-        h.update(files[key].encode())
-    h.update(json.dumps(schema["modalities"], sort_keys=True).encode())
-    return h.hexdigest()
 
 
 # -- unit execution (also in worker processes) --------------------------------------
@@ -140,18 +138,57 @@ def load_checkpoint(out: Path, key: str) -> UnitOutput | None:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files if k != _VALUES_KEY}
             values = json.loads(z[_VALUES_KEY].tobytes().decode())
-    except (OSError, ValueError, KeyError, json.JSONDecodeError):
-        path.unlink(missing_ok=True)  # a damaged checkpoint is recomputed
+        if not isinstance(values, dict):
+            raise ValueError(f"values are a {type(values).__name__}, not an object")
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError) as exc:
+        # A write cut short (kill -9, a full disk) or a damaged file: recompute its unit rather
+        # than block the resumed run. json.JSONDecodeError is a ValueError.
+        warnings.warn(
+            f"{path}: unreadable checkpoint ({type(exc).__name__}: {exc}); discarded, its unit is recomputed",
+            SensorimotorWarning,
+            stacklevel=2,
+        )
+        path.unlink(missing_ok=True)
         return None
     return UnitOutput(values, arrays)
 
 
+def prepare_out_dir(path: str | os.PathLike[str], *, option: str = "--out", keep: bool = True) -> Path:
+    """Make sure the output directory ``path`` exists or can be created; a one-line error if not.
+
+    Called before any work, so that an ``--out`` that is a file, lies under a file or cannot be
+    created fails at once, not after the run. ``keep=False`` only probes: the directories it
+    created are removed again (for commands that write ``path`` later, and may fail before).
+    """
+    out = Path(path)
+    try:
+        if out.exists() and not out.is_dir():
+            raise SensorimotorError(f"{option} {out}: is an existing file; expected a directory to write into")
+        missing = [p for p in (out, *out.parents) if not p.exists()]
+        for parent in out.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise SensorimotorError(f"{option} {out}: {parent} is a file, so this directory cannot be created")
+                break
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a name too long, a symlink loop, no permission, a read-only file system
+        raise SensorimotorError(f"{option} {out}: cannot create this directory ({exc.strerror or exc})") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise SensorimotorError(f"{option} {out}: this directory is not writable")
+    if not keep:
+        for p in missing:  # deepest first
+            with contextlib.suppress(OSError):
+                p.rmdir()
+    return out
+
+
 def _check_run_file(out: Path, identity: Mapping[str, Any], fresh: bool) -> None:
+    prepare_out_dir(out)
     path = out / RUN_FILE
     if path.is_file() and not fresh:
         try:
             previous = json.loads(path.read_text())
-        except json.JSONDecodeError:
+        except (json.JSONDecodeError, UnicodeDecodeError):
             previous = None
         if previous != json.loads(json.dumps(identity)):
             raise SensorimotorError(
@@ -162,7 +199,6 @@ def _check_run_file(out: Path, identity: Mapping[str, Any], fresh: bool) -> None
     if fresh and (out / CHECKPOINT_DIR).is_dir():
         for p in (out / CHECKPOINT_DIR).glob("*.npz"):
             p.unlink()
-    out.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(identity, indent=2) + "\n")
     os.replace(tmp, path)
@@ -179,32 +215,90 @@ def _run_processes(
     todo: list[Unit], args: tuple[str, str, dict[str, Any], int], workers: int
 ) -> Iterator[tuple[str, UnitOutput]]:
     name, path, config, seed = args
-    with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=get_context("spawn")) as pool:
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(todo)),
+        mp_context=get_context("spawn"),
+        initializer=init_worker,  # workers end with this process, even after kill -9
+        initargs=(os.getpid(),),
+    )
+    try:
         futures = [pool.submit(execute_unit, name, path, config, unit, seed) for unit in todo]
-        try:
-            for fut in as_completed(futures):
-                yield fut.result()
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
+        for fut in as_completed(futures):
+            yield fut.result()
+    except BaseException:
+        # An error, Ctrl-C, SIGTERM or a consumer that stopped: end the workers now rather
+        # than wait for their running units, whose results nobody will read.
+        stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _dask_client(backend: Backend) -> tuple[Any, Any]:
+    """A Dask client for ``backend``, and the LocalCluster it started (None for an address)."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as exc:
+        raise missing_extra("dask", exc) from None
+    if backend.address is None:
+        # The workers' own logs (a unit's error with its traceback, "Compute Failed") would
+        # print around the one-line error that the runner raises; errors reach the user as
+        # exceptions instead.
+        cluster = LocalCluster(
+            n_workers=backend.workers,
+            threads_per_worker=1,
+            processes=True,
+            # No dashboard; the scheduler's HTTP server (health checks) on a free local port,
+            # not on 8787, where a second cluster would warn that the port is taken.
+            dashboard_address="127.0.0.1:0",
+            scheduler_kwargs={"dashboard": False},
+            silence_logs=logging.CRITICAL,
+        )
+        return Client(cluster), cluster
+    try:
+        return Client(backend.address, timeout=DASK_CONNECT_TIMEOUT_S), None
+    except OSError:  # TimeoutError and refused connections: nothing answers there
+        raise SensorimotorError(
+            f"--scheduler {backend.address}: no Dask scheduler answered within {DASK_CONNECT_TIMEOUT_S} s; "
+            "start one with `dask scheduler`, or check the host and port"
+        ) from None
+    except (ValueError, TypeError) as exc:
+        raise SensorimotorError(
+            f"--scheduler {backend.address}: expected a Dask address like tcp://HOST:PORT ({exc})"
+        ) from None
+    except Exception as exc:
+        # Something that is not a Dask scheduler answered (Dask reads its bytes as frame lengths).
+        raise SensorimotorError(
+            f"--scheduler {backend.address}: what answers there is not a Dask scheduler ({one_line(exc)})"
+        ) from None
+
+
+def _probe_scheduler(address: str) -> None:
+    """Fail at once, naming ``address``, when nothing listens there (Dask would retry for its timeout)."""
+    parts = urlsplit(address)
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError as exc:  # a port that is not a number
+        raise SensorimotorError(
+            f"--scheduler {address}: expected a Dask address like tcp://HOST:PORT ({exc})"
+        ) from None
+    if parts.scheme not in ("tcp", "tls", "ws", "wss") or host is None or port is None:
+        return  # another transport, or Dask's default port: let Client say
+    try:
+        socket.create_connection((host, port), timeout=DASK_CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        raise SensorimotorError(
+            f"--scheduler {address}: no Dask scheduler answered ({exc.strerror or type(exc).__name__}); "
+            "start one with `dask scheduler`, or check the host and port"
+        ) from None
 
 
 def _run_dask(
     todo: list[Unit], args: tuple[str, str, dict[str, Any], int], backend: Backend
 ) -> Iterator[tuple[str, UnitOutput]]:
-    try:
-        from distributed import Client, LocalCluster
-        from distributed import as_completed as dask_completed
-    except ImportError as exc:
-        raise missing_extra("dask", exc) from None
     name, path, config, seed = args
-    cluster = None
-    if backend.address is None:
-        cluster = LocalCluster(n_workers=backend.workers, threads_per_worker=1, processes=True, dashboard_address=None)
-        client = Client(cluster)
-    else:
-        client = Client(backend.address)
+    client, cluster = _dask_client(backend)  # first: it names the extra if distributed is missing
+    from distributed import as_completed as dask_completed
+
     try:
         futures = [
             client.submit(execute_unit, name, path, config, unit, seed, key=f"{name}-{unit.key}-{seed}", pure=False)
@@ -267,7 +361,9 @@ def run_experiment(
     config["quick"] = bool(quick)
     experiment.check_config(dataset, config)
     backend = Backend.parse(scheduler, workers)
-    fingerprint = data_fingerprint(data_path)
+    if backend.kind == "dask" and backend.address is not None:
+        _probe_scheduler(backend.address)  # before any work, and in a moment rather than Dask's 30 s
+    fingerprint = dataset_fingerprint(data_path)
     identity = {"experiment": name, "config": config, "data_fingerprint": fingerprint}
     _check_run_file(out_dir, identity, fresh)
 

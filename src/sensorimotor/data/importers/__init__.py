@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from sensorimotor.data.dataset import Dataset
+from sensorimotor.data.importers._text import describe
 from sensorimotor.errors import DatasetNotFoundError, InvalidOptionError
 
 
@@ -45,6 +46,15 @@ class Importer:
 
 
 _PKG = "sensorimotor.data.importers"
+
+#: Shared by the two formats whose source files name other files (the CLI's help lists the
+#: formats that take a flag).
+_ALLOW_OUTSIDE = ImporterOption(
+    "--allow-outside",
+    "allow_outside",
+    "also read files that contexts.csv or the manifest names outside "
+    "the source folder (an absolute path, or ../); refused by default",
+)
 
 #: Every import format by name.
 IMPORTERS: Mapping[str, Importer] = {
@@ -81,11 +91,13 @@ IMPORTERS: Mapping[str, Importer] = {
             "features-csv",
             "your own feature vectors: objects.csv plus <behavior>_<modality>.csv (docs/formats.md)",
             f"{_PKG}.user_csv:load_features_csv",
+            (_ALLOW_OUTSIDE,),
         ),
         Importer(
             "csv-wav",
             "your own raw recordings: a manifest CSV of CSV time series and WAV audio (docs/formats.md)",
             f"{_PKG}.user_csv:load_csv_wav",
+            (_ALLOW_OUTSIDE,),
         ),
         Importer(
             "rosbag2",
@@ -123,7 +135,9 @@ def load_source(format: str, src: str | PathLike[str], **options: Any) -> Datase
     """Read ``src`` in the given import format into an in-memory dataset."""
     importer = get_importer(format)
     if not Path(src).exists():
-        raise DatasetNotFoundError(f"{src}: no such file or directory (the {format} source)")
+        found = describe(Path(src))  # a link loop or a dangling link is not "nothing"
+        what = "no such file or directory" if found == "nothing" else f"expected a file or directory, found {found}"
+        raise DatasetNotFoundError(f"{src}: {what} (the {format} source)")
     return importer.load_function()(src, **options)
 
 
@@ -137,12 +151,17 @@ def import_dataset(
 ) -> Path:
     """Import ``src`` in the given format and write it as a dataset at ``dest``.
 
-    Nothing is written at ``dest`` unless the whole source imported cleanly.
+    Nothing is written at ``dest`` unless the whole source imported cleanly. ``dest`` is
+    checked and locked before the source is read (see
+    :func:`~sensorimotor.data.store.write_dataset`), so that a second import into it fails at
+    once; it may be neither ``src`` nor a directory that holds ``src``.
     """
-    from sensorimotor.data.store import save_dataset
+    from sensorimotor.data.store import check_not_source, reserve_destination, save_dataset
 
-    dataset = load_source(format, src, **options)
-    return save_dataset(dataset, dest, overwrite=overwrite)
+    check_not_source(dest, src)
+    with reserve_destination(dest, overwrite=overwrite):
+        dataset = load_source(format, src, **options)
+        return save_dataset(dataset, dest, overwrite=overwrite)
 
 
 __all__ = ["IMPORTERS", "Importer", "ImporterOption", "get_importer", "import_dataset", "load_source"]
