@@ -7,15 +7,19 @@ expected (exit status 2), never with a traceback; ``--debug`` shows the tracebac
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import re
 import sys
 import tempfile
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from sensorimotor import __version__
-from sensorimotor.errors import SensorimotorError, SimulationError, one_line
+from sensorimotor.errors import SensorimotorError, SensorimotorWarning, SimulationError, one_line
+from sensorimotor.processes import EXIT_TERMINATED, TerminatedError, check_workers, sigterm_as_interrupt
 
 EXIT_OK = 0
 EXIT_PROBLEMS = 1
@@ -153,17 +157,19 @@ def _add_data_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[t
     p.add_argument("dest", metavar="DEST", help="the dataset directory to write")
     p.add_argument("--overwrite", action="store_true", help="replace DEST if it exists")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    seen: set[str] = set()
+    # One argument per flag, its help naming every format that takes it.
+    formats: dict[str, list[str]] = {}
+    options: dict[str, Any] = {}
     for imp in IMPORTERS.values():
         for o in imp.options:
-            if o.flag in seen:
-                continue
-            seen.add(o.flag)
-            if o.kind == "flag":
-                p.add_argument(o.flag, dest=o.keyword, action="store_true", help=f"({imp.name}) {o.help}")
-            else:
-                kind = float if o.kind == "float" else str
-                p.add_argument(o.flag, dest=o.keyword, type=kind, help=f"({imp.name}) {o.help}")
+            formats.setdefault(o.flag, []).append(imp.name)
+            options.setdefault(o.flag, o)
+    for flag, o in options.items():
+        text = f"({', '.join(formats[flag])}) {o.help}"
+        if o.kind == "flag":
+            p.add_argument(flag, dest=o.keyword, action="store_true", help=text)
+        else:
+            p.add_argument(flag, dest=o.keyword, type=float if o.kind == "float" else str, help=text)
     p.set_defaults(func=_cmd_data_import)
 
     p = dsub.add_parser("info", parents=common, help="summarise a dataset")
@@ -202,7 +208,16 @@ def _cmd_experiments(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: A ``--set`` value that starts like JSON: an array, an object, a quoted string or a number.
+_LOOKS_LIKE_JSON = re.compile(r"\s*([\[{\"]|[-+]?\.?\d)")
+
+
 def _parse_set(items: Sequence[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` pairs; VALUE is JSON, or a plain word (``pairing=mean-target``) taken as a string.
+
+    A value that starts like JSON but does not parse (``C=1.O``, ``behaviors=[press,``) is an
+    error: taken as a string, it would fail later with a confusing message, or not at all.
+    """
     out: dict[str, Any] = {}
     for item in items:
         key, sep, raw = item.partition("=")
@@ -210,7 +225,12 @@ def _parse_set(items: Sequence[str]) -> dict[str, Any]:
             raise SensorimotorError(f"--set {item!r}: expected KEY=VALUE (VALUE in JSON, or a plain string)")
         try:
             out[key] = json.loads(raw)
-        except json.JSONDecodeError:
+        except json.JSONDecodeError as exc:
+            if _LOOKS_LIKE_JSON.match(raw):
+                raise SensorimotorError(
+                    f"--set {item}: VALUE is not valid JSON ({exc.msg} at character {exc.pos + 1}); "
+                    'write numbers like 1.5, lists like ["a", "b"], strings in double quotes'
+                ) from None
             out[key] = raw
     return out
 
@@ -219,6 +239,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from sensorimotor.experiments.runner import RESULTS_FILE, run_experiment
     from sensorimotor.report import write_report
 
+    check_workers(args.workers)
     overrides = _parse_set(args.set or [])
     for key in ("target", "classifier", "fusion"):
         value = getattr(args, key, None)
@@ -254,6 +275,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from sensorimotor.sim import generate
     from sensorimotor.sim.presets import get_preset
 
+    check_workers(args.workers)
+    overrides = _parse_set(args.set or [])
     preset = get_preset(args.preset)
     n_objects = args.objects or preset.n_objects
     n_trials = args.trials or preset.n_trials
@@ -272,7 +295,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         workers=args.workers,
         seed=args.seed,
         progress=not args.quiet,
-        config_overrides=_parse_set(args.set or []),
+        config_overrides=overrides,
     )
     resumed = f", {report.resumed} kept from an earlier run" if report.resumed else ""
     print(f"wrote {report.path}: {report.interactions} interactions ({report.generated} simulated now{resumed})")
@@ -293,11 +316,25 @@ def _sanitised_filename(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("._") or "interaction"
 
 
+def _check_out_file(path: Path, option: str) -> None:
+    """A file to write: not a directory, and its folder exists or can be created (one line if not)."""
+    from sensorimotor.experiments.runner import prepare_out_dir
+
+    with contextlib.suppress(OSError):  # a name too long: prepare_out_dir below says so
+        if path.is_dir():
+            raise SensorimotorError(f"{option} {path}: is a directory; expected a file name")
+    prepare_out_dir(path.parent, option=f"{option} {path}: its folder", keep=False)
+
+
 def _cmd_plot_interaction(args: argparse.Namespace) -> int:
     from sensorimotor.data.store import atomic_write_bytes, open_dataset
     from sensorimotor.data.wav import write_wav
     from sensorimotor.report.figures import plot_interaction
 
+    out = Path(args.out) if args.out else Path(f"{_sanitised_filename(args.id)}.png")
+    _check_out_file(out, "--out")
+    if args.wav:
+        _check_out_file(Path(args.wav), "--wav")
     it = open_dataset(args.dataset).interaction(args.id)
     if args.wav:
         signal = it.signals.get(args.audio)
@@ -306,7 +343,6 @@ def _cmd_plot_interaction(args: argparse.Namespace) -> int:
             raise SensorimotorError(f"interaction {args.id!r} has no {args.audio!r} stream (its streams: {found})")
         write_wav(Path(args.wav), signal.samples, signal.rate)
         print(f"wrote {args.wav} ({signal.duration:.2f} s at {signal.rate:g} Hz)")
-    out = Path(args.out) if args.out else Path(f"{_sanitised_filename(args.id)}.png")
     atomic_write_bytes(out, plot_interaction(it))
     print(f"wrote {out}")
     return EXIT_OK
@@ -396,11 +432,14 @@ def _print_sinapov_tables(metrics: dict[str, Any], reference: dict[str, Any]) ->
 def _cmd_demo(args: argparse.Namespace) -> int:
     import time
 
-    from sensorimotor.experiments.runner import RESULTS_FILE, run_experiment
+    from sensorimotor.experiments.runner import RESULTS_FILE, prepare_out_dir, run_experiment
     from sensorimotor.report import write_report
     from sensorimotor.sim import generate
     from sensorimotor.sim.presets import get_preset
 
+    check_workers(args.workers)
+    # Before the simulation, which takes minutes: a bad --out would fail only after it.
+    prepare_out_dir(args.out, keep=False)
     t0 = time.perf_counter()
     cache = _demo_cache(args)
     preset = get_preset("demo")
@@ -440,11 +479,20 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _cmd_model_fit(args: argparse.Namespace) -> int:
     from sensorimotor.data.store import open_dataset
+    from sensorimotor.experiments.runner import prepare_out_dir
     from sensorimotor.tasks.recognizer import InteractiveRecognizer
 
+    prepare_out_dir(args.out, keep=False)  # before the training, not after it
     dataset = open_dataset(args.data)
     if args.hold_out_trial is not None:
-        keep = sorted({r.trial for r in dataset.records} - {args.hold_out_trial})
+        trials = sorted({r.trial for r in dataset.records})
+        if args.hold_out_trial not in trials:
+            # Otherwise it would train on every trial, and `recognize --trial T` test on training data.
+            raise SensorimotorError(
+                f"--hold-out-trial {args.hold_out_trial}: {args.data} has no such trial; "
+                f"its trials: {', '.join(map(str, trials))}"
+            )
+        keep = [t for t in trials if t != args.hold_out_trial]
         if not keep:
             raise SensorimotorError(f"--hold-out-trial {args.hold_out_trial}: no other trial left to train on")
         dataset = dataset.select(trial=keep)
@@ -576,6 +624,17 @@ def _quiet_broken_pipe() -> int:
     return EXIT_BROKEN_PIPE
 
 
+_default_showwarning = warnings.showwarning
+
+
+def _show_warning(message: Warning | str, category: type[Warning], *args: Any, **kwargs: Any) -> None:
+    """Our warnings as one ``warning: ...`` line on stderr; other libraries' as Python shows them."""
+    if issubclass(category, SensorimotorWarning):
+        print(f"warning: {message}", file=sys.stderr)
+    else:
+        _default_showwarning(message, category, *args, **kwargs)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -583,11 +642,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.quiet = bool(getattr(args, "quiet", False) or args.global_quiet)
     args.debug = bool(getattr(args, "debug", False) or args.global_debug)
     try:
-        code = int(args.func(args))
-        sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
+        # SIGTERM (kill PID, a batch system's time limit) unwinds like Ctrl-C: pools are stopped,
+        # temporary files removed, and the run resumes later from its checkpoints.
+        with sigterm_as_interrupt(), warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            code = int(args.func(args))
+            sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
         return code
     except BrokenPipeError:
         return _quiet_broken_pipe()
+    except TerminatedError:
+        print("terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

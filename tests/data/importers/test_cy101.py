@@ -586,3 +586,65 @@ def test_real_txt(real_txt: Dataset, real_bins: Dataset) -> None:
     assert len(dropped) == 445
     assert [(m["id"], m["column"]) for m in ds.info.extra["missing_values"]] == [("smallstuffedanimal_moose_t2", 84)]
     assert np.isnan(ds.interaction("smallstuffedanimal_moose/look/2").features["color"][82])
+
+
+# -- bad inputs of the fault campaign (issue 16) ---------------------------------------
+@pytest.mark.parametrize("text", ["", "\n\n", "no_object_t1," + ",".join(["0.0"] * 100) + "\n"])
+def test_txt_feature_file_without_rows_is_an_error(txt_src: Path, text: str) -> None:
+    # An empty file used to be read as "no vectors for this context", silently.
+    path = feature_path(txt_src, "crush", "audio")
+    path.write_text(text)
+    err = _txt_error(txt_src, path, "expected rows '<object>_t<trial>,")
+    assert err.where is None
+
+
+def _loop(path: Path) -> None:
+    path.unlink()
+    path.symlink_to(path.name)
+
+
+def _directory(path: Path) -> None:
+    path.unlink()
+    path.mkdir()
+
+
+@pytest.mark.parametrize(("make", "found"), [(_loop, "a symbolic link loop"), (_directory, "a directory")])
+@pytest.mark.parametrize(
+    "rel", ["objects_weight_height.txt", "cy101_labels.csv", "objects.txt", "sensorimotor_features/tap_flow.txt"]
+)
+def test_txt_loop_or_directory_where_a_file_is_expected(
+    txt_src: Path, rel: str, make: Callable[[Path], None], found: str
+) -> None:
+    path = txt_src / "data" / "cy101" / rel
+    make(path)
+    _txt_error(txt_src, path, f"expected a file, found {found}")
+
+
+def test_txt_cell_over_the_csv_field_limit(txt_src: Path) -> None:
+    labels = txt_src / "data" / "cy101" / "cy101_labels.csv"
+    original = labels.read_text()
+    _replace_line(labels, "ball_base,", "ball_base," + "x" * 140_000)
+    err = _txt_error(txt_src, labels, "at most 131072 characters")
+    assert err.where == "line 3" and len(str(err)) < 500
+    labels.write_text(original)
+    path = feature_path(txt_src, "crush", "audio")
+    _append_line(path, "ball_base_t3," + "1" * 140_000)
+    err = _txt_error(txt_src, path, "at most 131072 characters")
+    assert err.where == f"line {len(path.read_text().splitlines())}"
+
+
+def test_txt_object_names_must_be_names(txt_src: Path) -> None:
+    # Junk in objects.txt used to become an object, and the error blamed another file.
+    objects = txt_src / "data" / "cy101" / "objects.txt"
+    _append_line(objects, "\x01@junk!~|;")
+    err = _txt_error(txt_src, objects, "expected an object name of letters, digits")
+    assert err.where == f"line {len(TXT_OBJECTS) + 2}"
+
+
+def test_bins_loop_or_directory_where_a_file_is_expected(bins_src: Path) -> None:
+    path = bin_path(bins_src, "crush", "audio")
+    _loop(path)
+    _expect_error(bins_src, path, "expected a file, found a symbolic link loop")
+    path.unlink()
+    path.mkdir()
+    _expect_error(bins_src, path, "expected a file, found a directory")

@@ -231,3 +231,49 @@ def test_real_dataset(shared_data: Path) -> None:
     everything = load_icub_grasp(src, include_unreliable=True)
     assert len(everything) == 230 and len(everything.object_names) == 11
     assert sum(r.object == "full_coke" for r in everything.records) == 27
+
+
+# -- bad inputs of the fault campaign (issue 16) ---------------------------------------
+def test_symlink_loop_where_a_grasp_file_is_expected(grasp_root: Path) -> None:
+    # It used to end in OSError: Too many levels of symbolic links.
+    path = grasp_root / "iCubGraspDataset" / "blue_bear_1.txt"
+    path.unlink()
+    path.symlink_to(path.name)
+    with pytest.raises(DataFormatError, match="expected a file, found a symbolic link loop") as info:
+        load_icub_grasp(grasp_root)
+    assert info.value.path == str(path)
+
+
+def test_directory_named_like_a_grasp_file(grasp_root: Path) -> None:
+    # It used to be skipped: a grasp vanished with exit status 0.
+    path = grasp_root / "iCubGraspDataset" / "blue_bear_1.txt"
+    path.unlink()
+    path.mkdir()
+    with pytest.raises(DataFormatError, match="expected a file, found a directory") as info:
+        load_icub_grasp(grasp_root)
+    assert info.value.path == str(path)
+
+
+def test_other_subfolders_are_still_skipped(grasp_root: Path) -> None:
+    (grasp_root / "iCubGraspDataset" / "notes").mkdir()
+    assert len(load_icub_grasp(grasp_root)) == 4
+
+
+def test_inner_folder_that_is_a_symlink_loop(grasp_root: Path) -> None:
+    inner = grasp_root / "iCubGraspDataset"
+    for p in inner.iterdir():
+        p.unlink()
+    inner.rmdir()
+    inner.symlink_to(inner.name)
+    with pytest.raises(DataFormatError, match="symbolic link loop") as info:
+        load_icub_grasp(grasp_root)
+    assert info.value.path == str(inner)
+
+
+def test_trial_number_out_of_range(grasp_root: Path) -> None:
+    # 1e20 as a trial used to pass and crash the Parquet write with OverflowError.
+    inner = grasp_root / "iCubGraspDataset"
+    (inner / "blue_bear_2.txt").rename(inner / "blue_bear_99999999999999999999.txt")
+    with pytest.raises(DataFormatError, match="expected a trial number") as info:
+        load_icub_grasp(grasp_root)
+    assert Path(str(info.value.path)).name == "blue_bear_99999999999999999999.txt"

@@ -217,3 +217,43 @@ def test_real_ijcai2016(shared_data: Path) -> None:
     X = np.loadtxt(shared_data / "ijcai2016-32obj/data/ijcai2016/sensorimotor_features/lift_audio.txt", delimiter=",")
     ctx = ds.context("lift", "audio")
     np.testing.assert_array_equal(ctx.X, X[:, 2:])  # type: ignore[arg-type]
+
+
+# -- bad inputs of the fault campaign (issue 16) ---------------------------------------
+@pytest.mark.parametrize("text", ["", "name,id\n"])
+def test_empty_object_list_is_named(src: Path, text: str) -> None:
+    # It used to pass, and labels.csv was blamed for expecting "object ids 1..0".
+    path = src / "data" / "ijcai2016" / "object_list.csv"
+    path.write_text(text)
+    _error(src, path, "expected rows 'name,id'")
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "match"),
+    [
+        ("labels.csv", "predicate,1,2,3\n", "expected at least one predicate row"),
+        ("action_costs.txt", "", "expected rows 'behavior,cost,cost'"),
+    ],
+)
+def test_tables_without_rows_are_errors(src: Path, name: str, text: str, match: str) -> None:
+    path = src / "data" / "ijcai2016" / name
+    path.write_text(text)
+    _error(src, path, match)
+
+
+def test_cell_over_the_csv_field_limit(src: Path) -> None:
+    path = features_dir(src) / "drop_audio.txt"
+    _edit(path, "2,3,", "2,3," + "1" * 140_000 + ",")
+    err = _error(src, path, "at most 131072 characters")
+    assert err.where == "line 8" and len(str(err)) < 500
+
+
+@pytest.mark.parametrize("rel", ["labels.csv", "action_costs.txt", "sensorimotor_features/lift_audio.txt"])
+def test_loop_or_directory_where_a_file_is_expected(src: Path, rel: str) -> None:
+    path = src / "data" / "ijcai2016" / rel
+    path.unlink()
+    path.symlink_to(path.name)
+    _error(src, path, "expected a file, found a symbolic link loop")
+    path.unlink()
+    path.mkdir()
+    _error(src, path, "expected a file, found a directory")

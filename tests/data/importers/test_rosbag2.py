@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,7 +25,7 @@ from sensorimotor.data.importers.rosbag2 import (
     modality_key,
 )
 from sensorimotor.data.store import open_dataset, save_dataset
-from sensorimotor.errors import DataFormatError
+from sensorimotor.errors import DataFormatError, SensorimotorError
 
 T0 = 1_700_000_000 * 1_000_000_000  # the bag's first message, epoch ns
 MS = 1_000_000
@@ -71,6 +72,7 @@ class BagSpec:
     zero_stamps: Callable[[int], bool] = field(default=lambda i: False)
     names_at: Callable[[int], tuple[str, ...]] = field(default=lambda i: JOINTS)
     storage: StoragePlugin = StoragePlugin.SQLITE3
+    nan_at: int | None = None  # a JointState message with a NaN position
 
 
 def write_bag(path: Path, spec: BagSpec | None = None) -> Path:
@@ -114,6 +116,8 @@ def write_bag(path: Path, spec: BagSpec | None = None) -> Path:
             t = T0 + i * 10 * MS
             if i not in spec.drop_joints:
                 pos, eff = joint_values(i)
+                if i == spec.nan_at:
+                    pos[1] = np.nan
                 msg = ts["sensor_msgs/msg/JointState"](
                     header=hdr(0 if spec.zero_stamps(i) else t + spec.stamp_offset_ns),
                     name=list(spec.names_at(i)),
@@ -526,3 +530,114 @@ def test_not_a_bag(tmp_path: Path, manifest: Path) -> None:
         with pytest.raises(DataFormatError) as info:
             load_rosbag2(path, manifest=manifest)
         assert info.value.path == str(path) and "ROS 2 bag" in info.value.expected
+
+
+# -- bad inputs of the fault campaign (issue 16) ---------------------------------------
+def test_nan_in_a_window_names_the_bag_topic_and_message(tmp_path: Path) -> None:
+    # It used to name the interaction only.
+    bag = write_bag(tmp_path / "bag", BagSpec(seconds=1.0, nan_at=42))
+    err = _error(tmp_path, bag, "start,end,object,behavior,trial\n0.2,0.6,cup,lift,1\n")
+    assert err.path == str(bag) and err.where == "topic '/joint_states', message index 42"
+    assert "finite" in err.expected and "nan in channel 'elbow'" in err.expected and "m.csv line 2" in err.expected
+    assert "cup/lift/1" in err.expected
+    # Outside every window it does no harm.
+    m = write(tmp_path / "ok.csv", "start,end,object,behavior,trial\n0.5,0.9,cup,lift,1\n")
+    assert len(load_rosbag2(bag, manifest=m)) == 1
+
+
+def _without_rosbags(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Make rosbags unimportable, as if it were not installed, for this test only."""
+    import sys
+
+    from sensorimotor.data.importers import rosbag2
+
+    class NotInstalled:
+        @staticmethod
+        def find_spec(name: str, *args: object) -> None:
+            if name == "rosbags" or name.startswith("rosbags."):
+                raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+
+    for name in [m for m in sys.modules if m == "rosbags" or m.startswith("rosbags.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setattr(sys, "meta_path", [NotInstalled(), *sys.meta_path])
+    # A fresh cache, so that the store is built (and rosbags imported) again.
+    monkeypatch.setattr(rosbag2, "_typestore", functools.cache(rosbag2._typestore.__wrapped__))
+
+
+def test_without_rosbags_the_error_names_the_extra(
+    bag: Path, manifest: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A ModuleNotFoundError from _typestore used to reach the generic fallback.
+    from sensorimotor.cli import main
+    from sensorimotor.optional import MissingExtraError
+
+    _without_rosbags(monkeypatch)
+    with pytest.raises(MissingExtraError, match=r"pip install 'sensorimotor\[ros\]'"):
+        load_rosbag2(bag, manifest=manifest)
+    rc = main(["data", "import", "rosbag2", str(bag), str(tmp_path / "d"), "--manifest", str(manifest), "--quiet"])
+    err = capsys.readouterr().err.splitlines()
+    assert rc == 2 and len(err) == 1 and "sensorimotor[ros]" in err[0] and "--debug" not in err[0]
+    assert not (tmp_path / "d").exists()
+
+
+def test_without_manifest_option(bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # The CLI leaves out an option not given: load_rosbag2 used to fail with TypeError.
+    from sensorimotor.cli import main
+
+    assert main(["data", "import", "rosbag2", str(bag), str(tmp_path / "d"), "--quiet"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "--manifest" in err[0] and "--debug" not in err[0]
+    with pytest.raises(SensorimotorError, match="--manifest"):
+        load_rosbag2(bag)
+
+
+@pytest.mark.parametrize("kind", ["loop", "directory"])
+def test_manifest_that_is_a_loop_or_a_directory(bag: Path, tmp_path: Path, kind: str) -> None:
+    m = tmp_path / "m.csv"
+    if kind == "loop":
+        m.symlink_to(m.name)
+    else:
+        m.mkdir()
+    with pytest.raises(DataFormatError, match="expected a file, found") as info:
+        load_rosbag2(bag, manifest=m)
+    assert info.value.path == str(m)
+
+
+@pytest.mark.parametrize(
+    ("row", "where", "fragment"),
+    [
+        ("0.5,1.5,cup,lift,1e20", "line 2, column 'trial'", "expected an integer"),
+        ("0.5,1.5,cup,lift," + "1" * 140_000, "line 2", "at most 131072 characters"),
+    ],
+)
+def test_manifest_trial_out_of_range_and_huge_cell(
+    tmp_path: Path, bag: Path, row: str, where: str, fragment: str
+) -> None:
+    err = _error(tmp_path, bag, f"start,end,object,behavior,trial\n{row}\n")
+    assert err.where == where and fragment in err.expected and len(str(err)) < 500
+
+
+def test_bag_metadata_errors_are_one_line(tmp_path: Path, manifest: Path) -> None:
+    bag = write_bag(tmp_path / "bag", BagSpec(seconds=1.0))
+    (bag / "metadata.yaml").write_bytes(b"\x01@junk\n" + (bag / "metadata.yaml").read_bytes())
+    with pytest.raises(DataFormatError) as info:
+        load_rosbag2(bag, manifest=manifest)
+    assert "\n" not in str(info.value) and "metadata.yaml" in str(info.value)
+
+
+def test_nan_in_float_audio_names_the_chunk(tmp_path: Path) -> None:
+    from sensorimotor.data.importers.rosbag2 import _AudioStream, _Window
+
+    # 4 chunks of 400 F32LE frames at 8 kHz (50 ms each); chunk 2 holds a NaN.
+    samples = np.zeros(1600, dtype="<f4")
+    samples[2 * 400 + 17] = np.nan
+    stream = _AudioStream(
+        "mic", "/mic", T0 + np.arange(4) * 50 * MS, np.arange(5) * 400, samples.view(np.uint8),
+        AudioFormat(1, 8000, "F32LE"), "",
+    )  # fmt: skip
+    window = _Window(3, "cup", "lift", 1, T0, T0 + 200 * MS)
+    with pytest.raises(DataFormatError) as info:
+        stream.cut(window, tmp_path / "m.csv", "b")
+    err = info.value
+    assert err.path == "b" and err.where == "topic '/mic', message index 2"
+    assert "m.csv line 3 (cup/lift/1), got nan in channel 'ch0'" in err.expected

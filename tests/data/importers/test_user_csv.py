@@ -506,3 +506,125 @@ def test_make_examples_reproduces_the_shipped_files(tmp_path: Path) -> None:
                             assert abs(float(ca) - float(cb)) <= 2e-4, rel
                         except ValueError:
                             assert ca == cb, rel
+
+
+# -- bad inputs of the fault campaign (issue 16) ---------------------------------------
+def _loop(path: Path) -> None:
+    path.unlink(missing_ok=True)
+    path.symlink_to(path.name)
+
+
+def _directory(path: Path) -> None:
+    path.unlink(missing_ok=True)
+    path.mkdir()
+
+
+@pytest.mark.parametrize(("make", "found"), [(_loop, "a symbolic link loop"), (_directory, "a directory")])
+@pytest.mark.parametrize("name", ["lift_haptic.csv", "objects.csv", "contexts.csv"])
+def test_features_csv_loop_or_directory_where_a_file_is_expected(
+    tmp_path: Path, name: str, make: object, found: str
+) -> None:
+    # A context file used to end in OSError/IsADirectoryError; a contexts.csv was skipped silently.
+    src = _features_dir(tmp_path)
+    make(src / name)  # type: ignore[operator]
+    _raises(load_features_csv, src, name, None, f"expected a file, found {found}")
+
+
+@pytest.mark.parametrize(("make", "found"), [(_loop, "a symbolic link loop"), (_directory, "a directory")])
+def test_csv_wav_loop_or_directory_where_a_file_is_expected(tmp_path: Path, make: object, found: str) -> None:
+    root = _recordings(tmp_path)
+    make(root / "objects.csv")  # type: ignore[operator]  # was read as "no objects.csv", silently
+    _raises(load_csv_wav, root, "objects.csv", None, f"expected a file, found {found}")
+    root = _recordings(tmp_path / "2")
+    make(root / "snd" / "a1.wav")  # type: ignore[operator]
+    where = "line 2, column 'audio'"
+    _raises(load_csv_wav, root, "manifest.csv", where, f"'snd/a1.wav': expected a file, found {found}")
+
+
+def test_cell_over_the_csv_field_limit(tmp_path: Path) -> None:
+    huge = "1" * 140_000
+    src = _features_dir(tmp_path, press_haptic__csv=f"object,trial,f1,f2\nball,1,3,4\nball,2,{huge},4\n")
+    err = _raises(load_features_csv, src, "press_haptic.csv", "line 3", "at most 131072 characters")
+    assert len(str(err)) < 500
+    root = _recordings(tmp_path, HEAD + f"ball,tap,1,{huge}\n")
+    _raises(load_csv_wav, root, "manifest.csv", "line 2", "at most 131072 characters")
+    root = _recordings(tmp_path / "2", HEAD + "ball,tap,1,ft/big.csv\n")
+    (root / "ft" / "big.csv").write_text(_series() + f'0.05,"{huge}",1\n')
+    _raises(load_csv_wav, root, "big.csv", "line 7", "at most 131072 characters")
+
+
+@pytest.mark.parametrize("trial", ["1e20", "9223372036854775808", "-1", "1" * 5000])
+def test_trial_out_of_range_is_refused_at_parse_time(tmp_path: Path, trial: str) -> None:
+    # 1e20 passed validation and crashed the Parquet write with OverflowError.
+    src = _features_dir(tmp_path, press_haptic__csv=f"object,trial,f1,f2\nball,{trial},3,4\n")
+    err = _raises(load_features_csv, src, "press_haptic.csv", "line 2, column 'trial'", "expected an integer")
+    assert len(str(err)) < 500
+    root = _recordings(tmp_path, HEAD + f"ball,tap,{trial},ft/a1.csv\n")
+    _raises(load_csv_wav, root, "manifest.csv", "line 2, column 'trial'", "expected an integer")
+
+
+def test_trial_numbers_in_range_still_import(tmp_path: Path) -> None:
+    src = _features_dir(tmp_path, press_haptic__csv="object,trial,f1,f2\nball,0,3,4\nball,1e3,3,4\nball,7.0,1,2\n")
+    assert {r.trial for r in load_features_csv(src).records if r.behavior == "press"} == {0, 1000, 7}
+
+
+def test_wav_with_a_zero_sample_rate_is_rejected_itself(tmp_path: Path) -> None:
+    # The 0 Hz file became the reference, and the error then blamed the next, valid file.
+    root = _two_trials(tmp_path, "snd/zero.wav", "snd/a1.wav", column="mic")
+    data = bytearray(_wav(root / "snd" / "zero.wav", np.arange(8, dtype=np.int16)).read_bytes())
+    data[24:28] = (0).to_bytes(4, "little")  # the fmt chunk's sample rate
+    (root / "snd" / "zero.wav").write_bytes(bytes(data))
+    _raises(load_csv_wav, root, "zero.wav", "header", "expected a positive sample rate, found 0 Hz")
+
+
+def test_csv_wav_refuses_files_outside_its_folder(tmp_path: Path) -> None:
+    root = _recordings(tmp_path)
+    outside = tmp_path / "elsewhere.csv"
+    outside.write_text(_series())
+    for rel in (str(outside), "../elsewhere.csv", "ft/../../elsewhere.csv"):
+        (root / "manifest.csv").write_text(HEAD + f"ball,tap,1,{rel}\n")
+        err = _raises(load_csv_wav, root, "manifest.csv", "line 2, column 'ft'", "outside the manifest's folder")
+        assert "--allow-outside" in err.expected
+        assert len(load_csv_wav(root, allow_outside=True)) == 1
+    # Inside is fine however it is spelled.
+    (root / "manifest.csv").write_text(HEAD + "ball,tap,1,ft/../ft/a1.csv\n")
+    assert len(load_csv_wav(root)) == 1
+
+
+def test_features_csv_refuses_context_files_outside_its_folder(tmp_path: Path) -> None:
+    (tmp_path / "x.csv").write_text(FEATS)
+    src = _features_dir(tmp_path, contexts__csv="file,behavior,modality\n../x.csv,tap,audio\n")
+    err = _raises(load_features_csv, src, "contexts.csv", "line 2, column 'file'", "outside the source folder")
+    assert "--allow-outside" in err.expected
+    assert ("tap", "audio") in load_features_csv(src, allow_outside=True).contexts()
+
+
+def test_allow_outside_is_an_option_of_both_formats(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from sensorimotor.cli import main
+    from sensorimotor.data.importers import IMPORTERS
+
+    for fmt in ("features-csv", "csv-wav"):
+        (option,) = (o for o in IMPORTERS[fmt].options if o.flag == "--allow-outside")
+        assert option.keyword == "allow_outside" and option.kind == "flag" and "outside" in option.help
+    root = _recordings(tmp_path)
+    (tmp_path / "elsewhere.csv").write_text(_series())
+    (root / "manifest.csv").write_text(HEAD + "ball,tap,1,../elsewhere.csv\n")
+    assert main(["data", "import", "csv-wav", str(root), str(tmp_path / "d1"), "--quiet"]) == 2
+    assert "outside" in capsys.readouterr().err
+    assert main(["data", "import", "csv-wav", str(root), str(tmp_path / "d2"), "--quiet", "--allow-outside"]) == 0
+
+
+def test_csv_wav_modality_without_any_file_is_an_error(tmp_path: Path) -> None:
+    # Its column was read as "no such modality", silently.
+    root = _recordings(tmp_path, "object,behavior,trial,ft,mic\nball,tap,1,ft/a1.csv,\ncup_a,tap,1,ft/a2.csv,\n")
+    _raises(load_csv_wav, root, "manifest.csv", "line 1, column 5", "expected a file for modality 'mic'")
+
+
+def test_a_source_that_is_a_symlink_loop_says_so(tmp_path: Path) -> None:
+    from sensorimotor.data.importers import load_source
+    from sensorimotor.errors import DatasetNotFoundError
+
+    loop = tmp_path / "loop"
+    loop.symlink_to(loop)
+    with pytest.raises(DatasetNotFoundError, match="found a symbolic link loop"):
+        load_source("features-csv", loop)

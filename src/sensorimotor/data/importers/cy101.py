@@ -26,10 +26,12 @@ import numpy as np
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.importers._text import (
+    exists_at_all,
     iter_csv_rows,
     parse_float,
     parse_floats,
     read_text,
+    require_file,
 )
 from sensorimotor.data.records import (
     DatasetInfo,
@@ -195,8 +197,7 @@ def _bin_row_keys(categories: np.ndarray, objects: np.ndarray, path: Path) -> li
 
 def _read_bin(path: Path, dimension: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(features (500, dimension), category labels (500,), object labels (500,)) of a .bin file."""
-    if not path.is_file():
-        raise DataFormatError(path, None, "expected this file to exist (one of the 36 CY101 .bin files)")
+    require_file(path, "expected this file to exist (one of the 36 CY101 .bin files)")
     data, categories, objects = load_pickles(path, count=3)
     if not isinstance(data, np.ndarray) or not np.issubdtype(data.dtype, np.floating):
         kind = data.dtype if isinstance(data, np.ndarray) else type(data).__name__
@@ -412,6 +413,7 @@ TXT_DIR = "data/cy101"
 TXT_FEATURES_TEMPLATE = "sensorimotor_features/{behavior}_{suffix}.txt"
 
 NO_OBJECT = "no_object"
+_OBJECT_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
 _ID_RE = re.compile(r"^(.+)_t([1-5])$")
 # cone_1, noodle_1, pvc_1 and weight_1 are written cone_t1_<trial> in some files.
 _FIRST_OF_SERIES_RE = re.compile(r"^(.+)_t1_([1-5])$")
@@ -431,9 +433,12 @@ _SENTINEL_MAX = -(2.0**31) + 256
 
 
 def _txt_root(src: Path) -> Path:
-    if (src / TXT_DIR / "objects.txt").is_file():
+    # A directory or a link loop named objects.txt is an error about that path, not "no source".
+    if exists_at_all(src / TXT_DIR / "objects.txt"):
+        require_file(src / TXT_DIR / "objects.txt")
         return src / TXT_DIR
-    if (src / "objects.txt").is_file() and (src / "sensorimotor_features").is_dir():
+    if exists_at_all(src / "objects.txt") and (src / "sensorimotor_features").is_dir():
+        require_file(src / "objects.txt")
         return src  # src is data/cy101 itself
     raise DataFormatError(
         src,
@@ -450,6 +455,13 @@ def _read_object_names(path: Path) -> list[str]:
         name = line.strip()
         if not name:
             continue
+        if not _OBJECT_NAME_RE.match(name):
+            # Junk would otherwise become an object, and the error would blame another file.
+            raise DataFormatError(
+                path,
+                f"line {i}",
+                f"expected an object name of letters, digits, '_', '.' or '-', got {name[:40]!r}",
+            )
         if name in seen:
             raise DataFormatError(
                 path, f"line {i}", f"expected unique object names, {name!r} is also on line {seen[name]}"
@@ -487,7 +499,10 @@ def _check_all_objects(path: Path, seen: Mapping[str, int], objects: list[str]) 
     missing = [o for o in objects if o not in seen]
     if missing:
         raise DataFormatError(
-            path, None, f"expected a row for every object, {len(missing)} missing: {', '.join(missing[:5])}"
+            path,
+            None,
+            f"expected a row for every object, {len(missing)} missing: {', '.join(missing[:5])} "
+            "(objects of objects.txt)",
         )
 
 
@@ -584,10 +599,10 @@ def _read_txt_features(
     path: Path, rel: str, dimension: int, objects: set[str], series: set[str], log: _TxtLog
 ) -> dict[tuple[str, int], np.ndarray]:
     """One text feature file as {(object, trial): vector}, odd rows dropped and logged."""
-    if not path.is_file():
-        raise DataFormatError(path, None, "expected this file to exist (one of the 48 CY101 feature files)")
+    require_file(path, "expected this file to exist (one of the 48 CY101 feature files)")
     out: dict[tuple[str, int], np.ndarray] = {}
     lines: dict[tuple[str, int], int] = {}
+    n_dropped = len(log.dropped_rows)
     for line, cells in iter_csv_rows(path):
         row_id = cells[0].strip()
         key = _parse_row_id(row_id, path, line, objects, series)
@@ -627,6 +642,15 @@ def _read_txt_features(
             )
         out[key] = vector
         lines[key] = line
+    if not out:
+        # An empty file would otherwise make a context's vectors vanish without a word.
+        dropped = len(log.dropped_rows) - n_dropped
+        raise DataFormatError(
+            path,
+            None,
+            "expected rows '<object>_t<trial>,<values...>', found none"
+            + (f" but {dropped} rows set aside as documented oddities" if dropped else ""),
+        )
     return out
 
 

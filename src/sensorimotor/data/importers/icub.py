@@ -20,7 +20,15 @@ from pathlib import Path
 import numpy as np
 
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.importers._text import parse_float, parse_floats, read_text
+from sensorimotor.data.importers._text import (
+    MAX_TRIAL,
+    describe,
+    exists_at_all,
+    parse_float,
+    parse_floats,
+    read_text,
+    require_file,
+)
 from sensorimotor.data.records import (
     DatasetInfo,
     Interaction,
@@ -181,6 +189,9 @@ def _grasp_dir(src: Path) -> Path:
             src, None, "expected the icub-grasp-soh folder (with iCubGraspDataset/)"
         )
     inner = src / "iCubGraspDataset"
+    if exists_at_all(inner) and not inner.is_dir():
+        # A link loop or a file by that name would otherwise be read as "no inner folder".
+        raise DataFormatError(inner, None, f"expected the folder of grasp files, found {describe(inner)}")
     return inner if inner.is_dir() else src
 
 
@@ -274,20 +285,26 @@ def load_icub_grasp(src: str | PathLike[str], *, include_unreliable: bool = Fals
     ------
     DataFormatError
         For a file name not of the form ``<object>_<trial>.txt`` or naming an unknown
-        object, a duplicate trial, a bad header, a line count that is not a multiple of 7,
-        a line with the wrong number of values, a non-numeric value, or no grasp files.
+        object or a trial over 1e9, a duplicate trial, a bad header, a line count that is not
+        a multiple of 7, a line with the wrong number of values, a non-numeric value, a
+        directory or symbolic link loop named like a grasp file, or no grasp files.
     """
     folder = _grasp_dir(Path(src))
     known = RELIABLE_OBJECTS + UNRELIABLE_OBJECTS
     included = RELIABLE_OBJECTS + (UNRELIABLE_OBJECTS if include_unreliable else ())
     files: dict[tuple[str, int], Path] = {}
     for path in sorted(folder.iterdir()):
-        if path.name.startswith(".") or path.is_dir():
-            continue
         match = _FILE_RE.match(path.name)
+        if path.name.startswith(".") or (path.is_dir() and match is None):
+            continue  # hidden entries and other folders are not grasps
         if match is None:
             raise DataFormatError(path, None, "expected a grasp file named <object>_<trial>.txt")
-        obj, trial = match["object"], int(match["trial"])
+        # A directory or a link loop named like a grasp is a grasp that cannot be read.
+        require_file(path)
+        obj, digits = match["object"], match["trial"]
+        if len(digits) > len(str(MAX_TRIAL)) or int(digits) > MAX_TRIAL:
+            raise DataFormatError(path, None, f"expected a trial number from 0 to {MAX_TRIAL}, got {digits}")
+        trial = int(digits)
         if obj not in known:
             raise DataFormatError(
                 path, None, f"expected an object among {', '.join(known)}, got {obj!r}"

@@ -17,7 +17,14 @@ from typing import Any
 import numpy as np
 
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.importers._text import iter_csv_rows, parse_float, parse_floats, parse_int
+from sensorimotor.data.importers._text import (
+    exists_at_all,
+    iter_csv_rows,
+    parse_float,
+    parse_floats,
+    parse_int,
+    require_file,
+)
 from sensorimotor.data.records import DatasetInfo, Interaction, ModalitySpec, ObjectInfo, PropertySpec
 from sensorimotor.errors import DataFormatError
 
@@ -82,10 +89,11 @@ _LABEL_VALUES = {1.0: "words", -1.0: "words_negative", 0.0: None}
 
 
 def _root(src: Path) -> Path:
-    if (src / SOURCE_DIR / "object_list.csv").is_file():
-        return src / SOURCE_DIR
-    if (src / "object_list.csv").is_file():
-        return src  # src is data/ijcai2016 itself
+    # A directory or a link loop named object_list.csv is an error about it, not "no source".
+    for root in (src / SOURCE_DIR, src):  # src may be data/ijcai2016 itself
+        if exists_at_all(root / "object_list.csv"):
+            require_file(root / "object_list.csv")
+            return root
     raise DataFormatError(
         src, None, "expected the ijcai2016-32obj folder, holding data/ijcai2016/object_list.csv"
     )
@@ -110,6 +118,9 @@ def _read_objects(path: Path) -> dict[int, str]:
             raise DataFormatError(path, f"line {line}, column 1", f"expected unique names, {name!r} repeats")
         out[oid] = name
         names[name] = oid
+    if not out:
+        # Checked here: with no objects, labels.csv would be blamed for its columns.
+        raise DataFormatError(path, None, "expected rows 'name,id' (ids 1..n), found none")
     if sorted(out) != list(range(1, len(out) + 1)):
         raise DataFormatError(path, None, f"expected object ids 1..{len(out)}, got {sorted(out)}")
     return dict(sorted(out.items()))
@@ -155,12 +166,13 @@ def _read_labels(path: Path, objects: dict[int, str]) -> tuple[dict[str, dict[st
             kind = _LABEL_VALUES[value]
             if kind is not None:
                 out[objects[oid]][kind].append(predicate)
+    if not seen:
+        raise DataFormatError(path, None, "expected at least one predicate row after the header, found none")
     return out, len(seen)
 
 
 def _read_action_costs(path: Path) -> dict[str, list[float]]:
-    if not path.is_file():
-        raise DataFormatError(path, None, "expected this file to exist")
+    require_file(path)
     out: dict[str, list[float]] = {}
     for line, cells in iter_csv_rows(path):
         if len(cells) != 3:
@@ -171,6 +183,8 @@ def _read_action_costs(path: Path) -> dict[str, list[float]]:
                 path, f"line {line}, column 1", f"expected one row per behaviour, {behavior!r} repeats"
             )
         out[behavior] = [parse_float(c, path, line, j) for j, c in enumerate(cells[1:], start=2)]
+    if not out:
+        raise DataFormatError(path, None, "expected rows 'behavior,cost,cost', found none")
     return out
 
 
@@ -201,8 +215,7 @@ def _check_complete(path: Path, lines: dict[tuple[int, int], int], objects: dict
 
 def _read_features(path: Path, dimension: int, objects: dict[int, str]) -> dict[tuple[int, int], np.ndarray]:
     """Rows ``object_id, trial, features...`` as {(object id, trial): vector}."""
-    if not path.is_file():
-        raise DataFormatError(path, None, "expected this file to exist")
+    require_file(path)
     out: dict[tuple[int, int], np.ndarray] = {}
     lines: dict[tuple[int, int], int] = {}
     for line, cells in iter_csv_rows(path):
@@ -220,8 +233,7 @@ def _read_features(path: Path, dimension: int, objects: dict[int, str]) -> dict[
 
 def _read_vgg(path: Path, ids_path: Path, dimension: int, objects: dict[int, str]) -> dict[tuple[int, int], np.ndarray]:
     """``look_vgg.txt`` (image path, features) with its rows' ids from ``look_vgg_ids.txt``."""
-    if not ids_path.is_file():
-        raise DataFormatError(ids_path, None, "expected this file to exist")
+    require_file(ids_path)
     keys: list[tuple[int, int]] = []
     lines: dict[tuple[int, int], int] = {}
     for line, cells in iter_csv_rows(ids_path):
@@ -232,8 +244,7 @@ def _read_vgg(path: Path, ids_path: Path, dimension: int, objects: dict[int, str
         _check_key(ids_path, line, oid, trial, objects, lines)
         keys.append((oid, trial))
     _check_complete(ids_path, lines, objects)
-    if not path.is_file():
-        raise DataFormatError(path, None, "expected this file to exist")
+    require_file(path)
     out: dict[tuple[int, int], np.ndarray] = {}
     n = 0
     for n, (line, cells) in enumerate(iter_csv_rows(path), start=1):
@@ -295,9 +306,10 @@ def load_ijcai2016(src: str | PathLike[str]) -> Dataset:
     Raises
     ------
     DataFormatError
-        For a missing file, a row of the wrong length, a non-numeric cell, an unknown
-        object id or trial, a repeated or missing (object, trial), a label other than
-        1.0, -1.0 or 0.0, or a look_vgg row whose image does not match look_vgg_ids.txt.
+        For a missing file (or a directory or symbolic link loop in its place), a table
+        without rows, a row of the wrong length, a non-numeric cell, an unknown object id
+        or trial, a repeated or missing (object, trial), a label other than 1.0, -1.0 or
+        0.0, or a look_vgg row whose image does not match look_vgg_ids.txt.
 
     Notes
     -----
@@ -307,9 +319,7 @@ def load_ijcai2016(src: str | PathLike[str]) -> Dataset:
     """
     root = _root(Path(src))
     objects = _read_objects(root / "object_list.csv")
-    labels_path = root / "labels.csv"
-    if not labels_path.is_file():
-        raise DataFormatError(labels_path, None, "expected this file to exist")
+    labels_path = require_file(root / "labels.csv")
     labels, n_predicates = _read_labels(labels_path, objects)
     action_costs = _read_action_costs(root / "action_costs.txt")
 

@@ -31,6 +31,7 @@ the details and an example.
 from __future__ import annotations
 
 import functools
+import importlib
 import re
 import sqlite3
 from collections.abc import Mapping, Sequence
@@ -38,12 +39,13 @@ from dataclasses import dataclass, field, replace
 from decimal import Decimal, InvalidOperation
 from os import PathLike
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
 
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.importers._text import iter_csv_rows, parse_float, parse_int
+from sensorimotor.data.importers._text import MISSING, file_problem, iter_csv_rows, parse_float, parse_trial
 from sensorimotor.data.importers.user_csv import read_objects_csv
 from sensorimotor.data.records import (
     DatasetInfo,
@@ -53,7 +55,7 @@ from sensorimotor.data.records import (
     Signal,
     check_name,
 )
-from sensorimotor.errors import DataFormatError, SensorimotorError
+from sensorimotor.errors import DataFormatError, SensorimotorError, one_line
 from sensorimotor.optional import missing_extra
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -262,7 +264,7 @@ def _read_manifest(path: Path) -> list[_Window]:
             check_name("behavior", behavior)
         except DataFormatError as exc:
             raise DataFormatError(path, f"line {line}, column 'behavior'", exc.expected) from None
-        trial = parse_int(cells[col["trial"]], path, line, "trial")
+        trial = parse_trial(cells[col["trial"]], path, line, "trial")
         ident = (obj, behavior, trial)
         if ident in seen:
             raise DataFormatError(
@@ -304,6 +306,16 @@ def _place_windows(
 
 
 # -- streams read from the bag --------------------------------------------------------------
+def _non_finite(bag: str, topic: str, index: int, w: _Window, manifest: Path, found: str) -> DataFormatError:
+    """NaN or inf in a window, named by bag, topic and message, and by the interaction it spoils."""
+    return DataFormatError(
+        bag,
+        f"topic {topic!r}, message index {index}",
+        f"expected finite values in the window of {manifest.name} line {w.line} "
+        f"({w.object}/{w.behavior}/{w.trial}), got {found}",
+    )
+
+
 @dataclass
 class _Stream:
     """A fixed-rate stream of one topic: every message's time and values."""
@@ -349,11 +361,18 @@ class _Stream:
                 f"{self.period_ns / 1e6:.6g} ms +/- {MAX_PERIOD_DEVIATION:.0%}), got "
                 f"{d[k] / 1e6:.6g} ms between message indices {int(idx[k])} and {int(idx[k + 1])}",
             )
+        values = self.values[idx]
+        bad_rows = np.flatnonzero(~np.isfinite(values).all(axis=1))
+        if bad_rows.size:
+            k = int(bad_rows[0])
+            j = int(np.flatnonzero(~np.isfinite(values[k]))[0])
+            found = f"{values[k, j]} in channel {self.channels[j]!r}"
+            raise _non_finite(bag, self.topic, int(idx[k]), w, manifest, found)
         timing = {
             "offset_s": float((t[0] - w.start_ns) / _NS),
             "period_std_s": float(d.std() / _NS) if d.size else 0.0,
         }
-        return Signal(self.values[idx], self.rate, self.channels, self.units), timing
+        return Signal(values, self.rate, self.channels, self.units), timing
 
 
 @dataclass
@@ -387,6 +406,7 @@ class _AudioStream:
         ends = self.chunk_times + frames * (_NS / rate)
         where = f"line {w.line}"
         pieces: list[np.ndarray] = []
+        chunks: list[tuple[int, int]] = []  # (message index, frames) of each piece
         first_time: float | None = None
         frame_bytes = fmt.channels * _bytes_per_sample(fmt.sample_format)
         for k in np.flatnonzero((self.chunk_times < w.end_ns) & (ends > w.start_ns)):
@@ -400,6 +420,7 @@ class _AudioStream:
                 first_time = ct + j0 * _NS / rate
             lo = (int(self.frame_offsets[k]) + j0) * frame_bytes
             pieces.append(self.data[lo : lo + (j1 - j0) * frame_bytes])
+            chunks.append((int(k), j1 - j0))
         if first_time is None:
             raise DataFormatError(
                 manifest,
@@ -407,6 +428,13 @@ class _AudioStream:
                 f"expected samples of topic {self.topic!r} of bag {bag} in the window, found none",
             )
         samples = decode_pcm(np.concatenate(pieces), fmt)
+        bad = np.flatnonzero(~np.isfinite(samples).all(axis=1))  # float formats only
+        if bad.size:
+            ends = np.cumsum([n for _, n in chunks])
+            piece = int(np.searchsorted(ends, int(bad[0]), side="right"))
+            j = int(np.flatnonzero(~np.isfinite(samples[bad[0]]))[0])
+            found = f"{samples[bad[0], j]} in channel {self.channels[j]!r}"
+            raise _non_finite(bag, self.topic, chunks[piece][0], w, manifest, found)
         expected = (w.end_ns - w.start_ns) * rate / _NS
         slack = AUDIO_LENGTH_TOLERANCE * expected + (int(frames.max()) if frames.size else 0)
         if abs(samples.shape[0] - expected) > slack:
@@ -682,38 +710,50 @@ def _audio_info_for(topic: str, infos: Mapping[str, _Collector]) -> _Collector |
     return next(iter(infos.values())) if len(infos) == 1 else None
 
 
+def _rosbags(module: str) -> ModuleType:
+    """A module of the optional ``rosbags`` package; every import of it goes through here,
+    so that its absence is the one-line error naming the ``ros`` extra wherever it shows."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise missing_extra("ros", exc) from None
+
+
 @functools.cache
 def _typestore() -> Any:
     # Cached: the store generates (de)serialisers per type on first use, which costs more
     # than reading a small bag. It is not changed after the audio types are registered.
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    store = get_typestore(Stores.ROS2_HUMBLE)
+    typesys = _rosbags("rosbags.typesys")
+    store = typesys.get_typestore(typesys.Stores.ROS2_HUMBLE)
     types: dict[str, Any] = {}
     for name, text in AUDIO_MSG_DEFINITIONS.items():
-        types.update(get_types_from_msg(text, name))
+        types.update(typesys.get_types_from_msg(text, name))
     store.register(types)
     return store
 
 
 def _open_reader(bag: Path) -> Any:
-    try:
-        from rosbags.rosbag2 import Reader
-    except ImportError as exc:  # rosbags is an optional dependency
-        raise missing_extra("ros", exc) from None
+    reader_cls = _rosbags("rosbags.rosbag2").Reader
     expected = "expected a ROS 2 bag: a directory with metadata.yaml and its .db3 or .mcap files"
+    if bag.is_dir():
+        # A link loop or a directory in a bag's place gets a misleading message from rosbags
+        # ("metadata file ... does not exist", "disk I/O error"): name the entry instead.
+        for entry in [bag / "metadata.yaml", *sorted(bag.glob("*.db3")), *sorted(bag.glob("*.mcap"))]:
+            problem = file_problem(entry)
+            if problem is not None and problem != MISSING:
+                raise DataFormatError(entry, None, problem)
     try:
-        reader = Reader(bag)
+        reader = reader_cls(bag)
         reader.open()
     except Exception as exc:  # rosbags raises many kinds (OSError, YAML, sqlite) on a non-bag
-        raise DataFormatError(bag, None, f"{expected} ({type(exc).__name__}: {exc})") from None
+        # one_line: a YAML error is several lines, and the CLI prints one.
+        raise DataFormatError(bag, None, f"{expected} ({one_line(exc)})") from None
     return reader
 
 
 def _read_bag(bag: Path) -> tuple[list[_Stream | _AudioStream], dict[str, Any], int, int]:
     """Every supported stream of the bag, its topic metadata, first and last message time."""
-    from rosbags.rosbag2 import ReaderError
-
+    reader_error = _rosbags("rosbags.rosbag2").ReaderError
     store = _typestore()
     reader = _open_reader(bag)
     supported = (JOINT_STATE, WRENCH_STAMPED, AUDIO_DATA, AUDIO_INFO)
@@ -751,10 +791,8 @@ def _read_bag(bag: Path) -> tuple[list[_Stream | _AudioStream], dict[str, Any], 
                     f"expected a valid {conn.msgtype} ({exc})",
                 ) from None
             _add_message(c, msg, int(received), index, bag)
-    except (ReaderError, sqlite3.Error, OSError) as exc:
-        raise DataFormatError(
-            bag, None, f"expected a readable ROS 2 bag ({type(exc).__name__}: {exc})"
-        ) from None
+    except (reader_error, sqlite3.Error, OSError) as exc:
+        raise DataFormatError(bag, None, f"expected a readable ROS 2 bag ({one_line(exc)})") from None
     finally:
         reader.close()
 
@@ -813,7 +851,7 @@ def _read_bag(bag: Path) -> tuple[list[_Stream | _AudioStream], dict[str, Any], 
 def load_rosbag2(
     src: str | PathLike[str],
     *,
-    manifest: str | PathLike[str] | None,
+    manifest: str | PathLike[str] | None = None,
     objects: str | PathLike[str] | None = None,
 ) -> Dataset:
     """Cut a ROS 2 bag into interactions, one per manifest row.
@@ -824,6 +862,7 @@ def load_rosbag2(
         A ROS 2 bag: a directory with ``metadata.yaml`` (sqlite3 or mcap storage), or a
         single ``.db3``/``.mcap`` file.
     manifest : path-like
+        Required (``None`` is an error saying so; the CLI leaves out an option not given).
         CSV with columns ``start,end,object,behavior,trial`` (seconds from the bag's first
         message), or ``start_abs,end_abs,...`` (epoch seconds on the bag's clock). Other
         columns are ignored.
@@ -844,8 +883,11 @@ def load_rosbag2(
     ------
     DataFormatError
         A path that is not a bag, a malformed manifest or objects.csv, an empty,
-        ill-ordered or out-of-span window, a stream with no or irregular samples in a
-        window, a JointState name list that changes, an unknown or duplicate object.
+        ill-ordered or out-of-span window, a trial outside 0..1e9, a stream with no or
+        irregular samples in a window, NaN or inf in a window (named by bag, topic and
+        message index), a JointState name list that changes, an unknown or duplicate object.
+    MissingExtraError
+        When ``rosbags`` (the ``ros`` extra) is not installed.
     """
     bag = Path(src)
     if manifest is None:

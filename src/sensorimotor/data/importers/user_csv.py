@@ -14,6 +14,7 @@ lacks that property. The full specification, with examples, is ``docs/formats.md
 
 from __future__ import annotations
 
+import os
 import re
 import wave
 from collections.abc import Mapping, Sequence
@@ -24,7 +25,15 @@ from pathlib import Path
 import numpy as np
 
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.importers._text import iter_csv_rows, parse_float, parse_int
+from sensorimotor.data.importers._text import (
+    MISSING,
+    file_problem,
+    iter_csv_rows,
+    optional_file,
+    parse_float,
+    parse_trial,
+    require_file,
+)
 from sensorimotor.data.records import (
     DatasetInfo,
     Interaction,
@@ -126,6 +135,24 @@ def _round_rate(rate: float) -> float:
     )
 
 
+def _outside(rel: str) -> bool:
+    """Whether a path named in a source file leads outside the folder it is relative to.
+
+    Lexical, on purpose: an absolute path or one that climbs out with ``..`` is refused, but a
+    symbolic link inside the folder is the user's own arrangement and is followed.
+    """
+    return os.path.isabs(rel) or os.path.normpath(rel).split(os.sep)[0] == os.pardir
+
+
+def _outside_error(path: Path, where: str, rel: str, folder: str) -> DataFormatError:
+    return DataFormatError(
+        path,
+        where,
+        f"expected a path inside the {folder}, got {rel!r}, which is outside the {folder} "
+        "(give --allow-outside to read it anyway)",
+    )
+
+
 # -- objects.csv ---------------------------------------------------------------------------
 @dataclass(frozen=True)
 class _Column:
@@ -175,11 +202,7 @@ def read_objects_csv(path: str | PathLike[str]) -> tuple[list[ObjectInfo], dict[
         malformed column, a row with the wrong number of cells, an empty name or
         category, a duplicate object, or a non-numeric cell in a number column.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise DataFormatError(
-            path, None, "expected this objects table to exist (header name,category,...)"
-        )
+    path = require_file(Path(path), "expected this objects table to exist (header name,category,...)")
     line, header, rows = _read_header(path)
     for required in ("name", "category"):
         if required not in header:
@@ -254,10 +277,10 @@ def read_objects_csv(path: str | PathLike[str]) -> tuple[list[ObjectInfo], dict[
 
 
 # -- features-csv --------------------------------------------------------------------------
-def _context_map(src: Path) -> dict[Path, tuple[str, str, str]]:
+def _context_map(src: Path, allow_outside: bool) -> dict[Path, tuple[str, str, str]]:
     """File -> (behavior, modality, where the mapping came from), from ``contexts.csv``."""
     path = src / CONTEXTS_FILE
-    if not path.is_file():
+    if not optional_file(path):
         return {}
     line, header, rows = _read_header(path)
     wanted = ("file", "behavior", "modality")
@@ -272,13 +295,15 @@ def _context_map(src: Path) -> dict[Path, tuple[str, str, str]]:
     for row_line, cells in rows:
         _check_width(path, row_line, cells, header)
         file, behavior, modality = (cells[idx[h]].strip() for h in wanted)
+        where = f"line {row_line}, column 'file'"
+        if file and not allow_outside and _outside(file):
+            raise _outside_error(path, where, file, "source folder")
         target = src / file
-        if not file or not target.is_file():
-            raise DataFormatError(
-                path,
-                f"line {row_line}, column 'file'",
-                f"expected an existing CSV file, got {file!r}",
-            )
+        problem = file_problem(target) if file else MISSING
+        if problem == MISSING:
+            raise DataFormatError(path, where, f"expected an existing CSV file, got {file!r}")
+        if problem is not None:
+            raise DataFormatError(path, where, f"{file!r}: {problem}")
         if target in out:
             raise DataFormatError(
                 path, f"line {row_line}, column 'file'", f"file {file!r} is listed twice"
@@ -329,7 +354,7 @@ def _read_feature_table(
                 f"line {row_line}, column 'object'",
                 f"unknown object {obj!r}: expected a name from {OBJECTS_FILE}",
             )
-        trial = parse_int(cells[1], path, row_line, "trial")
+        trial = parse_trial(cells[1], path, row_line, "trial")
         key = (obj, trial)
         if key in first_line:
             raise DataFormatError(
@@ -349,7 +374,7 @@ def _summarise_names(names: Sequence[str], limit: int = 12) -> str:
     return shown + (f", ... ({len(names)} in all)" if len(names) > limit else "")
 
 
-def load_features_csv(src: str | PathLike[str]) -> Dataset:
+def load_features_csv(src: str | PathLike[str], *, allow_outside: bool = False) -> Dataset:
     """Load a user's own feature vectors.
 
     Parameters
@@ -360,6 +385,10 @@ def load_features_csv(src: str | PathLike[str]) -> Dataset:
         (object, trial). The behaviour is the part of the file name before the first
         ``_``; an optional ``contexts.csv`` (``file,behavior,modality``) names the context
         of files for which that rule is wrong (a behaviour with ``_`` in its name).
+    allow_outside : bool
+        Let ``contexts.csv`` name files outside ``src`` (an absolute path, or one with
+        ``..`` that climbs out of it). Refused by default, so that a source read from
+        elsewhere cannot make the import read other files of the machine.
 
     Returns
     -------
@@ -374,7 +403,9 @@ def load_features_csv(src: str | PathLike[str]) -> Dataset:
     DataFormatError
         For a missing ``objects.csv`` or context file, a malformed header, an unknown
         object, a duplicate (object, trial), a non-numeric, empty or NaN cell, a row of the
-        wrong width, or a modality whose feature names differ between behaviours.
+        wrong width, a trial outside 0..1e9, a modality whose feature names differ between
+        behaviours, a directory or symbolic link loop where a file belongs, or a file of
+        ``contexts.csv`` outside ``src`` without ``allow_outside``.
     """
     root = Path(src)
     if not root.is_dir():
@@ -385,7 +416,7 @@ def load_features_csv(src: str | PathLike[str]) -> Dataset:
         )
     objects_list, properties = read_objects_csv(root / OBJECTS_FILE)
     objects = {o.name: o for o in objects_list}
-    mapping = _context_map(root)
+    mapping = _context_map(root, allow_outside)
     files = dict.fromkeys(mapping)
     for p in sorted(root.glob("*.csv")):
         if p.name not in (OBJECTS_FILE, CONTEXTS_FILE) and not p.name.startswith("."):
@@ -563,7 +594,7 @@ def read_wav(path: str | PathLike[str]) -> tuple[np.ndarray, float, int]:
     bits : int
         Bits per sample.
     """
-    path = Path(path)
+    path = require_file(Path(path))
     try:
         with wave.open(str(path), "rb") as w:
             n_channels, width, rate, n_frames = (
@@ -577,6 +608,10 @@ def read_wav(path: str | PathLike[str]) -> tuple[np.ndarray, float, int]:
         raise DataFormatError(
             path, "header", f"expected an integer PCM WAV file ({exc or 'truncated header'})"
         ) from None
+    if rate < 1:
+        # Checked here: a 0 Hz file taken as its modality's reference would get the next,
+        # valid file blamed for a rate mismatch.
+        raise DataFormatError(path, "header", f"expected a positive sample rate, found {rate} Hz")
     frame_bytes = n_channels * width
     if n_frames == 0:
         raise DataFormatError(path, "data", "expected at least one audio frame, found none")
@@ -622,22 +657,13 @@ def _read_stream(path: Path, kind: str) -> _Stream:
 
 def _manifest_path(src: Path) -> Path:
     if src.is_dir():
-        manifest = src / MANIFEST_FILE
-        if not manifest.is_file():
-            raise DataFormatError(
-                manifest,
-                None,
-                "expected a manifest object,behavior,trial,<modality>... in this directory",
-            )
-        return manifest
-    if not src.is_file():
-        raise DataFormatError(
-            src, None, "expected a manifest CSV file or a directory holding manifest.csv"
+        return require_file(
+            src / MANIFEST_FILE, "expected a manifest object,behavior,trial,<modality>... in this directory"
         )
-    return src
+    return require_file(src, "expected a manifest CSV file or a directory holding manifest.csv")
 
 
-def load_csv_wav(src: str | PathLike[str]) -> Dataset:
+def load_csv_wav(src: str | PathLike[str], *, allow_outside: bool = False) -> Dataset:
     """Load a user's own raw recordings: CSV time series and WAV audio listed in a manifest.
 
     Parameters
@@ -650,6 +676,10 @@ def load_csv_wav(src: str | PathLike[str]) -> Dataset:
         cell means that trial lacks the modality. An optional ``objects.csv`` beside the
         manifest gives categories and properties (see :func:`read_objects_csv`); without it
         each object's category is its name.
+    allow_outside : bool
+        Let the manifest name files outside its folder (an absolute path, or one with
+        ``..`` that climbs out of it). Refused by default, so that a manifest read from
+        elsewhere cannot make the import read other files of the machine.
 
     Returns
     -------
@@ -662,9 +692,11 @@ def load_csv_wav(src: str | PathLike[str]) -> Dataset:
     ------
     DataFormatError
         For a missing or malformed manifest, a missing referenced file, an unknown file
-        extension, a truncated or non-PCM WAV, a non-numeric CSV cell, time that does not
-        increase (near-uniformly), a duplicate (object, behavior, trial), or files of one
-        modality that differ in kind, channels, units or sample rate.
+        extension, a truncated or non-PCM WAV or one of 0 Hz, a non-numeric CSV cell, time that
+        does not increase (near-uniformly), a duplicate (object, behavior, trial), a trial
+        outside 0..1e9, files of one modality that differ in kind, channels, units or sample
+        rate, a directory or symbolic link loop where a file belongs, or a file outside the
+        manifest's folder without ``allow_outside``.
     """
     manifest = _manifest_path(Path(src))
     base = manifest.parent
@@ -690,7 +722,7 @@ def load_csv_wav(src: str | PathLike[str]) -> Dataset:
         _checked_name("modality", h, manifest, f"line {line}, column {j + 1}")
 
     objects_file = base / OBJECTS_FILE
-    has_objects = objects_file.is_file()
+    has_objects = optional_file(objects_file)
     objects_list: list[ObjectInfo] = []
     properties: dict[str, PropertySpec] = {}
     if has_objects:
@@ -728,7 +760,7 @@ def load_csv_wav(src: str | PathLike[str]) -> Dataset:
             manifest,
             f"line {row_line}, column 'behavior'",
         )
-        trial = parse_int(cells[idx["trial"]], manifest, row_line, "trial")
+        trial = parse_trial(cells[idx["trial"]], manifest, row_line, "trial")
         key = (obj, behavior, trial)
         if key in first_line:
             raise DataFormatError(
@@ -755,6 +787,8 @@ def load_csv_wav(src: str | PathLike[str]) -> Dataset:
             if not rel:
                 continue
             where = f"line {row_line}, column {modality!r}"
+            if not allow_outside and _outside(rel):
+                raise _outside_error(manifest, where, rel, "manifest's folder")
             path = base / rel
             kind = path.suffix.lower()
             if kind not in (".csv", ".wav"):
@@ -763,10 +797,13 @@ def load_csv_wav(src: str | PathLike[str]) -> Dataset:
                     where,
                     f"expected a .csv or .wav file for modality {modality!r}, got {rel!r}",
                 )
-            if not path.is_file():
+            problem = file_problem(path)
+            if problem == MISSING:
                 raise DataFormatError(
                     manifest, where, f"expected the referenced file {rel!r} to exist"
                 )
+            if problem is not None:
+                raise DataFormatError(manifest, where, f"the referenced file {rel!r}: {problem}")
             stream = _read_stream(path, kind)
             _check_against_reference(modality, kind, stream, path, reference)
             if kind == ".csv":
@@ -782,6 +819,14 @@ def load_csv_wav(src: str | PathLike[str]) -> Dataset:
         )
     if not pending:
         raise DataFormatError(manifest, None, "expected at least one row after the header")
+    for j, modality in mod_cols:
+        if modality not in reference:
+            # A declared modality with no file in any row would vanish from the dataset unsaid.
+            raise DataFormatError(
+                manifest,
+                f"line {line}, column {j + 1}",
+                f"expected a file for modality {modality!r} in at least one row, found none",
+            )
 
     # Files of one CSV modality agree within RATE_TOLERANCE; give them all one rate.
     rates = {m: _round_rate(float(np.mean(r))) for m, r in csv_rates.items()}
