@@ -11,7 +11,7 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src" / "sensorimotor"
 LAYERS = ["data", "features", "align", "models", "fusion", "tasks", "evaluation", "experiments", "report", "cli"]
 # Shared foundations every layer may use.
-BASE = {"errors", "progress", "optional", "__init__"}
+BASE = {"errors", "progress", "optional", "processes", "__init__"}
 
 
 def _layer(module: str) -> str | None:

@@ -193,3 +193,117 @@ def test_the_core_never_imports_the_optional_parts() -> None:
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert run.stdout.strip() == "[]"
+
+
+def _error_line(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+@pytest.mark.parametrize("value", ["C=1.O", "behaviors=[press,", 'C="abc', "k=3x", "x={}}", "C=-.5e"])
+def test_a_set_value_that_looks_like_json_must_parse(
+    stored: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], value: str
+) -> None:
+    argv = ["reproduce", "recognition", "--data", str(stored), "--out", str(tmp_path / "o"), "--set", value]
+    assert main(argv) == 2
+    err = _error_line(capsys)
+    assert f"--set {value}: VALUE is not valid JSON" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_plain_words_stay_strings() -> None:
+    from sensorimotor.cli import _parse_set
+
+    parsed = _parse_set(["pairing=mean-target", "device=cpu", "C=0.5", 'b=["lift"]', "t=true", "n=null", "s=-inf"])
+    assert parsed == {"pairing": "mean-target", "device": "cpu", "C": 0.5, "b": ["lift"], "t": True, "n": None,
+                      "s": "-inf"}  # fmt: skip
+
+
+@pytest.mark.parametrize("workers", ["0", "-3"])
+def test_worker_counts_below_one_are_errors_in_every_command(
+    stored: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], workers: str
+) -> None:
+    for argv in (
+        ["reproduce", "recognition", "--data", str(stored), "--out", str(tmp_path / "r")],
+        ["simulate", "demo", "--out", str(tmp_path / "s"), "--objects", "2", "--trials", "2"],
+        ["demo", "--out", str(tmp_path / "d"), "--cache", str(tmp_path / "cache"), "--objects", "2"],
+    ):
+        assert main([*argv, "--workers", workers, "--quiet"]) == 2, argv
+        assert f"--workers {workers}: expected an integer >= 1" in _error_line(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ds"]  # nothing simulated, nothing written
+
+
+def _bad_outs(tmp_path: Path) -> list[tuple[Path, str]]:
+    (tmp_path / "a-file").write_text("not a directory")
+    return [
+        (tmp_path / "a-file", "is an existing file"),
+        (tmp_path / "a-file" / "run", "a-file is a file, so this directory cannot be created"),
+        (tmp_path / ("x" * 300) / "run", "cannot create this directory"),
+    ]
+
+
+def test_an_out_that_cannot_be_a_directory_fails_before_any_work(
+    stored: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from sensorimotor.experiments.recognition import RecognitionExperiment
+    from sensorimotor.sim import generate
+    from sensorimotor.tasks.recognizer import InteractiveRecognizer
+
+    def no_work(*args: object, **kwargs: object) -> None:
+        raise AssertionError("work started")
+
+    monkeypatch.setattr(RecognitionExperiment, "units", no_work)
+    monkeypatch.setattr(InteractiveRecognizer, "fit", no_work)
+    monkeypatch.setattr(generate, "run_generation", no_work)
+    for out, message in _bad_outs(tmp_path):
+        for argv in (
+            ["reproduce", "recognition", "--data", str(stored), "--scheduler", "serial"],
+            ["model", "fit", "--data", str(stored)],
+            ["demo", "--cache", str(tmp_path / "cache")],
+        ):
+            assert main([*argv, "--out", str(out), "--quiet"]) == 2, argv
+            err = _error_line(capsys)
+            assert f"--out {out}: " in err and message in err, err
+    assert (tmp_path / "a-file").read_text() == "not a directory"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file", "ds"]  # no cache, no debris
+
+
+def test_a_plot_out_that_cannot_be_written_fails_before_plotting(
+    stored: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sensorimotor.data import open_dataset
+
+    iid = open_dataset(stored).records[0].id
+    for out, message in [*_bad_outs(tmp_path)[1:], (tmp_path, "is a directory; expected a file name")]:
+        png = out if out == tmp_path else out / "x.png"
+        assert main(["plot", "interaction", str(stored), iid, "--out", str(png)]) == 2
+        err = _error_line(capsys)
+        assert f"--out {png}" in err and message in err, err
+
+
+def test_hold_out_trial_must_be_a_trial_of_the_data(
+    stored: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["model", "fit", "--data", str(stored), "--out", str(tmp_path / "m"), "--hold-out-trial", "99"]
+    assert main(argv) == 2
+    err = _error_line(capsys)
+    assert "--hold-out-trial 99" in err and "its trials: 1, 2, 3" in err
+    assert not (tmp_path / "m").exists()
+
+
+def test_a_truncated_checkpoint_is_one_warning_line_and_the_run_goes_on(
+    stored: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    argv = ["reproduce", "recognition", "--data", str(stored), "--out", str(out), "--quick", "--scheduler", "serial",
+            "--target", "object", "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    victim = sorted((out / "checkpoints").glob("*.npz"))[0]
+    victim.write_bytes(victim.read_bytes()[:100])
+    capsys.readouterr()
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1 and captured.err.startswith(f"warning: {victim}: unreadable checkpoint")
+    units = len(list((out / "checkpoints").glob("*.npz")))
+    assert f"{units} units ({units - 1} resumed)" in captured.out and victim.is_file()

@@ -7,10 +7,32 @@ Every error a user can cause (a malformed file, an unknown id, a bad option) is 
 from __future__ import annotations
 
 from os import PathLike
+from typing import Any
+
+
+def _rebuild(cls: type[BaseException], args: tuple[Any, ...]) -> BaseException:
+    """An exception of ``cls`` with ``args``, made without calling its ``__init__`` (for unpickling)."""
+    exc = cls.__new__(cls, *args)
+    exc.args = args
+    return exc
 
 
 class SensorimotorError(Exception):
-    """Base class of every error caused by user input or user data."""
+    """Base class of every error caused by user input or user data.
+
+    Instances pickle whatever their ``__init__`` takes: errors raised in worker processes or on
+    Dask workers come back to the parent as themselves.
+    """
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # The default reduce calls cls(*self.args), which fails for an __init__ that builds its
+        # message from other parameters (DataFormatError's path, where, expected): a worker's
+        # error then breaks the process pool instead of reaching the user. Rebuild without
+        # __init__ instead; the state (fields, notes, ImportError's name and path) comes back
+        # through the base class's __setstate__.
+        reduced = super().__reduce__()
+        state = reduced[2] if len(reduced) > 2 else None
+        return (_rebuild, (type(self), self.args), state)
 
 
 def one_line(exc: BaseException) -> str:
@@ -69,3 +91,10 @@ class InvalidOptionError(SensorimotorError, ValueError):
         self.value = value
         allowed_list = ", ".join(repr(a) for a in allowed)  # type: ignore[attr-defined]
         super().__init__(f"{name}={value!r} is not one of: {allowed_list}")
+
+
+class SensorimotorWarning(UserWarning):
+    """Something was wrong but could be recovered from (a damaged checkpoint was recomputed).
+
+    The CLI prints these as one ``warning: ...`` line.
+    """

@@ -15,10 +15,10 @@ import pytest
 
 from sensorimotor.data import save_dataset
 from sensorimotor.data.synthetic import make_synthetic_dataset
-from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.errors import InvalidOptionError, SensorimotorError, SensorimotorWarning
 from sensorimotor.experiments import EXPERIMENTS, get_experiment
 from sensorimotor.experiments.base import unit_seed
-from sensorimotor.experiments.runner import CHECKPOINT_DIR, Backend, run_experiment
+from sensorimotor.experiments.runner import CHECKPOINT_DIR, Backend, load_checkpoint, run_experiment
 
 OVERRIDES = {"target": "object"}
 
@@ -75,7 +75,8 @@ def test_damaged_checkpoint_is_recomputed(serial, dataset: Path, tmp_path: Path)
     run_experiment("recognition", dataset, tmp_path, scheduler="serial", overrides=OVERRIDES)
     victim = sorted((tmp_path / CHECKPOINT_DIR).glob("*.npz"))[0]
     victim.write_bytes(b"broken")
-    again = run_experiment("recognition", dataset, tmp_path, scheduler="serial", overrides=OVERRIDES)
+    with pytest.warns(SensorimotorWarning, match="unreadable checkpoint"):
+        again = run_experiment("recognition", dataset, tmp_path, scheduler="serial", overrides=OVERRIDES)
     assert again.timing.units_resumed == again.timing.units - 1
     assert again.metrics == serial.metrics
 
@@ -139,3 +140,127 @@ def test_killed_run_resumes_to_the_same_metrics(serial, dataset: Path, tmp_path:
     assert resumed.timing.units_resumed == done
     assert resumed.metrics == serial.metrics
     assert json.loads((out / "results.json").read_text())["metrics"] == serial.metrics
+
+
+def test_truncated_checkpoint_is_discarded_with_a_warning(serial, dataset: Path, tmp_path: Path) -> None:
+    run_experiment("recognition", dataset, tmp_path, scheduler="serial", overrides=OVERRIDES)
+    victim = sorted((tmp_path / CHECKPOINT_DIR).glob("*.npz"))[0]
+    victim.write_bytes(victim.read_bytes()[: victim.stat().st_size // 2])  # a write cut short
+    with pytest.warns(UserWarning, match=rf"{victim.name}.*recomput"):
+        again = run_experiment("recognition", dataset, tmp_path, scheduler="serial", overrides=OVERRIDES)
+    assert again.timing.units_resumed == again.timing.units - 1
+    assert again.metrics == serial.metrics
+    assert load_checkpoint(tmp_path, victim.stem) is not None  # written again, readable
+
+
+@pytest.mark.parametrize(
+    "content", [b"", b"PK\x03\x04" + b"\0" * 40, b"\x93NUMPY" + b"\xff" * 20], ids=["empty", "zip-header", "npy-header"]
+)
+def test_any_unreadable_checkpoint_is_none(tmp_path: Path, content: bytes) -> None:
+    path = tmp_path / CHECKPOINT_DIR / "fold0-lift-audio.npz"
+    path.parent.mkdir()
+    path.write_bytes(content)
+    with pytest.warns(UserWarning, match="fold0-lift-audio.npz"):
+        assert load_checkpoint(tmp_path, "fold0-lift-audio") is None
+    assert not path.exists()
+
+
+@pytest.mark.parametrize("workers", [0, -3])
+def test_workers_must_be_positive(workers: int) -> None:
+    with pytest.raises(SensorimotorError, match=f"--workers {workers}: expected an integer >= 1"):
+        Backend.parse(None, workers)
+    with pytest.raises(SensorimotorError, match="--workers"):
+        Backend.parse("processes", workers)
+
+
+def test_an_unreachable_scheduler_is_one_line_naming_it(dataset: Path, tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    import socket
+
+    with socket.socket() as s:  # a port with nothing listening
+        s.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+    t0 = time.monotonic()
+    with pytest.raises(SensorimotorError, match=f"--scheduler {address}: no Dask scheduler answered") as info:
+        run_experiment("recognition", dataset, tmp_path, scheduler=address, overrides=OVERRIDES)
+    assert time.monotonic() - t0 < 15
+    assert "\n" not in str(info.value)
+
+
+def _corrupt_copy(dataset: Path, dest: Path) -> Path:
+    import shutil
+
+    shutil.copytree(dataset, dest)
+    for part in (dest / "features").rglob("*.parquet"):
+        part.write_bytes(b"garbage")
+    return dest
+
+
+def test_a_data_error_in_a_worker_is_the_same_line_on_every_backend(
+    dataset: Path, tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    from sensorimotor.cli import main
+
+    bad = _corrupt_copy(dataset, tmp_path / "bad")
+    schedulers = ["serial", "processes"]
+    try:
+        import distributed  # noqa: F401
+
+        schedulers.append("local:2")
+    except ImportError:
+        pass
+    lines = {}
+    for scheduler in schedulers:
+        out = tmp_path / scheduler.replace(":", "-")
+        argv = ["reproduce", "recognition", "--data", str(bad), "--out", str(out), "--quiet", "--target", "object"]
+        assert main([*argv, "--scheduler", scheduler, "--workers", "2"]) == 2
+        lines[scheduler] = capfd.readouterr().err
+    assert len(set(lines.values())) == 1, lines
+    (line,) = set(lines.values())
+    assert line.startswith("error: ") and line.count("\n") == 1 and "part-" in line and "Traceback" not in line
+
+
+@pytest.mark.parametrize("name", sorted(EXPERIMENTS))
+def test_every_option_has_a_check(name: str) -> None:
+    exp = get_experiment(name)
+    for quick in (False, True):
+        config = exp.default_config(quick=quick)
+        assert set(config) <= set(exp.options), f"{name}: no check for {sorted(set(config) - set(exp.options))}"
+        for key, check in exp.options.items():
+            check(key, config[key])  # the defaults pass their own checks
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"C": -1}, "C=-1: expected a number > 0"),
+        ({"C": "abc"}, 'C="abc": expected a number > 0'),
+        ({"C": float("nan")}, "C=NaN: expected a number > 0"),
+        ({"classifier": "knn", "k": 0}, "k=0: expected an integer >= 1"),
+        ({"classifier": "knn", "k": True}, "k=true: expected an integer >= 1"),
+        ({"classifier": "knn", "k": 100}, "k=100: expected at most 12, the fewest training rows"),
+        ({"behaviors": 5}, 'behaviors=5: expected null or a non-empty list of names like ["a", "b"]'),
+        ({"behaviors": "lift"}, 'behaviors="lift": expected null or a non-empty list of names'),
+        ({"behaviors": ["lift", "press"]}, "behaviors='press' is not one of: 'lift', 'shake'"),
+        ({"modalities": ["torqe"]}, "modalities='torqe' is not one of"),
+        ({"max_behaviors": -1}, "max_behaviors=-1: expected null or an integer >= 1"),
+        ({"max_behaviors": 0}, "max_behaviors=0: expected null or an integer >= 1"),
+        ({"stream_bins": 2.5}, "stream_bins=2.5: expected an integer >= 1"),
+        ({"fusion": 3}, "fusion=3 is not one of"),
+    ],
+    ids=lambda v: v if isinstance(v, str) else json.dumps(v),
+)
+def test_bad_values_fail_before_any_work(
+    dataset: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, overrides: dict, message: str
+) -> None:
+    from sensorimotor.experiments.recognition import RecognitionExperiment
+
+    def no_work(*args: object, **kwargs: object) -> None:
+        raise AssertionError("a unit ran")
+
+    monkeypatch.setattr(RecognitionExperiment, "units", no_work)
+    config = {**OVERRIDES, **overrides}
+    with pytest.raises(SensorimotorError) as info:
+        run_experiment("recognition", dataset, tmp_path / "out", scheduler="serial", overrides=config)
+    assert str(info.value).startswith(message) and "\n" not in str(info.value)
+    assert not (tmp_path / "out").exists()

@@ -78,3 +78,15 @@ def test_save_load_round_trip_and_schema_checks(data, model, tmp_path: Path) -> 
         InteractiveRecognizer.load(out)
     with pytest.raises(DataFormatError, match="saved interactive recogniser"):
         InteractiveRecognizer.load(tmp_path / "nothing")
+
+
+def test_unknown_behaviours_and_modalities_are_refused(data) -> None:  # type: ignore[no-untyped-def]
+    from sensorimotor.errors import InvalidOptionError
+
+    # A typo would otherwise be silently ignored (behaviours) or a KeyError (modalities).
+    with pytest.raises(InvalidOptionError, match=r"behaviors='nope' is not one of: 'drop', 'lift'"):
+        InteractiveRecognizer.fit(data, behaviors=["lift", "nope"])
+    with pytest.raises(InvalidOptionError, match=r"modalities='nope' is not one of: 'audio', 'torque'"):
+        InteractiveRecognizer.fit(data, modalities=["nope"])
+    with pytest.raises(SensorimotorError, match="k=0: expected an integer >= 1"):
+        InteractiveRecognizer.fit(data, k=0)

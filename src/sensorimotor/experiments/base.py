@@ -19,6 +19,7 @@ import numpy as np
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.experiments.options import Check, check_options
 
 
 @dataclass(frozen=True)
@@ -71,13 +72,20 @@ class Experiment(ABC):
     summary: ClassVar[str]
     #: The paper the experiment reproduces, if any.
     paper: ClassVar[str] = ""
+    #: A check of the type and range of each configuration value (experiments.options), by key:
+    #: ``check_config`` runs them before anything else, so a bad ``--set`` fails before any work.
+    options: ClassVar[Mapping[str, Check]] = {}
 
     @abstractmethod
     def default_config(self, *, quick: bool) -> dict[str, Any]:
         """The configuration; ``quick`` reduces its size (never its method) for smoke tests."""
 
-    def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:  # noqa: B027 - optional hook
-        """Raise a :class:`SensorimotorError` if ``config`` cannot run on ``dataset``."""
+    def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
+        """Raise a :class:`SensorimotorError` if ``config`` cannot run on ``dataset``.
+
+        This checks the values against :attr:`options`; an experiment that checks more calls it first.
+        """
+        check_options(config, self.options)
 
     @abstractmethod
     def units(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Unit]:

@@ -38,7 +38,7 @@ import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from sklearn.base import clone
@@ -47,6 +47,7 @@ from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
+from sensorimotor.experiments.options import Check, check_known, integer, names, one_of, text
 from sensorimotor.features.haptic import fourier, snapshot
 from sensorimotor.fusion.coupling import COUPLING_METHODS, one_vs_one_pairs
 from sensorimotor.fusion.strategies import (
@@ -166,6 +167,28 @@ class Higy2016Experiment(Experiment):
         "to improve haptic object recognition in robotics"
     )
 
+    options: ClassVar[Mapping[str, Check]] = {
+        "procedure": text(),
+        "procedures": names(none=True, empty=False),
+        "modalities": names(none=True, empty=False),
+        "features": one_of(FEATURES),
+        "snapshot_procedures": names(none=True),
+        "snapshot_window": integer(1),
+        "n_fourier": integer(1),
+        "n_test_sessions": integer(1),
+        "repetitions": integer(1),
+        "strategies": names(STRATEGIES, empty=False),
+        "procedure_strategy": one_of(SCORE_STRATEGIES),
+        "kernel": one_of(KERNELS),
+        "second_kernel": one_of(KERNELS),
+        "n_lambdas": integer(1),
+        "n_sigmas": integer(1),
+        "train_scores": one_of(TRAIN_SCORES),
+        "n_inner_folds": integer(2),
+        "coupling": one_of(COUPLING_METHODS),
+        "n_session_draws": integer(1),
+    }
+
     def default_config(self, *, quick: bool) -> dict[str, Any]:
         return {
             # The procedure studied alone (Figs. 3-6, 8).
@@ -265,30 +288,12 @@ class Higy2016Experiment(Experiment):
         return train_idx, test_idx
 
     def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
-        for key, allowed in (
-            ("features", FEATURES),
-            ("procedure_strategy", SCORE_STRATEGIES),
-            ("kernel", KERNELS),
-            ("second_kernel", KERNELS),
-            ("train_scores", TRAIN_SCORES),
-            ("coupling", COUPLING_METHODS),
-        ):
-            if config[key] not in allowed:
-                raise InvalidOptionError(key, config[key], allowed)
-        for s in config["strategies"]:
-            if s not in STRATEGIES:
-                raise InvalidOptionError("strategies", s, STRATEGIES)
+        super().check_config(dataset, config)
         if config["procedure"] not in dataset.behaviors:
             raise InvalidOptionError("procedure", config["procedure"], dataset.behaviors)
-        for p in config["procedures"] or []:
-            if p not in dataset.behaviors:
-                raise InvalidOptionError("procedures", p, dataset.behaviors)
-        for m in config["modalities"] or []:
-            if m not in dataset.modality_specs:
-                raise InvalidOptionError("modalities", m, sorted(dataset.modality_specs))
-        for key in ("repetitions", "n_test_sessions", "n_session_draws", "n_fourier", "snapshot_window"):
-            if int(config[key]) < 1:
-                raise SensorimotorError(f"{key}={config[key]}: expected an integer >= 1")
+        check_known("procedures", config["procedures"], dataset.behaviors)
+        check_known("snapshot_procedures", config["snapshot_procedures"], dataset.behaviors)
+        check_known("modalities", config["modalities"], sorted(dataset.modality_specs))
         for p in self._procedures(dataset, config):
             if not self._contexts(dataset, config, p):
                 raise SensorimotorError(f"procedure {p!r} has no selected modality with streams or feature vectors")

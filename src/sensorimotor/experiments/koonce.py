@@ -38,13 +38,14 @@ import itertools
 import math
 import time
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
+from sensorimotor.experiments.options import Check, integer, names, number, number_list, one_of, text
 from sensorimotor.features.correlation import frobenius_distances
 from sensorimotor.tasks.fit_detection import (
     CLUSTERING_METHODS,
@@ -90,6 +91,30 @@ class KoonceExperiment(Experiment):
         "Exploratory Behaviors"
     )
 
+    options: ClassVar[Mapping[str, Check]] = {
+        "behavior": text(),
+        "modality": text(),
+        "segment_length": number(0, closed="neither"),
+        "overlap": number(0, 1, closed="left"),
+        "label_rule": one_of(LABEL_RULES),
+        "n_neighbors": integer(1),
+        "max_dimension": integer(1),
+        "detector_models": names(DETECTOR_MODELS, empty=False),
+        "detector_features": names(DETECTOR_FEATURES, empty=False),
+        "headline_model": one_of(DETECTOR_MODELS),
+        "headline_features": one_of(DETECTOR_FEATURES),
+        "isomap_dimensions": integer(1),
+        "n_folds": integer(2),
+        "clustering": names(CLUSTERING_METHODS),
+        "stream_windows": number_list(0, closed="neither", empty=False),
+        "stream_hop": number(0, closed="neither"),
+        "stream_thresholds": number_list(0, 1, empty=False),
+        "stream_threshold": number(0, 1),
+        "stream_consecutive": integer(1),
+        "stream_model": one_of(DETECTOR_MODELS),
+        "held_out_model": one_of(DETECTOR_MODELS),
+    }
+
     def default_config(self, *, quick: bool) -> dict[str, Any]:
         return {
             # The context: the exploration's joint torques.
@@ -123,38 +148,22 @@ class KoonceExperiment(Experiment):
         }
 
     def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
+        super().check_config(dataset, config)
         if (config["behavior"], config["modality"]) not in set(dataset.contexts()):
             raise InvalidOptionError(
                 "behavior/modality",
                 f"{config['behavior']}/{config['modality']}",
                 [f"{b}/{m}" for b, m in dataset.contexts()],
             )
-        if config["label_rule"] not in LABEL_RULES:
-            raise InvalidOptionError("label_rule", config["label_rule"], LABEL_RULES)
-        for key, allowed in (("detector_models", DETECTOR_MODELS), ("detector_features", DETECTOR_FEATURES)):
-            for v in config[key]:
-                if v not in allowed:
-                    raise InvalidOptionError(key, v, allowed)
-        for key in ("headline_model", "stream_model", "held_out_model"):
-            if config[key] not in DETECTOR_MODELS:
-                raise InvalidOptionError(key, config[key], DETECTOR_MODELS)
         if config["headline_model"] not in config["detector_models"]:
             raise InvalidOptionError("headline_model", config["headline_model"], config["detector_models"])
         if config["headline_features"] not in config["detector_features"]:
             raise InvalidOptionError("headline_features", config["headline_features"], config["detector_features"])
-        for m in config["clustering"]:
-            if m not in CLUSTERING_METHODS:
-                raise InvalidOptionError("clustering", m, CLUSTERING_METHODS)
         if float(config["stream_threshold"]) not in [float(t) for t in config["stream_thresholds"]]:
             raise SensorimotorError(
                 f"stream_threshold={config['stream_threshold']} must be one of stream_thresholds "
                 f"{config['stream_thresholds']}"
             )
-        if not config["stream_windows"]:
-            raise SensorimotorError("stream_windows: expected at least one window length")
-        for key in ("n_folds", "n_neighbors", "max_dimension", "isomap_dimensions", "stream_consecutive"):
-            if int(config[key]) < 1:
-                raise SensorimotorError(f"{key}={config[key]}: expected an integer >= 1")
         by_id = {r.id: r for r in dataset.records if r.behavior == config["behavior"]}
         missing = [i for i, r in by_id.items() if "entry_time" not in r.metadata]
         if missing:

@@ -12,14 +12,15 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from sensorimotor.data.dataset import ContextData, Dataset
-from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
+from sensorimotor.experiments.options import Check, check_known, integer, names, number, one_of
 from sensorimotor.fusion.weighted import FUSION_RULES
 from sensorimotor.models.classifiers import CLASSIFIERS
 from sensorimotor.tasks.recognition import (
@@ -28,6 +29,7 @@ from sensorimotor.tasks.recognition import (
     fuse_items,
     protocol_splitter,
     run_context_fold,
+    select_rows,
 )
 
 #: Sinapov et al. 2014 SVM baseline on CY101 category recognition, all modalities of a
@@ -78,6 +80,17 @@ class RecognitionExperiment(Experiment):
     name = "recognition"
     summary = "object/category recognition: one model per (behaviour, modality), fused across contexts"
     paper = "sinapov2011 protocol; Sinapov et al. 2014 baseline for CY101 categories"
+    options: ClassVar[Mapping[str, Check]] = {
+        "target": one_of(("object", "category")),
+        "classifier": one_of(sorted(CLASSIFIERS)),
+        "C": number(0, closed="neither"),
+        "k": integer(1),
+        "fusion": one_of(sorted(FUSION_RULES)),
+        "behaviors": names(none=True, empty=False),
+        "modalities": names(none=True, empty=False),
+        "max_behaviors": integer(1, none=True),
+        "stream_bins": integer(1),
+    }
 
     def default_config(self, *, quick: bool) -> dict[str, Any]:
         return {
@@ -100,13 +113,36 @@ class RecognitionExperiment(Experiment):
         }
 
     def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
-        if config["classifier"] not in CLASSIFIERS:
-            raise InvalidOptionError("classifier", config["classifier"], sorted(CLASSIFIERS))
-        if config["fusion"] not in FUSION_RULES:
-            raise InvalidOptionError("fusion", config["fusion"], sorted(FUSION_RULES))
-        protocol_splitter(config["target"])
+        super().check_config(dataset, config)
+        # A name that is not in the dataset would silently select nothing.
+        check_known("behaviors", config["behaviors"], dataset.behaviors)
+        check_known("modalities", config["modalities"], dataset.modalities)
         if not self._contexts(dataset, config):
             raise SensorimotorError("no contexts left after the behaviors/modalities selection")
+        if config["classifier"] == "knn":
+            fewest = self._fewest_training_rows(dataset, config)
+            if int(config["k"]) > fewest:
+                raise SensorimotorError(
+                    f"k={config['k']}: expected at most {fewest}, the fewest training rows of a fold "
+                    "(the inner folds of the reliability estimate included)"
+                )
+
+    def _fewest_training_rows(self, dataset: Dataset, config: Mapping[str, Any]) -> int:
+        """The smallest training set any k-NN of the run is fitted on (outer and inner folds)."""
+        splitter = protocol_splitter(config["target"])
+        fewest = None
+        for b, m in self._contexts(dataset, config):
+            data = dataset.context(b, m, kind="labels")
+            for train, _ in splitter.split_context(data):
+                sizes = [len(train)]
+                try:
+                    inner = [len(t) for t, _ in splitter.split_context(select_rows(data, train))]
+                except SensorimotorError:
+                    inner = []
+                if len(inner) >= 2:  # as run_context_fold: fewer, and it skips the reliability estimate
+                    sizes += inner
+                fewest = min(sizes) if fewest is None else min(fewest, *sizes)
+        return 0 if fewest is None else fewest
 
     def _contexts(self, dataset: Dataset, config: Mapping[str, Any]) -> list[tuple[str, str]]:
         behaviors = list(config["behaviors"] or dataset.behaviors)

@@ -20,16 +20,17 @@ import itertools
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from scipy import stats
 
-from sensorimotor.align import alignment_distances, default_gap
+from sensorimotor.align import PRECISIONS, alignment_distances, default_gap
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
+from sensorimotor.experiments.options import Check, integer, mapping, names, number, number_list, one_of, text
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.models.alignment_knn import neighbour_shares
 from sensorimotor.optional import require
@@ -108,6 +109,34 @@ class Sinapov2011Experiment(Experiment):
     paper = (
         "Sinapov, Wiemer, Stoytchev (2011), Interactive object recognition using proprioceptive and auditory feedback"
     )
+    options: ClassVar[Mapping[str, Check]] = {
+        "behaviors": names(none=True, empty=False),
+        "modalities": names(none=True, empty=False),
+        "labels": mapping(text()),
+        "k": integer(1),
+        "som_rows": integer(1),
+        "som_cols": integer(1),
+        "som_learning_rate": number(0, closed="neither"),
+        "som_epochs": integer(1),
+        "som_sample_fraction": number(0, 1, closed="right"),
+        "costs": one_of(COSTS),
+        "gap": number(0, none=True),
+        "precision": one_of(PRECISIONS),
+        "threads": integer(1, none=True),
+        "object_counts": number_list(2, integral=True, empty=False),
+        "n_subsets": integer(1),
+        "subset_seed": integer(0),
+        "pair_folds": integer(2, none=True),
+        "spike_width": integer(1),
+        "spike_std": number(0, closed="neither"),
+        "smooth_width": integer(1),
+        "n_bins": integer(1),
+        "window_s": number(0, closed="neither"),
+        "hop_s": number(0, closed="neither"),
+        "folds": integer(2, none=True),
+        "peers": names(sorted(PEERS)),
+        "max_objects": integer(2, none=True),
+    }
 
     def default_config(self, *, quick: bool) -> dict[str, Any]:
         return {
@@ -183,15 +212,9 @@ class Sinapov2011Experiment(Experiment):
         return [b for b in (config["behaviors"] or present) if b in present]
 
     def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
-        for p in config["peers"]:
-            if p not in PEERS:
-                raise InvalidOptionError("peers", p, sorted(PEERS))
+        super().check_config(dataset, config)
         if "dtw-knn" in config["peers"]:
             require("peers")  # before any work, not at the first fold
-        if config["costs"] not in COSTS:
-            raise InvalidOptionError("costs", config["costs"], COSTS)
-        if int(config["k"]) < 1:
-            raise SensorimotorError(f"k={config['k']}: expected an integer >= 1")
         for m in config["modalities"] or []:
             if m not in dataset.modality_specs:
                 raise InvalidOptionError("modalities", m, sorted(dataset.modality_specs))

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from sklearn.base import clone
@@ -39,6 +39,17 @@ from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
+from sensorimotor.experiments.options import (
+    Check,
+    check_known,
+    flag,
+    integer,
+    mapping,
+    names,
+    number,
+    number_list,
+    one_of,
+)
 from sensorimotor.features.temporal import temporal_bin_means
 from sensorimotor.tasks.ordering import (
     DISCOVERY_METHODS,
@@ -116,6 +127,42 @@ class Sinapov2016Experiment(Experiment):
         "Sinapov, Khante, Svetlik, Stone (2016), Learning to Order Objects Using Haptic and Proprioceptive "
         "Exploratory Behaviors"
     )
+
+    options: ClassVar[Mapping[str, Check]] = {
+        "behaviors": names(none=True, empty=False),
+        "skip_behaviors": names(none=True),
+        "modalities": names(none=True, empty=False),
+        "only_in": mapping(names(), none=True),
+        "end_value_modalities": names(none=True),
+        "n_bins": integer(1),
+        "standardize": flag(),
+        "pca_variance": number(0, 1, closed="right", none=True),
+        "k": integer(1),
+        "methods": names(DISCOVERY_METHODS, empty=False),
+        "main_method": one_of(DISCOVERY_METHODS),
+        "chain_features": number(0, closed="neither"),
+        "chain_prior_mean": number(0, closed="neither"),
+        "chain_cluster_cost": number(0),
+        "chain_tol": number(0),
+        "chain_seed_pairs": integer(1),
+        "chain_reversal_passes": integer(0),
+        "concepts": names(none=True, empty=False),
+        "thresholds": mapping(number(0), none=True),
+        "sweep_factors": number_list(0, empty=False),
+        "series_length": integer(3),
+        "n_positive": integer(1),
+        "n_negative": integer(1),
+        "n_folds": integer(2),
+        "n_runs": integer(1),
+        "n_sweep_runs": integer(1),
+        "classifiers": names(ORDER_CLASSIFIERS, empty=False),
+        "knn_k": integer(1),
+        "n_insertion_tasks": integer(1),
+        "n_insertion_models": integer(1),
+        # Lengths below 3 have no negatives that change direction (as series_length).
+        "test_lengths": number_list(3, integral=True),
+        "n_length_runs": integer(1),
+    }
 
     def default_config(self, *, quick: bool) -> dict[str, Any]:
         return {
@@ -216,35 +263,16 @@ class Sinapov2016Experiment(Experiment):
         return np.array([float(vals.get(o, np.nan)) for o in dataset.object_names], dtype=np.float64)  # type: ignore[arg-type]
 
     def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
-        for m in config["methods"]:
-            if m not in DISCOVERY_METHODS:
-                raise InvalidOptionError("methods", m, DISCOVERY_METHODS)
+        super().check_config(dataset, config)
         if config["main_method"] not in config["methods"]:
             raise InvalidOptionError("main_method", config["main_method"], config["methods"])
-        for c in config["classifiers"]:
-            if c not in ORDER_CLASSIFIERS:
-                raise InvalidOptionError("classifiers", c, ORDER_CLASSIFIERS)
         if "tree" not in config["classifiers"]:
             raise SensorimotorError("classifiers: 'tree' is needed (threshold sweep, insertion and tree contexts)")
-        for b in config["behaviors"] or []:
-            if b not in dataset.behaviors:
-                raise InvalidOptionError("behaviors", b, dataset.behaviors)
-        for m in config["modalities"] or []:
-            if m not in dataset.modality_specs:
-                raise InvalidOptionError("modalities", m, sorted(dataset.modality_specs))
-        for key in ("n_bins", "k", "n_folds", "n_runs", "n_sweep_runs", "n_insertion_models", "knn_k"):
-            if int(config[key]) < 1:
-                raise SensorimotorError(f"{key}={config[key]}: expected an integer >= 1")
-        if int(config["series_length"]) < 3:
-            raise SensorimotorError(
-                f"series_length={config['series_length']}: expected >= 3 (negatives change direction)"
-            )
+        check_known("behaviors", config["behaviors"], dataset.behaviors)
+        check_known("modalities", config["modalities"], sorted(dataset.modality_specs))
         for key in ("n_positive", "n_negative"):
             if int(config[key]) < int(config["n_folds"]):
                 raise SensorimotorError(f"{key}={config[key]}: expected at least n_folds={config['n_folds']} series")
-        pv = config["pca_variance"]
-        if pv is not None and not 0 < float(pv) <= 1:
-            raise SensorimotorError(f"pca_variance={pv}: expected None or a share in (0, 1]")
         if not self._contexts(dataset, config):
             raise SensorimotorError("no context left after behaviors/skip_behaviors/modalities/only_in")
         concepts = self._concepts(dataset, config)
@@ -257,6 +285,8 @@ class Sinapov2016Experiment(Experiment):
             if spec is None or spec.type != "number":
                 numeric = sorted(n for n, s in dataset.property_specs.items() if s.type == "number")
                 raise InvalidOptionError("concepts", c, numeric)
+        # A threshold of a concept not studied would be silently ignored.
+        check_known("thresholds", list(config["thresholds"] or {}), concepts)
         L = int(config["series_length"])
         for c, t in self._thresholds(dataset, config).items():
             if count_increasing_series(self._values(dataset, c), L, t) < 1:

@@ -17,15 +17,16 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.splits import CategorySplitter
-from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
+from sensorimotor.experiments.options import Check, check_known, flag, integer, names, number, number_list, one_of, text
 from sensorimotor.optional import require
 from sensorimotor.tasks.transfer import PAIRINGS, TRANSFER_CLASSIFIERS, ContextTable, Projector, run_transfer
 
@@ -83,6 +84,32 @@ class Tatiya2019Experiment(Experiment):
     name = "tatiya2019"
     summary = "cross-behaviour knowledge transfer: encoder-decoder projections, accuracy delta over 288 projections"
     paper = "Tatiya, Hosseini, Hughes, Sinapov (2019), Sensorimotor cross-behavior knowledge transfer"
+
+    options: ClassVar[Mapping[str, Check]] = {
+        "mode": one_of(MODES),
+        "modalities": names(empty=False),
+        "behaviors": names(none=True, empty=False),
+        "projections": names(none=True),
+        "repetitions": integer(1),
+        "n_held_out": integer(1),
+        "draw_seed": integer(0),
+        "shared_counts": number_list(1, integral=True, empty=False),
+        "sweep_projection": text(),
+        "hidden": number_list(1, integral=True),
+        "code_size": integer(1),
+        "learning_rate": number(0, closed="neither"),
+        "epochs": integer(1),
+        "checkpoints": number_list(1, integral=True),
+        "pairing": one_of(PAIRINGS),
+        "early_stopping": flag(),
+        # Checked against models.encoder_decoder in check_config (importing it imports torch).
+        "device": text(),
+        "precision": text(),
+        "threads": integer(1, none=True),
+        "concatenated_sources": flag(),
+        "classifiers": names(TRANSFER_CLASSIFIERS, empty=False),
+        "baselines": names(BASELINES),
+    }
 
     def default_config(self, *, quick: bool) -> dict[str, Any]:
         return {
@@ -142,17 +169,15 @@ class Tatiya2019Experiment(Experiment):
         return [(s, t) for s in ctxs for t in ctxs if s[0] != t[0]]
 
     def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
-        require("torch")  # the networks: fail before any work, naming the extra
-        if config["mode"] not in MODES:
-            raise InvalidOptionError("mode", config["mode"], MODES)
-        for c in config["classifiers"]:
-            if c not in TRANSFER_CLASSIFIERS:
-                raise InvalidOptionError("classifiers", c, TRANSFER_CLASSIFIERS)
-        if config["pairing"] not in PAIRINGS:
-            raise InvalidOptionError("pairing", config["pairing"], PAIRINGS)
-        for b in config["baselines"]:
-            if b not in BASELINES:
-                raise InvalidOptionError("baselines", b, BASELINES)
+        super().check_config(dataset, config)
+        torch = require("torch")  # the networks: fail before any work, naming the extra
+        from sensorimotor.models.encoder_decoder import DEVICES, PRECISIONS
+
+        one_of(DEVICES)("device", config["device"])
+        one_of(PRECISIONS)("precision", config["precision"])
+        if config["device"] == "cuda" and not torch.cuda.is_available():
+            raise SensorimotorError("device='cuda': torch finds no CUDA device here; use 'auto' or 'cpu'")
+        check_known("behaviors", config["behaviors"], dataset.behaviors)
         if any(not 1 <= int(e) < int(config["epochs"]) for e in config["checkpoints"]):
             raise SensorimotorError(f"checkpoints: expected epochs in 1..{int(config['epochs']) - 1}")
         if config["checkpoints"] and config["early_stopping"]:

@@ -28,6 +28,7 @@ import inspect
 import json
 import math
 import multiprocessing
+import os
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -50,6 +51,7 @@ from sensorimotor.data.records import (
 )
 from sensorimotor.data.store import DatasetWriter, create_dataset, read_schema
 from sensorimotor.errors import InvalidOptionError, SensorimotorError, SimulationError, one_line
+from sensorimotor.processes import init_worker, stop_pool
 from sensorimotor.progress import progress as progress_bar
 from sensorimotor.sim.presets import SimPreset, get_preset
 
@@ -380,7 +382,10 @@ def _run_task(simulate: SimulateFn, task: _Task, config: Any) -> dict[str, Any]:
     return _pack(_simulate_task(simulate, task, config))
 
 
-def _init_worker() -> None:
+def _init_worker(parent_pid: int) -> None:
+    # The worker ends with the generating process (even after its kill -9) and leaves Ctrl-C
+    # to it (processes.init_worker).
+    init_worker(parent_pid)
     # One simulation per core: nested BLAS/FFT threads would only oversubscribe it.
     with contextlib.suppress(ImportError):
         from threadpoolctl import threadpool_limits
@@ -397,7 +402,7 @@ def _results_in_order(
             yield _simulate_task(simulate, task, config)
         return
     ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker, initargs=(os.getpid(),))
     running: dict[Future[dict[str, Any]], int] = {}
     ready: dict[int, Interaction] = {}
     submitted = next_out = 0
@@ -413,8 +418,12 @@ def _results_in_order(
             while next_out in ready:
                 yield ready.pop(next_out)
                 next_out += 1
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    except BaseException:
+        # A failed simulation, Ctrl-C, SIGTERM or a writer that stopped: end the workers now
+        # instead of waiting for the interactions they are simulating, which nobody will write.
+        stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
 
 
 def _sim_seconds(it: Interaction) -> float:

@@ -53,7 +53,8 @@ def context_features(dataset: Dataset, behavior: str, modality: str, *, n_bins: 
     return ContextData(data.behavior, data.modality, data.ids, data.objects, data.categories, data.trials, X=X)
 
 
-def _subset(data: ContextData, rows: np.ndarray) -> ContextData:
+def select_rows(data: ContextData, rows: np.ndarray) -> ContextData:
+    """The context restricted to ``rows`` (indices into its rows), features included."""
     return ContextData(
         data.behavior,
         data.modality,
@@ -114,7 +115,7 @@ def run_context_fold(
     model.fit(data.X[train], y[train])
     proba = _aligned_proba(model, data.X[test], classes)
 
-    inner = _subset(data, train)
+    inner = select_rows(data, train)
     oof = np.full((train.shape[0], classes.shape[0]), np.nan)
     reliability = float("nan")
     try:

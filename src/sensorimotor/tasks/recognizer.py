@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import io
 import json
+import numbers
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict
@@ -23,11 +24,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from sklearn.utils import check_scalar
 
 from sensorimotor.align import alignment_distances, default_gap
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.store import atomic_write_bytes
-from sensorimotor.errors import DataFormatError, SensorimotorError
+from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.models.alignment_knn import nearest_codes, neighbour_shares, vote
 from sensorimotor.tasks.interactive import SequenceOptions, modality_vectors, stream_vectors, tokenize
@@ -110,6 +112,8 @@ class InteractiveRecognizer:
             Alignment kernel precision.
         """
         options = options or SequenceOptions()
+        counts = {"k": k, "som_epochs": som_epochs, "som_rows": som_shape[0], "som_cols": som_shape[1]}
+        _check_fit_options(dataset, behaviors, modalities, counts)
         mods = list(modalities or [m for m, s in dataset.modality_specs.items() if not s.has_features])
         behs = list(behaviors or dataset.behaviors)
         classes = np.array(sorted(dataset.object_names), dtype=object)
@@ -298,6 +302,26 @@ class InteractiveRecognizer:
             gap=gaps,
             options=options,
         )
+
+
+def _check_fit_options(
+    dataset: Dataset, behaviors: Sequence[str] | None, modalities: Sequence[str] | None, counts: Mapping[str, Any]
+) -> None:
+    """Names that the dataset has, and counts >= 1, before any training."""
+    streams = sorted(m for m, s in dataset.modality_specs.items() if not s.has_features)
+    # A name that is not in the dataset would be silently ignored (behaviours) or a KeyError (modalities).
+    choices = (("behaviors", behaviors, sorted(dataset.behaviors)), ("modalities", modalities, streams))
+    for name, given, known in choices:
+        for v in given or []:
+            if v not in known:
+                raise InvalidOptionError(name, v, known)
+    for name, value in counts.items():
+        try:
+            if isinstance(value, bool):  # True is an Integral
+                raise TypeError(name)
+            check_scalar(value, name, numbers.Integral, min_val=1)
+        except (TypeError, ValueError):
+            raise SensorimotorError(f"{name}={value!r}: expected an integer >= 1") from None
 
 
 def _expect(file: Path, obj: Mapping[str, Any], key: str, typ: Any, *, equals: Any = None, where: str = "") -> Any:
