@@ -46,6 +46,25 @@ def one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: " + "; ".join(lines) if lines else type(exc).__name__
 
 
+def check_positive_integer(name: str, value: object, what: str = "") -> None:
+    """Raise a one-line :class:`SensorimotorError` unless ``value`` is an integer >= 1 (not a bool).
+
+    ``what`` says what the number counts, for the message (``"worker processes"``).
+    """
+    import numbers
+
+    from sklearn.utils import check_scalar  # here: the command line starts without scikit-learn
+
+    try:
+        if isinstance(value, bool):  # True is an Integral
+            raise TypeError(name)
+        check_scalar(value, name, numbers.Integral, min_val=1)
+    except (TypeError, ValueError):
+        suffix = f" ({what})" if what else ""
+        given = f"{name} {value!r}" if name.startswith("--") else f"{name}={value!r}"  # a flag, or a key
+        raise SensorimotorError(f"{given}: expected an integer >= 1{suffix}") from None
+
+
 class SimulationError(SensorimotorError):
     """The physics engine failed while simulating one interaction (the message names it)."""
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import numbers
 import os
 import signal
 import sys
@@ -22,7 +21,7 @@ from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
-from sensorimotor.errors import SensorimotorError
+from sensorimotor.errors import check_positive_integer
 
 #: ``prctl`` option of Linux: the signal a process receives when its parent dies.
 PR_SET_PDEATHSIG = 1
@@ -38,16 +37,8 @@ EXIT_TERMINATED = 128 + signal.SIGTERM
 
 def check_workers(workers: int | None, option: str = "--workers") -> None:
     """``workers`` is None (a default) or an integer >= 1: 0 and negatives are errors, not defaults."""
-    from sklearn.utils import check_scalar  # here: the command line starts without scikit-learn
-
-    if workers is None:
-        return
-    try:
-        if isinstance(workers, bool):  # True is an Integral
-            raise TypeError(option)
-        check_scalar(workers, option, numbers.Integral, min_val=1)
-    except (TypeError, ValueError):
-        raise SensorimotorError(f"{option} {workers}: expected an integer >= 1 (worker processes)") from None
+    if workers is not None:
+        check_positive_integer(option, workers, "worker processes")
 
 
 class TerminatedError(KeyboardInterrupt):

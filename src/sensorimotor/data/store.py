@@ -45,7 +45,7 @@ import secrets
 import shutil
 import stat
 import threading
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import asdict
 from functools import lru_cache
 from os import PathLike
@@ -894,17 +894,26 @@ def create_dataset(
     ``path`` is checked and locked as by :func:`write_dataset`.
     """
     root = Path(path)
+
+    def build(tmp: Path) -> None:
+        _create_empty(tmp, info=info, modalities=modalities, properties=properties, behaviors=behaviors)
+
+    _build_into(root, build, overwrite=overwrite)
+    return root
+
+
+def _build_into(root: Path, build: Callable[[Path], None], *, overwrite: bool) -> None:
+    """Reserve ``root``, ``build`` a dataset in a hidden sibling, and rename it into place."""
     with reserve_destination(root, overwrite=overwrite) as target:
         tmp = _tmp_sibling(target, "new")
         try:
-            _create_empty(tmp, info=info, modalities=modalities, properties=properties, behaviors=behaviors)
+            build(tmp)
             _replace_dir(tmp, target, root)
         except OSError as exc:
             raise _write_error(root, exc) from None
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
-    return root
 
 
 def _create_empty(
@@ -1286,19 +1295,14 @@ def write_dataset(
         A record is invalid.
     """
     root = Path(path)
-    with reserve_destination(root, overwrite=overwrite) as target:
-        tmp = _tmp_sibling(target, "new")
-        try:
-            _create_empty(tmp, info=info, modalities=modalities, properties=properties, behaviors=behaviors)
-            with DatasetWriter(tmp) as writer:
-                writer.add_objects(objects)
-                writer.add_all(interactions)
-            _replace_dir(tmp, target, root)
-        except OSError as exc:
-            raise _write_error(root, exc) from None
-        finally:
-            if tmp.exists():
-                shutil.rmtree(tmp, ignore_errors=True)
+
+    def build(tmp: Path) -> None:
+        _create_empty(tmp, info=info, modalities=modalities, properties=properties, behaviors=behaviors)
+        with DatasetWriter(tmp) as writer:
+            writer.add_objects(objects)
+            writer.add_all(interactions)
+
+    _build_into(root, build, overwrite=overwrite)
     return root
 
 

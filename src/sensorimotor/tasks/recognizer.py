@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import io
 import json
-import numbers
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict
@@ -24,12 +23,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from sklearn.utils import check_scalar
 
 from sensorimotor.align import alignment_distances, default_gap
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.store import atomic_write_bytes
-from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError
+from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError, check_positive_integer
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.models.alignment_knn import nearest_codes, neighbour_shares, vote
 from sensorimotor.tasks.interactive import SequenceOptions, modality_vectors, stream_vectors, tokenize
@@ -316,12 +314,7 @@ def _check_fit_options(
             if v not in known:
                 raise InvalidOptionError(name, v, known)
     for name, value in counts.items():
-        try:
-            if isinstance(value, bool):  # True is an Integral
-                raise TypeError(name)
-            check_scalar(value, name, numbers.Integral, min_val=1)
-        except (TypeError, ValueError):
-            raise SensorimotorError(f"{name}={value!r}: expected an integer >= 1") from None
+        check_positive_integer(name, value)
 
 
 def _expect(file: Path, obj: Mapping[str, Any], key: str, typ: Any, *, equals: Any = None, where: str = "") -> Any:
