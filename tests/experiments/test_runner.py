@@ -264,3 +264,77 @@ def test_bad_values_fail_before_any_work(
         run_experiment("recognition", dataset, tmp_path / "out", scheduler="serial", overrides=config)
     assert str(info.value).startswith(message) and "\n" not in str(info.value)
     assert not (tmp_path / "out").exists()
+
+
+# -- units that need units ---------------------------------------------------------------
+def _toy_units() -> list:
+    from sensorimotor.experiments.base import Unit
+
+    first = [Unit(f"a{i}", {"i": i}) for i in range(4)]
+    second = [Unit(f"b{j}", {"j": j}, needs=tuple(u.key for u in first[j:])) for j in range(3)]
+    return [*first, *second, Unit("c", needs=tuple(u.key for u in second))]
+
+
+def _toy_value(unit, inputs) -> float:
+    return float(unit.params.get("i", 0)) + sum(float(o.values["v"]) for o in inputs.values())
+
+
+def test_units_run_after_what_they_need_on_threads() -> None:
+    import random
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    from sensorimotor.experiments.base import UnitOutput
+    from sensorimotor.experiments.runner import _schedule
+
+    units = _toy_units()
+    rng = random.Random(0)
+    finished: list[str] = []
+
+    def work(unit, inputs):
+        assert set(inputs) == set(unit.needs) and all(n in finished for n in unit.needs)
+        time.sleep(rng.random() * 0.02)
+        finished.append(unit.key)
+        return unit.key, UnitOutput({"v": _toy_value(unit, inputs)})
+
+    with ThreadPoolExecutor(3) as pool:
+        got = dict(
+            _schedule(
+                units, {}, lambda u, i: pool.submit(work, u, i), lambda f: wait(f, return_when=FIRST_COMPLETED).done
+            )
+        )
+    assert set(got) == {u.key for u in units}
+    # b0 = a0+a1+a2+a3 = 6, b1 = a1+a2+a3 = 6, b2 = a2+a3 = 5; c = 17
+    assert got["c"].values["v"] == 17.0
+
+
+def test_resumed_outputs_feed_the_units_that_need_them() -> None:
+    from sensorimotor.experiments.base import UnitOutput
+    from sensorimotor.experiments.runner import _Deferred, _schedule
+
+    units = _toy_units()
+    done = {f"a{i}": UnitOutput({"v": float(i)}) for i in range(4)}
+    todo = [u for u in units if u.key not in done]
+    calls: list[str] = []
+
+    def submit(u, inputs):
+        calls.append(u.key)
+        return _Deferred(lambda: (u.key, UnitOutput({"v": _toy_value(u, inputs)})))
+
+    got = dict(_schedule(todo, done, submit, lambda f: f[:1]))
+    assert calls == ["b0", "b1", "b2", "c"] and got["c"].values["v"] == 17.0
+
+
+def test_a_need_that_is_not_listed_before_is_an_error() -> None:
+    from sensorimotor.experiments.base import Unit
+    from sensorimotor.experiments.runner import check_dependencies
+
+    check_dependencies(_toy_units())
+    with pytest.raises(SensorimotorError, match="'b' needs 'a', which is not a unit listed before it"):
+        check_dependencies([Unit("b", needs=("a",)), Unit("a")])
+    with pytest.raises(SensorimotorError, match="needs 'x'"):
+        check_dependencies([Unit("a", needs=("x",))])
+
+
+def test_seed_and_quick_are_not_set_options(dataset: Path, tmp_path: Path) -> None:
+    with pytest.raises(SensorimotorError, match="--set seed: set it with --seed"):
+        run_experiment("recognition", dataset, tmp_path, overrides={"seed": 3})

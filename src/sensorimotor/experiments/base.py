@@ -4,7 +4,10 @@ An experiment is generic over datasets: it asks for contexts and labels, never f
 particular file. Its work is split into *units* (a fold of a context, a projection, a
 repetition) that run independently, each with its own seed derived from the run's seed
 and the unit's key, so results do not depend on the order, the backend or the number of
-workers.
+workers. A unit may *need* other units (a tree fitted on every context's order needs the
+units that found those orders): the runner runs it once they are done and hands it their
+outputs, so every fit behind a table is a unit, scheduled, checkpointed and resumed like
+the others, and :meth:`Experiment.summarize` only aggregates.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.experiments.config import ExperimentConfig
 from sensorimotor.experiments.options import Check, check_options
 
 
@@ -32,10 +36,14 @@ class Unit:
         Unique within the run, safe as a file name (``fold2-shake-audio``).
     params : mapping
         JSON-serialisable description of the work.
+    needs : tuple of str
+        Keys of the units whose outputs this one takes (as ``inputs`` of
+        :meth:`Experiment.run_unit`); they run first.
     """
 
     key: str
     params: Mapping[str, Any] = field(default_factory=dict)
+    needs: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -64,7 +72,13 @@ def unit_seed(seed: int, key: str) -> int:
 
 
 class Experiment(ABC):
-    """Base class of every registered experiment."""
+    """Base class of every registered experiment.
+
+    An experiment declares its configuration as :attr:`Config` (a frozen
+    :class:`~sensorimotor.experiments.config.ExperimentConfig`); every method below receives
+    an instance of it, checked. Its units, their work and the summary are the three methods
+    to write.
+    """
 
     #: Registry name, used on the command line.
     name: ClassVar[str]
@@ -72,38 +86,65 @@ class Experiment(ABC):
     summary: ClassVar[str]
     #: The paper the experiment reproduces, if any.
     paper: ClassVar[str] = ""
-    #: A check of the type and range of each configuration value (experiments.options), by key:
-    #: ``check_config`` runs them before anything else, so a bad ``--set`` fails before any work.
+    #: The configuration's dataclass: its fields, their defaults, help and checks.
+    Config: ClassVar[type[ExperimentConfig] | None] = None
+    #: Legacy (dict configurations): a check of each value by key, run by ``check_config``.
     options: ClassVar[Mapping[str, Check]] = {}
 
-    @abstractmethod
     def default_config(self, *, quick: bool) -> dict[str, Any]:
-        """The configuration; ``quick`` reduces its size (never its method) for smoke tests."""
+        """The options' defaults; ``quick`` reduces the size (never the method) for smoke tests."""
+        if self.Config is None:
+            raise NotImplementedError(f"experiment {self.name!r} declares no Config")
+        return self.Config.defaults(quick=quick)
 
-    def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
+    def make_config(self, values: Mapping[str, Any], *, quick: bool = False, seed: int = 0) -> Any:
+        """The checked configuration: defaults updated by ``values`` (``--set``), with ``seed`` and ``quick``.
+
+        An unknown key, a wrong type or a value out of range is a one-line error here, before any work.
+        ``values`` may be a stored configuration (carrying ``seed`` and ``quick``).
+        """
+        if self.Config is not None:
+            return self.Config.from_mapping(values, quick=quick, seed=seed)
+        fixed = {k: values[k] for k in ("seed", "quick") if k in values}
+        config = merge_config(self.default_config(quick=bool(fixed.get("quick", quick))), {
+            k: v for k, v in values.items() if k not in fixed
+        })  # fmt: skip
+        config["seed"] = int(fixed.get("seed", seed))
+        config["quick"] = bool(fixed.get("quick", quick))
+        check_options(config, self.options)
+        return config
+
+    @staticmethod
+    def config_dict(config: Any) -> dict[str, Any]:
+        """A configuration as JSON-able values (what ``run.json`` and ``results.json`` record)."""
+        return config.to_dict() if isinstance(config, ExperimentConfig) else dict(config)
+
+    def check_config(self, dataset: Dataset, config: Any) -> None:  # noqa: B027 - optional hook
         """Raise a :class:`SensorimotorError` if ``config`` cannot run on ``dataset``.
 
-        This checks the values against :attr:`options`; an experiment that checks more calls it first.
+        The values' types and ranges are already checked (:meth:`make_config`); this checks
+        what depends on the dataset (names of behaviours that exist, enough objects).
         """
-        check_options(config, self.options)
 
     @abstractmethod
-    def units(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Unit]:
-        """The units of work, in a fixed order."""
+    def units(self, dataset: Dataset, config: Any) -> list[Unit]:
+        """The units of work, in a fixed order; a unit's :attr:`Unit.needs` come before it."""
 
     @abstractmethod
-    def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
-        """Do one unit's work. Must depend only on its arguments."""
+    def run_unit(
+        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+    ) -> UnitOutput:
+        """Do one unit's work; ``inputs`` holds the outputs of ``unit.needs``. Must depend only on its arguments."""
 
     @abstractmethod
-    def summarize(self, dataset: Dataset, config: Mapping[str, Any], outputs: Mapping[str, UnitOutput]) -> Summary:
-        """Combine every unit's output (keyed by unit key) into metrics and predictions."""
+    def summarize(self, dataset: Dataset, config: Any, outputs: Mapping[str, UnitOutput]) -> Summary:
+        """Combine every unit's output (keyed by unit key) into metrics and predictions; no fitting here."""
 
-    def reference(self, config: Mapping[str, Any]) -> dict[str, Any]:
+    def reference(self, config: Any) -> dict[str, Any]:
         """The paper's (or a baseline's) reported numbers to show beside ours."""
         return {}
 
-    def deviations(self, config: Mapping[str, Any]) -> list[str]:
+    def deviations(self, config: Any) -> list[str]:
         """Departures from the paper that apply to this configuration."""
         return []
 

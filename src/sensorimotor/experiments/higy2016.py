@@ -368,7 +368,9 @@ class Higy2016Experiment(Experiment):
             random_state=seed,
         )
 
-    def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
+    def run_unit(
+        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+    ) -> UnitOutput:
         t0 = time.perf_counter()
         rep, procedure = int(unit.params["rep"]), str(unit.params["procedure"])
         classes = self._classes(dataset)

@@ -199,7 +199,9 @@ class KoonceExperiment(Experiment):
             rule=str(config["label_rule"]),
         )
 
-    def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
+    def run_unit(
+        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+    ) -> UnitOutput:
         t0 = time.perf_counter()
         trials = self._trials(dataset, config)
         if unit.key == "embedding":

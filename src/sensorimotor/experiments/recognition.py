@@ -162,7 +162,9 @@ class RecognitionExperiment(Experiment):
                 out.append(Unit(f"fold{k}-{b}-{m}", {"fold": k, "behavior": b, "modality": m}))
         return out
 
-    def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
+    def run_unit(
+        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+    ) -> UnitOutput:
         b, m, k = unit.params["behavior"], unit.params["modality"], int(unit.params["fold"])
         data = _cached_features(dataset, b, m, int(config["stream_bins"]))
         classes = _classes(dataset, config["target"])

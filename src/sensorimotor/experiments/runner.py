@@ -26,8 +26,8 @@ import socket
 import time
 import warnings
 import zipfile
-from collections.abc import Iterator, Mapping
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -43,7 +43,7 @@ from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.store import dataset_fingerprint, open_dataset
 from sensorimotor.errors import SensorimotorError, SensorimotorWarning, one_line
 from sensorimotor.evaluation.results import ExperimentResult, Timing
-from sensorimotor.experiments.base import Experiment, Unit, UnitOutput, get_experiment, merge_config, unit_seed
+from sensorimotor.experiments.base import Experiment, Unit, UnitOutput, get_experiment, unit_seed
 from sensorimotor.optional import missing_extra
 from sensorimotor.processes import check_workers, init_worker, stop_pool
 from sensorimotor.progress import progress as progress_bar
@@ -105,13 +105,24 @@ def _dataset(path: str) -> Dataset:
 
 
 def execute_unit(
-    experiment: str, data_path: str, config: Mapping[str, Any], unit: Unit, seed: int
+    experiment: str,
+    data_path: str,
+    config: Mapping[str, Any],
+    unit: Unit,
+    seed: int,
+    inputs: Mapping[str, UnitOutput] | None = None,
 ) -> tuple[str, UnitOutput]:
-    """Run one unit with single-threaded BLAS (the task every backend executes)."""
+    """Run one unit with single-threaded BLAS (the task every backend executes).
+
+    ``config`` is the checked configuration as a dict (it travels to workers as JSON-able
+    values); ``inputs`` holds the outputs of the units ``unit`` needs.
+    """
     from threadpoolctl import threadpool_limits
 
+    exp = get_experiment(experiment)
+    typed = exp.make_config(config)
     with threadpool_limits(1):
-        out = get_experiment(experiment).run_unit(_dataset(data_path), config, unit, unit_seed(seed, unit.key))
+        out = exp.run_unit(_dataset(data_path), typed, unit, unit_seed(seed, unit.key), dict(inputs or {}))
     return unit.key, UnitOutput(dict(out.values), {k: np.asarray(v) for k, v in out.arrays.items()})
 
 
@@ -205,14 +216,69 @@ def _check_run_file(out: Path, identity: Mapping[str, Any], fresh: bool) -> None
 
 
 # -- backends -------------------------------------------------------------------------
-def _run_serial(todo: list[Unit], args: tuple[str, str, dict[str, Any], int]) -> Iterator[tuple[str, UnitOutput]]:
+#: What every backend runs: the experiment's name, the dataset's path, the config, the seed.
+RunArgs = tuple[str, str, dict[str, Any], int]
+
+
+def check_dependencies(units: list[Unit]) -> None:
+    """Every unit's needs are units of the run, listed before it (so there is no cycle)."""
+    seen: set[str] = set()
+    for u in units:
+        for n in u.needs:
+            if n not in seen:
+                raise SensorimotorError(f"unit {u.key!r} needs {n!r}, which is not a unit listed before it")
+        seen.add(u.key)
+
+
+def _schedule(
+    todo: list[Unit],
+    done: Mapping[str, UnitOutput],
+    submit: Callable[[Unit, dict[str, UnitOutput]], Any],
+    wait_any: Callable[[list[Any]], Iterable[Any]],
+) -> Iterator[tuple[str, UnitOutput]]:
+    """Run ``todo`` as their needs finish: submit each unit once its inputs exist, yield outputs as they come.
+
+    ``done`` holds the outputs already there (checkpoints); ``submit`` starts a unit and returns a
+    future; ``wait_any`` returns the finished ones among the futures it is given.
+    """
+    known = dict(done)
+    waiting = list(todo)
+    pending: dict[Any, Unit] = {}
+    while waiting or pending:
+        ready = [u for u in waiting if all(n in known for n in u.needs)]
+        for u in ready:
+            pending[submit(u, {n: known[n] for n in u.needs})] = u
+        waiting = [u for u in waiting if not all(n in known for n in u.needs)]
+        if not pending:  # check_dependencies rules this out; never wait forever
+            raise SensorimotorError(f"units {[u.key for u in waiting]} need units that never finish")
+        for fut in wait_any(list(pending)):
+            pending.pop(fut)
+            key, output = fut.result()
+            known[key] = output
+            yield key, output
+
+
+class _Deferred:
+    """A unit to run in this process when waited for (so each is checkpointed as it finishes)."""
+
+    def __init__(self, work: Callable[[], tuple[str, UnitOutput]]) -> None:
+        self._work = work
+
+    def result(self) -> tuple[str, UnitOutput]:
+        return self._work()
+
+
+def _run_serial(todo: list[Unit], done: Mapping[str, UnitOutput], args: RunArgs) -> Iterator[tuple[str, UnitOutput]]:
     name, path, config, seed = args
-    for unit in todo:
-        yield execute_unit(name, path, config, unit, seed)
+
+    def submit(unit: Unit, inputs: dict[str, UnitOutput]) -> _Deferred:
+        return _Deferred(lambda: execute_unit(name, path, config, unit, seed, inputs))
+
+    yield from _schedule(todo, done, submit, lambda futures: futures[:1])  # one at a time, in order
 
 
 def _run_processes(
-    todo: list[Unit], args: tuple[str, str, dict[str, Any], int], workers: int
+    todo: list[Unit], done: Mapping[str, UnitOutput], args: RunArgs, workers: int
 ) -> Iterator[tuple[str, UnitOutput]]:
     name, path, config, seed = args
     pool = ProcessPoolExecutor(
@@ -222,9 +288,12 @@ def _run_processes(
         initargs=(os.getpid(),),
     )
     try:
-        futures = [pool.submit(execute_unit, name, path, config, unit, seed) for unit in todo]
-        for fut in as_completed(futures):
-            yield fut.result()
+        yield from _schedule(
+            todo,
+            done,
+            lambda unit, inputs: pool.submit(execute_unit, name, path, config, unit, seed, inputs),
+            lambda futures: wait(futures, return_when=FIRST_COMPLETED).done,
+        )
     except BaseException:
         # An error, Ctrl-C, SIGTERM or a consumer that stopped: end the workers now rather
         # than wait for their running units, whose results nobody will read.
@@ -293,19 +362,18 @@ def _probe_scheduler(address: str) -> None:
 
 
 def _run_dask(
-    todo: list[Unit], args: tuple[str, str, dict[str, Any], int], backend: Backend
+    todo: list[Unit], done: Mapping[str, UnitOutput], args: RunArgs, backend: Backend
 ) -> Iterator[tuple[str, UnitOutput]]:
     name, path, config, seed = args
     client, cluster = _dask_client(backend)  # first: it names the extra if distributed is missing
-    from distributed import as_completed as dask_completed
+    from distributed import wait as dask_wait
+
+    def submit(unit: Unit, inputs: dict[str, UnitOutput]) -> Any:
+        key = f"{name}-{unit.key}-{seed}"
+        return client.submit(execute_unit, name, path, config, unit, seed, inputs, key=key, pure=False)
 
     try:
-        futures = [
-            client.submit(execute_unit, name, path, config, unit, seed, key=f"{name}-{unit.key}-{seed}", pure=False)
-            for unit in todo
-        ]
-        for fut in dask_completed(futures):
-            yield fut.result()
+        yield from _schedule(todo, done, submit, lambda futures: dask_wait(futures, return_when="FIRST_COMPLETED").done)
     finally:
         client.close()
         if cluster is not None:
@@ -355,11 +423,13 @@ def run_experiment(
     data_path = Path(data).resolve()
     out_dir = Path(out)
     experiment: Experiment = get_experiment(name)
-    dataset = open_dataset(data_path)
-    config = merge_config(experiment.default_config(quick=quick), overrides or {})
-    config["seed"] = int(seed)
-    config["quick"] = bool(quick)
-    experiment.check_config(dataset, config)
+    for key in ("seed", "quick"):
+        if key in (overrides or {}):
+            raise SensorimotorError(f"--set {key}: set it with --{key}")
+    typed = experiment.make_config(overrides or {}, quick=quick, seed=int(seed))  # before the data: a bad --set is
+    dataset = open_dataset(data_path)  # one line at once
+    experiment.check_config(dataset, typed)
+    config = experiment.config_dict(typed)
     backend = Backend.parse(scheduler, workers)
     if backend.kind == "dask" and backend.address is not None:
         _probe_scheduler(backend.address)  # before any work, and in a moment rather than Dask's 30 s
@@ -367,10 +437,11 @@ def run_experiment(
     identity = {"experiment": name, "config": config, "data_fingerprint": fingerprint}
     _check_run_file(out_dir, identity, fresh)
 
-    units = experiment.units(dataset, config)
+    units = experiment.units(dataset, typed)
     keys = [u.key for u in units]
     if len(set(keys)) != len(keys):
         raise SensorimotorError(f"experiment {name!r} produced duplicate unit keys")
+    check_dependencies(units)
     started = _dt.datetime.now(_dt.UTC)
     t0 = time.perf_counter()
     outputs: dict[str, UnitOutput] = {}
@@ -383,17 +454,17 @@ def run_experiment(
     args = (name, str(data_path), config, int(seed))
     if todo:
         if backend.kind == "serial":
-            stream = _run_serial(todo, args)
+            stream = _run_serial(todo, outputs, args)
         elif backend.kind == "processes":
-            stream = _run_processes(todo, args, backend.workers)
+            stream = _run_processes(todo, outputs, args, backend.workers)
         else:
-            stream = _run_dask(todo, args, backend)
+            stream = _run_dask(todo, outputs, args, backend)
         desc = f"{name} ({resumed} resumed)" if resumed else name
         for key, output in progress_bar(stream, total=len(todo), desc=desc, enabled=show_progress):
             save_checkpoint(out_dir, key, output)
             outputs[key] = output
 
-    summary = experiment.summarize(dataset, config, {k: outputs[k] for k in keys})
+    summary = experiment.summarize(dataset, typed, {k: outputs[k] for k in keys})
     if summary.predictions:
         table = pa.table({k: pa.array(np.asarray(v).tolist()) for k, v in summary.predictions.items()})
         tmp = out_dir / f".{PREDICTIONS_FILE}.tmp"
@@ -415,8 +486,8 @@ def run_experiment(
             backend=backend.describe(),
             workers=backend.workers,
         ),
-        reference=experiment.reference(config),
-        deviations=tuple(experiment.deviations(config)),
+        reference=experiment.reference(typed),
+        deviations=tuple(experiment.deviations(typed)),
     )
     result.save(out_dir / RESULTS_FILE)
     return result

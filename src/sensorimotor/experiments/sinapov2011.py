@@ -241,7 +241,9 @@ class Sinapov2011Experiment(Experiment):
         data = self._data(dataset, config)
         return [Unit(f"modality-{m}", {"modality": m}) for m in self._modalities(data, config)]
 
-    def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
+    def run_unit(
+        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+    ) -> UnitOutput:
         data = self._data(dataset, config)
         m = unit.params["modality"]
         behaviors = self._behaviors(data, config)

@@ -320,7 +320,9 @@ class Sinapov2016Experiment(Experiment):
                 X = np.stack([temporal_bin_means(_clean(s), n_bins=int(config["n_bins"])) for s in data.streams])
         return np.where(np.isfinite(X), X, 0.0), data.objects
 
-    def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
+    def run_unit(
+        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+    ) -> UnitOutput:
         t0 = time.perf_counter()
         b, m = str(unit.params["behavior"]), str(unit.params["modality"])
         X, objects = self.context_features(dataset, config, b, m)

@@ -251,7 +251,9 @@ class Tatiya2019Experiment(Experiment):
         order = np.random.default_rng(unit_seed(int(config["draw_seed"]), f"{rep}/order")).permutation(len(draw.shared))
         return [draw.shared[i] for i in order], list(draw.held_out)
 
-    def run_unit(self, dataset: Dataset, config: Mapping[str, Any], unit: Unit, seed: int) -> UnitOutput:
+    def run_unit(
+        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+    ) -> UnitOutput:
         from sensorimotor.models.encoder_decoder import fit_many
 
         rep = int(unit.params["rep"])
