@@ -6,6 +6,7 @@ The physics is replaced by a fast deterministic fake (same signature as
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 import subprocess
@@ -21,9 +22,10 @@ import pytest
 from sensorimotor.data import Interaction, ObjectInfo, Quantity, Signal, open_dataset, save_dataset
 from sensorimotor.data.synthetic import make_synthetic_dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError, SimulationError
-from sensorimotor.sim import generate
+from sensorimotor.sim import generate, scenes
 from sensorimotor.sim.generate import generate_dataset, interaction_seed, run_generation
 from sensorimotor.sim.presets import PRESETS, get_preset
+from sensorimotor.sim.scenes import SceneBackend, get_scene
 
 HERE = Path(__file__).resolve().parent
 
@@ -225,11 +227,17 @@ def test_config_overrides_are_applied_and_checked(tmp_path: Path) -> None:
         ({"n_objects": -1}, "n_objects"),
         ({"seed": -1}, "seed"),
         ({"n_trials": 1.5}, "n_trials"),
+        ({"n_trials": True}, "n_trials=True: expected an integer >= 1"),
+        ({"commit_every": 0}, "commit_every=0: expected an integer >= 1"),
+        ({"seed": 1.0}, "seed=1.0: expected an integer >= 0"),
+        ({"seed": False}, "seed=False"),
     ],
 )
 def test_bad_arguments(tmp_path: Path, kwargs: dict[str, Any], match: str) -> None:
-    with pytest.raises(SensorimotorError, match=match):
+    with pytest.raises(SensorimotorError, match=match) as exc:
         run(tmp_path / "ds", **kwargs)
+    assert "\n" not in str(exc.value)
+    assert not (tmp_path / "ds").exists()
 
 
 # -- resuming --------------------------------------------------------------------------
@@ -355,7 +363,24 @@ def test_the_dataset_does_not_depend_on_the_worker_count(tmp_path: Path) -> None
     assert fingerprint(tmp_path / "one") == fingerprint(tmp_path / "two")
 
 
-def test_generate_dataset_uses_the_physics_backend(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(generate, "_real_backend", lambda: (fake_simulate, fake_catalogue, FakeConfig))
+def test_generate_dataset_uses_the_physics_of_the_presets_scene(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The generator finds the physics through the scene registry: replace the arm's there.
+    fake = SceneBackend(config_type=FakeConfig, make_catalogue=fake_catalogue, simulate=fake_simulate)
+    arm = get_scene("arm")
+    monkeypatch.setitem(scenes._REGISTRY, "arm", dataclasses.replace(arm, load=lambda: fake))
     out = generate_dataset("demo", tmp_path / "ds", n_objects=2, n_trials=1, progress=False)
     assert out == tmp_path / "ds" and len(open_dataset(out)) == 10
+
+
+def test_a_missing_physics_is_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    def load() -> SceneBackend:
+        raise ModuleNotFoundError("No module named 'mujoco'", name="mujoco")
+
+    monkeypatch.setitem(scenes._REGISTRY, "arm", dataclasses.replace(get_scene("arm"), load=load))
+    with pytest.raises(SensorimotorError, match=r"physics simulation is not available .*pip install mujoco") as exc:
+        generate.load_backend("arm")
+    assert "\n" not in str(exc.value)
+    with pytest.raises(InvalidOptionError, match=r"scene='kitchen' is not one of: 'arm', 'handheld'"):
+        generate.load_backend("kitchen")

@@ -1,6 +1,7 @@
 """Generating simulated datasets: every (object, behaviour, trial) of a preset, into the store.
 
-The generator builds the preset's object catalogue, runs one simulated interaction per
+The generator looks the preset's scene up in the scene registry
+(:mod:`sensorimotor.sim.scenes`), builds its object catalogue, runs one simulated interaction per
 (object, behaviour, trial) - in this process or in a pool of worker processes - and
 streams the results into a dataset in the store format as they finish, committing every
 few interactions so that an interrupted run resumes where it stopped.
@@ -28,9 +29,10 @@ import inspect
 import json
 import math
 import multiprocessing
+import numbers
 import os
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from os import PathLike
@@ -50,19 +52,17 @@ from sensorimotor.data.records import (
     Signal,
 )
 from sensorimotor.data.store import DatasetWriter, create_dataset, read_schema
-from sensorimotor.errors import InvalidOptionError, SensorimotorError, SimulationError, one_line
+from sensorimotor.errors import (
+    InvalidOptionError,
+    SensorimotorError,
+    SimulationError,
+    check_positive_integer,
+    one_line,
+)
 from sensorimotor.processes import init_worker, stop_pool
 from sensorimotor.progress import progress as progress_bar
 from sensorimotor.sim.presets import SimPreset, get_preset
-
-#: ``simulate(obj, behavior, trial, *, seed, config) -> Interaction``
-#: (:func:`sensorimotor.sim.episode.simulate_interaction`).
-SimulateFn = Callable[..., Interaction]
-#: ``catalogue(kind, n_objects, *, seed) -> list[ObjectParams]``
-#: (:func:`sensorimotor.sim.catalogue.make_catalogue`).
-CatalogueFn = Callable[..., Sequence[Any]]
-#: ``make_config(**fields) -> SimConfig`` (:class:`sensorimotor.sim.episode.SimConfig`).
-ConfigFn = Callable[..., Any]
+from sensorimotor.sim.scenes import CatalogueFn, ConfigFn, SceneBackend, SimulateFn, get_scene
 
 #: Key of ``info.extra`` that holds the generation parameters.
 GENERATION_KEY = "generation"
@@ -229,38 +229,24 @@ def _stored_engine(generation: Mapping[str, Any], extra: Mapping[str, Any]) -> s
     return simulator.removeprefix("MuJoCo ").strip() or None
 
 
-def _real_backend() -> tuple[SimulateFn, CatalogueFn, ConfigFn]:
-    # Imported here so that presets, seeds and the resume logic work (and are testable)
-    # without MuJoCo, and so that importing this module stays cheap.
+def load_backend(scene: str) -> SceneBackend:
+    """The physics of the registered scene ``scene`` (:meth:`sensorimotor.sim.scenes.Scene.load`).
+
+    The scene's modules are imported here, not with this module, so that presets, seeds and
+    the resume logic work (and are testable) without MuJoCo, and importing this stays cheap.
+
+    Raises
+    ------
+    InvalidOptionError
+        If no scene is registered as ``scene`` (the message lists those that are).
+    SensorimotorError
+        If the physics cannot be imported (MuJoCo missing).
+    """
+    spec = get_scene(scene)
     try:
-        from sensorimotor.sim.catalogue import make_catalogue
-        from sensorimotor.sim.episode import SimConfig, simulate_interaction
+        return spec.load()
     except ImportError as exc:
         raise _physics_missing(exc) from exc
-    return simulate_interaction, make_catalogue, SimConfig
-
-
-def _handheld_backend() -> tuple[SimulateFn, CatalogueFn, ConfigFn]:
-    """The physics of the hand-held scene (presets with ``scene="handheld"``)."""
-    try:
-        from sensorimotor.sim.catalogue import make_catalogue
-        from sensorimotor.sim.handheld import HandheldConfig, simulate_handheld_interaction
-    except ImportError as exc:
-        raise _physics_missing(exc) from exc
-    return simulate_handheld_interaction, make_catalogue, HandheldConfig
-
-
-def _shapesorter_backend() -> tuple[SimulateFn, CatalogueFn, ConfigFn]:
-    """The physics of the shape-sorter scene (presets with ``scene="shape-sorter"``)."""
-    try:
-        from sensorimotor.sim.shapesorter import (
-            ShapeSorterConfig,
-            make_shapesorter_catalogue,
-            simulate_shapesorter_interaction,
-        )
-    except ImportError as exc:
-        raise _physics_missing(exc) from exc
-    return simulate_shapesorter_interaction, make_shapesorter_catalogue, ShapeSorterConfig
 
 
 def _physics_missing(exc: ImportError) -> SensorimotorError:
@@ -434,11 +420,16 @@ def _sim_seconds(it: Interaction) -> float:
 
 
 # -- the dataset -----------------------------------------------------------------------
-def _check_positive(name: str, value: int | None) -> None:
-    if value is None:
-        return
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise SensorimotorError(f"{name} must be a positive integer, got {value!r}")
+def _check_seed(seed: object) -> None:
+    """Raise a one-line :class:`SensorimotorError` unless ``seed`` is an integer >= 0 (not a bool)."""
+    from sklearn.utils import check_scalar  # here: importing the generator stays cheap
+
+    try:
+        if isinstance(seed, bool):  # True is an Integral
+            raise TypeError("seed")
+        check_scalar(seed, "seed", numbers.Integral, min_val=0)
+    except (TypeError, ValueError):
+        raise SensorimotorError(f"seed={seed!r}: expected an integer >= 0") from None
 
 
 def _json_normalised(overrides: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -501,31 +492,31 @@ def run_generation(
     commit_every : int
         Commit the dataset after this many new interactions (what a hard crash can lose).
     simulate, catalogue, make_config : callable or None
-        The physics: ``simulate_interaction``, ``make_catalogue`` and ``SimConfig`` of
-        :mod:`sensorimotor.sim.episode` / :mod:`sensorimotor.sim.catalogue` by default.
-        Tests pass fast stand-ins; with ``workers > 1``, ``simulate`` must be picklable
-        (a module-level function).
+        The physics; by default those of the preset's scene (its
+        :class:`~sensorimotor.sim.scenes.SceneBackend`: ``simulate``, ``make_catalogue`` and
+        ``config_type``). Tests pass fast stand-ins; with ``workers > 1``, ``simulate`` must
+        be picklable (a module-level function).
 
     Returns
     -------
     GenerationReport
     """
     spec = get_preset(preset)
-    for name, value in (("n_objects", n_objects), ("n_trials", n_trials), ("workers", workers)):
-        _check_positive(name, value)
-    _check_positive("commit_every", commit_every)
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise SensorimotorError(f"seed must be a non-negative integer, got {seed!r}")
+    for name, value in (("n_objects", n_objects), ("n_trials", n_trials)):
+        if value is not None:  # None: the preset's size
+            check_positive_integer(name, value)
+    check_positive_integer("workers", workers, "worker processes")
+    check_positive_integer("commit_every", commit_every)
+    _check_seed(seed)
     seed = int(seed)
     n_objects = int(n_objects or spec.n_objects)
     n_trials = int(n_trials or spec.n_trials)
     overrides = _json_normalised(config_overrides)
     if simulate is None or catalogue is None or make_config is None:
-        backends = {"handheld": _handheld_backend, "shape-sorter": _shapesorter_backend}
-        real = backends.get(spec.scene, _real_backend)()
-        simulate = simulate or real[0]
-        catalogue = catalogue or real[1]
-        make_config = make_config or real[2]
+        backend = load_backend(spec.scene)
+        simulate = simulate or backend.simulate
+        catalogue = catalogue or backend.make_catalogue
+        make_config = make_config or backend.config_type
     config = _build_config(make_config, spec, overrides)
 
     objects = list(catalogue(spec.catalogue, n_objects, seed=seed))
@@ -654,7 +645,8 @@ def generate_dataset(
     progress : bool
         Show a progress bar on stderr (when it is a terminal).
     config_overrides : mapping or None
-        Fields of :class:`sensorimotor.sim.episode.SimConfig` to change (JSON values).
+        Fields of the scene's config to change (JSON values): of
+        :class:`sensorimotor.sim.episode.SimConfig` for the arm scene.
 
     Returns
     -------

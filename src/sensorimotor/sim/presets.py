@@ -1,9 +1,13 @@
 """Generation presets: which objects, behaviours, trials and sensors a simulated dataset has.
 
-A preset names a catalogue kind (see :func:`sensorimotor.sim.catalogue.make_catalogue`),
-its default size, the behaviours performed in order, the modalities recorded and the scene
-that performs them. The generator (:mod:`sensorimotor.sim.generate`) turns one into a
-dataset in the store format.
+A preset names the scene that performs its behaviours (a key of
+:data:`sensorimotor.sim.scenes.SCENES`), a catalogue kind of that scene, its default size,
+the behaviours performed in order and the modalities recorded. The generator
+(:mod:`sensorimotor.sim.generate`) turns one into a dataset in the store format.
+
+A preset is checked against the scene registry when it is made, so a preset naming a scene
+that is not registered (or a catalogue its scene does not simulate) fails when this module
+is imported.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from types import MappingProxyType
 from typing import Any
 
 from sensorimotor.errors import InvalidOptionError
+from sensorimotor.sim.scenes import get_scene
 
 
 @dataclass(frozen=True)
@@ -27,7 +32,8 @@ class SimPreset:
     description : str
         One paragraph for the dataset's info and ``sensorimotor simulate --help``.
     catalogue : str
-        Catalogue kind passed to ``make_catalogue``.
+        Catalogue kind passed to the scene's ``make_catalogue``: one of its
+        :attr:`~sensorimotor.sim.scenes.Scene.catalogues`.
     n_objects : int
         Default number of objects (``--objects`` overrides it).
     behaviors : tuple of str
@@ -37,11 +43,10 @@ class SimPreset:
     modalities : tuple of str
         Modalities recorded (``SimConfig.modalities``); audio is synthesised only when
         ``"audio"`` is among them.
-    scene : {"arm", "handheld", "shape-sorter"}
-        What performs the behaviours: the table-top arm and gripper
-        (:mod:`sensorimotor.sim.episode`), the hand holding an object
-        (:mod:`sensorimotor.sim.handheld`) or the arm exploring a plate with holes with a block
-        (:mod:`sensorimotor.sim.shapesorter`).
+    scene : str
+        What performs the behaviours, a key of :data:`sensorimotor.sim.scenes.SCENES`: the
+        table-top arm and gripper (``"arm"``), the hand holding an object (``"handheld"``) or
+        the arm exploring a plate with holes with a block (``"shape-sorter"``).
     sessions : bool
         Whether a trial is one session in which all the behaviours are performed in turn on
         one placement of the object: its interactions then share one seed, from (seed,
@@ -62,8 +67,9 @@ class SimPreset:
     config: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.scene not in SCENES:
-            raise InvalidOptionError("scene", self.scene, SCENES)
+        scene = get_scene(self.scene)  # an unregistered scene: one line listing the registered ones
+        if self.catalogue not in scene.catalogues:
+            raise InvalidOptionError("catalogue", self.catalogue, scene.catalogues)
 
     @property
     def audio(self) -> bool:
@@ -76,8 +82,6 @@ class SimPreset:
         return self.n_objects * len(self.behaviors) * self.n_trials
 
 
-#: Scenes a preset can be simulated in.
-SCENES = ("arm", "handheld", "shape-sorter")
 _SINAPOV_BEHAVIORS = ("lift", "shake", "drop", "crush", "push")
 
 PRESETS: MappingProxyType[str, SimPreset] = MappingProxyType(

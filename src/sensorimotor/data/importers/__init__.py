@@ -1,15 +1,19 @@
 """Importers: real robot datasets and a user's own recordings into :class:`Dataset`.
 
 Each format is a ``load_*`` function returning an in-memory dataset, registered here
-with its command-line options; :func:`import_dataset` loads and writes it to the store.
-Loaders are imported lazily so that an optional dependency (``rosbags``) is needed only
-by the format that uses it.
+(:func:`register_importer`) with its command-line options; :func:`import_dataset` loads and
+writes it to the store. Loaders are imported lazily so that an optional dependency
+(``rosbags``) is needed only by the format that uses it.
+
+The registry fails loudly: an unknown format is a one-line error listing the registered ones
+(:func:`get_importer`), and registering a format name twice is an error, not a silent
+replacement of the first.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
@@ -17,12 +21,24 @@ from typing import Any, Literal
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.importers._text import describe
-from sensorimotor.errors import DatasetNotFoundError, InvalidOptionError
+from sensorimotor.errors import DatasetNotFoundError, InvalidOptionError, SensorimotorError
 
 
 @dataclass(frozen=True)
 class ImporterOption:
-    """A format-specific option, as a command-line flag and a loader keyword."""
+    """A format-specific option, as a command-line flag and a loader keyword.
+
+    Attributes
+    ----------
+    flag : str
+        The command-line flag, ``--lower-case-words``.
+    keyword : str
+        The loader's keyword argument it sets (a Python identifier).
+    help : str
+        The flag's help text.
+    kind : {"flag", "path", "str", "float"}
+        ``"flag"``: a switch (``True`` when given); otherwise the type of the flag's value.
+    """
 
     flag: str
     keyword: str
@@ -32,14 +48,27 @@ class ImporterOption:
 
 @dataclass(frozen=True)
 class Importer:
-    """A registered import format."""
+    """A registered import format.
+
+    Attributes
+    ----------
+    name : str
+        The format's name (``sensorimotor import FORMAT``).
+    summary : str
+        One line for the command's help.
+    loader : str
+        ``"module:function"`` of the ``load_*`` function, imported on first use.
+    options : tuple of ImporterOption
+        The format's own options.
+    """
 
     name: str
     summary: str
-    loader: str  # "module:function", imported on first use
+    loader: str
     options: tuple[ImporterOption, ...] = ()
 
     def load_function(self) -> Callable[..., Dataset]:
+        """The loader, imported now."""
         module, _, func = self.loader.partition(":")
         fn: Callable[..., Dataset] = getattr(importlib.import_module(module), func)
         return fn
@@ -56,78 +85,102 @@ _ALLOW_OUTSIDE = ImporterOption(
     "the source folder (an absolute path, or ../); refused by default",
 )
 
-#: Every import format by name.
-IMPORTERS: Mapping[str, Importer] = {
-    imp.name: imp
-    for imp in (
-        Importer(
-            "cy101-bins",
-            "CY101 feature vectors, Tatiya's pickled .bin files (audio, haptic, surf, vibro)",
-            f"{_PKG}.cy101:load_cy101_bins",
-        ),
-        Importer(
-            "cy101-txt",
-            "CY101 feature vectors, Sinapov's text files, with weight, height and word labels",
-            f"{_PKG}.cy101:load_cy101_txt",
-        ),
-        Importer(
-            "icub-grasp",
-            "iCub grasp dataset (Soh et al. 2012): hand encoders and tactile taxels as streams",
-            f"{_PKG}.icub:load_icub_grasp",
-            (
-                ImporterOption(
-                    "--include-unreliable",
-                    "include_unreliable",
-                    "also import full_coke, which the dataset's README calls unreliable",
-                ),
+#: Every import format by name, in registration order (add one with :func:`register_importer`).
+IMPORTERS: dict[str, Importer] = {}
+
+
+def register_importer(importer: Importer) -> Importer:
+    """Add ``importer`` to :data:`IMPORTERS` and return it.
+
+    Raises
+    ------
+    SensorimotorError
+        If a format of that name is registered already.
+    """
+    if not isinstance(importer, Importer):
+        raise TypeError(f"expected an Importer, got {type(importer).__name__}")
+    if importer.name in IMPORTERS:
+        raise SensorimotorError(f"import format {importer.name!r} is registered twice")
+    IMPORTERS[importer.name] = importer
+    return importer
+
+
+for _importer in (
+    Importer(
+        "cy101-bins",
+        "CY101 feature vectors, Tatiya's pickled .bin files (audio, haptic, surf, vibro)",
+        f"{_PKG}.cy101:load_cy101_bins",
+    ),
+    Importer(
+        "cy101-txt",
+        "CY101 feature vectors, Sinapov's text files, with weight, height and word labels",
+        f"{_PKG}.cy101:load_cy101_txt",
+    ),
+    Importer(
+        "icub-grasp",
+        "iCub grasp dataset (Soh et al. 2012): hand encoders and tactile taxels as streams",
+        f"{_PKG}.icub:load_icub_grasp",
+        (
+            ImporterOption(
+                "--include-unreliable",
+                "include_unreliable",
+                "also import full_coke, which the dataset's README calls unreliable",
             ),
         ),
-        Importer(
-            "ijcai2016",
-            "32-object set (Thomason et al. 2016): audio/effort/position features, 105 word labels",
-            f"{_PKG}.ijcai2016:load_ijcai2016",
-        ),
-        Importer(
-            "features-csv",
-            "your own feature vectors: objects.csv plus <behavior>_<modality>.csv (docs/formats.md)",
-            f"{_PKG}.user_csv:load_features_csv",
-            (_ALLOW_OUTSIDE,),
-        ),
-        Importer(
-            "csv-wav",
-            "your own raw recordings: a manifest CSV of CSV time series and WAV audio (docs/formats.md)",
-            f"{_PKG}.user_csv:load_csv_wav",
-            (_ALLOW_OUTSIDE,),
-        ),
-        Importer(
-            "rosbag2",
-            "ROS 2 bags (JointState, WrenchStamped, audio) cut by a manifest (docs/rosbag2.md)",
-            f"{_PKG}.rosbag2:load_rosbag2",
-            (
-                ImporterOption(
-                    "--manifest",
-                    "manifest",
-                    "CSV of start,end,object,behavior,trial: seconds from the bag's first message "
-                    "(or start_abs,end_abs: epoch seconds)",
-                    "path",
-                ),
-                ImporterOption(
-                    "--objects",
-                    "objects",
-                    "optional objects.csv (name, category, numeric properties)",
-                    "path",
-                ),
+    ),
+    Importer(
+        "ijcai2016",
+        "32-object set (Thomason et al. 2016): audio/effort/position features, 105 word labels",
+        f"{_PKG}.ijcai2016:load_ijcai2016",
+    ),
+    Importer(
+        "features-csv",
+        "your own feature vectors: objects.csv plus <behavior>_<modality>.csv (docs/formats.md)",
+        f"{_PKG}.user_csv:load_features_csv",
+        (_ALLOW_OUTSIDE,),
+    ),
+    Importer(
+        "csv-wav",
+        "your own raw recordings: a manifest CSV of CSV time series and WAV audio (docs/formats.md)",
+        f"{_PKG}.user_csv:load_csv_wav",
+        (_ALLOW_OUTSIDE,),
+    ),
+    Importer(
+        "rosbag2",
+        "ROS 2 bags (JointState, WrenchStamped, audio) cut by a manifest (docs/rosbag2.md)",
+        f"{_PKG}.rosbag2:load_rosbag2",
+        (
+            ImporterOption(
+                "--manifest",
+                "manifest",
+                "CSV of start,end,object,behavior,trial: seconds from the bag's first message "
+                "(or start_abs,end_abs: epoch seconds)",
+                "path",
+            ),
+            ImporterOption(
+                "--objects",
+                "objects",
+                "optional objects.csv (name, category, numeric properties)",
+                "path",
             ),
         ),
-    )
-}
+    ),
+):
+    register_importer(_importer)
+del _importer
 
 
 def get_importer(name: str) -> Importer:
-    """The importer registered under ``name``."""
+    """The importer registered under ``name``.
+
+    Raises
+    ------
+    InvalidOptionError
+        If there is none (the one-line message lists the registered formats).
+    """
     try:
         return IMPORTERS[name]
-    except KeyError:
+    except (KeyError, TypeError):  # TypeError: an unhashable name
         raise InvalidOptionError("format", name, sorted(IMPORTERS)) from None
 
 
@@ -164,4 +217,12 @@ def import_dataset(
         return save_dataset(dataset, dest, overwrite=overwrite)
 
 
-__all__ = ["IMPORTERS", "Importer", "ImporterOption", "get_importer", "import_dataset", "load_source"]
+__all__ = [
+    "IMPORTERS",
+    "Importer",
+    "ImporterOption",
+    "get_importer",
+    "import_dataset",
+    "load_source",
+    "register_importer",
+]

@@ -1,0 +1,79 @@
+"""The simulated scenes, one module each, in one registry.
+
+A scene is what performs a preset's behaviours (:attr:`sensorimotor.sim.presets.SimPreset.scene`):
+
+``"arm"`` (:mod:`~sensorimotor.sim.scenes.arm`)
+    a 7-DOF arm with a gripper explores an object on a table;
+``"handheld"`` (:mod:`~sensorimotor.sim.scenes.handheld`)
+    a robot hand grasps, weighs and rotates an object in its palm;
+``"shape-sorter"`` (:mod:`~sensorimotor.sim.scenes.shape_sorter`)
+    the arm holds a block and explores a plate with three holes.
+
+Each module exposes the same interface - a :class:`Scene` named ``SCENE`` whose
+:meth:`~Scene.load` gives the scene's config type, catalogue and simulate function (a
+:class:`SceneBackend`) - and is registered here. Presets and the generator find a scene
+only through :func:`get_scene`, so a name that is not registered is an error listing the
+known ones, never a silent default; registering a name twice is an error too.
+
+Importing this package does not import the physics (MuJoCo): :meth:`Scene.load` does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from types import MappingProxyType
+
+from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.sim.scenes import arm, handheld, shape_sorter
+from sensorimotor.sim.scenes.base import CatalogueFn, ConfigFn, Scene, SceneBackend, SimulateFn
+
+_REGISTRY: dict[str, Scene] = {}
+#: Every registered scene by name, in registration order (read-only: use :func:`register_scene`).
+SCENES: Mapping[str, Scene] = MappingProxyType(_REGISTRY)
+
+
+def register_scene(scene: Scene) -> Scene:
+    """Add ``scene`` to :data:`SCENES` and return it.
+
+    Raises
+    ------
+    SensorimotorError
+        If a scene of that name is registered already (two modules claiming one name would
+        otherwise make one of them unreachable).
+    """
+    if not isinstance(scene, Scene):
+        raise TypeError(f"expected a Scene, got {type(scene).__name__}")
+    if scene.name in _REGISTRY:
+        raise SensorimotorError(f"scene {scene.name!r} is registered twice")
+    _REGISTRY[scene.name] = scene
+    return scene
+
+
+def get_scene(name: str) -> Scene:
+    """The scene registered as ``name``.
+
+    Raises
+    ------
+    InvalidOptionError
+        If there is none (the one-line message lists the registered scenes).
+    """
+    try:
+        return _REGISTRY[name]
+    except (KeyError, TypeError):  # TypeError: an unhashable name
+        raise InvalidOptionError("scene", name, tuple(_REGISTRY)) from None
+
+
+for _module in (arm, handheld, shape_sorter):
+    register_scene(_module.SCENE)
+del _module
+
+__all__ = [
+    "SCENES",
+    "CatalogueFn",
+    "ConfigFn",
+    "Scene",
+    "SceneBackend",
+    "SimulateFn",
+    "get_scene",
+    "register_scene",
+]
