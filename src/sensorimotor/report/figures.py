@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import matplotlib
 
@@ -296,4 +297,63 @@ def plot_interaction(interaction: Interaction, *, max_points: int = 20000) -> by
         f"{interaction.id}: object {interaction.object}, behaviour {interaction.behavior}, trial {interaction.trial}",
         fontsize=10,
     )
+    return figure_png(fig)
+
+
+def embedding_3d(points: np.ndarray, labels: Sequence[int], *, title: str = "") -> bytes:
+    """Fig. 6: the 3-D Isomap embedding, no-fit segments grey, fit segments red (drawn on top)."""
+    pts = np.asarray(points, dtype=float)
+    lab = np.asarray(labels)
+    fig = plt.figure(figsize=(9.5, 4.2))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    for value, colour, name, size in ((0, "#9a9a9a", "no fit", 5), (1, "#d62728", "fit", 12)):
+        sel = lab == value
+        ax.scatter(pts[sel, 0], pts[sel, 1], pts[sel, 2], s=size, color=colour, label=f"{name} ({int(sel.sum())})")
+    ax.set_xlabel("1")
+    ax.set_ylabel("2")
+    ax.set_zlabel("3")
+    ax.legend(fontsize=7, loc="upper left")
+    ax.set_title(title, fontsize=9)
+    # The same points seen along the first axis (dimensions 2 and 3), where 3-D plots hide depth.
+    ax2 = fig.add_subplot(1, 2, 2)
+    for value, colour, size in ((0, "#9a9a9a", 5), (1, "#d62728", 12)):
+        sel = lab == value
+        ax2.scatter(pts[sel, 1], pts[sel, 2], s=size, color=colour)
+    ax2.set_xlabel("dimension 2")
+    ax2.set_ylabel("dimension 3")
+    ax2.grid(alpha=0.3)
+    return figure_png(fig)
+
+
+def stream_traces(traces: Sequence[Mapping[str, Any]], *, threshold: float, title: str = "") -> bytes:
+    """The streaming detector's score along a few held-out trials, the entry and the threshold."""
+    n = max(len(traces), 1)
+    fig, axes = plt.subplots(n, 1, figsize=(7.5, 1.6 * n + 0.6), sharex=True, squeeze=False)
+    for ax, tr in zip(axes[:, 0], traces, strict=False):
+        ax.plot(tr["times"], tr["scores"], lw=1.2, color="#3b6ea8")
+        ax.axhline(threshold, color="gray", lw=1, ls="--")
+        if tr["entry_time"] is not None:
+            ax.axvline(float(tr["entry_time"]), color="#d62728", lw=1.2)
+        ax.set_ylabel("P(fit)", fontsize=8)
+        ax.set_title(f"{tr['trial']}" + ("" if tr["entry_time"] is not None else " (no entry)"), fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("time (s): score available at the window's end; red: the block enters")
+    fig.suptitle(title, fontsize=9)
+    return figure_png(fig)
+
+
+def operating_curve(streaming: Mapping[str, Sequence[Mapping[str, Any]]]) -> bytes:
+    """False alarms per minute against the median delay, one point per threshold, one line per window."""
+    fig, ax = plt.subplots(figsize=(5.6, 3.8))
+    for window, rows in streaming.items():
+        x = [r["false_alarms_per_min"] for r in rows]
+        y = [r["median_delay"] if r["median_delay"] is not None else np.nan for r in rows]
+        ax.plot(x, y, marker="o", ms=4, label=f"{window} s window")
+        for r, xi, yi in zip(rows, x, y, strict=True):
+            ax.annotate(f"{r['threshold']:g}", (xi, yi), fontsize=6, textcoords="offset points", xytext=(3, 3))
+    ax.set_xlabel("false alarms per minute of non-fit exploration")
+    ax.set_ylabel("median delay after entry (s)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title("streaming detector: thresholds (labels)", fontsize=9)
     return figure_png(fig)

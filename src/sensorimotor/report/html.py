@@ -11,8 +11,7 @@ import base64
 import html
 import json
 import os
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,80 +20,21 @@ import pyarrow.parquet as pq
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import ExperimentResult
 from sensorimotor.experiments.runner import PREDICTIONS_FILE, RESULTS_FILE
+from sensorimotor.report.formatting import format_cell
+from sensorimotor.report.registry import generic_sections, get_report_builder, section_builder
+from sensorimotor.report.types import Figure, ReportInput, Section, Table
 
 REPORT_FILE = "report.html"
 FIGURES_DIR = "figures"
-
-
-@dataclass(frozen=True)
-class Table:
-    caption: str
-    header: Sequence[str]
-    rows: Sequence[Sequence[Any]]
-
-
-@dataclass(frozen=True)
-class Figure:
-    name: str  # file name stem, e.g. "accuracy_by_behavior"
-    caption: str
-    png: bytes
-
-
-@dataclass(frozen=True)
-class Section:
-    title: str
-    paragraphs: Sequence[str] = ()
-    tables: Sequence[Table] = ()
-    figures: Sequence[Figure] = ()
-
-
-SectionBuilder = Callable[[ExperimentResult, Mapping[str, list[Any]] | None], list[Section]]
-_BUILDERS: dict[str, SectionBuilder] = {}
-
-
-def section_builder(experiment: str) -> Callable[[SectionBuilder], SectionBuilder]:
-    """Register the report sections of an experiment."""
-
-    def deco(fn: SectionBuilder) -> SectionBuilder:
-        _BUILDERS[experiment] = fn
-        return fn
-
-    return deco
 
 
 def _e(value: Any) -> str:
     return html.escape(str(value), quote=True)
 
 
-def _fmt(value: Any) -> str:
-    if isinstance(value, float):
-        return f"{value:.2f}"
-    return str(value)
-
-
-def _flatten(prefix: str, obj: Any, out: list[tuple[str, str]]) -> None:
-    if isinstance(obj, Mapping):
-        if set(obj) == {"mean", "std", "values"}:
-            out.append((prefix, f"{_fmt(obj['mean'])} ± {_fmt(obj['std'])}"))
-            return
-        for k, v in obj.items():
-            _flatten(f"{prefix}.{k}" if prefix else str(k), v, out)
-    elif isinstance(obj, list) and len(obj) > 12:
-        out.append((prefix, f"[{len(obj)} values]"))
-    else:
-        out.append((prefix, _fmt(obj)))
-
-
-def generic_sections(result: ExperimentResult, predictions: Mapping[str, list[Any]] | None) -> list[Section]:
-    """Fallback: every metric as a row of a table."""
-    rows: list[tuple[str, str]] = []
-    _flatten("", result.metrics, rows)
-    return [Section("Metrics", tables=[Table("All metrics", ["metric", "value"], rows)])]
-
-
 def _render_table(t: Table) -> str:
     head = "".join(f"<th>{_e(h)}</th>" for h in t.header)
-    body = "".join("<tr>" + "".join(f"<td>{_e(_fmt(c))}</td>" for c in r) + "</tr>" for r in t.rows)
+    body = "".join("<tr>" + "".join(f"<td>{_e(format_cell(c))}</td>" for c in r) + "</tr>" for r in t.rows)
     return f"<table><caption>{_e(t.caption)}</caption><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
@@ -154,25 +94,33 @@ def render_html(result: ExperimentResult, sections: Sequence[Section]) -> str:
 
 
 def write_report(out: str | os.PathLike[str]) -> Path:
-    """Build ``report.html`` (and ``figures/*.png``) from a run directory's ``results.json``."""
-    from sensorimotor.report import (  # noqa: F401 - registers the section builders
-        sections,
-        sections_higy2016,
-        sections_koonce,
-        sections_sinapov2011,
-        sections_sinapov2016,
-        sections_tatiya2019,
-    )
+    """Build ``report.html`` (and ``figures/*.png``) from a run directory's ``results.json``.
 
+    Parameters
+    ----------
+    out : path
+        The run directory.
+
+    Returns
+    -------
+    Path
+        The page written.
+
+    Raises
+    ------
+    SensorimotorError
+        If the directory has no ``results.json``, or its experiment has no registered
+        report builder (see :mod:`sensorimotor.report.registry`).
+    """
     out_dir = Path(out)
     results = out_dir / RESULTS_FILE
     if not results.is_file():
         raise SensorimotorError(f"{out_dir}: no {RESULTS_FILE} (run `sensorimotor reproduce` first)")
     result = ExperimentResult.load(results)
+    builder = get_report_builder(result.experiment)
     pred_path = out_dir / PREDICTIONS_FILE
     predictions = pq.read_table(pred_path).to_pydict() if pred_path.is_file() else None
-    builder = _BUILDERS.get(result.experiment, generic_sections)
-    secs = builder(result, predictions)
+    secs = builder(ReportInput.of(result, predictions))
     fig_dir = out_dir / FIGURES_DIR
     fig_dir.mkdir(exist_ok=True)
     for s in secs:
@@ -185,4 +133,16 @@ def write_report(out: str | os.PathLike[str]) -> Path:
     return page
 
 
-__all__ = ["Figure", "Section", "Table", "render_html", "section_builder", "write_report"]
+# Figure, Section, Table, generic_sections and section_builder are re-exported: they were
+# defined here before the report had its own types and registry modules.
+__all__ = [
+    "FIGURES_DIR",
+    "REPORT_FILE",
+    "Figure",
+    "Section",
+    "Table",
+    "generic_sections",
+    "render_html",
+    "section_builder",
+    "write_report",
+]

@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from sensorimotor.evaluation.results import ExperimentResult
 from sensorimotor.report.figures import heatmap, lines, pca_scatter, scatter_with_fit
-from sensorimotor.report.html import Figure, Section, Table, section_builder
-from sensorimotor.report.sections import _pct, _pm
+from sensorimotor.report.formatting import MISSING, percent, plus_minus
+from sensorimotor.report.registry import register_report
+from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
+
+#: How many of the smallest-delta projections Fig. 4 lists.
+TOP_PROJECTIONS = 5
+#: Fewest projections for the cubic fit of Fig. 8.
+MIN_FIT_POINTS = 4
+#: Prefix of the checkpoint methods in ``by_method`` (``encoder-decoder@<epochs>/<classifier>``).
+CHECKPOINT_PREFIX = "encoder-decoder@"
 
 
 def _split(ctx: str) -> tuple[str, str]:
@@ -18,169 +25,199 @@ def _split(ctx: str) -> tuple[str, str]:
     return b, m
 
 
-@section_builder("tatiya2019")
-def tatiya2019_sections(result: ExperimentResult, predictions: Mapping[str, list[Any]] | None) -> list[Section]:
-    m, cfg, ref = result.metrics, result.config, result.reference or {}
-    intro = [
+def _key(p: Mapping[str, Any]) -> str:
+    return f"{p['source']}->{p['target']}"
+
+
+def intro_paragraphs(run: ReportInput) -> list[str]:
+    """Repetitions, the network, the classifier, and what the delta means."""
+    m, cfg = run.metrics, run.config
+    return [
         f"{cfg['repetitions']} repetitions of {cfg['n_held_out']} source-only categories (chance "
         f"{100 * m['chance']:.0f}%); encoder-decoder {cfg['hidden']} / code {cfg['code_size']}, Adam "
         f"{cfg['learning_rate']}, {cfg['epochs']} full-batch epochs; classifier {m['classifier']}. "
         f"Accuracy delta = truth - projected (percentage points). Mean unit time {m['unit_seconds']['mean']:.1f} s.",
     ]
-    if m["mode"] == "shared-sweep":
-        sweep = m["shared_sweep"]
-        ns = [int(n) for n in sweep]
-        fig = Figure(
-            "shared_sweep",
-            f"Fig. 6: accuracy vs number of shared categories for {cfg['sweep_projection']}",
-            lines(
-                ns,
-                {
-                    "projected": (
-                        [_pct(sweep[str(n)]["accuracy_projected"])[0] for n in ns],
-                        [_pct(sweep[str(n)]["accuracy_projected"])[1] for n in ns],
-                    ),
-                    "ground truth": (
-                        [_pct(sweep[str(n)]["accuracy_truth"])[0] for n in ns],
-                        [_pct(sweep[str(n)]["accuracy_truth"])[1] for n in ns],
-                    ),
-                },
-                xlabel="shared categories",
-                chance=100 * m["chance"],
-            ),
-        )
-        rows = [[n, _pm(sweep[str(n)]["accuracy_truth"]), _pm(sweep[str(n)]["accuracy_projected"])] for n in ns]
-        return [
-            Section(
-                "Fig. 6: shared categories",
-                paragraphs=intro,
-                tables=[Table("Accuracy (%)", ["shared", "truth", "projected"], rows)],
-                figures=[fig],
-            )
-        ]
 
-    projs = m["projections"]
-    top = sorted(projs, key=lambda p: p["accuracy_delta"]["mean"])[:5]
-    top_ref = ref.get("top5", {})
+
+# --- shared-sweep mode ---------------------------------------------------------------------
+
+
+def _sweep_counts(m: Mapping[str, Any]) -> list[int]:
+    return [int(n) for n in m["shared_sweep"]]
+
+
+def shared_sweep_table(run: ReportInput) -> Table:
+    """Fig. 6 as a table: accuracy of truth and projection by number of shared categories."""
+    sweep = run.metrics["shared_sweep"]
+    rows = [
+        [n, plus_minus(sweep[str(n)]["accuracy_truth"]), plus_minus(sweep[str(n)]["accuracy_projected"])]
+        for n in _sweep_counts(run.metrics)
+    ]
+    return Table("Accuracy (%)", ["shared", "truth", "projected"], rows)
+
+
+def shared_sweep_figure(run: ReportInput) -> Figure:
+    """Fig. 6: accuracy vs number of shared categories, projected and ground truth."""
+    m = run.metrics
+    sweep, ns = m["shared_sweep"], _sweep_counts(m)
+
+    def series(key: str) -> tuple[list[float], list[float]]:
+        pairs = [percent(sweep[str(n)][key]) for n in ns]
+        return [p[0] for p in pairs], [p[1] for p in pairs]
+
+    return Figure(
+        "shared_sweep",
+        f"Fig. 6: accuracy vs number of shared categories for {run.config['sweep_projection']}",
+        lines(
+            ns,
+            {"projected": series("accuracy_projected"), "ground truth": series("accuracy_truth")},
+            xlabel="shared categories",
+            chance=100 * m["chance"],
+        ),
+    )
+
+
+# --- projections mode ----------------------------------------------------------------------
+
+
+def top_projections_table(run: ReportInput) -> Table:
+    """Fig. 4: the projections with the smallest accuracy delta, the authors' numbers beside them."""
+    top = sorted(run.metrics["projections"], key=lambda p: p["accuracy_delta"]["mean"])[:TOP_PROJECTIONS]
+    top_ref = run.reference.get("top5", {})
     rows = []
     for p in top:
-        key = f"{p['source']}->{p['target']}"
-        r = top_ref.get(key)
+        r = top_ref.get(_key(p))
         rows.append(
             [
-                key,
-                _pm(p["accuracy_truth"]),
-                _pm(p["accuracy_projected"]),
-                _pm(p["accuracy_delta"]),
-                "—" if r is None else f"{r['truth']:.1f} / {r['projected']:.1f}",
+                _key(p),
+                plus_minus(p["accuracy_truth"]),
+                plus_minus(p["accuracy_projected"]),
+                plus_minus(p["accuracy_delta"]),
+                MISSING if r is None else f"{r['truth']:.1f} / {r['projected']:.1f}",
             ]
         )
-    top_table = Table(
+    return Table(
         "Fig. 4: the five projections with the smallest accuracy delta (%); "
         "the authors' truth / projected where they list it",
         ["projection", "truth", "projected", "delta", "authors"],
         rows,
     )
-    ref_rows = []
-    by_key = {f"{p['source']}->{p['target']}": p for p in projs}
-    for key, r in top_ref.items():
+
+
+def authors_top_table(run: ReportInput) -> Table:
+    """The authors' five best projections, ours beside them."""
+    by_key = {_key(p): p for p in run.metrics["projections"]}
+    rows = []
+    for key, r in run.reference.get("top5", {}).items():
         p = by_key.get(key)
-        ref_rows.append(
+        rows.append(
             [
                 key,
                 f"{r['truth']:.1f} / {r['projected']:.1f}",
-                "—" if p is None else f"{_pm(p['accuracy_truth'])} / {_pm(p['accuracy_projected'])}",
+                MISSING if p is None else f"{plus_minus(p['accuracy_truth'])} / {plus_minus(p['accuracy_projected'])}",
             ]
         )
-    ref_table = Table(
-        "The authors' top five, ours beside them (truth / projected, %)", ["projection", "authors", "ours"], ref_rows
+    return Table(
+        "The authors' top five, ours beside them (truth / projected, %)", ["projection", "authors", "ours"], rows
     )
 
-    figures = []
+
+def methods_table(run: ReportInput) -> Table:
+    """Encoder-decoder vs kernel ridge per classifier, means over the projections."""
+    rows = []
+    for name, entries in run.metrics.get("by_method", {}).items():
+        d = [e["accuracy_delta"]["mean"] for e in entries]
+        pr = [e["accuracy_projected"]["mean"] for e in entries]
+        rows.append(
+            [name, len(entries), f"{100 * np.mean(pr):.1f}", f"{100 * np.mean(d):.1f}", f"{100 * np.median(d):.1f}"]
+        )
+    return Table(
+        "Encoder-decoder vs kernel ridge, per classifier (means over projections)",
+        ["method", "projections", "projected accuracy", "mean delta", "median delta"],
+        rows,
+    )
+
+
+def delta_heatmaps(run: ReportInput) -> list[Figure]:
+    """Fig. 7: accuracy delta of every projection, one heatmap per (source, target) modality pair."""
+    projs = run.metrics["projections"]
     behaviors = list(
         dict.fromkeys(_split(p["source"])[0] for p in projs) | dict.fromkeys(_split(p["target"])[0] for p in projs)
     )
     mods = list(dict.fromkeys(_split(p["source"])[1] for p in projs))
+    out = []
     for sm in mods:
         for tm in mods:
             grid = np.full((len(behaviors), len(behaviors)), np.nan)
             for p in projs:
                 (sb, s_m), (tb, t_m) = _split(p["source"]), _split(p["target"])
                 if s_m == sm and t_m == tm:
-                    grid[behaviors.index(sb), behaviors.index(tb)] = _pct(p["accuracy_delta"])[0]
+                    grid[behaviors.index(sb), behaviors.index(tb)] = percent(p["accuracy_delta"])[0]
             if np.isfinite(grid).any():
-                figures.append(
+                out.append(
                     Figure(
                         f"delta_{sm}_to_{tm}",
                         f"Fig. 7: accuracy delta, {sm} -> {tm} (rows: source, columns: target)",
                         heatmap(behaviors, behaviors, grid, title=f"{sm} -> {tm} delta (points)", cmap="magma_r"),
                     )
                 )
+    return out
+
+
+def rmse_figure(run: ReportInput) -> Figure | None:
+    """Fig. 8: training RMSE vs accuracy delta with a cubic fit (none with too few projections)."""
+    projs = run.metrics["projections"]
     x = np.array([p["rmse"]["mean"] for p in projs])
-    y = np.array([_pct(p["accuracy_delta"])[0] for p in projs])
-    if x.size >= 4:
-        coef = np.polyfit(x, y, 3)
-        slope, intercept = np.polyfit(x, y, 1)
-        r = float(np.corrcoef(np.polyval(coef, x), y)[0, 1])
-        figures.append(
-            Figure(
-                "rmse_vs_delta",
-                f"Fig. 8: RMSE vs accuracy delta, cubic fit (r of fit = {r:.2f}); linear line shown",
-                scatter_with_fit(
-                    {"projections": (x.tolist(), y.tolist())},
-                    slope=float(slope),
-                    intercept=float(intercept),
-                    r=r,
-                    xlabel="training RMSE",
-                    ylabel="delta (points)",
-                ),
-            )
-        )
-    if m.get("pca"):
-        pca = m["pca"]
-        figures.append(
-            Figure(
-                "pca_real_vs_projected",
-                f"Fig. 5: {pca['projection']}, source-only categories in the 2-D PCA of the real target features "
-                f"(first repetition; explained variance {100 * sum(pca['explained_variance']):.0f}%)",
-                pca_scatter(
-                    pca["real"], pca["real_labels"], pca["projected"], pca["projected_labels"], title=pca["projection"]
-                ),
-            )
-        )
-    methods = m.get("by_method", {})
-    mrows = []
-    for name, entries in methods.items():
-        d = [e["accuracy_delta"]["mean"] for e in entries]
-        pr = [e["accuracy_projected"]["mean"] for e in entries]
-        mrows.append(
-            [name, len(entries), f"{100 * np.mean(pr):.1f}", f"{100 * np.mean(d):.1f}", f"{100 * np.median(d):.1f}"]
-        )
-    method_table = Table(
-        "Encoder-decoder vs kernel ridge, per classifier (means over projections)",
-        ["method", "projections", "projected accuracy", "mean delta", "median delta"],
-        mrows,
+    y = np.array([percent(p["accuracy_delta"])[0] for p in projs])
+    if x.size < MIN_FIT_POINTS:
+        return None
+    coef = np.polyfit(x, y, 3)
+    slope, intercept = np.polyfit(x, y, 1)
+    r = float(np.corrcoef(np.polyval(coef, x), y)[0, 1])
+    return Figure(
+        "rmse_vs_delta",
+        f"Fig. 8: RMSE vs accuracy delta, cubic fit (r of fit = {r:.2f}); linear line shown",
+        scatter_with_fit(
+            {"projections": (x.tolist(), y.tolist())},
+            slope=float(slope),
+            intercept=float(intercept),
+            r=r,
+            xlabel="training RMSE",
+            ylabel="delta (points)",
+        ),
     )
-    sections = [
-        Section("Transfer: minimum-delta projections", paragraphs=intro, tables=[top_table, ref_table, method_table]),
-        Section("Figs. 7-8: every projection", figures=figures),
-    ]
-    curve = _training_length_section(methods, m["classifier"], int(cfg["epochs"]))
-    if curve is not None:
-        sections.append(curve)
-    if m.get("concatenated"):
-        sections.append(_concatenated_section(m["concatenated"]))
-    return sections
 
 
-def _training_length_section(methods: Mapping[str, list[dict[str, Any]]], clf: str, epochs: int) -> Section | None:
-    """Checkpoints: the same networks evaluated after fewer epochs, against the final ones."""
+def pca_figure(run: ReportInput) -> Figure | None:
+    """Fig. 5: real and projected features of the source-only categories in 2-D PCA (none without it)."""
+    pca = run.metrics.get("pca")
+    if not pca:
+        return None
+    return Figure(
+        "pca_real_vs_projected",
+        f"Fig. 5: {pca['projection']}, source-only categories in the 2-D PCA of the real target features "
+        f"(first repetition; explained variance {100 * sum(pca['explained_variance']):.0f}%)",
+        pca_scatter(
+            pca["real"], pca["real_labels"], pca["projected"], pca["projected_labels"], title=pca["projection"]
+        ),
+    )
+
+
+# --- training length (checkpoints) ---------------------------------------------------------
+
+
+def _training_curve(run: ReportInput) -> tuple[list[int], list[float], list[float], int, int] | None:
+    """Per epoch count: mean delta and mean |delta - final delta| (points); None without checkpoints.
+
+    Also returns the number of final projections and of repetitions per projection.
+    """
+    methods, clf, epochs = run.metrics.get("by_method", {}), run.metrics["classifier"], int(run.config["epochs"])
     final = methods.get(f"encoder-decoder/{clf}")
-    prefix = "encoder-decoder@"
     at = sorted(
-        (int(name[len(prefix) :].split("/")[0]), entries)
+        (int(name[len(CHECKPOINT_PREFIX) :].split("/")[0]), entries)
         for name, entries in methods.items()
-        if name.startswith(prefix) and name.endswith(f"/{clf}")
+        if name.startswith(CHECKPOINT_PREFIX) and name.endswith(f"/{clf}")
     )
     if final is None or not at:
         return None
@@ -191,74 +228,133 @@ def _training_length_section(methods: Mapping[str, list[dict[str, Any]]], clf: s
         xs.append(e_)
         mean_d.append(100 * float(d.mean()))
         mad.append(100 * float(np.abs(d - final_d).mean()))
-    rows = [[x, f"{a:.1f}", f"{b:.1f}"] for x, a, b in zip(xs, mean_d, mad, strict=True)]
-    return Section(
-        "Training length",
-        paragraphs=[
-            f"The same networks evaluated after fewer epochs (checkpoints of one run), {len(final)} projections x "
-            f"{len(final_d) // max(len(final), 1)} repetitions, classifier {clf}."
-        ],
-        tables=[
-            Table(
-                "Accuracy delta by training length (points)",
-                ["epochs", "mean delta", f"mean |delta - delta at {epochs}|"],
-                rows,
-            )
-        ],
-        figures=[
-            Figure(
-                "training_length",
-                "Mean accuracy delta and its mean paired change from the final epoch, by epochs trained",
-                lines(
-                    xs,
-                    {"mean delta": (mean_d, None), f"mean |change from epoch {epochs}|": (mad, None)},
-                    xlabel="epochs",
-                    ylabel="points",
-                    ylim=None,
-                ),
-            )
-        ],
+    return xs, mean_d, mad, len(final), len(final_d) // max(len(final), 1)
+
+
+def training_length_paragraphs(run: ReportInput) -> list[str] | None:
+    """What the checkpoints are (none without them)."""
+    curve = _training_curve(run)
+    if curve is None:
+        return None
+    n_final, reps = curve[3], curve[4]
+    return [
+        f"The same networks evaluated after fewer epochs (checkpoints of one run), {n_final} projections x "
+        f"{reps} repetitions, classifier {run.metrics['classifier']}."
+    ]
+
+
+def training_length_table(run: ReportInput) -> Table | None:
+    """Mean delta, and its mean paired change from the final epoch, by epochs trained."""
+    curve = _training_curve(run)
+    if curve is None:
+        return None
+    xs, mean_d, mad = curve[:3]
+    epochs = int(run.config["epochs"])
+    return Table(
+        "Accuracy delta by training length (points)",
+        ["epochs", "mean delta", f"mean |delta - delta at {epochs}|"],
+        [[x, f"{a:.1f}", f"{b:.1f}"] for x, a, b in zip(xs, mean_d, mad, strict=True)],
     )
 
 
-def _concatenated_section(rows: list[dict[str, Any]]) -> Section:
-    """Beyond the paper: all other behaviours' contexts as one source vs the best single source."""
-    table_rows = []
-    for r in rows:
-        c, b = r["concatenated"], r["best_single"]
-        table_rows.append(
-            [
-                r["target"],
-                len(r["sources"]),
-                _pm(c["accuracy_truth"]),
-                _pm(c["accuracy_projected"]),
-                _pm(c["accuracy_delta"]),
-                "—" if b is None else b["source"],
-                "—" if b is None else _pm(b["accuracy_projected"]),
-                "—" if b is None else _pm(b["accuracy_delta"]),
-            ]
-        )
-    return Section(
+def training_length_figure(run: ReportInput) -> Figure | None:
+    """The training-length table as lines."""
+    curve = _training_curve(run)
+    if curve is None:
+        return None
+    xs, mean_d, mad = curve[:3]
+    epochs = int(run.config["epochs"])
+    return Figure(
+        "training_length",
+        "Mean accuracy delta and its mean paired change from the final epoch, by epochs trained",
+        lines(
+            xs,
+            {"mean delta": (mean_d, None), f"mean |change from epoch {epochs}|": (mad, None)},
+            xlabel="epochs",
+            ylabel="points",
+            ylim=None,
+        ),
+    )
+
+
+# --- concatenated sources ------------------------------------------------------------------
+
+
+def _concatenated_row(r: Mapping[str, Any]) -> list[Any]:
+    c, b = r["concatenated"], r["best_single"]
+    return [
+        r["target"],
+        len(r["sources"]),
+        plus_minus(c["accuracy_truth"]),
+        plus_minus(c["accuracy_projected"]),
+        plus_minus(c["accuracy_delta"]),
+        MISSING if b is None else b["source"],
+        MISSING if b is None else plus_minus(b["accuracy_projected"]),
+        MISSING if b is None else plus_minus(b["accuracy_delta"]),
+    ]
+
+
+def concatenated_table(run: ReportInput) -> Table | None:
+    """All other behaviours' contexts as one source vs the best single source (none when not run)."""
+    rows: Sequence[Mapping[str, Any]] | None = run.metrics.get("concatenated")
+    if not rows:
+        return None
+    return Table(
+        "Concatenated sources vs the best single source (%)",
+        [
+            "target",
+            "sources",
+            "truth",
+            "concatenated projected",
+            "concatenated delta",
+            "best single source",
+            "its projected",
+            "its delta",
+        ],
+        [_concatenated_row(r) for r in rows],
+    )
+
+
+SHARED_SWEEP_SECTIONS = (
+    SectionSpec(
+        "Fig. 6: shared categories",
+        paragraphs=[intro_paragraphs],
+        tables=[shared_sweep_table],
+        figures=[shared_sweep_figure],
+    ),
+)
+
+PROJECTION_SECTIONS = (
+    SectionSpec(
+        "Transfer: minimum-delta projections",
+        paragraphs=[intro_paragraphs],
+        tables=[top_projections_table, authors_top_table, methods_table],
+    ),
+    SectionSpec("Figs. 7-8: every projection", figures=[delta_heatmaps, rmse_figure, pca_figure]),
+    SectionSpec(
+        "Training length",
+        paragraphs=[training_length_paragraphs],
+        tables=[training_length_table],
+        figures=[training_length_figure],
+        optional=True,
+    ),
+    SectionSpec(
         "Beyond the paper: concatenated sources",
         paragraphs=[
             "For each target, one network takes every context of the other behaviours at once (their features "
             "side by side, trial by trial). The best single source is picked after the fact as the one with the "
             "smallest mean delta over the same repetitions, which favours it."
         ],
-        tables=[
-            Table(
-                "Concatenated sources vs the best single source (%)",
-                [
-                    "target",
-                    "sources",
-                    "truth",
-                    "concatenated projected",
-                    "concatenated delta",
-                    "best single source",
-                    "its projected",
-                    "its delta",
-                ],
-                table_rows,
-            )
-        ],
-    )
+        tables=[concatenated_table],
+        optional=True,
+    ),
+)
+
+
+def tatiya2019_sections(run: ReportInput) -> list[Section]:
+    """The report of a ``tatiya2019`` run: the shared-category sweep, or the projections."""
+    specs = SHARED_SWEEP_SECTIONS if run.metrics["mode"] == "shared-sweep" else PROJECTION_SECTIONS
+    return build_sections(specs, run)
+
+
+register_report("tatiya2019", tatiya2019_sections)
