@@ -90,3 +90,41 @@ def test_unknown_behaviours_and_modalities_are_refused(data) -> None:  # type: i
         InteractiveRecognizer.fit(data, modalities=["nope"])
     with pytest.raises(SensorimotorError, match="k=0: expected an integer >= 1"):
         InteractiveRecognizer.fit(data, k=0)
+
+
+def _saved_parts(out: Path) -> tuple[dict, dict[str, np.ndarray]]:  # type: ignore[type-arg]
+    meta = json.loads((out / MODEL_FILE).read_text())
+    with np.load(out / ARRAYS_FILE, allow_pickle=False) as z:
+        return meta, {k: z[k] for k in z.files}
+
+
+def test_load_names_each_mismatch_of_model_and_arrays(model, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    out = model.save(tmp_path / "m")
+    meta, arrays = _saved_parts(out)
+    n_classes = len(meta["classes"])
+
+    def refused(new_meta: dict, new_arrays: dict[str, np.ndarray], match: str) -> None:  # type: ignore[type-arg]
+        (out / MODEL_FILE).write_text(json.dumps(new_meta))
+        np.savez(out / ARRAYS_FILE, **new_arrays)
+        with pytest.raises(DataFormatError, match=match):
+            InteractiveRecognizer.load(out)
+
+    refused(dict(meta, options={"no_such_option": 1}), arrays, "SequenceOptions")
+    wrong_gap = json.loads(json.dumps(meta))
+    wrong_gap["modalities"]["torque"]["gap"] = "wide"
+    refused(wrong_gap, arrays, "gap")
+    refused(meta, dict(arrays, **{"som/torque/weights": arrays["som/torque/weights"][:2]}), "som/torque")
+    unknown_modality = json.loads(json.dumps(meta))
+    unknown_modality["contexts"][0]["modality"] = "smell"
+    refused(unknown_modality, arrays, r"contexts\[0\]\.modality")
+    b, m = meta["contexts"][0]["behavior"], meta["contexts"][0]["modality"]
+    refused(meta, dict(arrays, **{f"ctx/{b}/{m}/lengths": arrays[f"ctx/{b}/{m}/lengths"][None]}), "1-D array")
+    refused(meta, dict(arrays, **{f"ctx/{b}/{m}/lengths": arrays[f"ctx/{b}/{m}/lengths"] + 1}), "matching sizes")
+    refused(meta, dict(arrays, **{f"ctx/{b}/{m}/tokens": arrays[f"ctx/{b}/{m}/tokens"] * 0 + 99}), "tokens in")
+    refused(meta, dict(arrays, **{f"ctx/{b}/{m}/codes": arrays[f"ctx/{b}/{m}/codes"] * 0 + n_classes}), "codes in")
+    ob = meta["oof_behaviors"][0]
+    refused(meta, dict(arrays, **{f"oof/{ob}/codes": arrays[f"oof/{ob}/codes"][:1]}), f"oof/{ob}")
+    (out / MODEL_FILE).write_text(json.dumps(meta))
+    (out / ARRAYS_FILE).write_bytes(b"not an npz archive")
+    with pytest.raises(DataFormatError, match="npz archive"):
+        InteractiveRecognizer.load(out)

@@ -144,6 +144,125 @@ def _check_beside(c: _Collector) -> None:
             )
 
 
+#: Feature parts read so far, by path relative to the dataset: the row index of each
+#: interaction id and the matrix, or ``None`` for a part that could not be read.
+_FeatureParts = dict[str, tuple[dict[str, int], np.ndarray] | None]
+
+
+def _check_schema_checksum(c: _Collector, schema: dict[str, Any]) -> None:
+    """A wrong checksum is a problem; no checksum at all (an older writer) only a warning."""
+    try:
+        if not verify_schema_checksum(c.root / SCHEMA_FILE, schema):
+            c.warnings.append(
+                f"{c.root / SCHEMA_FILE}: has no checksum (written by an earlier version), so an edit of it "
+                "cannot be detected; the next write of this dataset adds one"
+            )
+    except SensorimotorError as exc:
+        c.problems.append(str(exc))
+
+
+def _check_counts(
+    c: _Collector, schema: dict[str, Any], rows: list[dict[str, Any]], objects_table: pa.Table | None
+) -> None:
+    """Compare the counts recorded in schema.json with the manifests' row counts."""
+    where = str(c.root / SCHEMA_FILE)
+    if schema["counts"].get("interactions") != len(rows):
+        c.problem(where, f"counts.interactions is {schema['counts'].get('interactions')}, manifest has {len(rows)}")
+    if objects_table is not None and schema["counts"].get("objects") != objects_table.num_rows:
+        c.problem(
+            where,
+            f"counts.objects is {schema['counts'].get('objects')}, manifest has {objects_table.num_rows}",
+        )
+
+
+def _check_unique_interactions(c: _Collector, f: str, rows: list[dict[str, Any]]) -> None:
+    """Each interaction id, and each (object, behavior, trial), must appear once."""
+    ids = Counter(r["id"] for r in rows)
+    for iid, n in ids.items():
+        if n > 1:
+            c.problem(f, f"interaction id {iid!r} appears {n} times")
+    triples = Counter((r["object"], r["behavior"], r["trial"]) for r in rows)
+    for (o, b, t), n in triples.items():
+        if n > 1:
+            c.problem(f, f"({o!r}, {b!r}, trial {t}) appears {n} times")
+
+
+def _check_row_fields(c: _Collector, where: str, r: dict[str, Any], objects: set[str], behaviors: set[str]) -> None:
+    """The row's object, behavior and metadata, and that it has arrays at all."""
+    if objects and r["object"] not in objects:
+        c.problem(where, f"object {r['object']!r} is not in the objects manifest")
+    if r["behavior"] not in behaviors:
+        c.problem(where, f"behavior {r['behavior']!r} is not listed in schema.json")
+    try:
+        json.loads(r["metadata"] or "{}")
+    except json.JSONDecodeError:
+        c.problem(where, "metadata is not valid JSON")
+    if not r["arrays"]:
+        c.problem(where, "has no arrays")
+
+
+def _feature_part(
+    c: _Collector, where: str, rel: str, spec: ModalitySpec, parts: _FeatureParts
+) -> tuple[dict[str, int], np.ndarray] | None:
+    """The feature part at ``rel``, read once; an unreadable part is reported at its first row."""
+    if rel not in parts:
+        try:
+            part_ids, X = read_feature_part(c.root / rel, spec.dimension or 0)
+            parts[rel] = ({iid: j for j, iid in enumerate(part_ids)}, X)
+        except SensorimotorError as exc:
+            c.problem(where, str(exc))
+            parts[rel] = None
+    return parts[rel]
+
+
+def _check_feature_vector(
+    c: _Collector, where: str, iid: str, e: dict[str, Any], spec: ModalitySpec, parts: _FeatureParts
+) -> None:
+    """The interaction's row of its feature part: present, with the manifest's checksum, NaN only if allowed."""
+    rel = e["path"]
+    part = _feature_part(c, where, rel, spec, parts)
+    if part is None:
+        return
+    index, X = part
+    if iid not in index:
+        c.problem(where, f"feature vector missing from {rel}")
+        return
+    v = X[index[iid]]
+    if array_sha256(v) != e["sha256"]:
+        c.problem(where, f"feature vector ({e['modality']}) SHA-256 differs from the manifest")
+    if not spec.allow_nan and np.isnan(v).any():
+        c.problem(where, f"feature vector ({e['modality']}) has NaN values")
+
+
+def _check_arrays(
+    c: _Collector, where: str, r: dict[str, Any], modalities: dict[str, ModalitySpec], parts: _FeatureParts
+) -> int:
+    """Check every array entry of one interaction row; returns how many entries it has."""
+    n_arrays = 0
+    for e in r["arrays"] or []:
+        n_arrays += 1
+        spec = modalities.get(e["modality"])
+        if spec is None:
+            c.problem(where, f"modality {e['modality']!r} is not in schema.json")
+            continue
+        if e["kind"] == "signal":
+            _check_signal(c, where, e, spec)
+        elif e["kind"] == "features":
+            _check_feature_vector(c, where, r["id"], e, spec, parts)
+        else:
+            c.problem(where, f"unknown array kind {e['kind']!r}")
+    return n_arrays
+
+
+def _warn_orphans(c: _Collector) -> None:
+    """Warn of files inside the dataset that no manifest names."""
+    try:
+        for p in orphaned_paths(c.root):
+            c.warnings.append(f"{p}: not referenced by any manifest (left by an interrupted write; ignored)")
+    except SensorimotorError as exc:
+        c.warnings.append(str(exc))
+
+
 def validate_dataset(
     path: str | PathLike[str], *, progress: Callable[[Iterable[Any], int], Iterable[Any]] | None = None
 ) -> ValidationReport:
@@ -165,14 +284,7 @@ def validate_dataset(
         _, modalities, properties = specs_from_schema(schema, root / SCHEMA_FILE)
     except SensorimotorError as exc:
         return ValidationReport(str(root), problems=(str(exc),), warnings=tuple(c.warnings))
-    try:
-        if not verify_schema_checksum(root / SCHEMA_FILE, schema):
-            c.warnings.append(
-                f"{root / SCHEMA_FILE}: has no checksum (written by an earlier version), so an edit of it "
-                "cannot be detected; the next write of this dataset adds one"
-            )
-    except SensorimotorError as exc:
-        c.problems.append(str(exc))
+    _check_schema_checksum(c, schema)
     files = schema["files"]
     objects_table = _read_table(c, files["objects"], files["objects_sha256"])
     objects = _check_objects(c, objects_table, files["objects"], properties) if objects_table is not None else set()
@@ -185,74 +297,15 @@ def validate_dataset(
         c.problem(f, f"columns {missing} are missing")
         return ValidationReport(str(root), tuple(c.problems), tuple(c.warnings))
     rows = table.to_pylist()
-    if schema["counts"].get("interactions") != len(rows):
-        c.problem(
-            str(root / SCHEMA_FILE),
-            f"counts.interactions is {schema['counts'].get('interactions')}, manifest has {len(rows)}",
-        )
-    if objects_table is not None and schema["counts"].get("objects") != objects_table.num_rows:
-        c.problem(
-            str(root / SCHEMA_FILE),
-            f"counts.objects is {schema['counts'].get('objects')}, manifest has {objects_table.num_rows}",
-        )
+    _check_counts(c, schema, rows, objects_table)
     behaviors = set(schema["behaviors"])
-    ids = Counter(r["id"] for r in rows)
-    for iid, n in ids.items():
-        if n > 1:
-            c.problem(f, f"interaction id {iid!r} appears {n} times")
-    triples = Counter((r["object"], r["behavior"], r["trial"]) for r in rows)
-    for (o, b, t), n in triples.items():
-        if n > 1:
-            c.problem(f, f"({o!r}, {b!r}, trial {t}) appears {n} times")
-    parts: dict[str, tuple[dict[str, int], np.ndarray] | None] = {}
+    _check_unique_interactions(c, f, rows)
+    parts: _FeatureParts = {}
     n_arrays = 0
     loop: Iterable[dict[str, Any]] = progress(rows, len(rows)) if progress else rows
     for i, r in enumerate(loop):
         where = f"{f}: row {i} (interaction {r['id']!r})"
-        if objects and r["object"] not in objects:
-            c.problem(where, f"object {r['object']!r} is not in the objects manifest")
-        if r["behavior"] not in behaviors:
-            c.problem(where, f"behavior {r['behavior']!r} is not listed in schema.json")
-        try:
-            json.loads(r["metadata"] or "{}")
-        except json.JSONDecodeError:
-            c.problem(where, "metadata is not valid JSON")
-        if not r["arrays"]:
-            c.problem(where, "has no arrays")
-        for e in r["arrays"] or []:
-            n_arrays += 1
-            spec = modalities.get(e["modality"])
-            if spec is None:
-                c.problem(where, f"modality {e['modality']!r} is not in schema.json")
-                continue
-            if e["kind"] == "signal":
-                _check_signal(c, where, e, spec)
-            elif e["kind"] == "features":
-                rel = e["path"]
-                if rel not in parts:
-                    try:
-                        part_ids, X = read_feature_part(root / rel, spec.dimension or 0)
-                        parts[rel] = ({iid: j for j, iid in enumerate(part_ids)}, X)
-                    except SensorimotorError as exc:
-                        c.problem(where, str(exc))
-                        parts[rel] = None
-                part = parts[rel]
-                if part is None:
-                    continue
-                index, X = part
-                if r["id"] not in index:
-                    c.problem(where, f"feature vector missing from {rel}")
-                    continue
-                v = X[index[r["id"]]]
-                if array_sha256(v) != e["sha256"]:
-                    c.problem(where, f"feature vector ({e['modality']}) SHA-256 differs from the manifest")
-                if not spec.allow_nan and np.isnan(v).any():
-                    c.problem(where, f"feature vector ({e['modality']}) has NaN values")
-            else:
-                c.problem(where, f"unknown array kind {e['kind']!r}")
-    try:
-        for p in orphaned_paths(root):
-            c.warnings.append(f"{p}: not referenced by any manifest (left by an interrupted write; ignored)")
-    except SensorimotorError as exc:
-        c.warnings.append(str(exc))
+        _check_row_fields(c, where, r, objects, behaviors)
+        n_arrays += _check_arrays(c, where, r, modalities, parts)
+    _warn_orphans(c)
     return ValidationReport(str(root), tuple(c.problems), tuple(c.warnings), n_arrays, len(rows))

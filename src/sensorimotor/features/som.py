@@ -122,6 +122,36 @@ def _sq_distances_to(
             dist[j] += diff * diff
 
 
+# Inlined into the training loop (numba IR): a call per update would cost an indirect jump
+# and keep LLVM from optimising across it.
+@njit(cache=True, nogil=True, inline="always")
+def _neighbourhood_gain(
+    best: int,
+    n_rows: int,
+    n_cols: int,
+    alpha: float,
+    sigma: float,
+    g: np.ndarray,
+    gain: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """``gain[j] = alpha * exp(-|grid_j - grid_best|^2 / (2 sigma^2))`` for every node, in place.
+
+    ``g`` (max(n_rows, n_cols),) float64 is scratch space, ``gain`` (n_nodes,) float64 the
+    output; node ``j`` sits at row ``j // n_cols``, column ``j % n_cols``.
+    """
+    coef = -0.5 / (sigma * sigma)
+    # The Gaussian is separable on the grid and depends on |row/col offset| only:
+    # n_side exps per update instead of n_nodes.
+    for m in range(g.shape[0]):
+        g[m] = math.exp(coef * m * m)
+    b_row = best // n_cols
+    b_col = best - b_row * n_cols
+    for r in range(n_rows):
+        h_r = alpha * g[abs(r - b_row)]
+        for c in range(n_cols):
+            gain[r * n_cols + c] = h_r * g[abs(c - b_col)]
+
+
 @njit(cache=True, nogil=True)
 def _train_online(
     data: np.ndarray,
@@ -174,17 +204,7 @@ def _train_online(
             frac = t / total
             alpha = learning_rate * (1.0 - frac)
             sigma = sigma0 * math.exp(frac * log_ratio)
-            coef = -0.5 / (sigma * sigma)
-            # The Gaussian is separable on the grid and depends on |row/col offset| only:
-            # n_side exps per update instead of n_nodes.
-            for m in range(n_side):
-                g[m] = math.exp(coef * m * m)
-            b_row = best // n_cols
-            b_col = best - b_row * n_cols
-            for r in range(n_rows):
-                h_r = alpha * g[abs(r - b_row)]
-                for c in range(n_cols):
-                    gain[r * n_cols + c] = h_r * g[abs(c - b_col)]
+            _neighbourhood_gain(best, n_rows, n_cols, alpha, sigma, g, gain)
             y = epoch_data[step + 1]
             for j in range(n_nodes):
                 dist[j] = 0.0
@@ -297,6 +317,55 @@ def _argmin_with_margin(
 
 
 # --------------------------------------------------------------------------- estimator
+
+
+def _check_meta_header(meta: dict[str, Any]) -> None:
+    """Refuse :meth:`SOMQuantizer.to_arrays` metadata with a missing key or another format."""
+    for key in _META_KEYS:
+        if key not in meta:
+            raise ValueError(f"meta is missing key {key!r}")
+    if meta["format"] != FORMAT_NAME:
+        raise ValueError(f"meta key 'format': expected {FORMAT_NAME!r}, got {meta['format']!r}")
+    if meta["format_version"] != FORMAT_VERSION:
+        raise ValueError(
+            f"meta key 'format_version': expected {FORMAT_VERSION}, "
+            f"got {meta['format_version']!r}"
+        )
+
+
+def _checked_model_arrays(
+    arrays: dict[str, np.ndarray], n_rows: int, n_cols: int, n_features: int
+) -> np.ndarray:
+    """The stored weights, after checking the keys, shapes and values of :meth:`SOMQuantizer.to_arrays` arrays.
+
+    Returns
+    -------
+    ndarray of shape (n_rows * n_cols, n_features)
+        ``arrays["weights"]``, finite floating point.
+    """
+    n_nodes = n_rows * n_cols
+    expected = {"weights": (n_nodes, n_features), "grid": (n_nodes, 2)}
+    for key, shape in expected.items():
+        if key not in arrays:
+            raise ValueError(f"arrays is missing key {key!r} (expected shape {shape})")
+        if np.shape(arrays[key]) != shape:
+            raise ValueError(
+                f"arrays key {key!r}: expected shape {shape} (n_rows * n_cols = {n_nodes}, "
+                f"n_features_in = {n_features}), got {np.shape(arrays[key])}"
+            )
+    extra = sorted(set(arrays) - set(expected))
+    if extra:
+        raise ValueError(f"arrays has unexpected keys {extra}; expected {sorted(expected)}")
+    weights = np.asarray(arrays["weights"])
+    if not np.issubdtype(weights.dtype, np.floating) or not np.isfinite(weights).all():
+        raise ValueError("arrays key 'weights': expected finite floating-point values")
+    grid = np.asarray(arrays["grid"])
+    if not np.array_equal(grid, _grid_coordinates(n_rows, n_cols)):
+        raise ValueError(
+            f"arrays key 'grid': expected the row/column of each node of a "
+            f"{n_rows}x{n_cols} grid (node = row * n_cols + col)"
+        )
+    return weights
 
 
 class SOMQuantizer(TransformerMixin, BaseEstimator):
@@ -799,6 +868,18 @@ class SOMQuantizer(TransformerMixin, BaseEstimator):
         return arrays, meta
 
     @classmethod
+    def _from_params(cls, params: object) -> SOMQuantizer:
+        """An unfitted model with the stored hyperparameters, checked as ``fit`` checks them."""
+        if not isinstance(params, dict):
+            raise ValueError(f"meta key 'params': expected a dict, got {type(params).__name__}")
+        unknown = sorted(set(params) - set(cls().get_params()))
+        if unknown:
+            raise ValueError(f"meta key 'params': unknown hyperparameters {unknown}")
+        model = cls(**params)
+        model._check_params()
+        return model
+
+    @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> SOMQuantizer:
         """Rebuild a fitted model from :meth:`to_arrays` output.
 
@@ -817,51 +898,14 @@ class SOMQuantizer(TransformerMixin, BaseEstimator):
         ValueError
             Naming the missing or bad key and what was expected.
         """
-        for key in _META_KEYS:
-            if key not in meta:
-                raise ValueError(f"meta is missing key {key!r}")
-        if meta["format"] != FORMAT_NAME:
-            raise ValueError(f"meta key 'format': expected {FORMAT_NAME!r}, got {meta['format']!r}")
-        if meta["format_version"] != FORMAT_VERSION:
-            raise ValueError(
-                f"meta key 'format_version': expected {FORMAT_VERSION}, "
-                f"got {meta['format_version']!r}"
-            )
-        params = meta["params"]
-        if not isinstance(params, dict):
-            raise ValueError(f"meta key 'params': expected a dict, got {type(params).__name__}")
-        unknown = sorted(set(params) - set(cls().get_params()))
-        if unknown:
-            raise ValueError(f"meta key 'params': unknown hyperparameters {unknown}")
-        model = cls(**params)
-        model._check_params()
-        n_nodes = model.n_rows * model.n_cols
+        _check_meta_header(meta)
+        model = cls._from_params(meta["params"])
         n_features = meta["n_features_in"]
         if not _is_int(n_features) or n_features < 1:
             raise ValueError(
                 f"meta key 'n_features_in': expected an integer >= 1, got {n_features!r}"
             )
-        expected = {"weights": (n_nodes, n_features), "grid": (n_nodes, 2)}
-        for key, shape in expected.items():
-            if key not in arrays:
-                raise ValueError(f"arrays is missing key {key!r} (expected shape {shape})")
-            if np.shape(arrays[key]) != shape:
-                raise ValueError(
-                    f"arrays key {key!r}: expected shape {shape} (n_rows * n_cols = {n_nodes}, "
-                    f"n_features_in = {n_features}), got {np.shape(arrays[key])}"
-                )
-        extra = sorted(set(arrays) - set(expected))
-        if extra:
-            raise ValueError(f"arrays has unexpected keys {extra}; expected {sorted(expected)}")
-        weights = np.asarray(arrays["weights"])
-        if not np.issubdtype(weights.dtype, np.floating) or not np.isfinite(weights).all():
-            raise ValueError("arrays key 'weights': expected finite floating-point values")
-        grid = np.asarray(arrays["grid"])
-        if not np.array_equal(grid, _grid_coordinates(model.n_rows, model.n_cols)):
-            raise ValueError(
-                f"arrays key 'grid': expected the row/column of each node of a "
-                f"{model.n_rows}x{model.n_cols} grid (node = row * n_cols + col)"
-            )
+        weights = _checked_model_arrays(arrays, model.n_rows, model.n_cols, n_features)
         model.weights_ = np.ascontiguousarray(weights, dtype=np.float64)
         model.grid_ = _grid_coordinates(model.n_rows, model.n_cols)
         model.n_features_in_ = int(n_features)

@@ -392,6 +392,36 @@ def _move_sweep(
     return score, moves
 
 
+# Inlined (numba IR) into the reversal search, which calls it for every candidate block.
+@numba.njit(cache=True, inline="always")
+def _reverse_block(
+    i: int,
+    j: int,
+    sizes: np.ndarray,
+    M: np.ndarray,
+    a: np.ndarray,
+    perm: np.ndarray,
+    s2: np.ndarray,
+    M2: np.ndarray,
+    a2: np.ndarray,
+) -> None:
+    """Write into ``s2``/``M2``/``a2`` the sizes, block matrix and lengths with clusters i..j reversed.
+
+    ``perm`` (K,) int64 is scratch space: it receives the cluster order, ``perm[c]`` being the
+    old position of the cluster now at ``c``. ``a`` holds the K - 1 path edge lengths; the edges
+    inside the block (i..j-1) are reversed with it.
+    """
+    K = sizes.shape[0]
+    for c in range(K):
+        perm[c] = i + j - c if i <= c <= j else c
+    for c in range(K):
+        s2[c] = sizes[perm[c]]
+        for d in range(K):
+            M2[c, d] = M[perm[c], perm[d]]
+    for e in range(K - 1):
+        a2[e] = a[i + j - 1 - e] if i <= e < j else a[e]
+
+
 @numba.njit(cache=True)
 def _reversal_pass(
     labels: np.ndarray,
@@ -423,27 +453,13 @@ def _reversal_pass(
         for j in range(i + 1, K):
             if anchor >= 0 and not (i == anchor or i == anchor + 1 or j == anchor or j == anchor + 1):
                 continue
-            for c in range(K):
-                perm[c] = i + j - c if i <= c <= j else c
-            for c in range(K):
-                s2[c] = sizes[perm[c]]
-                for d in range(K):
-                    M2[c, d] = M[perm[c], perm[d]]
-            for e in range(K - 1):
-                a2[e] = a[i + j - 1 - e] if i <= e < j else a[e]
+            _reverse_block(i, j, sizes, M, a, perm, s2, M2, a2)
             cand = _log_posterior_fixed(s2, M2, trS, a2, w, s, m, mu, cost)
             if cand > best + min_gain:
                 best, bi, bj = cand, i, j
     if bi < 0:
         return score, False
-    for c in range(K):
-        perm[c] = bi + bj - c if bi <= c <= bj else c
-    for c in range(K):
-        s2[c] = sizes[perm[c]]
-        for d in range(K):
-            M2[c, d] = M[perm[c], perm[d]]
-    for e in range(K - 1):
-        a2[e] = a[bi + bj - 1 - e] if bi <= e < bj else a[e]
+    _reverse_block(bi, bj, sizes, M, a, perm, s2, M2, a2)
     sizes[:] = s2
     M[:, :] = M2
     a[:] = a2

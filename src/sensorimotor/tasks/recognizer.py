@@ -222,13 +222,7 @@ class InteractiveRecognizer:
         """Read a model written by :meth:`save`; a file that does not match the schema is refused."""
         root = Path(path)
         mfile, afile = root / MODEL_FILE, root / ARRAYS_FILE
-        for f in (mfile, afile):
-            if not f.is_file():
-                raise DataFormatError(f, None, f"a saved interactive recogniser ({MODEL_FILE} and {ARRAYS_FILE})")
-        try:
-            meta = json.loads(mfile.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as e:
-            raise DataFormatError(mfile, None, f"JSON ({e})") from None
+        meta = _read_model_json(mfile, afile)
         _expect(mfile, meta, "kind", str, equals=MODEL_KIND)
         _expect(mfile, meta, "schema_version", int, equals=SCHEMA_VERSION)
         classes = _expect(mfile, meta, "classes", list)
@@ -241,55 +235,11 @@ class InteractiveRecognizer:
             options = SequenceOptions(**opts)
         except TypeError as e:
             raise DataFormatError(mfile, "options", f"the fields of SequenceOptions ({e})") from None
-        try:
-            with np.load(afile, allow_pickle=False) as z:
-                arrays = {key: z[key] for key in z.files}
-        except (ValueError, OSError) as e:
-            raise DataFormatError(afile, None, f"a NumPy .npz archive of plain arrays ({e})") from None
-
-        def arr(key: str, ndim: int) -> np.ndarray:
-            if key not in arrays:
-                raise DataFormatError(afile, key, "this array (listed by model.json)")
-            a = arrays[key]
-            if a.ndim != ndim:
-                raise DataFormatError(afile, key, f"a {ndim}-D array, found shape {a.shape}")
-            return a
-
+        arrays = _SavedArrays.read(afile)
         n_classes = len(classes)
-        soms, rates, gaps = {}, {}, {}
-        for m, info in mods.items():
-            som_keys = [key.split("/", 2)[2] for key in arrays if key.startswith(f"som/{m}/")]
-            try:
-                soms[m] = SOMQuantizer.from_arrays({key: arrays[f"som/{m}/{key}"] for key in som_keys}, info["som"])
-            except (ValueError, KeyError, TypeError) as e:
-                raise DataFormatError(afile, f"som/{m}", f"a SOM matching model.json ({e})") from None
-            rates[m] = info.get("rate")
-            gaps[m] = float(_expect(mfile, info, "gap", float | int))
-        contexts = {}
-        for i, c in enumerate(ctx_meta):
-            b = _expect(mfile, c, "behavior", str, where=f"contexts[{i}]")
-            m = _expect(mfile, c, "modality", str, where=f"contexts[{i}]")
-            if m not in soms:
-                raise DataFormatError(mfile, f"contexts[{i}].modality", f"one of {sorted(soms)}, found {m!r}")
-            flat = arr(f"ctx/{b}/{m}/tokens", 1).astype(np.int64)
-            lengths = arr(f"ctx/{b}/{m}/lengths", 1)
-            codes = arr(f"ctx/{b}/{m}/codes", 1)
-            n_nodes = soms[m].weights_.shape[0]
-            if lengths.sum() != flat.shape[0] or codes.shape != lengths.shape:
-                raise DataFormatError(afile, f"ctx/{b}/{m}", "tokens, lengths and codes of matching sizes")
-            if flat.size and (flat.min() < 0 or flat.max() >= n_nodes):
-                raise DataFormatError(afile, f"ctx/{b}/{m}/tokens", f"tokens in [0, {n_nodes})")
-            if codes.size and (codes.min() < 0 or codes.max() >= n_classes):
-                raise DataFormatError(afile, f"ctx/{b}/{m}/codes", f"object codes in [0, {n_classes})")
-            tokens = np.split(flat, np.cumsum(lengths)[:-1]) if lengths.size else []
-            contexts[(b, m)] = {"tokens": tokens, "codes": codes, "weight": float(c.get("weight", 1.0))}
-        oof = {}
-        for b in oof_b:
-            c = arr(f"oof/{b}/contributions", 2)
-            y = arr(f"oof/{b}/codes", 1)
-            if c.shape[1] != n_classes or c.shape[0] != y.shape[0]:
-                raise DataFormatError(afile, f"oof/{b}", f"(n, {n_classes}) contributions and n codes")
-            oof[b] = (c, y.astype(np.int64))
+        soms, rates, gaps = _load_soms(mfile, mods, arrays)
+        contexts = _load_contexts(mfile, ctx_meta, arrays, soms, n_classes)
+        oof = _load_oof(oof_b, arrays, n_classes)
         return cls(
             classes=np.array(classes, dtype=object),
             soms=soms,
@@ -300,6 +250,102 @@ class InteractiveRecognizer:
             gap=gaps,
             options=options,
         )
+
+
+def _read_model_json(mfile: Path, afile: Path) -> Any:
+    """The parsed ``model.json``, once both files of a saved model are known to exist."""
+    for f in (mfile, afile):
+        if not f.is_file():
+            raise DataFormatError(f, None, f"a saved interactive recogniser ({MODEL_FILE} and {ARRAYS_FILE})")
+    try:
+        return json.loads(mfile.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise DataFormatError(mfile, None, f"JSON ({e})") from None
+
+
+class _SavedArrays:
+    """The arrays of ``arrays.npz``, looked up by the keys that ``model.json`` implies."""
+
+    def __init__(self, file: Path, arrays: dict[str, np.ndarray]) -> None:
+        self.file = file
+        self.arrays = arrays
+
+    @classmethod
+    def read(cls, file: Path) -> _SavedArrays:
+        """Read every array of ``file``; pickled objects are refused."""
+        try:
+            with np.load(file, allow_pickle=False) as z:
+                arrays = {key: z[key] for key in z.files}
+        except (ValueError, OSError) as e:
+            raise DataFormatError(file, None, f"a NumPy .npz archive of plain arrays ({e})") from None
+        return cls(file, arrays)
+
+    def get(self, key: str, ndim: int) -> np.ndarray:
+        """The array ``key``, which must exist (model.json lists it) and have ``ndim`` dimensions."""
+        if key not in self.arrays:
+            raise DataFormatError(self.file, key, "this array (listed by model.json)")
+        a = self.arrays[key]
+        if a.ndim != ndim:
+            raise DataFormatError(self.file, key, f"a {ndim}-D array, found shape {a.shape}")
+        return a
+
+
+def _load_soms(
+    mfile: Path, mods: dict[str, Any], arrays: _SavedArrays
+) -> tuple[dict[str, SOMQuantizer], dict[str, Any], dict[str, float]]:
+    """Each modality's SOM, sample rate and gap cost, from ``model.json["modalities"]`` and its arrays."""
+    soms, rates, gaps = {}, {}, {}
+    for m, info in mods.items():
+        som_keys = [key.split("/", 2)[2] for key in arrays.arrays if key.startswith(f"som/{m}/")]
+        try:
+            soms[m] = SOMQuantizer.from_arrays({key: arrays.arrays[f"som/{m}/{key}"] for key in som_keys}, info["som"])
+        except (ValueError, KeyError, TypeError) as e:
+            raise DataFormatError(arrays.file, f"som/{m}", f"a SOM matching model.json ({e})") from None
+        rates[m] = info.get("rate")
+        gaps[m] = float(_expect(mfile, info, "gap", float | int))
+    return soms, rates, gaps
+
+
+def _load_contexts(
+    mfile: Path,
+    ctx_meta: list[Any],
+    arrays: _SavedArrays,
+    soms: Mapping[str, SOMQuantizer],
+    n_classes: int,
+) -> dict[tuple[str, str], dict[str, Any]]:
+    """Each context's training token sequences, object codes and weight, checked against its SOM and the classes."""
+    afile = arrays.file
+    contexts = {}
+    for i, c in enumerate(ctx_meta):
+        b = _expect(mfile, c, "behavior", str, where=f"contexts[{i}]")
+        m = _expect(mfile, c, "modality", str, where=f"contexts[{i}]")
+        if m not in soms:
+            raise DataFormatError(mfile, f"contexts[{i}].modality", f"one of {sorted(soms)}, found {m!r}")
+        flat = arrays.get(f"ctx/{b}/{m}/tokens", 1).astype(np.int64)
+        lengths = arrays.get(f"ctx/{b}/{m}/lengths", 1)
+        codes = arrays.get(f"ctx/{b}/{m}/codes", 1)
+        n_nodes = soms[m].weights_.shape[0]
+        if lengths.sum() != flat.shape[0] or codes.shape != lengths.shape:
+            raise DataFormatError(afile, f"ctx/{b}/{m}", "tokens, lengths and codes of matching sizes")
+        if flat.size and (flat.min() < 0 or flat.max() >= n_nodes):
+            raise DataFormatError(afile, f"ctx/{b}/{m}/tokens", f"tokens in [0, {n_nodes})")
+        if codes.size and (codes.min() < 0 or codes.max() >= n_classes):
+            raise DataFormatError(afile, f"ctx/{b}/{m}/codes", f"object codes in [0, {n_classes})")
+        tokens = np.split(flat, np.cumsum(lengths)[:-1]) if lengths.size else []
+        contexts[(b, m)] = {"tokens": tokens, "codes": codes, "weight": float(c.get("weight", 1.0))}
+    return contexts
+
+
+def _load_oof(oof_b: list[Any], arrays: _SavedArrays, n_classes: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each behaviour's out-of-fold contributions (n, n_classes) and object codes (n,)."""
+    oof = {}
+    for b in oof_b:
+        c = arrays.get(f"oof/{b}/contributions", 2)
+        y = arrays.get(f"oof/{b}/codes", 1)
+        if c.shape[1] != n_classes or c.shape[0] != y.shape[0]:
+            raise DataFormatError(arrays.file, f"oof/{b}", f"(n, {n_classes}) contributions and n codes")
+        oof[b] = (c, y.astype(np.int64))
+    return oof
 
 
 def _check_fit_options(

@@ -34,7 +34,7 @@ import functools
 import importlib
 import re
 import sqlite3
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from decimal import Decimal, InvalidOperation
 from os import PathLike
@@ -751,51 +751,100 @@ def _open_reader(bag: Path) -> Any:
     return reader
 
 
-def _read_bag(bag: Path) -> tuple[list[_Stream | _AudioStream], dict[str, Any], int, int]:
-    """Every supported stream of the bag, its topic metadata, first and last message time."""
+_SUPPORTED_TYPES = (JOINT_STATE, WRENCH_STAMPED, AUDIO_DATA, AUDIO_INFO)
+
+
+def _collectors_for(
+    bag: Path, connections: Iterable[Any]
+) -> tuple[dict[str, _Collector], dict[str, str]]:
+    """One collector per topic of a supported type, and the other topics with their types.
+
+    Raises
+    ------
+    DataFormatError
+        When one topic is recorded under two message types.
+    """
+    collectors: dict[str, _Collector] = {}
+    ignored: dict[str, str] = {}
+    for conn in connections:
+        if conn.msgtype not in _SUPPORTED_TYPES:
+            ignored[conn.topic] = conn.msgtype
+            continue
+        have = collectors.get(conn.topic)
+        if have is not None and have.msgtype != conn.msgtype:
+            raise DataFormatError(
+                bag,
+                f"topic {conn.topic!r}",
+                f"expected one message type, got {have.msgtype} and {conn.msgtype}",
+            )
+        collectors[conn.topic] = _Collector(conn.topic, conn.msgtype)
+    return collectors, ignored
+
+
+def _collect_messages(
+    bag: Path, reader: Any, store: Any, collectors: Mapping[str, _Collector]
+) -> None:
+    """Deserialise every message of the collected topics into its collector, in bag order."""
+    wanted = [conn for conn in reader.connections if conn.topic in collectors]
+    counts: dict[str, int] = dict.fromkeys(collectors, 0)
+    # An empty connection list would mean every topic to rosbags.
+    for conn, received, raw in reader.messages(connections=wanted) if wanted else ():
+        c = collectors[conn.topic]
+        index = counts[conn.topic]
+        counts[conn.topic] += 1
+        try:
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+        except Exception as exc:  # generated deserialisers fail in many ways on bad bytes
+            raise DataFormatError(
+                bag,
+                f"topic {conn.topic!r}, message index {index}",
+                f"expected a valid {conn.msgtype} ({exc})",
+            ) from None
+        _add_message(c, msg, int(received), index, bag)
+
+
+def _read_collectors(bag: Path) -> tuple[dict[str, _Collector], dict[str, str], int, int]:
+    """Open the bag and gather its supported topics in one pass.
+
+    Returns
+    -------
+    collectors : dict
+        By topic, the values of every message of a supported type.
+    ignored : dict
+        By topic, the message type of each unsupported topic.
+    start_ns, last_ns : int
+        First and last message time of the bag.
+    """
     reader_error = _rosbags("rosbags.rosbag2").ReaderError
     store = _typestore()
     reader = _open_reader(bag)
-    supported = (JOINT_STATE, WRENCH_STAMPED, AUDIO_DATA, AUDIO_INFO)
     try:
         if reader.message_count == 0:
             raise DataFormatError(bag, None, "expected a bag with messages, got an empty one")
         start_ns, last_ns = int(reader.start_time), int(reader.end_time) - 1
-        collectors: dict[str, _Collector] = {}
-        ignored: dict[str, str] = {}
-        for conn in reader.connections:
-            if conn.msgtype not in supported:
-                ignored[conn.topic] = conn.msgtype
-                continue
-            have = collectors.get(conn.topic)
-            if have is not None and have.msgtype != conn.msgtype:
-                raise DataFormatError(
-                    bag,
-                    f"topic {conn.topic!r}",
-                    f"expected one message type, got {have.msgtype} and {conn.msgtype}",
-                )
-            collectors[conn.topic] = _Collector(conn.topic, conn.msgtype)
-        wanted = [conn for conn in reader.connections if conn.topic in collectors]
-        counts: dict[str, int] = dict.fromkeys(collectors, 0)
-        # An empty connection list would mean every topic to rosbags.
-        for conn, received, raw in reader.messages(connections=wanted) if wanted else ():
-            c = collectors[conn.topic]
-            index = counts[conn.topic]
-            counts[conn.topic] += 1
-            try:
-                msg = store.deserialize_cdr(raw, conn.msgtype)
-            except Exception as exc:  # generated deserialisers fail in many ways on bad bytes
-                raise DataFormatError(
-                    bag,
-                    f"topic {conn.topic!r}, message index {index}",
-                    f"expected a valid {conn.msgtype} ({exc})",
-                ) from None
-            _add_message(c, msg, int(received), index, bag)
+        collectors, ignored = _collectors_for(bag, reader.connections)
+        _collect_messages(bag, reader, store, collectors)
     except (reader_error, sqlite3.Error, OSError) as exc:
         raise DataFormatError(bag, None, f"expected a readable ROS 2 bag ({one_line(exc)})") from None
     finally:
         reader.close()
+    return collectors, ignored, start_ns, last_ns
 
+
+def _build_streams(
+    bag: Path, collectors: Mapping[str, _Collector]
+) -> tuple[list[_Stream | _AudioStream], dict[str, Any], set[str]]:
+    """The streams of every collected topic with messages.
+
+    Returns
+    -------
+    streams : list
+        Stamped and audio streams, in topic order.
+    topics : dict
+        By topic, its timing metadata.
+    used_infos : set of str
+        The AudioInfo topics that gave an audio stream its format.
+    """
     infos = {t: c for t, c in collectors.items() if c.msgtype == AUDIO_INFO}
     streams: list[_Stream | _AudioStream] = []
     topics: dict[str, Any] = {}
@@ -818,11 +867,11 @@ def _read_bag(bag: Path) -> tuple[list[_Stream | _AudioStream], dict[str, Any], 
             stamped, meta = _stamped_streams(c, key, bag)
             streams.extend(stamped)
         topics[topic] = meta
-    for topic, c in collectors.items():
-        if c.msgtype == AUDIO_INFO and topic not in used_infos:
-            ignored[topic] = c.msgtype
-        elif not c.received:
-            ignored.setdefault(topic, c.msgtype)
+    return streams, topics, used_infos
+
+
+def _check_distinct_modalities(bag: Path, streams: Iterable[_Stream | _AudioStream]) -> None:
+    """Refuse two topics whose names give the same modality key."""
     owners: dict[str, str] = {}
     for s in streams:
         if s.modality in owners:
@@ -833,6 +882,19 @@ def _read_bag(bag: Path) -> tuple[list[_Stream | _AudioStream], dict[str, Any], 
                 f"{owners[s.modality]!r}",
             )
         owners[s.modality] = s.topic
+
+
+def _read_bag(bag: Path) -> tuple[list[_Stream | _AudioStream], dict[str, Any], int, int]:
+    """Every supported stream of the bag, its topic metadata, first and last message time."""
+    collectors, ignored, start_ns, last_ns = _read_collectors(bag)
+    streams, topics, used_infos = _build_streams(bag, collectors)
+    # Reported as ignored: AudioInfo topics no audio stream used, and topics without messages.
+    for topic, c in collectors.items():
+        if c.msgtype == AUDIO_INFO and topic not in used_infos:
+            ignored[topic] = c.msgtype
+        elif not c.received:
+            ignored.setdefault(topic, c.msgtype)
+    _check_distinct_modalities(bag, streams)
     if not streams:
         raise DataFormatError(
             bag,
