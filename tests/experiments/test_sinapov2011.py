@@ -1,12 +1,15 @@
 import importlib.util
+import json
 from pathlib import Path
 
 import pytest
 
-from sensorimotor.data.store import save_dataset
+from sensorimotor.data.store import open_dataset, save_dataset
 from sensorimotor.data.synthetic import make_synthetic_recordings
 from sensorimotor.errors import SensorimotorError
-from sensorimotor.experiments.runner import run_experiment
+from sensorimotor.experiments import get_experiment
+from sensorimotor.experiments.base import Unit
+from sensorimotor.experiments.runner import CHECKPOINT_DIR, run_experiment
 from sensorimotor.report import write_report
 
 SMALL = {"som_rows": 3, "som_cols": 3, "som_epochs": 2, "object_counts": [2, 4], "n_subsets": 2, "max_objects": None}
@@ -87,3 +90,81 @@ def test_real_icub_grasps(shared_data: Path, tmp_path: Path) -> None:
     # 10 objects, 20 grasps each: every condition is far above the 10% chance.
     assert all(v["mean"] > 0.8 for v in grasp.values())
     assert res.metrics["n_objects"] == 10
+
+
+# -- units: the fusion stage needs the modality units; backends and resumes agree ------------
+def _units(dataset_dir: Path, overrides: dict) -> list[Unit]:
+    exp = get_experiment("sinapov2011")
+    return exp.units(open_dataset(dataset_dir), exp.make_config(overrides))
+
+
+def test_fusion_units_need_the_modality_units(dataset_dir: Path) -> None:
+    units = _units(dataset_dir, dict(SMALL, peers=["svm-summary"]))
+    keys = [u.key for u in units]
+    first = [u for u in units if u.params["kind"] == "modality"]
+    assert {u.key for u in first} == {"modality-torque", "modality-audio"} and all(not u.needs for u in first)
+    assert keys[:2] == [u.key for u in first]
+    mods = [u.params["modality"] for u in first]
+    conds = (*mods, "+".join(mods))
+    expected = {
+        *(f"table1-{b}" for b in ("lift", "drop", "push")),
+        *(f"behaviors-{n}" for n in (1, 2, 3)),
+        *(f"objects-{b}-{c}" for b in ("lift", "drop", "push") for c in conds),
+        *(f"disagreement-{c}" for c in conds),
+        *(f"pairs-{c}" for c in conds),
+        *(f"online-fold{f}" for f in range(4)),  # one per trial
+        "disagreement-fit",
+        "peers-svm-summary",
+        "predictions",
+    }
+    assert set(keys) - {u.key for u in first} == expected and len(keys) == len(set(keys))
+    for u in units:
+        if u.key == "disagreement-fit":
+            assert u.needs == tuple(f"disagreement-{c}" for c in conds)
+        elif u not in first:
+            assert u.needs == tuple(keys[:2])
+        assert all(keys.index(n) < keys.index(u.key) for n in u.needs)  # listed after what they need
+
+
+def test_serial_and_two_workers_agree(dataset_dir: Path, tmp_path: Path) -> None:
+    cfg = dict(SMALL, behaviors=["lift", "drop"])
+    a = run_experiment("sinapov2011", dataset_dir, tmp_path / "a", scheduler="serial", overrides=cfg, seed=1)
+    b = run_experiment("sinapov2011", dataset_dir, tmp_path / "b", workers=2, overrides=cfg, seed=1)
+    assert a.timing.backend != b.timing.backend and b.timing.workers == 2
+    assert _metrics(tmp_path / "a", timings=False) == _metrics(tmp_path / "b", timings=False)
+    assert (tmp_path / "a" / "predictions.parquet").read_bytes() == (
+        tmp_path / "b" / "predictions.parquet"
+    ).read_bytes()
+
+
+def test_resume_with_fusion_checkpoints_deleted(dataset_dir: Path, tmp_path: Path) -> None:
+    cfg = dict(SMALL, behaviors=["lift", "push"])
+    out = tmp_path / "run"
+    full = run_experiment("sinapov2011", dataset_dir, out, scheduler="serial", overrides=cfg)
+    before = _metrics(out)
+    ckpt = sorted((out / CHECKPOINT_DIR).glob("*.npz"))
+    fusion = [p for p in ckpt if not p.name.startswith("modality-")]
+    assert len(fusion) == full.timing.units - 2
+    gone = fusion[::2]  # every other fusion unit: some of the line fit's needs, not the fit itself
+    assert any(p.name.startswith("disagreement-") for p in gone)
+    assert "disagreement-fit.npz" not in {p.name for p in gone}
+    for p in gone:
+        p.unlink()
+    again = run_experiment("sinapov2011", dataset_dir, out, scheduler="serial", overrides=cfg)
+    assert again.timing.units_resumed == full.timing.units - len(gone)
+    # Bit-identical, timings included: the modality units are resumed, not rerun.
+    assert _metrics(out) == before
+
+
+def _metrics(out: Path, *, timings: bool = True) -> str:
+    """The metrics of ``out/results.json`` as canonical JSON text (NaN compares equal there).
+
+    ``timings=False`` drops the modality units' wall-clock measures (seconds, GCUPS), which vary by run.
+    """
+    metrics = json.loads((out / "results.json").read_text())["metrics"]
+    if not timings:
+        metrics["modality_units"] = {
+            m: {k: v for k, v in vals.items() if not k.startswith("seconds") and k != "gcups"}
+            for m, vals in metrics["modality_units"].items()
+        }
+    return json.dumps(metrics, sort_keys=True)

@@ -10,15 +10,25 @@ Experiments, all from one distance matrix per context: Table I (10-fold trial CV
 accuracy vs number of objects (Figs. 9-10), 1..5 behaviours (Fig. 11), same vs different
 behaviour twice (Fig. 12, 5-fold CV with two trials per fold), disagreement vs
 improvement (Fig. 13), and the online recogniser's behaviour choice vs random and fixed
-orders. One unit per modality: it loads that modality once, trains its SOM and computes
-every context's distances.
+orders.
+
+Units, in two stages. First one unit per modality (``modality-M``): it loads that
+modality once, trains its SOM and computes every context's distances and neighbours.
+Then the fusion units, each needing every modality unit (the items are shared across
+modalities): one per behaviour for Table I (``table1-B``), per number of behaviours for
+Fig. 11 (``behaviors-N``), per (behaviour, condition) for Figs. 9-10 (``objects-B-C``),
+per condition for Figs. 12 and 13 (``pairs-C``, ``disagreement-C``, the latter's line fit
+in ``disagreement-fit``), per Table I fold for the online recogniser (``online-foldF``),
+per peer (``peers-P``) and one for the predictions table. A condition ``C`` is the
+modalities fused, joined by ``+``. :meth:`Sinapov2011Experiment.summarize` only
+aggregates their outputs.
 """
 
 from __future__ import annotations
 
 import itertools
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -30,7 +40,8 @@ from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
-from sensorimotor.experiments.options import Check, integer, mapping, names, number, number_list, one_of, text
+from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.options import integer, mapping, names, number, number_list, one_of, text
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.models.alignment_knn import neighbour_shares
 from sensorimotor.optional import require
@@ -38,6 +49,7 @@ from sensorimotor.tasks.interactive import (
     ContextScores,
     FoldNeighbours,
     SequenceOptions,
+    TokenContext,
     context_scores,
     fold_neighbours,
     fuse_scores,
@@ -65,8 +77,92 @@ PROTOCOLS = {"p10": "Table I, Figs. 9-11 and 13: fold k = trial k", "p5": "Fig. 
 
 
 @dataclass(frozen=True)
+class Sinapov2011Config(ExperimentConfig):
+    """Configuration of :class:`Sinapov2011Experiment` (``--set KEY=VALUE``)."""
+
+    behaviors: list[str] | None = option(
+        None, "behaviours (None: every one with a stream modality)", names(none=True, empty=False)
+    )
+    modalities: list[str] | None = option(
+        None, "modalities (None: every one with streams)", names(none=True, empty=False)
+    )
+    labels: dict[str, str] = option(
+        {"torque": "proprioception", "audio": "audio"},
+        "names shown for modalities in Table I (others keep their own name)",
+        mapping(text()),
+    )
+    k: int = option(3, "k of the k-NN", integer(1))
+    som_rows: int = option(6, "rows of the SOM grid", integer(1))
+    som_cols: int = option(6, "columns of the SOM grid", integer(1))
+    som_learning_rate: float = option(0.7, "initial learning rate of the SOM", number(0, closed="neither"))
+    som_epochs: int = option(5, "training epochs of the SOM", integer(1))
+    som_sample_fraction: float = option(
+        0.2, "share of every interaction's vectors the SOM is trained on", number(0, 1, closed="right")
+    )
+    costs: str = option(
+        "grid",
+        "substitution costs: grid (distance of SOM nodes on the 2-D grid, the paper) or prototype "
+        "(distance of their weight vectors, rescaled to the grid's mean)",
+        one_of(COSTS),
+    )
+    gap: float | None = option(None, "gap cost (None: the mean off-diagonal substitution cost)", number(0, none=True))
+    precision: str = option("auto", "alignment kernel precision (align.alignment_distances)", one_of(PRECISIONS))
+    threads: int | None = option(
+        None, "threads of the alignment kernel inside a unit (None: numba's default)", integer(1, none=True)
+    )
+    object_counts: list[int] = option(
+        [2, 5, 10, 15, 20, 25, 30, 35, 40, 45, 50],
+        "Figs. 9-10: object-set sizes (sizes above the objects present are dropped)",
+        number_list(2, integral=True, empty=False),
+        quick=[2, 5, 10],
+    )
+    n_subsets: int = option(20, "Figs. 9-10: random object subsets per size", integer(1), quick=3)
+    subset_seed: int = option(
+        0,
+        "seed of the object subsets: one draw shared by every modality's unit (a unit's own seed differs "
+        "per modality, and fused modalities must see the same subsets)",
+        integer(0),
+    )
+    pair_folds: int | None = option(
+        None,
+        "Fig. 12: folds of the same-vs-different protocol (None: two trials per fold, 10 trials -> 5 folds; "
+        "skipped with fewer than 4 trials)",
+        integer(2, none=True),
+    )
+    spike_width: int = option(10, "preprocessing (methods.md §1): spike filter window (samples)", integer(1))
+    spike_std: float = option(
+        3.0, "preprocessing: spike threshold (standard deviations from the window median)", number(0, closed="neither")
+    )
+    smooth_width: int = option(
+        10, "preprocessing: moving-average width (samples) after the spike filter; 1 disables it", integer(1)
+    )
+    n_bins: int = option(33, "preprocessing: frequency bins of the sound spectrogram", integer(1))
+    window_s: float = option(0.0266, "preprocessing: spectrogram window (seconds)", number(0, closed="neither"))
+    hop_s: float = option(0.010, "preprocessing: spectrogram hop (seconds)", number(0, closed="neither"))
+    folds: int | None = option(
+        None, "Table I folds: None = one per trial (fold k = trial k); an int groups trials", integer(2, none=True)
+    )
+    peers: list[str] = option(
+        [], "peers run on the same folds (tasks.peers.PEERS): dtw-knn, svm-summary", names(sorted(PEERS))
+    )
+    max_objects: int | None = option(
+        None, "keep the first objects only (a method-preserving size cut)", integer(2, none=True), quick=12
+    )
+
+
+def _classes(dataset: Dataset) -> np.ndarray:
+    """The object names in sorted order: object code ``i`` is ``classes[i]``."""
+    return np.array(sorted(dataset.object_names), dtype=object)
+
+
+def _condition_key(modalities: Sequence[str]) -> str:
+    """A condition in unit keys: its modalities joined by ``+`` (labels are free text, names are not)."""
+    return "+".join(modalities)
+
+
+@dataclass(frozen=True)
 class _RunOutputs:
-    """A run's unit outputs, indexed for the summary tables."""
+    """The modality units' outputs, indexed on the items every context shares (the fusion units' input)."""
 
     arr: Mapping[str, Mapping[str, np.ndarray]]  # modality -> its unit's arrays
     ctxs: list[tuple[str, str]]
@@ -79,23 +175,454 @@ class _RunOutputs:
     folds: list[int]
     classes: np.ndarray
 
+    @classmethod
+    def index(
+        cls,
+        arr: Mapping[str, Mapping[str, np.ndarray]],
+        behaviors: list[str],
+        mods: list[str],
+        conditions: Mapping[str, list[str]],
+        classes: np.ndarray,
+    ) -> _RunOutputs:
+        """Index ``arr`` (modality -> arrays of its unit): contexts, shared items, their Table I folds."""
+        ctxs = [(b, m) for b in behaviors for m in mods if f"{b}.codes" in arr[m]]
+        items: dict[tuple[int, object], int] = {}
+        for b, m in ctxs:
+            for c, t in zip(arr[m][f"{b}.codes"].tolist(), arr[m][f"{b}.trials"].tolist(), strict=True):
+                items.setdefault((c, t), len(items))
+        truth = np.array([c for c, _ in items], dtype=np.int64)
+        fold_of_item = np.full(len(items), -1, dtype=np.int64)
+        for b, m in ctxs:  # a later context's fold wins, as it always has
+            codes, trials = arr[m][f"{b}.codes"], arr[m][f"{b}.trials"]
+            folds_b = arr[m][f"{b}.p10.folds"]
+            for r, (c, t) in enumerate(zip(codes.tolist(), trials.tolist(), strict=True)):
+                fold_of_item[items[(c, t)]] = folds_b[r]
+        folds = sorted(set(fold_of_item[fold_of_item >= 0].tolist()))
+        return cls(arr, ctxs, behaviors, mods, conditions, items, truth, fold_of_item, folds, classes)
+
     @property
     def n_classes(self) -> int:
         return len(self.classes)
 
+    def neighbours(self, b: str, m: str, protocol: str) -> FoldNeighbours:
+        """Context ``(b, m)``'s neighbours under ``protocol`` (``p10``, ``p5`` or a peer)."""
+        a = self.arr[m]
+        return FoldNeighbours(a[f"{b}.{protocol}.folds"], a[f"{b}.{protocol}.test"], a[f"{b}.{protocol}.inner"])
 
-def _fold_spread(parts: list[ContextScores], truth: np.ndarray, fold_of_item: np.ndarray, folds: list[int]) -> Spread:
-    """Accuracy of the fused parts in each Table I fold (folds without items are skipped)."""
-    pred, present = fuse_scores(parts)
-    return Spread.of(
-        float(np.mean(pred[present & (fold_of_item == f)] == truth[present & (fold_of_item == f)]))
-        for f in folds
-        if (present & (fold_of_item == f)).any()
+    def item_rows(self, b: str, m: str) -> np.ndarray:
+        """The item index of each row of context ``(b, m)``."""
+        a = self.arr[m]
+        pairs = zip(a[f"{b}.codes"].tolist(), a[f"{b}.trials"].tolist(), strict=True)
+        return np.array([self.items[(c, t)] for c, t in pairs])
+
+    def scores(
+        self, protocol: str, wanted: Sequence[tuple[str, str]] | None = None
+    ) -> dict[tuple[str, str], ContextScores]:
+        """Reliability-weighted scores of every context (or of those ``wanted``) under ``protocol``."""
+        out = {}
+        for b, m in self.ctxs:
+            if wanted is not None and (b, m) not in wanted:
+                continue
+            nb = self.neighbours(b, m, protocol)
+            codes, trials = self.arr[m][f"{b}.codes"], self.arr[m][f"{b}.trials"]
+            w = reliabilities(nb, codes, self.n_classes)
+            out[(b, m)] = context_scores(self.items, codes, trials, nb.test, nb.folds, w, self.n_classes)
+        return out
+
+    def subset_scores(self, b: str, m: str, s: int) -> ContextScores:
+        """Context ``(b, m)``'s scores when only the objects of subset ``s`` take part (Figs. 9-10)."""
+        a = self.arr[m]
+        return context_scores(
+            self.items,
+            a[f"{b}.codes"],
+            a[f"{b}.trials"],
+            a[f"{b}.sub.test"][s],
+            self.neighbours(b, m, "p10").folds,
+            a[f"{b}.sub.rel"][s],
+            self.n_classes,
+        )
+
+    def correct(self, parts: list[ContextScores]) -> tuple[np.ndarray, np.ndarray]:
+        """Whether the fused parts recognise each item, and which items they saw."""
+        pred, present = fuse_scores(parts)
+        return pred == self.truth, present
+
+    def fold_accuracies(self, parts: list[ContextScores]) -> list[float]:
+        """Accuracy of the fused parts in each Table I fold (folds without items are skipped)."""
+        pred, present = fuse_scores(parts)
+        truth, fold_of_item = self.truth, self.fold_of_item
+        return [
+            float(np.mean(pred[present & (fold_of_item == f)] == truth[present & (fold_of_item == f)]))
+            for f in self.folds
+            if (present & (fold_of_item == f)).any()
+        ]
+
+
+# -- the fusion units: each takes the indexed modality outputs and the unit's params ----------
+def _table1_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
+    """Table I row of one behaviour: each condition's accuracy per fold, each context's reliabilities."""
+    b = params["behavior"]
+    s10 = run.scores("p10", [(b, m) for m in run.mods])
+    accuracy = {}
+    for cond, ms in run.conditions.items():
+        parts = [s10[(b, m)] for m in ms if (b, m) in s10]
+        if parts:
+            accuracy[cond] = run.fold_accuracies(parts)
+    reliability = {
+        m: reliabilities(run.neighbours(b, m, "p10"), run.arr[m][f"{b}.codes"], run.n_classes).tolist()
+        for m in run.mods
+        if (b, m) in s10
+    }
+    return UnitOutput({"accuracy": accuracy, "reliability": reliability})
+
+
+def _behaviors_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
+    """Fig. 11: accuracy of every combination of ``n`` behaviours, all modalities fused."""
+    s10 = run.scores("p10")
+    sets = []
+    for combo in itertools.combinations(run.behaviors, int(params["n"])):
+        parts = [s10[(b, m)] for b in combo for m in run.mods if (b, m) in s10]
+        ok, present = run.correct(parts)
+        sets.append(["+".join(combo), float(ok[present].mean())])
+    return UnitOutput({"sets": sets})
+
+
+def _objects_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
+    """Figs. 9-10: one behaviour and condition's accuracy on every object subset, with its size."""
+    b, ms = params["behavior"], run.conditions[params["condition"]]
+    first = run.arr[run.mods[0]]
+    for mm in run.mods[1:]:
+        if not np.array_equal(run.arr[mm]["subset_members"], first["subset_members"]):
+            raise SensorimotorError("the modality units drew different object subsets; rerun with --fresh")
+    sizes = first["subset_sizes"]
+    points = []
+    for s in range(sizes.shape[0]):
+        parts = [run.subset_scores(b, m, s) for m in ms if (b, m) in run.ctxs]
+        if parts:
+            ok, present = run.correct(parts)
+            points.append([float(ok[present].mean()), float(sizes[s])])
+    return UnitOutput({"points": points, "sizes": [int(n) for n in np.unique(sizes)]})
+
+
+def _disagreement_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
+    """Fig. 13 points of one condition: disagreement vs improvement of every pair of behaviours, 10-fold."""
+    cond = params["condition"]
+    ms = run.conditions[cond]
+    s10 = run.scores("p10", [(b, m) for b in run.behaviors for m in ms])
+    single = {}
+    for b in run.behaviors:
+        parts = [s10[(b, m)] for m in ms if (b, m) in s10]
+        if parts:
+            single[b] = run.correct(parts)
+    points = []
+    for bi, bj in itertools.combinations(single, 2):
+        (ci, pi), (cj, pj) = single[bi], single[bj]
+        both = pi & pj
+        dis = float(np.mean(ci[both] != cj[both]))
+        parts = [s10[(b, m)] for b in (bi, bj) for m in ms if (b, m) in s10]
+        cij, _ = run.correct(parts)
+        ri = float(cij[both].mean() - (ci[both].mean() + cj[both].mean()) / 2)
+        points.append({"condition": cond, "pair": f"{bi}+{bj}", "disagreement": dis, "improvement": ri})
+    return UnitOutput({"points": points})
+
+
+def _fit_disagreement(points: list[Mapping[str, Any]], conditions: Sequence[str]) -> dict[str, Any]:
+    """Fig. 13's line: improvement against disagreement over every point, and r per condition."""
+    x = np.array([p["disagreement"] for p in points])
+    y = np.array([p["improvement"] for p in points])
+    if len(points) < 3 or np.ptp(x) == 0:  # no line through one x (scipy refuses it)
+        return {}
+    lr = stats.linregress(x, y)
+    fit: dict[str, Any] = {
+        "slope": float(lr.slope),
+        "intercept": float(lr.intercept),
+        "r": float(lr.rvalue),
+        "p": float(lr.pvalue),
+    }
+    fit["r_by_condition"] = {}
+    for cond in conditions:
+        xs = np.array([p["disagreement"] for p in points if p["condition"] == cond])
+        ys = np.array([p["improvement"] for p in points if p["condition"] == cond])
+        if xs.size >= 3 and np.ptp(xs) > 0:
+            fit["r_by_condition"][cond] = float(stats.linregress(xs, ys).rvalue)
+    return fit
+
+
+def _same_object_pairs(truth: np.ndarray, fold_of: np.ndarray) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
+    """Pairs of items of one object in one test fold: unordered (same behaviour twice) and ordered (two)."""
+    pairs_same: list[tuple[int, int]] = []
+    pairs_diff: list[tuple[int, int]] = []
+    by_obj_fold: dict[tuple[int, int], list[int]] = {}
+    for i in range(truth.shape[0]):
+        if fold_of[i] >= 0:
+            by_obj_fold.setdefault((int(truth[i]), int(fold_of[i])), []).append(i)
+    for group in by_obj_fold.values():
+        pairs_same += list(itertools.combinations(sorted(group), 2))
+        pairs_diff += [(i, j) for i in group for j in group]
+    return pairs_same, pairs_diff
+
+
+def _pair_accuracy(
+    first: tuple[np.ndarray, np.ndarray],
+    second: tuple[np.ndarray, np.ndarray],
+    pairs: list[tuple[int, int]],
+    truth: np.ndarray,
+) -> float:
+    """Accuracy of adding ``first``'s scores of item i to ``second``'s of item j over the pairs both saw."""
+    si, pi = first
+    sj, pj = second
+    ok = [(i, j) for i, j in pairs if pi[i] and pj[j]]
+    if not ok:
+        return float("nan")
+    ii, jj = np.array(ok).T
+    return float(np.mean(np.argmax(si[ii] + sj[jj], axis=1) == truth[ii]))
+
+
+def _pairs_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
+    """Fig. 12 for one condition: RI of one behaviour twice vs two different behaviours (pair_folds CV).
+
+    Empty values when some context has no pair protocol (too few trials).
+    """
+    if not all(f"{b}.p5.folds" in run.arr[m] for b, m in run.ctxs):
+        return UnitOutput({})
+    ms = run.conditions[params["condition"]]
+    truth = run.truth
+    # Weighted per-item scores of each context under the pair protocol; every context's folds
+    # (a later context's fold wins for an item, as it always has).
+    score: dict[tuple[str, str], np.ndarray] = {}
+    present: dict[tuple[str, str], np.ndarray] = {}
+    fold_of = np.full(len(run.items), -1, dtype=np.int64)
+    for b, m in run.ctxs:
+        a = run.arr[m]
+        nb = run.neighbours(b, m, "p5")
+        if m in ms:
+            w = reliabilities(nb, a[f"{b}.codes"], run.n_classes)
+            cs = context_scores(run.items, a[f"{b}.codes"], a[f"{b}.trials"], nb.test, nb.folds, w, run.n_classes)
+            score[(b, m)] = tie_broken_score(cs)
+            present[(b, m)] = cs.present
+        for r, i in enumerate(run.item_rows(b, m).tolist()):
+            fold_of[i] = nb.folds[r]
+    pairs_same, pairs_diff = _same_object_pairs(truth, fold_of)
+    cs_b = {}
+    for b in run.behaviors:
+        parts = [(score[(b, m)], present[(b, m)]) for m in ms if (b, m) in score]
+        if parts:
+            cs_b[b] = (sum(p for p, _ in parts), np.logical_or.reduce([q for _, q in parts]))
+    single = {b: float(np.mean(np.argmax(s[p], axis=1) == truth[p])) for b, (s, p) in cs_b.items()}
+    same = {b: _pair_accuracy(cs_b[b], cs_b[b], pairs_same, truth) - single[b] for b in cs_b}
+    diff = {
+        f"{bi}+{bj}": _pair_accuracy(cs_b[bi], cs_b[bj], pairs_diff, truth) - (single[bi] + single[bj]) / 2
+        for bi, bj in itertools.combinations(cs_b, 2)
+    }
+    return UnitOutput({"single": single, "same": same, "different": diff})
+
+
+def _online_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
+    """Online recogniser in one Table I fold: chosen order vs random order vs best fixed order.
+
+    Empty values for a fold that no item falls in.
+    """
+    f = int(params["fold"])
+    if f not in run.folds:
+        return UnitOutput({})
+    n_items, n_classes = len(run.items), run.n_classes
+    test_c = {b: np.zeros((n_items, n_classes)) for b in run.behaviors}
+    train_c = {b: np.zeros((n_items, n_classes)) for b in run.behaviors}
+    for b, m in run.ctxs:
+        nb = run.neighbours(b, m, "p10")
+        rel = reliabilities(nb, run.arr[m][f"{b}.codes"], n_classes)
+        idx = run.item_rows(b, m)
+        w = 1.0 if not np.isfinite(rel[f]) else float(rel[f])
+        test_rows = np.flatnonzero(nb.folds == f)
+        test_c[b][idx[test_rows]] += w * neighbour_shares(nb.test[test_rows], n_classes)
+        train_rows = np.flatnonzero((nb.folds != f) & (nb.inner[f][:, 0] >= 0))
+        train_c[b][idx[train_rows]] += w * neighbour_shares(nb.inner[f][train_rows], n_classes)
+    is_test = run.fold_of_item == f
+    is_train = (run.fold_of_item >= 0) & ~is_test
+    result = evaluate_orders(
+        {b: c[is_test] for b, c in test_c.items()},
+        run.truth[is_test],
+        {b: c[is_train] for b, c in train_c.items()},
+        run.truth[is_train],
     )
+    return UnitOutput(dict(result))
 
 
-def _classes(dataset: Dataset) -> np.ndarray:
-    return np.array(sorted(dataset.object_names), dtype=object)
+def _peer_scores(run: _RunOutputs, peer: str, b: str, m: str) -> ContextScores:
+    """Context ``(b, m)``'s scores by ``peer``, weighted like ours."""
+    a = run.arr[m]
+    codes, trials = a[f"{b}.codes"], a[f"{b}.trials"]
+    if peer == "dtw-knn":
+        nb = run.neighbours(b, m, peer)
+        w = reliabilities(nb, codes, run.n_classes)
+        return context_scores(run.items, codes, trials, nb.test, nb.folds, w, run.n_classes)
+    proba, pf, rel = a[f"{b}.{peer}.proba"], a[f"{b}.{peer}.folds"], a[f"{b}.{peer}.rel"]
+    n_items = len(run.items)
+    idx = run.item_rows(b, m)
+    full = np.zeros((n_items, run.n_classes))
+    full[idx] = proba
+    weight = np.zeros(n_items)
+    wf = rel[pf]
+    weight[idx] = np.where(np.isfinite(wf), wf, 1.0)
+    present = np.zeros(n_items, dtype=bool)
+    present[idx] = True
+    return ContextScores(full, np.full(n_items, -1, dtype=np.int64), weight, present)
+
+
+def _peer_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
+    """Table I rows of one peer (accuracy per fold), on the same folds and with the same fusion as ours."""
+    peer = params["peer"]
+    scores = {(b, m): _peer_scores(run, peer, b, m) for b, m in run.ctxs}
+    rows: dict[str, dict[str, list[float]]] = {}
+    for b in run.behaviors:
+        rows[b] = {}
+        for cond, ms in run.conditions.items():
+            parts = [scores[(b, m)] for m in ms if (b, m) in scores]
+            if parts:
+                rows[b][cond] = run.fold_accuracies(parts)
+    return UnitOutput({"rows": rows})
+
+
+def _predictions_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
+    """Per-item predictions (10-fold) of every context, every behaviour's modalities fused and all fused."""
+    s10 = run.scores("p10")
+    groups = [(f"{b}/{m}", [s10[(b, m)]]) for b, m in run.ctxs]
+    groups += [(f"{b}/combined", [s10[(b, m)] for m in run.mods if (b, m) in s10]) for b in run.behaviors]
+    groups.append(("all", [s10[c] for c in run.ctxs]))
+    keys = np.array(list(run.items), dtype=np.int64).reshape(-1, 2)  # (object code, trial) of each item
+    cols: dict[str, list[np.ndarray]] = {k: [] for k in ("group", "item", "predicted")}
+    for g, (_, parts) in enumerate(groups):
+        pred, present = fuse_scores(parts)
+        rows = np.flatnonzero(present)
+        cols["group"].append(np.full(rows.size, g, dtype=np.int64))
+        cols["item"].append(rows)
+        cols["predicted"].append(pred[rows])
+    arrays = {k: np.concatenate(v).astype(np.int64) for k, v in cols.items()}
+    item = arrays.pop("item")
+    arrays |= {
+        "fold": run.fold_of_item[item],
+        "object": keys[item, 0],
+        "trial": keys[item, 1],
+        "truth": run.truth[item],
+    }
+    return UnitOutput({"groups": [name for name, _ in groups], "n_folds": len(run.folds)}, arrays)
+
+
+#: What each kind of fusion unit runs (``modality`` units and the line fit are run apart).
+_FUSION_UNITS: dict[str, Callable[[_RunOutputs, Mapping[str, Any]], UnitOutput]] = {
+    "table1": _table1_unit,
+    "behaviors": _behaviors_unit,
+    "objects": _objects_unit,
+    "disagreement": _disagreement_unit,
+    "pairs": _pairs_unit,
+    "online": _online_unit,
+    "peers": _peer_unit,
+    "predictions": _predictions_unit,
+}
+
+
+# -- the summary: aggregation of the units' outputs only -------------------------------------
+def _table1_metrics(
+    outputs: Mapping[str, UnitOutput], behaviors: list[str], conditions: Mapping[str, list[str]]
+) -> tuple[dict[str, dict[str, Any]], dict[str, Spread]]:
+    """Table I (with its average row) and every context's reliabilities, from the ``table1-B`` units."""
+    table1: dict[str, dict[str, Any]] = {}
+    reliability: dict[str, Spread] = {}
+    for b in behaviors:
+        v = outputs[f"table1-{b}"].values
+        table1[b] = {cond: Spread.of(acc) for cond, acc in v["accuracy"].items()}
+        reliability |= {f"{b}/{m}": Spread.of(rel) for m, rel in v["reliability"].items()}
+    table1["average"] = {
+        cond: float(np.mean([table1[b][cond].mean for b in behaviors if cond in table1[b]])) for cond in conditions
+    }
+    return table1, reliability
+
+
+def _behaviors_metrics(
+    outputs: Mapping[str, UnitOutput], n_behaviors: int
+) -> tuple[dict[str, float], dict[str, Spread]]:
+    """Fig. 11: accuracy by behaviour set, and its spread by number of behaviours."""
+    by_set: dict[str, float] = {}
+    by_n: dict[str, Spread] = {}
+    for n in range(1, n_behaviors + 1):
+        sets = outputs[f"behaviors-{n}"].values["sets"]
+        by_set |= {name: acc for name, acc in sets}
+        by_n[str(n)] = Spread.of(acc for _, acc in sets)
+    return by_set, by_n
+
+
+def _objects_metrics(
+    outputs: Mapping[str, UnitOutput], behaviors: list[str], conditions: Mapping[str, list[str]]
+) -> tuple[dict[str, dict[str, dict[str, Spread]]], dict[str, dict[str, Spread]]]:
+    """Figs. 9-10: accuracy by number of objects per behaviour, and its mean over behaviours."""
+    by_objects: dict[str, dict[str, dict[str, Spread]]] = {}
+    by_objects_mean: dict[str, dict[str, Spread]] = {}
+    for cond, ms in conditions.items():
+        found = {b: outputs[f"objects-{b}-{_condition_key(ms)}"].values for b in behaviors}
+        per_b = {b: v["points"] for b, v in found.items()}
+        sizes = found[behaviors[0]]["sizes"]
+        by_objects[cond] = {}
+        for b in behaviors:
+            pairs = np.array(per_b[b]).reshape(-1, 2)
+            by_objects[cond][b] = {str(n): Spread.of(pairs[pairs[:, 1] == n, 0]) for n in sizes}
+        by_objects_mean[cond] = {}
+        for n in sizes:
+            mat = np.array([[a for a, nn in per_b[b] if nn == n] for b in behaviors if per_b[b]])
+            by_objects_mean[cond][str(n)] = Spread.of(mat.mean(axis=0)) if mat.size else Spread.of([])
+    return by_objects, by_objects_mean
+
+
+def _same_vs_different_metrics(
+    outputs: Mapping[str, UnitOutput], conditions: Mapping[str, list[str]]
+) -> dict[str, Any]:
+    """Fig. 12 from the ``pairs-C`` units: empty when the pair protocol did not run."""
+    found = {cond: outputs[f"pairs-{_condition_key(ms)}"].values for cond, ms in conditions.items()}
+    if not all(found.values()):
+        return {}
+    out: dict[str, Any] = {"by_condition": {}}
+    for cond, v in found.items():
+        out["by_condition"][cond] = {
+            "single": v["single"],
+            "same": Spread.of(x for x in v["same"].values() if np.isfinite(x)),
+            "different": Spread.of(x for x in v["different"].values() if np.isfinite(x)),
+            "same_by_behavior": v["same"],
+            "different_by_pair": v["different"],
+        }
+    main = "combined" if "combined" in out["by_condition"] else next(iter(out["by_condition"]))
+    out["condition"] = main
+    out["same"] = out["by_condition"][main]["same"]
+    out["different"] = out["by_condition"][main]["different"]
+    return out
+
+
+def _online_metrics(results: list[Mapping[str, Any]], behaviors: list[str]) -> dict[str, Any]:
+    """The online recogniser: accuracies after k behaviours, averaged over the folds' units."""
+    mean = {key: np.mean([r[key] for r in results], axis=0).tolist() for key in ("active", "random", "best_fixed")}
+    first: dict[str, int] = dict.fromkeys(behaviors, 0)
+    for r in results:
+        for b, c in r["active_first"].items():
+            first[b] += int(c)
+    return {
+        "k": list(range(1, len(behaviors) + 1)),
+        **mean,
+        "best_fixed_orders": [r["best_fixed_order"] for r in results],
+        "active_first": first,
+    }
+
+
+def _prediction_columns(found: UnitOutput, classes: np.ndarray) -> dict[str, np.ndarray]:
+    """The ``predictions`` unit's rows with names for groups and objects (``predictions.parquet``)."""
+    a = found.arrays
+    groups = found.values["groups"]
+    cols: dict[str, list[Any]] = {
+        "group": [groups[g] for g in a["group"].tolist()],
+        "fold": a["fold"].tolist(),
+        "object": [str(classes[c]) for c in a["object"].tolist()],
+        "trial": a["trial"].tolist(),
+        "truth": [str(classes[c]) for c in a["truth"].tolist()],
+        "predicted": [str(classes[c]) for c in a["predicted"].tolist()],
+    }
+    return {k: np.asarray(v, dtype=object) for k, v in cols.items()}
 
 
 @register
@@ -109,118 +636,54 @@ class Sinapov2011Experiment(Experiment):
     paper = (
         "Sinapov, Wiemer, Stoytchev (2011), Interactive object recognition using proprioceptive and auditory feedback"
     )
-    options: ClassVar[Mapping[str, Check]] = {
-        "behaviors": names(none=True, empty=False),
-        "modalities": names(none=True, empty=False),
-        "labels": mapping(text()),
-        "k": integer(1),
-        "som_rows": integer(1),
-        "som_cols": integer(1),
-        "som_learning_rate": number(0, closed="neither"),
-        "som_epochs": integer(1),
-        "som_sample_fraction": number(0, 1, closed="right"),
-        "costs": one_of(COSTS),
-        "gap": number(0, none=True),
-        "precision": one_of(PRECISIONS),
-        "threads": integer(1, none=True),
-        "object_counts": number_list(2, integral=True, empty=False),
-        "n_subsets": integer(1),
-        "subset_seed": integer(0),
-        "pair_folds": integer(2, none=True),
-        "spike_width": integer(1),
-        "spike_std": number(0, closed="neither"),
-        "smooth_width": integer(1),
-        "n_bins": integer(1),
-        "window_s": number(0, closed="neither"),
-        "hop_s": number(0, closed="neither"),
-        "folds": integer(2, none=True),
-        "peers": names(sorted(PEERS)),
-        "max_objects": integer(2, none=True),
-    }
+    Config: ClassVar[type[ExperimentConfig] | None] = Sinapov2011Config
 
-    def default_config(self, *, quick: bool) -> dict[str, Any]:
-        return {
-            # Behaviours and modalities (None: every one with streams).
-            "behaviors": None,
-            "modalities": None,
-            # Names shown for modalities in Table I (others keep their own name).
-            "labels": {"torque": "proprioception", "audio": "audio"},
-            # k of the k-NN.
-            "k": 3,
-            # SOM: grid, initial learning rate, epochs, share of vectors trained on.
-            "som_rows": 6,
-            "som_cols": 6,
-            "som_learning_rate": 0.7,
-            "som_epochs": 5,
-            "som_sample_fraction": 0.2,
-            # Substitution costs: "grid" (distance of SOM nodes on the 2-D grid, the paper) or
-            # "prototype" (distance of their weight vectors, rescaled to the grid's mean).
-            "costs": "grid",
-            # Gap cost; None: the mean off-diagonal substitution cost.
-            "gap": None,
-            # Alignment kernel precision (align.alignment_distances).
-            "precision": "auto",
-            # Threads of the alignment kernel inside a unit (None: numba's default).
-            "threads": None,
-            # Figs. 9-10: object-set sizes and random subsets per size.
-            "object_counts": [2, 5, 10] if quick else [2, 5, 10, 15, 20, 25, 30, 35, 40, 45, 50],
-            "n_subsets": 3 if quick else 20,
-            # Seed of the object subsets: one draw shared by every modality's unit (a unit's own
-            # seed differs per modality, and fused modalities must see the same subsets).
-            "subset_seed": 0,
-            # Fig. 12: folds of the same-vs-different protocol; None: two trials per fold
-            # (10 trials -> 5 folds). Skipped with fewer than 4 trials.
-            "pair_folds": None,
-            # Preprocessing (methods.md §1).
-            "spike_width": 10,
-            "spike_std": 3.0,
-            "smooth_width": 10,
-            "n_bins": 33,
-            "window_s": 0.0266,
-            "hop_s": 0.010,
-            # Table I folds: None = one per trial (fold k = trial k); an int groups trials.
-            "folds": None,
-            # Peers run on the same folds (tasks.peers.PEERS): "dtw-knn", "svm-summary".
-            "peers": [],
-            # quick keeps the first objects only (a method-preserving size cut).
-            "max_objects": 12 if quick else None,
-        }
-
-    def _options(self, config: Mapping[str, Any]) -> SequenceOptions:
+    def _options(self, config: Sinapov2011Config) -> SequenceOptions:
+        """How streams become vector sequences (the preprocessing options)."""
         return SequenceOptions(
-            spike_width=int(config["spike_width"]),
-            spike_std=float(config["spike_std"]),
-            smooth_width=int(config["smooth_width"]),
-            n_bins=int(config["n_bins"]),
-            window_s=float(config["window_s"]),
-            hop_s=float(config["hop_s"]),
+            spike_width=int(config.spike_width),
+            spike_std=float(config.spike_std),
+            smooth_width=int(config.smooth_width),
+            n_bins=int(config.n_bins),
+            window_s=float(config.window_s),
+            hop_s=float(config.hop_s),
         )
 
-    def _data(self, dataset: Dataset, config: Mapping[str, Any]) -> Dataset:
-        if config["max_objects"]:
-            keep = sorted(dataset.object_names)[: int(config["max_objects"])]
+    def _data(self, dataset: Dataset, config: Sinapov2011Config) -> Dataset:
+        """The dataset, cut to the first ``max_objects`` objects where set."""
+        if config.max_objects:
+            keep = sorted(dataset.object_names)[: int(config.max_objects)]
             return dataset.select(object=keep)
         return dataset
 
-    def _modalities(self, dataset: Dataset, config: Mapping[str, Any]) -> list[str]:
-        chosen = config["modalities"] or [m for m, s in dataset.modality_specs.items() if not s.has_features]
+    def _modalities(self, dataset: Dataset, config: Sinapov2011Config) -> list[str]:
+        """The stream modalities chosen (all by default) that some context has."""
+        chosen = config.modalities or [m for m, s in dataset.modality_specs.items() if not s.has_features]
         return [m for m in chosen if any(mm == m for _, mm in dataset.contexts())]
 
-    def _behaviors(self, dataset: Dataset, config: Mapping[str, Any]) -> list[str]:
+    def _behaviors(self, dataset: Dataset, config: Sinapov2011Config) -> list[str]:
+        """The behaviours chosen (all by default) that have one of the modalities."""
         mods = set(self._modalities(dataset, config))
         present = [b for b in dataset.behaviors if any((b, m) in set(dataset.contexts()) for m in mods)]
-        return [b for b in (config["behaviors"] or present) if b in present]
+        return [b for b in (config.behaviors or present) if b in present]
 
-    def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
-        super().check_config(dataset, config)
-        if "dtw-knn" in config["peers"]:
+    def _conditions(self, mods: list[str], config: Sinapov2011Config) -> dict[str, list[str]]:
+        """Condition label -> modalities fused: each modality alone (by its label), then all of them."""
+        labels = {m: str(config.labels.get(m, m)) for m in mods}
+        conditions = {labels[m]: [m] for m in mods}
+        if len(mods) > 1:
+            conditions["combined"] = list(mods)
+        return conditions
+
+    def check_config(self, dataset: Dataset, config: Sinapov2011Config) -> None:
+        if "dtw-knn" in config.peers:
             require("peers")  # before any work, not at the first fold
-        for m in config["modalities"] or []:
+        for m in config.modalities or []:
             if m not in dataset.modality_specs:
                 raise InvalidOptionError("modalities", m, sorted(dataset.modality_specs))
             if dataset.modality_specs[m].has_features:
                 raise SensorimotorError(f"modality {m!r} holds feature vectors; sinapov2011 needs raw streams")
-        for b in config["behaviors"] or []:
+        for b in config.behaviors or []:
             if b not in dataset.behaviors:
                 raise InvalidOptionError("behaviors", b, dataset.behaviors)
         data = self._data(dataset, config)
@@ -228,50 +691,106 @@ class Sinapov2011Experiment(Experiment):
             raise SensorimotorError("sinapov2011 needs at least one behaviour with a stream modality")
         if not self._object_counts(data, config):
             raise SensorimotorError(
-                f"object_counts {config['object_counts']}: expected sizes from 2 to the "
-                f"{len(data.object_names)} objects"
+                f"object_counts {config.object_counts}: expected sizes from 2 to the {len(data.object_names)} objects"
             )
 
-    def _object_counts(self, data: Dataset, config: Mapping[str, Any]) -> list[int]:
+    def _object_counts(self, data: Dataset, config: Sinapov2011Config) -> list[int]:
         """Subset sizes that fit the data (larger ones are dropped, so one config serves every dataset)."""
         n_obj = len(data.object_names)
-        return sorted({int(n) for n in config["object_counts"] if 2 <= int(n) <= n_obj})
+        return sorted({int(n) for n in config.object_counts if 2 <= int(n) <= n_obj})
 
-    def units(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Unit]:
+    def _max_folds(self, data: Dataset, config: Sinapov2011Config, behaviors: list[str]) -> int:
+        """At least as many as any context's Table I folds (one per trial there, or ``folds``).
+
+        The online units run one per fold, before the folds are known; a unit whose fold no
+        item falls in returns nothing.
+        """
+        if config.folds is not None:
+            return int(config.folds)
+        return len({r.trial for r in data.records if r.behavior in behaviors})
+
+    def units(self, dataset: Dataset, config: Sinapov2011Config) -> list[Unit]:
         data = self._data(dataset, config)
-        return [Unit(f"modality-{m}", {"modality": m}) for m in self._modalities(data, config)]
+        mods = self._modalities(data, config)
+        behaviors = self._behaviors(data, config)
+        conditions = self._conditions(mods, config)
+        first = [Unit(f"modality-{m}", {"kind": "modality", "modality": m}) for m in mods]
+        needs = tuple(u.key for u in first)
+
+        def fusion(key: str, kind: str, **params: Any) -> Unit:
+            return Unit(key, {"kind": kind, **params}, needs)
+
+        second = [fusion(f"table1-{b}", "table1", behavior=b) for b in behaviors]
+        second += [fusion(f"behaviors-{n}", "behaviors", n=n) for n in range(1, len(behaviors) + 1)]
+        second += [
+            fusion(f"objects-{b}-{_condition_key(ms)}", "objects", behavior=b, condition=cond)
+            for cond, ms in conditions.items()
+            for b in behaviors
+        ]
+        points = [
+            fusion(f"disagreement-{_condition_key(ms)}", "disagreement", condition=c) for c, ms in conditions.items()
+        ]
+        fit = Unit(
+            "disagreement-fit",
+            {"kind": "disagreement-fit", "conditions": list(conditions)},
+            tuple(u.key for u in points),
+        )
+        second += [*points, fit]
+        second += [fusion(f"pairs-{_condition_key(ms)}", "pairs", condition=c) for c, ms in conditions.items()]
+        second += [fusion(f"online-fold{f}", "online", fold=f) for f in range(self._max_folds(data, config, behaviors))]
+        second += [fusion(f"peers-{p}", "peers", peer=p) for p in config.peers]
+        second.append(fusion("predictions", "predictions"))
+        return first + second
 
     def run_unit(
-        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+        self, dataset: Dataset, config: Sinapov2011Config, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
     ) -> UnitOutput:
         data = self._data(dataset, config)
-        m = unit.params["modality"]
+        kind = unit.params["kind"]
+        if kind == "modality":
+            return self._run_modality(data, config, unit.params["modality"], seed)
+        if kind == "disagreement-fit":  # in the order of its needs, the conditions' order
+            points = [p for key in unit.needs for p in inputs[key].values["points"]]
+            return UnitOutput({"fit": _fit_disagreement(points, unit.params["conditions"])})
+        mods = self._modalities(data, config)
+        run = _RunOutputs.index(
+            {m: inputs[f"modality-{m}"].arrays for m in mods},
+            self._behaviors(data, config),
+            mods,
+            self._conditions(mods, config),
+            _classes(data),
+        )
+        return _FUSION_UNITS[kind](run, unit.params)
+
+    # -- the modality units ------------------------------------------------------------------
+
+    def _run_modality(self, data: Dataset, config: Sinapov2011Config, m: str, seed: int) -> UnitOutput:
+        """One modality: its SOM, every context's distances, their neighbours under each protocol."""
         behaviors = self._behaviors(data, config)
         classes = _classes(data)
-        k = int(config["k"])
         t0 = time.perf_counter()
         by_b = modality_vectors(data, m, behaviors, options=self._options(config))
         t_load = time.perf_counter() - t0
         som = SOMQuantizer(
-            n_rows=int(config["som_rows"]),
-            n_cols=int(config["som_cols"]),
-            learning_rate=float(config["som_learning_rate"]),
-            n_epochs=int(config["som_epochs"]),
-            sample_fraction=float(config["som_sample_fraction"]),
+            n_rows=int(config.som_rows),
+            n_cols=int(config.som_cols),
+            learning_rate=float(config.som_learning_rate),
+            n_epochs=int(config.som_epochs),
+            sample_fraction=float(config.som_sample_fraction),
             random_state=seed,
         )
         pooled = [v for _, vecs in by_b.values() for v in vecs]
         som.fit(pooled)
         t_som = time.perf_counter() - t0 - t_load
         costs = som.node_distances()
-        if config["costs"] == "prototype":
+        if config.costs == "prototype":
             proto = np.linalg.norm(som.weights_[:, None, :] - som.weights_[None, :, :], axis=2)
             off = ~np.eye(costs.shape[0], dtype=bool)
             costs = proto * (costs[off].mean() / max(proto[off].mean(), 1e-12))
-        gap = default_gap(costs) if config["gap"] is None else float(config["gap"])
+        gap = default_gap(costs) if config.gap is None else float(config.gap)
         tokens = tokenize(by_b, som, classes)
         subsets = object_subsets(
-            len(classes), self._object_counts(data, config), int(config["n_subsets"]), seed=int(config["subset_seed"])
+            len(classes), self._object_counts(data, config), int(config.n_subsets), seed=int(config.subset_seed)
         )
         arrays: dict[str, np.ndarray] = {}
         t_align = 0.0
@@ -279,7 +798,7 @@ class Sinapov2011Experiment(Experiment):
         for b, ctx in tokens.items():
             t1 = time.perf_counter()
             D = alignment_distances(
-                ctx.tokens, costs=costs, gap=gap, precision=config["precision"], n_threads=config["threads"]
+                ctx.tokens, costs=costs, gap=gap, precision=config.precision, n_threads=config.threads
             )
             t_align += time.perf_counter() - t1
             lengths = np.array([t.shape[0] for t in ctx.tokens], dtype=np.int64)
@@ -287,39 +806,8 @@ class Sinapov2011Experiment(Experiment):
             arrays[f"{b}.codes"] = ctx.codes
             arrays[f"{b}.trials"] = np.asarray(ctx.trials, dtype=np.int64)
             arrays[f"{b}.lengths"] = lengths
-            n10 = None if config["folds"] is None else int(config["folds"])
-            n_trials = len(set(np.asarray(ctx.trials).tolist()))
-            n5 = n_trials // 2 if config["pair_folds"] is None else int(config["pair_folds"])
-            for name, n_folds in (("p10", n10), ("p5", n5)):
-                if name == "p5" and not 2 <= n5 <= n_trials:
-                    continue
-                nb = fold_neighbours(D, ctx.codes, ctx.trials, n_folds=n_folds, k=k)
-                arrays[f"{b}.{name}.folds"] = nb.folds
-                arrays[f"{b}.{name}.test"] = nb.test
-                arrays[f"{b}.{name}.inner"] = nb.inner
-            sub_test = np.full((len(subsets), D.shape[0], k), -1, dtype=np.int64)
-            sub_rel = []
-            for s, (_, members) in enumerate(subsets):
-                rows = np.isin(ctx.codes, members)
-                nb = fold_neighbours(D, ctx.codes, ctx.trials, n_folds=n10, k=k, rows=rows)
-                sub_test[s] = nb.test
-                sub_rel.append(reliabilities(nb, ctx.codes, len(classes)))
-            arrays[f"{b}.sub.test"] = sub_test
-            arrays[f"{b}.sub.rel"] = np.array(sub_rel)
-            vecs = by_b[b][1]
-            if "dtw-knn" in config["peers"]:
-                nb = fold_neighbours(dtw_distances(vecs), ctx.codes, ctx.trials, n_folds=n10, k=k)
-                arrays[f"{b}.dtw-knn.folds"] = nb.folds
-                arrays[f"{b}.dtw-knn.test"] = nb.test
-                arrays[f"{b}.dtw-knn.inner"] = nb.inner
-            if "svm-summary" in config["peers"]:
-                X = np.stack([summary_features(v) for v in vecs])
-                proba, folds, rel = svm_fold_probabilities(
-                    X, ctx.codes, ctx.trials, n_folds=n10, n_classes=len(classes), seed=seed
-                )
-                arrays[f"{b}.svm-summary.proba"] = proba
-                arrays[f"{b}.svm-summary.folds"] = folds
-                arrays[f"{b}.svm-summary.rel"] = rel
+            arrays |= self._context_arrays(config, b, ctx, D, subsets, len(classes))
+            arrays |= self._peer_arrays(config, b, ctx, by_b[b][1], len(classes), seed)
         arrays["subset_sizes"] = np.array([n for n, _ in subsets], dtype=np.int64)
         arrays["subset_members"] = np.concatenate([members for _, members in subsets]).astype(np.int64)
         vec_sample = np.concatenate(pooled[:: max(1, len(pooled) // 50)])
@@ -337,372 +825,110 @@ class Sinapov2011Experiment(Experiment):
             arrays=arrays,
         )
 
+    def _context_arrays(
+        self,
+        config: Sinapov2011Config,
+        b: str,
+        ctx: TokenContext,
+        D: np.ndarray,
+        subsets: list[tuple[int, np.ndarray]],
+        n_classes: int,
+    ) -> dict[str, np.ndarray]:
+        """Context ``b``'s neighbours: Table I folds, pair folds (Fig. 12), each object subset (Figs. 9-10)."""
+        k = int(config.k)
+        arrays: dict[str, np.ndarray] = {}
+        n10 = None if config.folds is None else int(config.folds)
+        n_trials = len(set(np.asarray(ctx.trials).tolist()))
+        n5 = n_trials // 2 if config.pair_folds is None else int(config.pair_folds)
+        for name, n_folds in (("p10", n10), ("p5", n5)):
+            if name == "p5" and not 2 <= n5 <= n_trials:
+                continue
+            nb = fold_neighbours(D, ctx.codes, ctx.trials, n_folds=n_folds, k=k)
+            arrays[f"{b}.{name}.folds"] = nb.folds
+            arrays[f"{b}.{name}.test"] = nb.test
+            arrays[f"{b}.{name}.inner"] = nb.inner
+        sub_test = np.full((len(subsets), D.shape[0], k), -1, dtype=np.int64)
+        sub_rel = []
+        for s, (_, members) in enumerate(subsets):
+            rows = np.isin(ctx.codes, members)
+            nb = fold_neighbours(D, ctx.codes, ctx.trials, n_folds=n10, k=k, rows=rows)
+            sub_test[s] = nb.test
+            sub_rel.append(reliabilities(nb, ctx.codes, n_classes))
+        arrays[f"{b}.sub.test"] = sub_test
+        arrays[f"{b}.sub.rel"] = np.array(sub_rel)
+        return arrays
+
+    def _peer_arrays(
+        self, config: Sinapov2011Config, b: str, ctx: TokenContext, vecs: list[np.ndarray], n_classes: int, seed: int
+    ) -> dict[str, np.ndarray]:
+        """The peers' neighbours (DTW k-NN) or probabilities (SVM) for context ``b``, on the Table I folds."""
+        arrays: dict[str, np.ndarray] = {}
+        n10 = None if config.folds is None else int(config.folds)
+        if "dtw-knn" in config.peers:
+            nb = fold_neighbours(dtw_distances(vecs), ctx.codes, ctx.trials, n_folds=n10, k=int(config.k))
+            arrays[f"{b}.dtw-knn.folds"] = nb.folds
+            arrays[f"{b}.dtw-knn.test"] = nb.test
+            arrays[f"{b}.dtw-knn.inner"] = nb.inner
+        if "svm-summary" in config.peers:
+            X = np.stack([summary_features(v) for v in vecs])
+            proba, folds, rel = svm_fold_probabilities(
+                X, ctx.codes, ctx.trials, n_folds=n10, n_classes=n_classes, seed=seed
+            )
+            arrays[f"{b}.svm-summary.proba"] = proba
+            arrays[f"{b}.svm-summary.folds"] = folds
+            arrays[f"{b}.svm-summary.rel"] = rel
+        return arrays
+
     # -- summary ---------------------------------------------------------------------------
 
-    def summarize(self, dataset: Dataset, config: Mapping[str, Any], outputs: Mapping[str, UnitOutput]) -> Summary:
+    def summarize(self, dataset: Dataset, config: Sinapov2011Config, outputs: Mapping[str, UnitOutput]) -> Summary:
         data = self._data(dataset, config)
         classes = _classes(data)
         n_classes = len(classes)
-        mods = [u.params["modality"] for u in self.units(dataset, config)]
+        mods = self._modalities(data, config)
         behaviors = self._behaviors(data, config)
-        labels = {m: str(config["labels"].get(m, m)) for m in mods}
-        arr = {m: outputs[f"modality-{m}"].arrays for m in mods}
-        ctxs = [(b, m) for b in behaviors for m in mods if f"{b}.codes" in arr[m]]
-        items: dict[tuple[int, object], int] = {}
-        for b, m in ctxs:
-            for c, t in zip(arr[m][f"{b}.codes"].tolist(), arr[m][f"{b}.trials"].tolist(), strict=True):
-                items.setdefault((c, t), len(items))
-        truth = np.array([c for c, _ in items], dtype=np.int64)
-
-        def neighbours(b: str, m: str, p: str) -> FoldNeighbours:
-            a = arr[m]
-            return FoldNeighbours(a[f"{b}.{p}.folds"], a[f"{b}.{p}.test"], a[f"{b}.{p}.inner"])
-
-        def scores(p: str) -> dict[tuple[str, str], ContextScores]:
-            out = {}
-            for b, m in ctxs:
-                nb = neighbours(b, m, p)
-                codes, trials = arr[m][f"{b}.codes"], arr[m][f"{b}.trials"]
-                w = reliabilities(nb, codes, n_classes)
-                out[(b, m)] = context_scores(items, codes, trials, nb.test, nb.folds, w, n_classes)
-            return out
-
-        s10 = scores("p10")
-        fold_of_item = np.full(len(items), -1, dtype=np.int64)
-        for (b, m), _ in s10.items():
-            nb = neighbours(b, m, "p10")
-            codes, trials = arr[m][f"{b}.codes"], arr[m][f"{b}.trials"]
-            for r, (c, t) in enumerate(zip(codes.tolist(), trials.tolist(), strict=True)):
-                fold_of_item[items[(c, t)]] = nb.folds[r]
-        folds = sorted(set(fold_of_item[fold_of_item >= 0].tolist()))
-
-        def acc_by_fold(parts: list[ContextScores]) -> Spread:
-            return _fold_spread(parts, truth, fold_of_item, folds)
-
-        def correct(parts: list[ContextScores]) -> tuple[np.ndarray, np.ndarray]:
-            pred, present = fuse_scores(parts)
-            return pred == truth, present
-
-        conditions = {labels[m]: [m] for m in mods}
-        if len(mods) > 1:
-            conditions["combined"] = list(mods)
-
-        # Table I: per behaviour, each modality alone and combined.
-        table1: dict[str, dict[str, Any]] = {}
-        reliability: dict[str, Spread] = {}
-        for b in behaviors:
-            row: dict[str, Any] = {}
-            for cond, ms in conditions.items():
-                parts = [s10[(b, m)] for m in ms if (b, m) in s10]
-                if parts:
-                    row[cond] = acc_by_fold(parts)
-            table1[b] = row
-            for m in mods:
-                if (b, m) in s10:
-                    nb = neighbours(b, m, "p10")
-                    reliability[f"{b}/{m}"] = Spread.of(reliabilities(nb, arr[m][f"{b}.codes"], n_classes))
-        table1["average"] = {
-            cond: float(np.mean([table1[b][cond].mean for b in behaviors if cond in table1[b]])) for cond in conditions
-        }
-
-        # Fig. 11: 1..B behaviours, every combination, all modalities fused.
-        by_set: dict[str, float] = {}
-        by_n: dict[str, Spread] = {}
-        for n in range(1, len(behaviors) + 1):
-            accs = []
-            for combo in itertools.combinations(behaviors, n):
-                parts = [s10[(b, m)] for b in combo for m in mods if (b, m) in s10]
-                ok, present = correct(parts)
-                a = float(ok[present].mean())
-                by_set["+".join(combo)] = a
-                accs.append(a)
-            by_n[str(n)] = Spread.of(accs)
-
-        # Figs. 9-10: accuracy vs number of objects.
-        sizes = outputs[f"modality-{mods[0]}"].arrays["subset_sizes"]
-        for mm in mods[1:]:
-            if not np.array_equal(arr[mm]["subset_members"], arr[mods[0]]["subset_members"]):
-                raise SensorimotorError("the modality units drew different object subsets; rerun with --fresh")
-        by_objects: dict[str, dict[str, dict[str, Spread]]] = {}
-        by_objects_mean: dict[str, dict[str, Spread]] = {}
-        for cond, ms in conditions.items():
-            per_b: dict[str, list[list[float]]] = {b: [] for b in behaviors}
-            for s in range(sizes.shape[0]):
-                for b in behaviors:
-                    parts = []
-                    for m in ms:
-                        if (b, m) not in s10:
-                            continue
-                        codes, trials = arr[m][f"{b}.codes"], arr[m][f"{b}.trials"]
-                        w = arr[m][f"{b}.sub.rel"][s]
-                        parts.append(
-                            context_scores(
-                                items,
-                                codes,
-                                trials,
-                                arr[m][f"{b}.sub.test"][s],
-                                neighbours(b, m, "p10").folds,
-                                w,
-                                n_classes,
-                            )
-                        )
-                    if parts:
-                        ok, present = correct(parts)
-                        per_b[b].append([float(ok[present].mean()), float(sizes[s])])
-            by_objects[cond] = {}
-            for b in behaviors:
-                pairs = np.array(per_b[b]).reshape(-1, 2)
-                by_objects[cond][b] = {str(int(n)): Spread.of(pairs[pairs[:, 1] == n, 0]) for n in np.unique(sizes)}
-            by_objects_mean[cond] = {}
-            for n in np.unique(sizes):
-                mat = np.array([[a for a, nn in per_b[b] if nn == n] for b in behaviors if per_b[b]])
-                by_objects_mean[cond][str(int(n))] = Spread.of(mat.mean(axis=0)) if mat.size else Spread.of([])
-
-        # Fig. 13: disagreement vs recognition improvement, 10-fold.
-        points = []
-        for cond, ms in conditions.items():
-            single = {}
-            for b in behaviors:
-                parts = [s10[(b, m)] for m in ms if (b, m) in s10]
-                if parts:
-                    single[b] = correct(parts)
-            for bi, bj in itertools.combinations(single, 2):
-                (ci, pi), (cj, pj) = single[bi], single[bj]
-                both = pi & pj
-                dis = float(np.mean(ci[both] != cj[both]))
-                parts = [s10[(b, m)] for b in (bi, bj) for m in ms if (b, m) in s10]
-                cij, _ = correct(parts)
-                ri = float(cij[both].mean() - (ci[both].mean() + cj[both].mean()) / 2)
-                points.append({"condition": cond, "pair": f"{bi}+{bj}", "disagreement": dis, "improvement": ri})
-        fit: dict[str, Any] = {}
-        if len(points) >= 3:
-            x = np.array([p["disagreement"] for p in points])
-            y = np.array([p["improvement"] for p in points])
-            lr = stats.linregress(x, y)
-            fit = {
-                "slope": float(lr.slope),
-                "intercept": float(lr.intercept),
-                "r": float(lr.rvalue),
-                "p": float(lr.pvalue),
-            }
-            fit["r_by_condition"] = {}
-            for cond in conditions:
-                xs = np.array([p["disagreement"] for p in points if p["condition"] == cond])
-                ys = np.array([p["improvement"] for p in points if p["condition"] == cond])
-                if xs.size >= 3 and np.ptp(xs) > 0:
-                    fit["r_by_condition"][cond] = float(stats.linregress(xs, ys).rvalue)
-
-        run = _RunOutputs(arr, ctxs, behaviors, mods, conditions, items, truth, fold_of_item, folds, classes)
-        ri = self._same_vs_different(run)
-        online = self._online(run)
-        peers = self._peers(config, run, table1)
-        per_unit = {m: dict(outputs[f"modality-{m}"].values) for m in mods}
+        conditions = self._conditions(mods, config)
+        table1, reliability = _table1_metrics(outputs, behaviors, conditions)
+        by_set, by_n = _behaviors_metrics(outputs, len(behaviors))
+        by_objects, by_objects_mean = _objects_metrics(outputs, behaviors, conditions)
+        fit = outputs["disagreement-fit"].values["fit"]
+        online = [
+            outputs[u.key].values
+            for u in self.units(dataset, config)
+            if u.params["kind"] == "online" and outputs[u.key].values
+        ]
+        peers: dict[str, Any] = {}
+        if config.peers:
+            peers["ours"] = {b: dict(table1[b]) for b in behaviors}
+            for p in config.peers:
+                rows = outputs[f"peers-{p}"].values["rows"]
+                peers[p] = {b: {cond: Spread.of(acc) for cond, acc in row.items()} for b, row in rows.items()}
         metrics = {
             "n_objects": n_classes,
             "chance": 1.0 / n_classes,
-            "n_folds": len(folds),
-            "modalities": {m: labels[m] for m in mods},
+            "n_folds": outputs["predictions"].values["n_folds"],
+            "modalities": {m: str(config.labels.get(m, m)) for m in mods},
             "table1": table1,
             "reliability_by_context": reliability,
             "accuracy_by_n_behaviors": by_n,
             "accuracy_by_behavior_set": by_set,
             "accuracy_by_n_objects": by_objects,
             "accuracy_by_n_objects_mean": by_objects_mean,
-            "ri_same_vs_different": ri,
-            "disagreement_points": points,
+            "ri_same_vs_different": _same_vs_different_metrics(outputs, conditions),
+            "disagreement_points": [
+                p
+                for cond, ms in conditions.items()
+                for p in outputs[f"disagreement-{_condition_key(ms)}"].values["points"]
+            ],
             "disagreement_fit": fit,
             "disagreement_fit_r": fit.get("r", float("nan")),
-            "active_vs_random_by_k": online,
-            "modality_units": per_unit,
+            "active_vs_random_by_k": _online_metrics(online, behaviors),
+            "modality_units": {m: dict(outputs[f"modality-{m}"].values) for m in mods},
             "peers": peers,
         }
-        pred_rows = self._prediction_rows(run, s10)
-        return Summary(metrics=metrics, predictions=pred_rows)
+        return Summary(metrics=metrics, predictions=_prediction_columns(outputs["predictions"], classes))
 
-    def _peers(
-        self, config: Mapping[str, Any], run: _RunOutputs, table1: Mapping[str, Mapping[str, Any]]
-    ) -> dict[str, Any]:
-        """Table I rows of each peer, and ours, on the same folds and with the same fusion."""
-        arr, ctxs, behaviors, conditions, items = run.arr, run.ctxs, run.behaviors, run.conditions, run.items
-        truth, fold_of_item, folds, n_classes = run.truth, run.fold_of_item, run.folds, run.n_classes
-        if not config["peers"]:
-            return {}
-        out: dict[str, Any] = {"ours": {b: dict(table1[b]) for b in behaviors}}
-        for peer in config["peers"]:
-            scores: dict[tuple[str, str], ContextScores] = {}
-            for b, m in ctxs:
-                a = arr[m]
-                codes, trials = a[f"{b}.codes"], a[f"{b}.trials"]
-                if peer == "dtw-knn":
-                    nb = FoldNeighbours(a[f"{b}.{peer}.folds"], a[f"{b}.{peer}.test"], a[f"{b}.{peer}.inner"])
-                    w = reliabilities(nb, codes, n_classes)
-                    scores[(b, m)] = context_scores(items, codes, trials, nb.test, nb.folds, w, n_classes)
-                else:
-                    proba, pf, rel = a[f"{b}.{peer}.proba"], a[f"{b}.{peer}.folds"], a[f"{b}.{peer}.rel"]
-                    idx = np.array([items[(c, t)] for c, t in zip(codes.tolist(), trials.tolist(), strict=True)])
-                    full = np.zeros((len(items), n_classes))
-                    full[idx] = proba
-                    weight = np.zeros(len(items))
-                    wf = rel[pf]
-                    weight[idx] = np.where(np.isfinite(wf), wf, 1.0)
-                    present = np.zeros(len(items), dtype=bool)
-                    present[idx] = True
-                    scores[(b, m)] = ContextScores(full, np.full(len(items), -1, dtype=np.int64), weight, present)
-            rows: dict[str, dict[str, Any]] = {}
-            for b in behaviors:
-                rows[b] = {}
-                for cond, ms in conditions.items():
-                    parts = [scores[(b, m)] for m in ms if (b, m) in scores]
-                    if not parts:
-                        continue
-                    rows[b][cond] = _fold_spread(parts, truth, fold_of_item, folds)
-            out[peer] = rows
-        return out
-
-    def _same_vs_different(self, run: _RunOutputs) -> dict[str, Any]:
-        """Fig. 12: RI of one behaviour twice vs two different behaviours (pair_folds CV)."""
-        arr, ctxs, behaviors, conditions, items = run.arr, run.ctxs, run.behaviors, run.conditions, run.items
-        truth, n_classes = run.truth, run.n_classes
-        if not all(f"{b}.p5.folds" in arr[m] for b, m in ctxs):
-            return {}
-        # Weighted per-item scores of each context under the pair protocol.
-        score: dict[tuple[str, str], np.ndarray] = {}
-        present: dict[tuple[str, str], np.ndarray] = {}
-        fold_of = np.full(len(items), -1, dtype=np.int64)
-        for b, m in ctxs:
-            a = arr[m]
-            nb = FoldNeighbours(a[f"{b}.p5.folds"], a[f"{b}.p5.test"], a[f"{b}.p5.inner"])
-            w = reliabilities(nb, a[f"{b}.codes"], n_classes)
-            cs = context_scores(items, a[f"{b}.codes"], a[f"{b}.trials"], nb.test, nb.folds, w, n_classes)
-            score[(b, m)] = tie_broken_score(cs)
-            present[(b, m)] = cs.present
-            for r, (c, t) in enumerate(zip(a[f"{b}.codes"].tolist(), a[f"{b}.trials"].tolist(), strict=True)):
-                fold_of[items[(c, t)]] = nb.folds[r]
-        # Pairs of items of the same object in the same test fold.
-        pairs_same: list[tuple[int, int]] = []
-        pairs_diff: list[tuple[int, int]] = []
-        by_obj_fold: dict[tuple[int, int], list[int]] = {}
-        for i in range(len(items)):
-            if fold_of[i] >= 0:
-                by_obj_fold.setdefault((int(truth[i]), int(fold_of[i])), []).append(i)
-        for group in by_obj_fold.values():
-            pairs_same += list(itertools.combinations(sorted(group), 2))
-            pairs_diff += [(i, j) for i in group for j in group]
-        out: dict[str, Any] = {"by_condition": {}}
-        for cond, ms in conditions.items():
-            cs_b = {}
-            for b in behaviors:
-                parts = [(score[(b, m)], present[(b, m)]) for m in ms if (b, m) in score]
-                if parts:
-                    cs_b[b] = (sum(p for p, _ in parts), np.logical_or.reduce([q for _, q in parts]))
-            single = {}
-            for b, (s, p) in cs_b.items():
-                single[b] = float(np.mean(np.argmax(s[p], axis=1) == truth[p]))
-
-            def pair_acc(
-                bi: str, bj: str, pairs: list[tuple[int, int]], cs: dict[str, tuple[np.ndarray, np.ndarray]] = cs_b
-            ) -> float:
-                si, pi = cs[bi]
-                sj, pj = cs[bj]
-                ok = [(i, j) for i, j in pairs if pi[i] and pj[j]]
-                if not ok:
-                    return float("nan")
-                ii, jj = np.array(ok).T
-                return float(np.mean(np.argmax(si[ii] + sj[jj], axis=1) == truth[ii]))
-
-            same = {b: pair_acc(b, b, pairs_same) - single[b] for b in cs_b}
-            diff = {
-                f"{bi}+{bj}": pair_acc(bi, bj, pairs_diff) - (single[bi] + single[bj]) / 2
-                for bi, bj in itertools.combinations(cs_b, 2)
-            }
-            out["by_condition"][cond] = {
-                "single": single,
-                "same": Spread.of(v for v in same.values() if np.isfinite(v)),
-                "different": Spread.of(v for v in diff.values() if np.isfinite(v)),
-                "same_by_behavior": same,
-                "different_by_pair": diff,
-            }
-        main = "combined" if "combined" in out["by_condition"] else next(iter(out["by_condition"]))
-        out["condition"] = main
-        out["same"] = out["by_condition"][main]["same"]
-        out["different"] = out["by_condition"][main]["different"]
-        return out
-
-    def _online(self, run: _RunOutputs) -> dict[str, Any]:
-        """Online recogniser (10-fold): chosen order vs random order vs best fixed order."""
-        arr, ctxs, behaviors, items, truth = run.arr, run.ctxs, run.behaviors, run.items, run.truth
-        fold_of_item, folds, n_classes = run.fold_of_item, run.folds, run.n_classes
-        results = []
-        n_items = len(items)
-        # Per context, once: its neighbours, every fold's reliability and its rows' item indices.
-        per_ctx = {}
-        for b, m in ctxs:
-            a = arr[m]
-            nb = FoldNeighbours(a[f"{b}.p10.folds"], a[f"{b}.p10.test"], a[f"{b}.p10.inner"])
-            idx = np.array(
-                [items[(c, t)] for c, t in zip(a[f"{b}.codes"].tolist(), a[f"{b}.trials"].tolist(), strict=True)]
-            )
-            per_ctx[(b, m)] = (nb, reliabilities(nb, a[f"{b}.codes"], n_classes), idx)
-        for f in folds:
-            test_c = {b: np.zeros((n_items, n_classes)) for b in behaviors}
-            train_c = {b: np.zeros((n_items, n_classes)) for b in behaviors}
-            for b, m in ctxs:
-                nb, rel, idx = per_ctx[(b, m)]
-                w = 1.0 if not np.isfinite(rel[f]) else float(rel[f])
-                test_rows = np.flatnonzero(nb.folds == f)
-                test_c[b][idx[test_rows]] += w * neighbour_shares(nb.test[test_rows], n_classes)
-                train_rows = np.flatnonzero((nb.folds != f) & (nb.inner[f][:, 0] >= 0))
-                train_c[b][idx[train_rows]] += w * neighbour_shares(nb.inner[f][train_rows], n_classes)
-            is_test = fold_of_item == f
-            is_train = (fold_of_item >= 0) & ~is_test
-            results.append(
-                evaluate_orders(
-                    {b: c[is_test] for b, c in test_c.items()},
-                    truth[is_test],
-                    {b: c[is_train] for b, c in train_c.items()},
-                    truth[is_train],
-                )
-            )
-        mean = {key: np.mean([r[key] for r in results], axis=0).tolist() for key in ("active", "random", "best_fixed")}
-        first: dict[str, int] = dict.fromkeys(behaviors, 0)
-        for r in results:
-            for b, c in r["active_first"].items():  # type: ignore[union-attr]
-                first[b] += int(c)
-        return {
-            "k": list(range(1, len(behaviors) + 1)),
-            **mean,
-            "best_fixed_orders": [r["best_fixed_order"] for r in results],
-            "active_first": first,
-        }
-
-    def _prediction_rows(self, run: _RunOutputs, s10: Mapping[tuple[str, str], ContextScores]) -> dict[str, np.ndarray]:
-        ctxs, behaviors, mods, items, truth = run.ctxs, run.behaviors, run.mods, run.items, run.truth
-        fold_of_item, classes = run.fold_of_item, run.classes
-        cols: dict[str, list[Any]] = {k: [] for k in ("group", "fold", "object", "trial", "truth", "predicted")}
-        keys = list(items)
-        groups = [(f"{b}/{m}", [s10[(b, m)]]) for b, m in ctxs]
-        groups += [(f"{b}/combined", [s10[(b, m)] for m in mods if (b, m) in s10]) for b in behaviors]
-        groups.append(("all", [s10[c] for c in ctxs]))
-        for name, parts in groups:
-            pred, present = fuse_scores(parts)
-            for i in np.flatnonzero(present):
-                c, t = keys[i]
-                for col, v in zip(
-                    cols,
-                    (
-                        name,
-                        int(fold_of_item[i]),
-                        str(classes[c]),
-                        int(t),
-                        str(classes[truth[i]]),
-                        str(classes[pred[i]]),
-                    ),
-                    strict=True,
-                ):
-                    cols[col].append(v)
-        return {k: np.asarray(v, dtype=object) for k, v in cols.items()}
-
-    def reference(self, config: Mapping[str, Any]) -> dict[str, Any]:
+    def reference(self, config: Sinapov2011Config) -> dict[str, Any]:
         return {
             "source": "Sinapov et al. (2011), real WAM arm, 50 objects, 10 trials (percent)",
             "table1": {b: {"audio": a, "proprioception": p, "combined": c} for b, (a, p, c) in PAPER_TABLE1.items()},
@@ -712,20 +938,20 @@ class Sinapov2011Experiment(Experiment):
             "chance": 2.0,
         }
 
-    def deviations(self, config: Mapping[str, Any]) -> list[str]:
+    def deviations(self, config: Sinapov2011Config) -> list[str]:
         out = [
             "The SOM of each modality is trained on a random fifth of the vectors of every interaction (labels "
             "unused), once per run, as the paper describes it, rather than once per fold (docs/deviations.md).",
             "Reliability weights: leave-one-trial-out k-NN accuracy inside the training folds, from the same "
             "distance matrix (the paper: 'cross-validation on the training set').",
-            f"Gap cost {'= mean off-diagonal substitution cost' if config['gap'] is None else config['gap']} and raw "
+            f"Gap cost {'= mean off-diagonal substitution cost' if config.gap is None else config.gap} and raw "
             "alignment cost as the distance (the paper gives neither).",
         ]
-        if config["costs"] != "grid":
+        if config.costs != "grid":
             out.append("Substitution costs from SOM prototype distances, not grid distances (the paper's choice).")
-        if config["max_objects"]:
-            out.append(f"Only the first {config['max_objects']} objects (quick run).")
+        if config.max_objects:
+            out.append(f"Only the first {config.max_objects} objects (quick run).")
         return out
 
 
-__all__ = ["PAPER_ALL_FIVE", "PAPER_TABLE1", "Sinapov2011Experiment"]
+__all__ = ["PAPER_ALL_FIVE", "PAPER_TABLE1", "Sinapov2011Config", "Sinapov2011Experiment"]
