@@ -293,14 +293,15 @@ def test_csv_wav_round_trip(tmp_path: Path) -> None:
 
 def test_wav_sample_widths_and_channels(tmp_path: Path) -> None:
     stereo = np.array([[0, -32768], [16384, 32767]], dtype=np.int16)
-    samples, rate, bits = read_wav(_wav(tmp_path / "s.wav", stereo, rate=16000))
-    assert samples.shape == (2, 2) and rate == 16000.0 and bits == 16
-    np.testing.assert_allclose(samples, stereo / 32768)
+    audio = read_wav(_wav(tmp_path / "s.wav", stereo, rate=16000))
+    assert audio.samples.shape == (2, 2) and audio.rate == 16000.0 and audio.bits == 16
+    assert audio.encoding == "PCM"
+    np.testing.assert_allclose(audio.samples, stereo / 32768)
     for width, values in ((1, [-128, 0, 127]), (3, [-(1 << 23), 0, 1 << 22]), (4, [-(1 << 31), 1 << 30, 0])):
         arr = np.array(values, dtype=np.int64)
-        samples, _, bits = read_wav(_wav(tmp_path / f"w{width}.wav", arr, width=width))
-        assert bits == 8 * width
-        np.testing.assert_allclose(samples[:, 0], arr / float(1 << (8 * width - 1)), rtol=1e-6)
+        audio = read_wav(_wav(tmp_path / f"w{width}.wav", arr, width=width))
+        assert audio.bits == 8 * width
+        np.testing.assert_allclose(audio.samples[:, 0], arr / float(1 << (8 * width - 1)), rtol=1e-6)
 
 
 def test_stereo_channel_names(tmp_path: Path) -> None:
@@ -386,7 +387,7 @@ def test_truncated_wav(tmp_path: Path) -> None:
 def test_unreadable_wav(tmp_path: Path, content: bytes) -> None:
     root = _recordings(tmp_path, "object,behavior,trial,mic\nball,tap,1,t.wav\n")
     (root / "t.wav").write_bytes(content)
-    _raises(load_csv_wav, root, "t.wav", "header", "expected an integer PCM WAV file")
+    _raises(load_csv_wav, root, "t.wav", "header", "expected a PCM or float WAV file")
 
 
 def test_empty_wav(tmp_path: Path) -> None:
@@ -396,9 +397,7 @@ def test_empty_wav(tmp_path: Path) -> None:
 
 
 def _two_trials(tmp_path: Path, first: str, second: str, column: str = "ft") -> Path:
-    return _recordings(
-        tmp_path, f"object,behavior,trial,{column}\nball,tap,1,{first}\nball,tap,2,{second}\n"
-    )
+    return _recordings(tmp_path, f"object,behavior,trial,{column}\nball,tap,1,{first}\nball,tap,2,{second}\n")
 
 
 def test_channel_count_mismatch(tmp_path: Path) -> None:
@@ -452,9 +451,7 @@ def test_example_paths() -> None:
 
 
 def test_examples_are_small() -> None:
-    total = sum(
-        p.stat().st_size for name in EXAMPLES for p in example_path(name).rglob("*") if p.is_file()
-    )
+    total = sum(p.stat().st_size for name in EXAMPLES for p in example_path(name).rglob("*") if p.is_file())
     assert total < 300_000
 
 
@@ -628,3 +625,13 @@ def test_a_source_that_is_a_symlink_loop_says_so(tmp_path: Path) -> None:
     loop.symlink_to(loop)
     with pytest.raises(DatasetNotFoundError, match="found a symbolic link loop"):
         load_source("features-csv", loop)
+
+
+def test_csv_wav_reads_float_wav(tmp_path: Path) -> None:
+    from scipy.io import wavfile
+
+    root = _recordings(tmp_path, "object,behavior,trial,mic\nball,tap,1,f.wav\n")
+    wavfile.write(root / "f.wav", 8000, np.array([0.5, -0.25, 1.0], dtype=np.float32))
+    ds = load_csv_wav(root)
+    np.testing.assert_array_equal(ds.interaction("ball/tap/1").signals["mic"].samples[:, 0], [0.5, -0.25, 1.0])
+    assert ds.modality_specs["mic"].description.startswith("WAV audio (32-bit float) as float32")

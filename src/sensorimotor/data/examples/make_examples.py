@@ -12,10 +12,11 @@ pitch and decay of its sound, so both object and category are learnable.
 from __future__ import annotations
 
 import sys
-import wave
 from pathlib import Path
 
 import numpy as np
+
+from sensorimotor.data.wav import write_wav
 
 SEED = 20240601
 BEHAVIORS = ("press", "shake")
@@ -81,15 +82,6 @@ def _audio_features(audio: np.ndarray) -> np.ndarray:
     return np.log10(np.array([b.sum() for b in np.array_split(power, AUDIO_BANDS)]) + 1e-9)
 
 
-def _write_wav(path: Path, audio: np.ndarray) -> None:
-    ints = np.round(np.clip(audio, -1.0, 1.0) * 32767).astype("<i2")
-    with wave.open(str(path), "wb") as w:
-        w.setnchannels(1)
-        w.setsampwidth(2)
-        w.setframerate(AUDIO_RATE)
-        w.writeframes(ints.tobytes())
-
-
 def _table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(",".join(r) for r in [header, *rows]) + "\n"
 
@@ -115,13 +107,10 @@ def write_examples(dest: Path) -> None:
                 torque = _torque(rng, weight, behavior)
                 audio = _audio(rng, material, behavior)
                 times = np.arange(torque.shape[0]) / TORQUE_RATE
-                rows = [
-                    [f"{t:.2f}", *(f"{v:.4f}" for v in row)]
-                    for t, row in zip(times, torque, strict=True)
-                ]
+                rows = [[f"{t:.2f}", *(f"{v:.4f}" for v in row)] for t, row in zip(times, torque, strict=True)]
                 header = ["time", *(f"{j}[N*m]" for j in TORQUE_JOINTS)]
                 (rec_dir / "torque" / f"{stem}.csv").write_text(_table(header, rows), encoding="utf-8", newline="\n")
-                _write_wav(rec_dir / "audio" / f"{stem}.wav", audio)
+                write_wav(rec_dir / "audio" / f"{stem}.wav", audio, AUDIO_RATE)
                 manifest.append(
                     [
                         name,

@@ -16,9 +16,8 @@ from __future__ import annotations
 
 import os
 import re
-import wave
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
 
@@ -45,6 +44,7 @@ from sensorimotor.data.records import (
     Signal,
     check_name,
 )
+from sensorimotor.data.wav import read_wav
 from sensorimotor.errors import DataFormatError
 
 OBJECTS_FILE = "objects.csv"
@@ -77,9 +77,7 @@ def _read_header(path: Path) -> tuple[int, list[str], list[tuple[int, list[str]]
     seen: dict[str, int] = {}
     for j, name in enumerate(names, start=1):
         if not name:
-            raise DataFormatError(
-                path, f"line {line}, column {j}", "expected a column name, found an empty cell"
-            )
+            raise DataFormatError(path, f"line {line}, column {j}", "expected a column name, found an empty cell")
         if name in seen:
             raise DataFormatError(
                 path,
@@ -119,20 +117,14 @@ def _finite_row(cells: Sequence[str], names: Sequence[str], path: Path, line: in
     out = []
     for value, name in zip(cells, names, strict=True):
         if not value.strip():
-            raise DataFormatError(
-                path, f"line {line}, column {name!r}", "expected a number, found an empty cell"
-            )
+            raise DataFormatError(path, f"line {line}, column {name!r}", "expected a number, found an empty cell")
         out.append(parse_float(value, path, line, name))
     return np.array(out, dtype=np.float64)
 
 
 def _round_rate(rate: float) -> float:
     nearest = round(rate)
-    return (
-        float(nearest)
-        if nearest > 0 and abs(rate - nearest) <= _ROUND_RATE_TOLERANCE * rate
-        else rate
-    )
+    return float(nearest) if nearest > 0 and abs(rate - nearest) <= _ROUND_RATE_TOLERANCE * rate else rate
 
 
 def _outside(rel: str) -> bool:
@@ -168,9 +160,7 @@ def _object_column(header: str, path: Path, line: int, j: int) -> _Column:
     if match is not None:
         prop, unit = match["name"].strip(), match["unit"].strip()
         if not unit:
-            raise DataFormatError(
-                path, where, "expected a unit inside the brackets, e.g. weight[g] or ratio[1]"
-            )
+            raise DataFormatError(path, where, "expected a unit inside the brackets, e.g. weight[g] or ratio[1]")
         return _Column(header, _checked_name("property", prop, path, where), "number", unit)
     if "[" in header or "]" in header:
         raise DataFormatError(path, where, "expected a property column 'name' or 'name[unit]'")
@@ -212,11 +202,7 @@ def read_objects_csv(path: str | PathLike[str]) -> tuple[list[ObjectInfo], dict[
                 f"expected a column {required!r} in the header, found {', '.join(header)}",
             )
     i_name, i_cat = header.index("name"), header.index("category")
-    columns = {
-        j: _object_column(h, path, line, j + 1)
-        for j, h in enumerate(header)
-        if j not in (i_name, i_cat)
-    }
+    columns = {j: _object_column(h, path, line, j + 1) for j, h in enumerate(header) if j not in (i_name, i_cat)}
     properties = {
         c.prop: PropertySpec(
             c.prop,
@@ -228,9 +214,7 @@ def read_objects_csv(path: str | PathLike[str]) -> tuple[list[ObjectInfo], dict[
     }
     if len(properties) != len(columns):
         prop = next(p for p in properties if sum(c.prop == p for c in columns.values()) > 1)
-        raise DataFormatError(
-            path, f"line {line}", f"expected one column per property, {prop!r} has two"
-        )
+        raise DataFormatError(path, f"line {line}", f"expected one column per property, {prop!r} has two")
     objects: list[ObjectInfo] = []
     first_line: dict[str, int] = {}
     for row_line, cells in rows:
@@ -261,9 +245,7 @@ def read_objects_csv(path: str | PathLike[str]) -> tuple[list[ObjectInfo], dict[
             if not cell:
                 continue
             if col.type == "number":
-                props[col.prop] = Quantity(
-                    parse_float(cell, path, row_line, col.header), col.unit or ""
-                )
+                props[col.prop] = Quantity(parse_float(cell, path, row_line, col.header), col.unit or "")
             elif col.type == "words":
                 words = tuple(w.strip() for w in cell.split(WORDS_SEPARATOR) if w.strip())
                 if words:
@@ -305,9 +287,7 @@ def _context_map(src: Path, allow_outside: bool) -> dict[Path, tuple[str, str, s
         if problem is not None:
             raise DataFormatError(path, where, f"{file!r}: {problem}")
         if target in out:
-            raise DataFormatError(
-                path, f"line {row_line}, column 'file'", f"file {file!r} is listed twice"
-            )
+            raise DataFormatError(path, f"line {row_line}, column 'file'", f"file {file!r} is listed twice")
         _checked_name("behavior", behavior, path, f"line {row_line}, column 'behavior'")
         _checked_name("modality", modality, path, f"line {row_line}, column 'modality'")
         out[target] = (behavior, modality, f"{path.name} line {row_line}")
@@ -340,9 +320,7 @@ def _read_feature_table(
         )
     names = header[2:]
     if not names:
-        raise DataFormatError(
-            path, f"line {line}", "expected at least one feature column after object,trial"
-        )
+        raise DataFormatError(path, f"line {line}", "expected at least one feature column after object,trial")
     table: dict[tuple[str, int], np.ndarray] = {}
     first_line: dict[tuple[str, int], int] = {}
     for row_line, cells in rows:
@@ -422,9 +400,7 @@ def load_features_csv(src: str | PathLike[str], *, allow_outside: bool = False) 
         if p.name not in (OBJECTS_FILE, CONTEXTS_FILE) and not p.name.startswith("."):
             files.setdefault(p)
     if not files:
-        raise DataFormatError(
-            root, None, "expected at least one context file <behavior>_<modality>.csv"
-        )
+        raise DataFormatError(root, None, "expected at least one context file <behavior>_<modality>.csv")
 
     feature_names: dict[str, tuple[list[str], Path]] = {}
     context_file: dict[tuple[str, str], Path] = {}
@@ -435,8 +411,7 @@ def load_features_csv(src: str | PathLike[str], *, allow_outside: bool = False) 
             raise DataFormatError(
                 path,
                 None,
-                f"context {behavior}/{modality} is also read from "
-                f"{context_file[(behavior, modality)].name}",
+                f"context {behavior}/{modality} is also read from {context_file[(behavior, modality)].name}",
             )
         context_file[(behavior, modality)] = path
         header_line, names, table = _read_feature_table(path, objects)
@@ -446,8 +421,7 @@ def load_features_csv(src: str | PathLike[str], *, allow_outside: bool = False) 
                 raise DataFormatError(
                     path,
                     f"line {header_line}",
-                    f"expected {len(ref)} features for modality {modality!r} as in "
-                    f"{ref_path.name}, found {len(names)}",
+                    f"expected {len(ref)} features for modality {modality!r} as in {ref_path.name}, found {len(names)}",
                 )
             if names != ref:
                 raise DataFormatError(
@@ -478,9 +452,7 @@ def load_features_csv(src: str | PathLike[str], *, allow_outside: bool = False) 
         m: ModalitySpec(
             m,
             dimension=len(names),
-            description=(
-                f"{len(names)} features per trial ({_summarise_names(names)}), from features-csv"
-            ),
+            description=(f"{len(names)} features per trial ({_summarise_names(names)}), from features-csv"),
         )
         for m, (names, _) in feature_names.items()
     }
@@ -528,28 +500,20 @@ def read_timeseries_csv(
     path = Path(path)
     line, header, rows = _read_header(path)
     if header[0] not in _TIME_HEADERS:
-        raise DataFormatError(
-            path, f"line {line}, column 1", f"expected 'time' (seconds), found {header[0]!r}"
-        )
+        raise DataFormatError(path, f"line {line}, column 1", f"expected 'time' (seconds), found {header[0]!r}")
     if len(header) < 2:
-        raise DataFormatError(
-            path, f"line {line}", "expected at least one channel column after 'time'"
-        )
+        raise DataFormatError(path, f"line {line}", "expected at least one channel column after 'time'")
     channels: list[str] = []
     units: list[str] = []
     for h in header[1:]:
         match = _UNIT_RE.match(h)
         name, unit = (match["name"].strip(), match["unit"].strip()) if match else (h, "")
         if not name or "[" in name or "]" in name:
-            raise DataFormatError(
-                path, f"line {line}, column {h!r}", "expected a channel 'name' or 'name[unit]'"
-            )
+            raise DataFormatError(path, f"line {line}, column {h!r}", "expected a channel 'name' or 'name[unit]'")
         channels.append(name)
         units.append(unit)
     if len(rows) < 2:
-        raise DataFormatError(
-            path, None, f"expected at least 2 samples to infer the rate, found {len(rows)}"
-        )
+        raise DataFormatError(path, None, f"expected at least 2 samples to infer the rate, found {len(rows)}")
     data = np.empty((len(rows), len(header)))
     for i, (row_line, cells) in enumerate(rows):
         _check_width(path, row_line, cells, header)
@@ -577,81 +541,19 @@ def read_timeseries_csv(
     return data[:, 1:], rate, tuple(channels), tuple(units)
 
 
-def read_wav(path: str | PathLike[str]) -> tuple[np.ndarray, float, int]:
-    """Read a PCM WAV file as float32 in [-1, 1].
-
-    Parameters
-    ----------
-    path : path
-        An uncompressed integer PCM WAV file (8, 16, 24 or 32 bit), mono or multichannel.
-
-    Returns
-    -------
-    samples : ndarray of shape (n_frames, n_channels), float32
-        Integer samples divided by 2**(bits - 1) (8-bit, which is unsigned, first centred).
-    rate : float
-        The header's frame rate in Hz.
-    bits : int
-        Bits per sample.
-    """
-    path = require_file(Path(path))
-    try:
-        with wave.open(str(path), "rb") as w:
-            n_channels, width, rate, n_frames = (
-                w.getnchannels(),
-                w.getsampwidth(),
-                w.getframerate(),
-                w.getnframes(),
-            )
-            raw = w.readframes(n_frames)
-    except (wave.Error, EOFError) as exc:
-        raise DataFormatError(
-            path, "header", f"expected an integer PCM WAV file ({exc or 'truncated header'})"
-        ) from None
-    if rate < 1:
-        # Checked here: a 0 Hz file taken as its modality's reference would get the next,
-        # valid file blamed for a rate mismatch.
-        raise DataFormatError(path, "header", f"expected a positive sample rate, found {rate} Hz")
-    frame_bytes = n_channels * width
-    if n_frames == 0:
-        raise DataFormatError(path, "data", "expected at least one audio frame, found none")
-    if len(raw) != n_frames * frame_bytes:
-        raise DataFormatError(
-            path,
-            "data",
-            f"expected {n_frames} frames as the header says, "
-            f"found {len(raw) // frame_bytes} (truncated file)",
-        )
-    if width == 1:
-        ints = np.frombuffer(raw, dtype=np.uint8).astype(np.int32) - 128
-    elif width == 2:
-        ints = np.frombuffer(raw, dtype="<i2").astype(np.int32)
-    elif width == 3:
-        b = np.frombuffer(raw, dtype=np.uint8).reshape(-1, 3).astype(np.int32)
-        ints = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)
-        ints = np.where(ints >= 1 << 23, ints - (1 << 24), ints)
-    elif width == 4:
-        ints = np.frombuffer(raw, dtype="<i4").astype(np.int64)
-    else:
-        raise DataFormatError(
-            path, "header", f"expected 8, 16, 24 or 32-bit samples, found {8 * width}-bit"
-        )
-    scale = float(1 << (8 * width - 1))
-    samples = (ints / scale).astype(np.float32).reshape(n_frames, n_channels)
-    return samples, float(rate), 8 * width
-
-
 def _read_stream(path: Path, kind: str) -> _Stream:
     if kind == ".csv":
         samples, rate, channels, units = read_timeseries_csv(path)
-        return _Stream(
-            samples, rate, channels, units, "CSV time series; rate inferred from the time column"
-        )
-    samples, rate, bits = read_wav(path)
-    n = samples.shape[1]
+        return _Stream(samples, rate, channels, units, "CSV time series; rate inferred from the time column")
+    audio = read_wav(path)
+    n = audio.samples.shape[1]
     channels = ("audio",) if n == 1 else tuple(f"audio{i}" for i in range(1, n + 1))
     return _Stream(
-        samples, rate, channels, ("1",) * n, f"WAV audio ({bits}-bit PCM) as float32 in [-1, 1]"
+        audio.samples,
+        audio.rate,
+        channels,
+        ("1",) * n,
+        f"WAV audio ({audio.bits}-bit {audio.encoding}) as float32 in [-1, 1]",
     )
 
 
@@ -661,6 +563,199 @@ def _manifest_path(src: Path) -> Path:
             src / MANIFEST_FILE, "expected a manifest object,behavior,trial,<modality>... in this directory"
         )
     return require_file(src, "expected a manifest CSV file or a directory holding manifest.csv")
+
+
+@dataclass(frozen=True)
+class _Manifest:
+    """A csv-wav manifest's header, checked, and its rows."""
+
+    path: Path
+    line: int  # of the header
+    header: list[str]
+    rows: list[tuple[int, list[str]]]
+    index: dict[str, int]  # column of each header name
+    modalities: list[tuple[int, str]]  # (column, modality) of the file columns
+
+
+def _read_manifest(manifest: Path) -> _Manifest:
+    """The manifest's header with its required keys and at least one valid modality column."""
+    line, header, rows = _read_header(manifest)
+    for key in _MANIFEST_KEYS:
+        if key not in header:
+            raise DataFormatError(
+                manifest,
+                f"line {line}",
+                f"expected a column {key!r} in the header, found {','.join(header)}",
+            )
+    mod_cols = [(j, h) for j, h in enumerate(header) if h not in _MANIFEST_KEYS + _MANIFEST_OPTIONAL]
+    if not mod_cols:
+        raise DataFormatError(
+            manifest,
+            f"line {line}",
+            "expected at least one modality column after object,behavior,trial",
+        )
+    for j, h in mod_cols:
+        _checked_name("modality", h, manifest, f"line {line}, column {j + 1}")
+    return _Manifest(manifest, line, header, rows, {h: j for j, h in enumerate(header)}, mod_cols)
+
+
+@dataclass
+class _Objects:
+    """The objects of a csv-wav import: from ``objects.csv``, or gathered from the manifest."""
+
+    listed: bool  # whether objects.csv gave them (then the manifest may name no others)
+    objects: list[ObjectInfo]
+    properties: dict[str, PropertySpec]
+    names: set[str] = field(init=False)  # of ``objects``, for a quick look-up per row
+
+    def __post_init__(self) -> None:
+        self.names = {o.name for o in self.objects}
+
+    def check(self, name: str, manifest: Path, row_line: int) -> str:
+        """``name`` if it is a known object; an object of its own name without objects.csv."""
+        where = f"line {row_line}, column 'object'"
+        if not name:
+            raise DataFormatError(manifest, where, "expected an object name, found an empty cell")
+        if name in self.names:
+            return name
+        if self.listed:
+            raise DataFormatError(manifest, where, f"unknown object {name!r}: expected a name from {OBJECTS_FILE}")
+        self.objects.append(ObjectInfo(name=name, category=name))
+        self.names.add(name)
+        return name
+
+
+def _read_objects(base: Path) -> _Objects:
+    objects_file = base / OBJECTS_FILE
+    if optional_file(objects_file):
+        return _Objects(True, *read_objects_csv(objects_file))
+    return _Objects(False, [], {})
+
+
+@dataclass(frozen=True)
+class _Row:
+    """One manifest row, read: its key, optional bounds and one stream per modality."""
+
+    obj: str
+    behavior: str
+    trial: int
+    start: float | None
+    end: float | None
+    streams: dict[str, _Stream]
+    files: dict[str, str]  # the manifest's relative path of each stream
+
+
+def _row_bounds(m: _Manifest, row_line: int, cells: list[str]) -> tuple[float | None, float | None]:
+    """The row's optional ``start`` and ``end`` (seconds), with ``end >= start``."""
+    bounds: list[float | None] = []
+    for name in _MANIFEST_OPTIONAL:
+        cell = cells[m.index[name]].strip() if name in m.index else ""
+        bounds.append(parse_float(cell, m.path, row_line, name) if cell else None)
+    start, end = bounds
+    if start is not None and end is not None and end < start:
+        raise DataFormatError(m.path, f"line {row_line}, column 'end'", f"expected end >= start ({start}), got {end}")
+    return start, end
+
+
+def _referenced_file(m: _Manifest, where: str, rel: str, modality: str, allow_outside: bool) -> tuple[Path, str]:
+    """The path and kind (``.csv``/``.wav``) of a file a manifest cell names, checked to exist."""
+    if not allow_outside and _outside(rel):
+        raise _outside_error(m.path, where, rel, "manifest's folder")
+    path = m.path.parent / rel
+    kind = path.suffix.lower()
+    if kind not in (".csv", ".wav"):
+        raise DataFormatError(m.path, where, f"expected a .csv or .wav file for modality {modality!r}, got {rel!r}")
+    problem = file_problem(path)
+    if problem == MISSING:
+        raise DataFormatError(m.path, where, f"expected the referenced file {rel!r} to exist")
+    if problem is not None:
+        raise DataFormatError(m.path, where, f"the referenced file {rel!r}: {problem}")
+    return path, kind
+
+
+class _StreamReader:
+    """Reads a manifest's files; the first file of each modality is the reference the others
+    must agree with (kind, channels, units, rate)."""
+
+    def __init__(self, m: _Manifest, allow_outside: bool) -> None:
+        self.manifest = m
+        self.allow_outside = allow_outside
+        self.reference: dict[str, tuple[str, _Stream, Path]] = {}
+        self.csv_rates: dict[str, list[float]] = {}
+
+    def read_row(self, row_line: int, cells: list[str]) -> tuple[dict[str, _Stream], dict[str, str]]:
+        """The streams of one row's non-empty modality cells, and their relative paths."""
+        streams: dict[str, _Stream] = {}
+        files: dict[str, str] = {}
+        for j, modality in self.manifest.modalities:
+            rel = cells[j].strip()
+            if not rel:
+                continue
+            where = f"line {row_line}, column {modality!r}"
+            path, kind = _referenced_file(self.manifest, where, rel, modality, self.allow_outside)
+            stream = _read_stream(path, kind)
+            _check_against_reference(modality, kind, stream, path, self.reference)
+            if kind == ".csv":
+                self.csv_rates.setdefault(modality, []).append(stream.rate)
+            streams[modality] = stream
+            files[modality] = rel
+        if not streams:
+            raise DataFormatError(
+                self.manifest.path,
+                f"line {row_line}",
+                "expected at least one file in the modality columns",
+            )
+        return streams, files
+
+    def check_all_modalities_seen(self) -> None:
+        """A declared modality with no file in any row would vanish from the dataset unsaid."""
+        m = self.manifest
+        for j, modality in m.modalities:
+            if modality not in self.reference:
+                raise DataFormatError(
+                    m.path,
+                    f"line {m.line}, column {j + 1}",
+                    f"expected a file for modality {modality!r} in at least one row, found none",
+                )
+
+    def rates(self) -> dict[str, float]:
+        """One rate per modality: a WAV modality's (all equal), a CSV modality's mean.
+
+        Files of one CSV modality agree within RATE_TOLERANCE; they all get one rate.
+        """
+        rates = {m: _round_rate(float(np.mean(r))) for m, r in self.csv_rates.items()}
+        rates.update({m: ref.rate for m, (kind, ref, _) in self.reference.items() if kind == ".wav"})
+        return rates
+
+
+def _read_rows(m: _Manifest, objects: _Objects, reader: _StreamReader) -> list[_Row]:
+    """Every manifest row, checked: known object, valid names, unique key, bounds, files."""
+    out: list[_Row] = []
+    first_line: dict[tuple[str, str, int], int] = {}
+    for row_line, cells in m.rows:
+        _check_width(m.path, row_line, cells, m.header)
+        obj = objects.check(cells[m.index["object"]].strip(), m.path, row_line)
+        behavior = _checked_name(
+            "behavior",
+            cells[m.index["behavior"]].strip(),
+            m.path,
+            f"line {row_line}, column 'behavior'",
+        )
+        trial = parse_trial(cells[m.index["trial"]], m.path, row_line, "trial")
+        key = (obj, behavior, trial)
+        if key in first_line:
+            raise DataFormatError(
+                m.path,
+                f"line {row_line}",
+                f"duplicate (object, behavior, trial) {key}: also on line {first_line[key]}",
+            )
+        first_line[key] = row_line
+        start, end = _row_bounds(m, row_line, cells)
+        streams, files = reader.read_row(row_line, cells)
+        out.append(_Row(obj, behavior, trial, start, end, streams, files))
+    if not out:
+        raise DataFormatError(m.path, None, "expected at least one row after the header")
+    return out
 
 
 def load_csv_wav(src: str | PathLike[str], *, allow_outside: bool = False) -> Dataset:
@@ -692,159 +787,31 @@ def load_csv_wav(src: str | PathLike[str], *, allow_outside: bool = False) -> Da
     ------
     DataFormatError
         For a missing or malformed manifest, a missing referenced file, an unknown file
-        extension, a truncated or non-PCM WAV or one of 0 Hz, a non-numeric CSV cell, time that
-        does not increase (near-uniformly), a duplicate (object, behavior, trial), a trial
-        outside 0..1e9, files of one modality that differ in kind, channels, units or sample
-        rate, a directory or symbolic link loop where a file belongs, or a file outside the
-        manifest's folder without ``allow_outside``.
+        extension, a truncated WAV, one not PCM or float, or one of 0 Hz, a non-numeric CSV
+        cell, time that does not increase (near-uniformly), a duplicate (object, behavior,
+        trial), a trial outside 0..1e9, files of one modality that differ in kind, channels,
+        units or sample rate, a directory or symbolic link loop where a file belongs, or a
+        file outside the manifest's folder without ``allow_outside``.
     """
-    manifest = _manifest_path(Path(src))
-    base = manifest.parent
-    line, header, rows = _read_header(manifest)
-    for key in _MANIFEST_KEYS:
-        if key not in header:
-            raise DataFormatError(
-                manifest,
-                f"line {line}",
-                f"expected a column {key!r} in the header, found {','.join(header)}",
-            )
-    idx = {h: j for j, h in enumerate(header)}
-    mod_cols = [
-        (j, h) for j, h in enumerate(header) if h not in _MANIFEST_KEYS + _MANIFEST_OPTIONAL
-    ]
-    if not mod_cols:
-        raise DataFormatError(
-            manifest,
-            f"line {line}",
-            "expected at least one modality column after object,behavior,trial",
-        )
-    for j, h in mod_cols:
-        _checked_name("modality", h, manifest, f"line {line}, column {j + 1}")
-
-    objects_file = base / OBJECTS_FILE
-    has_objects = optional_file(objects_file)
-    objects_list: list[ObjectInfo] = []
-    properties: dict[str, PropertySpec] = {}
-    if has_objects:
-        objects_list, properties = read_objects_csv(objects_file)
-    known = {o.name for o in objects_list}
-
-    # The first file of each modality is the reference the others must agree with.
-    reference: dict[str, tuple[str, _Stream, Path]] = {}
-    csv_rates: dict[str, list[float]] = {}
-    pending: list[
-        tuple[str, str, str, int, float | None, float | None, dict[str, _Stream], dict[str, str]]
-    ] = []
-    first_line: dict[tuple[str, str, int], int] = {}
-    for row_line, cells in rows:
-        _check_width(manifest, row_line, cells, header)
-        obj = cells[idx["object"]].strip()
-        if not obj:
-            raise DataFormatError(
-                manifest,
-                f"line {row_line}, column 'object'",
-                "expected an object name, found an empty cell",
-            )
-        if has_objects and obj not in known:
-            raise DataFormatError(
-                manifest,
-                f"line {row_line}, column 'object'",
-                f"unknown object {obj!r}: expected a name from {OBJECTS_FILE}",
-            )
-        if not has_objects and obj not in known:
-            known.add(obj)
-            objects_list.append(ObjectInfo(name=obj, category=obj))
-        behavior = _checked_name(
-            "behavior",
-            cells[idx["behavior"]].strip(),
-            manifest,
-            f"line {row_line}, column 'behavior'",
-        )
-        trial = parse_trial(cells[idx["trial"]], manifest, row_line, "trial")
-        key = (obj, behavior, trial)
-        if key in first_line:
-            raise DataFormatError(
-                manifest,
-                f"line {row_line}",
-                f"duplicate (object, behavior, trial) {key}: also on line {first_line[key]}",
-            )
-        first_line[key] = row_line
-        bounds: list[float | None] = []
-        for name in _MANIFEST_OPTIONAL:
-            cell = cells[idx[name]].strip() if name in idx else ""
-            bounds.append(parse_float(cell, manifest, row_line, name) if cell else None)
-        start, end = bounds
-        if start is not None and end is not None and end < start:
-            raise DataFormatError(
-                manifest,
-                f"line {row_line}, column 'end'",
-                f"expected end >= start ({start}), got {end}",
-            )
-        streams: dict[str, _Stream] = {}
-        files: dict[str, str] = {}
-        for j, modality in mod_cols:
-            rel = cells[j].strip()
-            if not rel:
-                continue
-            where = f"line {row_line}, column {modality!r}"
-            if not allow_outside and _outside(rel):
-                raise _outside_error(manifest, where, rel, "manifest's folder")
-            path = base / rel
-            kind = path.suffix.lower()
-            if kind not in (".csv", ".wav"):
-                raise DataFormatError(
-                    manifest,
-                    where,
-                    f"expected a .csv or .wav file for modality {modality!r}, got {rel!r}",
-                )
-            problem = file_problem(path)
-            if problem == MISSING:
-                raise DataFormatError(
-                    manifest, where, f"expected the referenced file {rel!r} to exist"
-                )
-            if problem is not None:
-                raise DataFormatError(manifest, where, f"the referenced file {rel!r}: {problem}")
-            stream = _read_stream(path, kind)
-            _check_against_reference(modality, kind, stream, path, reference)
-            if kind == ".csv":
-                csv_rates.setdefault(modality, []).append(stream.rate)
-            streams[modality] = stream
-            files[modality] = rel
-        if not streams:
-            raise DataFormatError(
-                manifest, f"line {row_line}", "expected at least one file in the modality columns"
-            )
-        pending.append(
-            (f"{obj}/{behavior}/{trial}", obj, behavior, trial, start, end, streams, files)
-        )
-    if not pending:
-        raise DataFormatError(manifest, None, "expected at least one row after the header")
-    for j, modality in mod_cols:
-        if modality not in reference:
-            # A declared modality with no file in any row would vanish from the dataset unsaid.
-            raise DataFormatError(
-                manifest,
-                f"line {line}, column {j + 1}",
-                f"expected a file for modality {modality!r} in at least one row, found none",
-            )
-
-    # Files of one CSV modality agree within RATE_TOLERANCE; give them all one rate.
-    rates = {m: _round_rate(float(np.mean(r))) for m, r in csv_rates.items()}
-    rates.update({m: ref.rate for m, (kind, ref, _) in reference.items() if kind == ".wav"})
+    manifest = _read_manifest(_manifest_path(Path(src)))
+    base = manifest.path.parent
+    objects = _read_objects(base)
+    reader = _StreamReader(manifest, allow_outside)
+    rows = _read_rows(manifest, objects, reader)
+    reader.check_all_modalities_seen()
+    rates = reader.rates()
     interactions = [
         Interaction(
-            id=iid,
-            object=obj,
-            behavior=behavior,
-            trial=trial,
-            signals={
-                m: Signal(s.samples, rates[m], s.channels, s.units) for m, s in streams.items()
-            },
-            start=start,
-            end=end,
-            metadata={"files": files},
+            id=f"{r.obj}/{r.behavior}/{r.trial}",
+            object=r.obj,
+            behavior=r.behavior,
+            trial=r.trial,
+            signals={m: Signal(s.samples, rates[m], s.channels, s.units) for m, s in r.streams.items()},
+            start=r.start,
+            end=r.end,
+            metadata={"files": r.files},
         )
-        for iid, obj, behavior, trial, start, end, streams, files in pending
+        for r in rows
     ]
     modalities = {
         m: ModalitySpec(
@@ -854,16 +821,20 @@ def load_csv_wav(src: str | PathLike[str], *, allow_outside: bool = False) -> Da
             units=ref.units,
             description=f"{ref.detail}, {rates[m]:g} Hz, from csv-wav",
         )
-        for m, (_, ref, _) in reference.items()
+        for m, (_, ref, _) in reader.reference.items()
     }
     info = DatasetInfo(
         name=base.resolve().name or "csv-wav",
-        description=f"Recordings imported from {manifest.name} (csv-wav format)",
-        provenance=f"csv-wav import: {manifest.name}, {len(pending)} trials"
-        + (f", objects from {OBJECTS_FILE}" if has_objects else ""),
+        description=f"Recordings imported from {manifest.path.name} (csv-wav format)",
+        provenance=f"csv-wav import: {manifest.path.name}, {len(rows)} trials"
+        + (f", objects from {OBJECTS_FILE}" if objects.listed else ""),
     )
     return Dataset.from_interactions(
-        interactions, objects_list, info=info, modalities=modalities, properties=properties
+        interactions,
+        objects.objects,
+        info=info,
+        modalities=modalities,
+        properties=objects.properties,
     )
 
 
@@ -881,37 +852,30 @@ def _check_against_reference(
     ref_kind, ref, ref_path = reference[modality]
     like = f"as in {ref_path.name}"
     if kind != ref_kind:
-        raise DataFormatError(
-            path, None, f"expected a {ref_kind} file for modality {modality!r} {like}, got {kind}"
-        )
+        raise DataFormatError(path, None, f"expected a {ref_kind} file for modality {modality!r} {like}, got {kind}")
     if len(stream.channels) != len(ref.channels):
         raise DataFormatError(
             path,
             None,
-            f"expected {len(ref.channels)} channels for modality {modality!r} {like}, "
-            f"found {len(stream.channels)}",
+            f"expected {len(ref.channels)} channels for modality {modality!r} {like}, found {len(stream.channels)}",
         )
     if stream.channels != ref.channels or stream.units != ref.units:
         raise DataFormatError(
             path,
             "header",
-            f"expected channels {_labels(ref)} for modality {modality!r} {like}, "
-            f"found {_labels(stream)}",
+            f"expected channels {_labels(ref)} for modality {modality!r} {like}, found {_labels(stream)}",
         )
     tolerance = 0.0 if kind == ".wav" else RATE_TOLERANCE
     if abs(stream.rate - ref.rate) > tolerance * ref.rate:
         raise DataFormatError(
             path,
             None,
-            f"expected a sample rate of {ref.rate:g} Hz for modality {modality!r} {like}, "
-            f"found {stream.rate:g} Hz",
+            f"expected a sample rate of {ref.rate:g} Hz for modality {modality!r} {like}, found {stream.rate:g} Hz",
         )
 
 
 def _labels(stream: _Stream) -> str:
-    return ", ".join(
-        f"{c}[{u}]" if u else c for c, u in zip(stream.channels, stream.units, strict=True)
-    )
+    return ", ".join(f"{c}[{u}]" if u else c for c, u in zip(stream.channels, stream.units, strict=True))
 
 
 __all__ = [
