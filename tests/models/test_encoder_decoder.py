@@ -255,7 +255,8 @@ def test_not_fitted() -> None:
 )
 def test_bad_hyperparameters(param: str, value: object, match: str) -> None:
     X, Y = _linear_data()
-    with pytest.raises(ValueError, match=match):
+    # check_scalar's TypeError for a number of the wrong type, ValueError for one out of range.
+    with pytest.raises((TypeError, ValueError), match=match):
         EncoderDecoderRegressor(**{**TINY, param: value}).fit(X, Y)
 
 

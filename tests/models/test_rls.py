@@ -219,7 +219,7 @@ def test_bad_inputs() -> None:
         ({"kernel": "rbf", "sigmas": [0.0]}, "sigmas"),
         ({"kernel": "rbf", "sigmas": [np.nan]}, "sigmas"),
     ]:
-        with pytest.raises(ValueError, match=match):
+        with pytest.raises((TypeError, ValueError), match=match):  # check_scalar: TypeError for 1.5
             RLSClassifier(**bad).fit(X, y)
     with pytest.raises(ValueError, match="at least 2 classes"):
         RLSClassifier().fit(X, np.zeros(len(y)))

@@ -8,17 +8,13 @@ pure functions of arrays: the stream of one trial, a stack of segments, a stack 
 
 from __future__ import annotations
 
+from numbers import Real
+
 import numpy as np
+from sklearn.utils import check_scalar
 
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.features.distances import squared_distances
-
-
-def _check_positive(name: str, value: float) -> float:
-    v = float(value)
-    if not np.isfinite(v) or v <= 0:
-        raise SensorimotorError(f"{name} must be a positive number, got {value!r}")
-    return v
 
 
 def segment_bounds(n_timepoints: int, *, rate: float, length: float = 10.0, overlap: float = 0.5) -> np.ndarray:
@@ -43,8 +39,15 @@ def segment_bounds(n_timepoints: int, *, rate: float, length: float = 10.0, over
     ndarray of int, shape (n_segments, 2)
         ``[start, stop)`` sample indices; empty (0, 2) when the stream is shorter than a segment.
     """
-    rate = _check_positive("rate", rate)
-    length = _check_positive("length", length)
+    try:
+        for name, value in (("rate", rate), ("length", length)):
+            # Open at both ends: check_scalar lets infinity through otherwise (and NaN always).
+            check_scalar(value, name, Real, min_val=0.0, max_val=np.inf, include_boundaries="neither")
+            if np.isnan(value):
+                raise ValueError(f"{name} == nan, must be > 0.0.")
+    except (TypeError, ValueError) as exc:
+        raise SensorimotorError(str(exc)) from None
+    rate, length = float(rate), float(length)
     if not 0.0 <= float(overlap) < 1.0:
         raise SensorimotorError(f"overlap must be in [0, 1), got {overlap!r}")
     n = round(length * rate)

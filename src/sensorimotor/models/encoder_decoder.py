@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.model_selection import GroupShuffleSplit, ShuffleSplit
-from sklearn.utils import TransformerTags, check_random_state
+from sklearn.utils import TransformerTags, check_random_state, check_scalar
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from sensorimotor.models.saved import check_float_arrays, check_keys, check_meta, finish_meta
@@ -97,36 +97,31 @@ _MSE_FLOOR = 1e-30
 # ----------------------------------------------------------------------------------------
 
 
-def _check_int(name: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
-
-
 def _check_params(p: dict[str, Any]) -> dict[str, Any]:
     """Validated copy of the hyperparameters, with clear messages."""
     hidden = p["hidden"]
     if isinstance(hidden, str) or not isinstance(hidden, Sequence | np.ndarray):
         raise ValueError(f"hidden must be a sequence of layer widths (e.g. (1000, 500, 250)), got {hidden!r}")
-    hidden = tuple(_check_int("each entry of hidden", h, 1) for h in hidden)
+    hidden = tuple(int(check_scalar(h, "each entry of hidden", Integral, min_val=1)) for h in hidden)
     out = dict(p)
     out["hidden"] = hidden
-    out["code_size"] = _check_int("code_size", p["code_size"], 1)
+    out["code_size"] = int(check_scalar(p["code_size"], "code_size", Integral, min_val=1))
     if p["activation"] not in ACTIVATIONS:
         raise ValueError(f"activation must be one of {ACTIVATIONS}, got {p['activation']!r}")
     lr = p["learning_rate"]
     if isinstance(lr, bool) or not isinstance(lr, Real) or not (math.isfinite(lr) and lr > 0):
         raise ValueError(f"learning_rate must be a positive finite number, got {lr!r}")
-    out["n_epochs"] = _check_int("n_epochs", p["n_epochs"], 1)
+    out["n_epochs"] = int(check_scalar(p["n_epochs"], "n_epochs", Integral, min_val=1))
     if p["batch_size"] is not None:
-        out["batch_size"] = _check_int("batch_size", p["batch_size"], 1)
+        out["batch_size"] = int(check_scalar(p["batch_size"], "batch_size", Integral, min_val=1))
     if p["early_stopping"] not in (True, False):
         raise ValueError(f"early_stopping must be True or False, got {p['early_stopping']!r}")
-    out["patience"] = _check_int("patience", p["patience"], 1)
+    out["patience"] = int(check_scalar(p["patience"], "patience", Integral, min_val=1))
     cps = p["checkpoints"]
     if isinstance(cps, str) or not isinstance(cps, Sequence | np.ndarray):
         raise ValueError(f"checkpoints must be a sequence of epochs (e.g. (100, 200)), got {cps!r}")
-    out["checkpoints"] = tuple(sorted({_check_int("each entry of checkpoints", c, 1) for c in cps}))
+    entries = (int(check_scalar(c, "each entry of checkpoints", Integral, min_val=1)) for c in cps)
+    out["checkpoints"] = tuple(sorted(set(entries)))
     if out["checkpoints"] and out["checkpoints"][-1] > out["n_epochs"]:
         raise ValueError(f"checkpoints must not exceed n_epochs={out['n_epochs']}, got {list(cps)}")
     if out["checkpoints"] and p["early_stopping"]:
@@ -142,7 +137,7 @@ def _check_params(p: dict[str, Any]) -> dict[str, Any]:
     if p["device"] == "cuda" and not torch.cuda.is_available():
         raise ValueError("device='cuda' was asked for but torch.cuda.is_available() is False")
     if p["n_threads"] is not None:
-        out["n_threads"] = _check_int("n_threads", p["n_threads"], 1)
+        out["n_threads"] = int(check_scalar(p["n_threads"], "n_threads", Integral, min_val=1))
     if p["precision"] not in PRECISIONS:
         raise ValueError(f"precision must be one of {PRECISIONS}, got {p['precision']!r}")
     return out
@@ -247,6 +242,211 @@ class _Task:
     snapshots: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] | None = None
 
 
+def _pad_tasks(tasks: list[_Task]) -> tuple[torch.Tensor, ...]:
+    """The tasks' data zero-padded to common widths, (P, n, ·) each, and their masks.
+
+    Returns ``X``, ``Y``, ``out_mask`` (P, 1, d_out: 1 on a task's real outputs),
+    ``train_rows`` (P, n, 1: 1 on its training rows), ``val_rows`` (the others) and ``n_out``
+    (P,: its number of real outputs).
+    """
+    P, n = len(tasks), tasks[0].X.shape[0]
+    d_in = max(t.X.shape[1] for t in tasks)
+    d_out = max(t.Y.shape[1] for t in tasks)
+    X = torch.zeros((P, n, d_in), dtype=torch.float32)
+    Y = torch.zeros((P, n, d_out), dtype=torch.float32)
+    out_mask = torch.zeros((P, 1, d_out), dtype=torch.float32)
+    train_rows = torch.ones((P, n, 1), dtype=torch.float32)
+    for p, t in enumerate(tasks):
+        X[p, :, : t.X.shape[1]] = torch.from_numpy(t.X)
+        Y[p, :, : t.Y.shape[1]] = torch.from_numpy(t.Y)
+        out_mask[p, 0, : t.Y.shape[1]] = 1.0
+        if t.val_mask is not None:
+            train_rows[p, :, 0] = torch.from_numpy((~t.val_mask).astype(np.float32))
+    val_rows = 1.0 - train_rows
+    n_out = out_mask.sum(dim=(1, 2))
+    return X, Y, out_mask, train_rows, val_rows, n_out
+
+
+def _pad_weights(tasks: list[_Task], d_in: int, d_out: int) -> list[torch.Tensor]:
+    """Every layer's weights (P, fan_in, fan_out) and biases (P, 1, fan_out), zero-padded."""
+    P = len(tasks)
+    n_layers = len(tasks[0].weights)
+    params: list[torch.Tensor] = []
+    for layer in range(n_layers):
+        fan_in = d_in if layer == 0 else tasks[0].weights[layer].shape[0]
+        fan_out = d_out if layer == n_layers - 1 else tasks[0].weights[layer].shape[1]
+        W = torch.zeros((P, fan_in, fan_out), dtype=torch.float32)
+        b = torch.zeros((P, 1, fan_out), dtype=torch.float32)
+        for p, t in enumerate(tasks):
+            w = t.weights[layer]
+            W[p, : w.shape[0], : w.shape[1]] = w
+            b[p, 0, : w.shape[1]] = t.biases[layer]
+        params += [W, b]
+    return params
+
+
+def _rmse(pred: torch.Tensor, y: torch.Tensor, rows: torch.Tensor, om: torch.Tensor, no: torch.Tensor) -> torch.Tensor:
+    """Each slot's RMSE over its ``rows`` and real outputs ``om`` (``no`` of them), (S,)."""
+    sse = ((pred - y).square() * om * rows).sum(dim=(1, 2))
+    count = rows.sum(dim=(1, 2)).clamp_min(1.0) * no
+    return (sse / count).clamp_min(_MSE_FLOOR).sqrt()
+
+
+class _Stack:
+    """The state of :func:`_train_stack`: the padded stack of the tasks still training.
+
+    Slot ``s`` of every stacked tensor holds task ``alive[s]``; a task that stops early is
+    cut out of all of them (:meth:`drop`).
+    """
+
+    def __init__(
+        self,
+        tasks: list[_Task],
+        *,
+        activation: str,
+        n_hidden: int,
+        learning_rate: float,
+        tol: float,
+        device: torch.device,
+        precision: str,
+    ) -> None:
+        self.tasks = tasks
+        self.n = tasks[0].X.shape[0]
+        self.act = _TORCH_ACT[activation]
+        self.n_layers = len(tasks[0].weights)
+        self.activated = _activated(self.n_layers, n_hidden)
+        self.early = tasks[0].val_mask is not None
+        self.learning_rate = learning_rate
+        self.tol = tol
+        self.device = device
+        self.low = precision == "bfloat16"
+        data = _pad_tasks(tasks)
+        params = _pad_weights(tasks, data[0].shape[2], data[1].shape[2])
+        self.X, self.Y, self.out_mask, self.train_rows, self.val_rows, self.n_out = (a.to(device) for a in data)
+        self.params = [q.to(device).requires_grad_(True) for q in params]
+        self.optimiser = _adam(self.params, learning_rate)
+        self.alive = list(range(len(tasks)))
+        for t in tasks:
+            t.loss_curve = []
+            t.val_curve = [] if self.early else None
+        P = len(tasks)
+        self.best = [q.detach().clone() for q in self.params] if self.early else None
+        self.best_val = torch.full((P,), math.inf, device=device)
+        self.best_epoch = torch.zeros(P, dtype=torch.long, device=device)
+        self.stale = torch.zeros(P, dtype=torch.long, device=device)
+        for t in tasks:
+            t.snapshots = {}
+
+    def forward(self, xb: torch.Tensor) -> torch.Tensor:
+        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.low):
+            h = xb
+            for layer in range(self.n_layers):
+                h = torch.baddbmm(self.params[2 * layer + 1], h, self.params[2 * layer])
+                if self.activated[layer]:
+                    h = self.act(h)
+        return h.float()
+
+    def _step(self, loss: torch.Tensor) -> None:
+        self.optimiser.zero_grad(set_to_none=True)
+        loss.sum().backward()
+        self.optimiser.step()
+
+    def full_batch_epoch(self, epoch: int) -> torch.Tensor:
+        """One step on all rows; the per-slot training RMSE."""
+        pred = self.forward(self.X)
+        train_loss = _rmse(pred, self.Y, self.train_rows, self.out_mask, self.n_out)
+        if self.early:
+            # The validation RMSE of the weights this epoch starts from, from the same
+            # forward pass; those weights are the ones kept if it is the best so far.
+            with torch.no_grad():
+                self.record_val(_rmse(pred.detach(), self.Y, self.val_rows, self.out_mask, self.n_out), epoch)
+        self._step(train_loss)
+        return train_loss.detach()
+
+    def minibatch_epoch(self, epoch: int, batch_size: int) -> torch.Tensor:
+        """Steps on each task's own shuffle of the rows; the per-slot mean batch RMSE."""
+        S = len(self.alive)
+        perms = torch.stack([torch.randperm(self.n, generator=self.tasks[a].gen) for a in self.alive])
+        perms = perms.to(self.device)
+        ar = torch.arange(S, device=self.device)[:, None]
+        total = torch.zeros(S, device=self.device)
+        n_batches = 0
+        for start in range(0, self.n, batch_size):
+            idx = perms[:, start : start + batch_size]
+            pred = self.forward(self.X[ar, idx])
+            batch_loss = _rmse(pred, self.Y[ar, idx], self.train_rows[ar, idx], self.out_mask, self.n_out)
+            self._step(batch_loss)
+            total += batch_loss.detach()
+            n_batches += 1
+        if self.early:
+            with torch.no_grad():
+                self.record_val(_rmse(self.forward(self.X), self.Y, self.val_rows, self.out_mask, self.n_out), epoch)
+        return total / n_batches
+
+    def record_val(self, val: torch.Tensor, epoch: int) -> None:
+        """Keep the current weights of every slot whose validation RMSE improved by tol."""
+        assert self.best is not None
+        vals = val.cpu().tolist()
+        for s, a in enumerate(self.alive):
+            self.tasks[a].val_curve.append(float(vals[s]))  # type: ignore[union-attr]
+        improved = val < self.best_val * (1.0 - self.tol)
+        if bool(improved.any()):
+            idx = improved.nonzero().squeeze(1)
+            for b_q, q in zip(self.best, self.params, strict=True):
+                b_q[idx] = q.detach()[idx]
+        self.best_val.copy_(torch.where(improved, val, self.best_val))
+        self.best_epoch.copy_(torch.where(improved, torch.full_like(self.best_epoch, epoch), self.best_epoch))
+        self.stale.copy_(torch.where(improved, torch.zeros_like(self.stale), self.stale + 1))
+
+    def record_epoch(self, epoch: int, epoch_loss: torch.Tensor, checkpoints: tuple[int, ...]) -> None:
+        """Append each task's training loss; at a checkpoint, copy its weights."""
+        losses = epoch_loss.cpu().tolist()
+        for s, a in enumerate(self.alive):
+            self.tasks[a].loss_curve.append(float(losses[s]))  # type: ignore[union-attr]
+            if epoch in checkpoints:
+                self.tasks[a].snapshots[epoch] = self.unpadded(s, self.params)  # type: ignore[index]
+
+    def unpadded(self, s: int, src: list[torch.Tensor]) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Slot ``s``'s weights and biases in ``src``, cut to its task's real widths (copies)."""
+        t = self.tasks[self.alive[s]]
+        qs = [q[s].detach().cpu().numpy() for q in src]
+        ws, bs = qs[0::2], qs[1::2]
+        ws[0] = ws[0][: t.X.shape[1]]
+        ws[-1] = ws[-1][:, : t.Y.shape[1]]
+        bs = [b[0] for b in bs]
+        bs[-1] = bs[-1][: t.Y.shape[1]]
+        return [np.array(w, copy=True) for w in ws], [np.array(b, copy=True) for b in bs]
+
+    def stopped(self, patience: int) -> list[int]:
+        """The slots whose validation RMSE has not improved for ``patience`` epochs."""
+        return [s for s in range(len(self.alive)) if int(self.stale[s]) >= patience]
+
+    def finish(self, slots: list[int]) -> None:
+        """Write the final (or, with early stopping, the best) weights of ``slots``' tasks."""
+        src = self.best if self.early else self.params
+        assert src is not None
+        for s in slots:
+            t = self.tasks[self.alive[s]]
+            t.final_weights, t.final_biases = self.unpadded(s, src)
+            t.best_epoch = int(self.best_epoch[s]) if self.early else None
+
+    def drop(self, slots: list[int]) -> None:
+        """Cut ``slots`` out of the stack (weights, Adam moments, data, bookkeeping)."""
+        keep_slots = [s for s in range(len(self.alive)) if s not in slots]
+        if not keep_slots:
+            self.alive = []
+            return
+        keep = torch.tensor(keep_slots, device=self.device)
+        self.params, self.optimiser = _compact(self.params, self.optimiser, keep, self.learning_rate)
+        assert self.best is not None
+        self.best = [q[keep].clone() for q in self.best]
+        self.X, self.Y, self.out_mask, self.train_rows, self.val_rows, self.n_out = (
+            a[keep] for a in (self.X, self.Y, self.out_mask, self.train_rows, self.val_rows, self.n_out)
+        )
+        self.best_val, self.best_epoch, self.stale = self.best_val[keep], self.best_epoch[keep], self.stale[keep]
+        self.alive = [self.alive[s] for s in keep_slots]
+
+
 def _train_stack(
     tasks: list[_Task],
     *,
@@ -273,164 +473,33 @@ def _train_stack(
     ``checkpoints`` every task's weights after that many epochs are copied into its
     ``snapshots``, so one run yields the networks of several training lengths.
     """
-    P = len(tasks)
-    n = tasks[0].X.shape[0]
-    d_in = max(t.X.shape[1] for t in tasks)
-    d_out = max(t.Y.shape[1] for t in tasks)
-    act = _TORCH_ACT[activation]
-    n_layers = len(tasks[0].weights)
-    activated = _activated(n_layers, n_hidden)
-    early = tasks[0].val_mask is not None
-
-    X = torch.zeros((P, n, d_in), dtype=torch.float32)
-    Y = torch.zeros((P, n, d_out), dtype=torch.float32)
-    out_mask = torch.zeros((P, 1, d_out), dtype=torch.float32)
-    train_rows = torch.ones((P, n, 1), dtype=torch.float32)
-    for p, t in enumerate(tasks):
-        X[p, :, : t.X.shape[1]] = torch.from_numpy(t.X)
-        Y[p, :, : t.Y.shape[1]] = torch.from_numpy(t.Y)
-        out_mask[p, 0, : t.Y.shape[1]] = 1.0
-        if t.val_mask is not None:
-            train_rows[p, :, 0] = torch.from_numpy((~t.val_mask).astype(np.float32))
-    val_rows = 1.0 - train_rows
-    n_out = out_mask.sum(dim=(1, 2))  # (P,)
-
-    params: list[torch.Tensor] = []
-    for layer in range(n_layers):
-        fan_in = d_in if layer == 0 else tasks[0].weights[layer].shape[0]
-        fan_out = d_out if layer == n_layers - 1 else tasks[0].weights[layer].shape[1]
-        W = torch.zeros((P, fan_in, fan_out), dtype=torch.float32)
-        b = torch.zeros((P, 1, fan_out), dtype=torch.float32)
-        for p, t in enumerate(tasks):
-            w = t.weights[layer]
-            W[p, : w.shape[0], : w.shape[1]] = w
-            b[p, 0, : w.shape[1]] = t.biases[layer]
-        params += [W, b]
-
-    X, Y, out_mask, train_rows, val_rows, n_out = (a.to(device) for a in (X, Y, out_mask, train_rows, val_rows, n_out))
-    params = [q.to(device).requires_grad_(True) for q in params]
-    optimiser = _adam(params, learning_rate)
-
-    low = precision == "bfloat16"
-
-    def forward(xb: torch.Tensor, ps: list[torch.Tensor]) -> torch.Tensor:
-        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=low):
-            h = xb
-            for layer in range(n_layers):
-                h = torch.baddbmm(ps[2 * layer + 1], h, ps[2 * layer])
-                if activated[layer]:
-                    h = act(h)
-        return h.float()
-
-    def rmse(
-        pred: torch.Tensor, y: torch.Tensor, rows: torch.Tensor, om: torch.Tensor, no: torch.Tensor
-    ) -> torch.Tensor:
-        sse = ((pred - y).square() * om * rows).sum(dim=(1, 2))
-        count = rows.sum(dim=(1, 2)).clamp_min(1.0) * no
-        return (sse / count).clamp_min(_MSE_FLOOR).sqrt()
-
-    # "slot" s of the current stack holds task alive[s]
-    alive = list(range(P))
-    for t in tasks:
-        t.loss_curve = []
-        t.val_curve = [] if early else None
-    best = [q.detach().clone() for q in params] if early else None
-    best_val = torch.full((P,), math.inf, device=device)
-    best_epoch = torch.zeros(P, dtype=torch.long, device=device)
-    stale = torch.zeros(P, dtype=torch.long, device=device)
-
-    def record_val(val: torch.Tensor, epoch: int, snapshot: list[torch.Tensor]) -> None:
-        """Keep the weights ``snapshot`` of every slot whose validation RMSE improved by tol."""
-        assert best is not None
-        vals = val.cpu().tolist()
-        for s, a in enumerate(alive):
-            tasks[a].val_curve.append(float(vals[s]))  # type: ignore[union-attr]
-        improved = val < best_val * (1.0 - tol)
-        if bool(improved.any()):
-            idx = improved.nonzero().squeeze(1)
-            for b_q, q in zip(best, snapshot, strict=True):
-                b_q[idx] = q.detach()[idx]
-        best_val.copy_(torch.where(improved, val, best_val))
-        best_epoch.copy_(torch.where(improved, torch.full_like(best_epoch, epoch), best_epoch))
-        stale.copy_(torch.where(improved, torch.zeros_like(stale), stale + 1))
-
-    def unpadded(s: int, src: list[torch.Tensor]) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        """Slot ``s``'s weights and biases in ``src``, cut to its task's real widths (copies)."""
-        t = tasks[alive[s]]
-        qs = [q[s].detach().cpu().numpy() for q in src]
-        ws, bs = qs[0::2], qs[1::2]
-        ws[0] = ws[0][: t.X.shape[1]]
-        ws[-1] = ws[-1][:, : t.Y.shape[1]]
-        bs = [b[0] for b in bs]
-        bs[-1] = bs[-1][: t.Y.shape[1]]
-        return [np.array(w, copy=True) for w in ws], [np.array(b, copy=True) for b in bs]
-
-    def finish(slots: list[int]) -> None:
-        src = best if early else params
-        assert src is not None
-        for s in slots:
-            t = tasks[alive[s]]
-            t.final_weights, t.final_biases = unpadded(s, src)
-            t.best_epoch = int(best_epoch[s]) if early else None
-
-    for t in tasks:
-        t.snapshots = {}
-
+    stack = _Stack(
+        tasks,
+        activation=activation,
+        n_hidden=n_hidden,
+        learning_rate=learning_rate,
+        tol=tol,
+        device=device,
+        precision=precision,
+    )
+    full_batch = batch_size is None or batch_size >= stack.n
     for epoch in range(1, n_epochs + 1):
-        if batch_size is None or batch_size >= n:
-            pred = forward(X, params)
-            train_loss = rmse(pred, Y, train_rows, out_mask, n_out)
-            if early:
-                # The validation RMSE of the weights this epoch starts from, from the same
-                # forward pass; those weights are the ones kept if it is the best so far.
-                with torch.no_grad():
-                    record_val(rmse(pred.detach(), Y, val_rows, out_mask, n_out), epoch, params)
-            optimiser.zero_grad(set_to_none=True)
-            train_loss.sum().backward()
-            optimiser.step()
-            epoch_loss = train_loss.detach()
+        if full_batch:
+            epoch_loss = stack.full_batch_epoch(epoch)
         else:
-            S = len(alive)
-            perms = torch.stack([torch.randperm(n, generator=tasks[a].gen) for a in alive]).to(device)
-            ar = torch.arange(S, device=device)[:, None]
-            total = torch.zeros(S, device=device)
-            n_batches = 0
-            for start in range(0, n, batch_size):
-                idx = perms[:, start : start + batch_size]
-                batch_loss = rmse(forward(X[ar, idx], params), Y[ar, idx], train_rows[ar, idx], out_mask, n_out)
-                optimiser.zero_grad(set_to_none=True)
-                batch_loss.sum().backward()
-                optimiser.step()
-                total += batch_loss.detach()
-                n_batches += 1
-            epoch_loss = total / n_batches
-            if early:
-                with torch.no_grad():
-                    record_val(rmse(forward(X, params), Y, val_rows, out_mask, n_out), epoch, params)
-        losses = epoch_loss.cpu().tolist()
-        for s, a in enumerate(alive):
-            tasks[a].loss_curve.append(float(losses[s]))  # type: ignore[union-attr]
-            if epoch in checkpoints:
-                tasks[a].snapshots[epoch] = unpadded(s, params)  # type: ignore[index]
-        if not early:
+            assert batch_size is not None
+            epoch_loss = stack.minibatch_epoch(epoch, batch_size)
+        stack.record_epoch(epoch, epoch_loss, checkpoints)
+        if not stack.early or epoch == n_epochs:
             continue
-        stopped = [s for s in range(len(alive)) if int(stale[s]) >= patience]
-        if epoch == n_epochs or not stopped:
-            continue
-        finish(stopped)
-        keep_slots = [s for s in range(len(alive)) if s not in stopped]
-        if not keep_slots:
-            alive = []
-            break
-        keep = torch.tensor(keep_slots, device=device)
-        params, optimiser = _compact(params, optimiser, keep, learning_rate)
-        assert best is not None
-        best = [q[keep].clone() for q in best]
-        X, Y, out_mask, train_rows, val_rows, n_out = (a[keep] for a in (X, Y, out_mask, train_rows, val_rows, n_out))
-        best_val, best_epoch, stale = best_val[keep], best_epoch[keep], stale[keep]
-        alive = [alive[s] for s in keep_slots]
-    if alive:
-        finish(list(range(len(alive))))
+        stopped = stack.stopped(patience)
+        if stopped:
+            stack.finish(stopped)
+            stack.drop(stopped)
+            if not stack.alive:
+                break
+    if stack.alive:
+        stack.finish(list(range(len(stack.alive))))
 
 
 def _adam(params: list[torch.Tensor], learning_rate: float) -> torch.optim.Adam:

@@ -47,6 +47,7 @@ from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils import check_scalar
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
@@ -163,7 +164,7 @@ def lambda_grid(eigenvalues: np.ndarray, n_samples: int, *, n_lambdas: int = 20,
         Increasing, from ``max(min(1e-8 L_1, L_r), 200 sqrt(eps)) / n`` to
         ``max(L_1, that floor) / n``.
     """
-    n_lambdas = _check_int("n_lambdas", n_lambdas, 1)
+    n_lambdas = int(check_scalar(n_lambdas, "n_lambdas", Integral, min_val=1))
     L = np.sort(np.clip(np.asarray(eigenvalues, dtype=np.float64).ravel(), 0.0, None))[::-1]
     if L.size == 0:
         raise ValueError("eigenvalues: expected at least one value")
@@ -209,7 +210,7 @@ def sigma_grid(sq_distances: np.ndarray, *, n_sigmas: int = 26) -> np.ndarray:
         number ``k = floor(0.01 N)``, 0-based, ``N`` pairs) to ``sqrt(max D)``. A zero lower
         end is replaced by the smallest positive distance; without any, all widths are 1.
     """
-    n_sigmas = _check_int("n_sigmas", n_sigmas, 1)
+    n_sigmas = int(check_scalar(n_sigmas, "n_sigmas", Integral, min_val=1))
     D = np.asarray(sq_distances, dtype=np.float64)
     if D.ndim != 2 or D.shape[0] != D.shape[1]:
         raise ValueError(f"sq_distances: expected a square (n, n) matrix, got shape {D.shape}")
@@ -411,12 +412,6 @@ def loo_residuals(K: np.ndarray, Y: np.ndarray, lambdas: Sequence[float] | np.nd
     return R
 
 
-def _check_int(name: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
-
-
 def _json_floats(values: Any) -> list[float] | None:
     return None if values is None else [float(v) for v in np.asarray(values, dtype=np.float64).ravel()]
 
@@ -477,8 +472,8 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
     def _check_params(self) -> tuple[np.ndarray | None, np.ndarray | None]:
         if self.kernel not in KERNELS:
             raise ValueError(f"kernel={self.kernel!r}: expected one of {', '.join(KERNELS)}")
-        _check_int("n_lambdas", self.n_lambdas, 1)
-        _check_int("n_sigmas", self.n_sigmas, 1)
+        check_scalar(self.n_lambdas, "n_lambdas", Integral, min_val=1)
+        check_scalar(self.n_sigmas, "n_sigmas", Integral, min_val=1)
         lam = None if self.lambdas is None else _check_lambdas(self.lambdas)
         sig = None
         if self.kernel == "rbf" and self.sigmas is not None:
@@ -802,7 +797,8 @@ def fit_rbf_batch(
     """
     X = np.asarray(X, dtype=np.float64)
     codes = np.asarray(codes, dtype=np.int64)
-    n_l, n_s = _check_int("n_lambdas", n_lambdas, 1), _check_int("n_sigmas", n_sigmas, 1)
+    n_l = int(check_scalar(n_lambdas, "n_lambdas", Integral, min_val=1))
+    n_s = int(check_scalar(n_sigmas, "n_sigmas", Integral, min_val=1))
     if X.ndim != 3 or codes.shape != X.shape[:2]:
         raise ValueError(f"X: expected (P, n, d) and codes (P, n), got {X.shape} and {codes.shape}")
     P, n, _ = X.shape

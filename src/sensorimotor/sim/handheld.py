@@ -52,6 +52,7 @@ import numpy as np
 from sensorimotor.data import Interaction, ModalitySpec, Signal
 from sensorimotor.errors import InvalidOptionError
 from sensorimotor.sim.catalogue import ObjectParams
+from sensorimotor.sim.control import min_jerk
 from sensorimotor.sim.hand import (
     DISTAL_MAX,
     FINGER_JOINTS,
@@ -343,22 +344,17 @@ def _streams(seed: int) -> dict[str, np.random.Generator]:
     return seed_streams(seed, ("session", *HANDHELD_BEHAVIORS))
 
 
-def _min_jerk(s: np.ndarray) -> np.ndarray:
-    s = np.clip(s, 0.0, 1.0)
-    return 10 * s**3 - 15 * s**4 + 6 * s**5
-
-
 def _weigh_profile(n: int, dt: float, var: SessionVariation, config: HandheldConfig) -> np.ndarray:
     """Forearm height command (m) at each of ``n`` steps of the weigh procedure."""
     t = np.arange(1, n + 1) * dt * var.speed
-    env = _min_jerk(t / WEIGH_RAMP) * _min_jerk((WEIGH_TIME - t) / WEIGH_RAMP)
+    env = min_jerk(t / WEIGH_RAMP)[0] * min_jerk((WEIGH_TIME - t) / WEIGH_RAMP)[0]
     return var.weigh_amplitude * env * np.sin(2 * math.pi * config.weigh_frequency * t)
 
 
 def _rotate_profile(n: int, dt: float, var: SessionVariation) -> np.ndarray:
     """Wrist roll command (rad) at each of ``n`` steps of the rotate procedure."""
     t = np.arange(1, n + 1) * dt * var.speed
-    out = _min_jerk(t / ROTATE_TURN) - _min_jerk((t - ROTATE_TURN - ROTATE_HOLD) / ROTATE_TURN)
+    out = min_jerk(t / ROTATE_TURN)[0] - min_jerk((t - ROTATE_TURN - ROTATE_HOLD) / ROTATE_TURN)[0]
     return var.rotate_angle * out
 
 
