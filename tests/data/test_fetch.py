@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import io
 import os
 import re
 import threading
@@ -15,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pooch
 import pytest
 
 from sensorimotor.data import fetch
@@ -95,9 +95,9 @@ def download_counter(monkeypatch: pytest.MonkeyPatch) -> list[str]:
     calls: list[str] = []
     real = fetch._download
 
-    def counting(source: Any, path: str, tmp: Path, timeout: float) -> str:
+    def counting(source: Any, path: str, *args: Any) -> None:
         calls.append(path)
-        return real(source, path, tmp, timeout)
+        real(source, path, *args)
 
     monkeypatch.setattr(fetch, "_download", counting)
     return calls
@@ -209,18 +209,53 @@ def test_http_404_is_an_error_naming_the_url(toy: dict[str, Path], http_mirror: 
     (toy["mirror"] / TOY_FOLDER / "sub" / "b.bin").unlink()
     msg = r"toy-folder/sub/b\.bin: download failed: HTTP 404"
     with pytest.raises(SensorimotorError, match=msg):
-        fetch_dataset("toy", mirror=http_mirror, cache_dir=toy["cache"], dest=toy["dest"])
+        fetch_dataset("toy", mirror=http_mirror, cache_dir=toy["cache"], dest=toy["dest"], retries=0)
     assert not toy["dest"].exists()
     assert not (toy["cache"] / "toy" / "sub" / "b.bin").exists()
     assert _leftovers(toy["cache"]) == []
+    assert sorted(p.name for p in (toy["cache"] / "toy").rglob("*") if p.is_file()) == ["a.txt"]
 
 
 def test_http_corruption_is_a_checksum_error(toy: dict[str, Path], http_mirror: str) -> None:
     (toy["mirror"] / TOY_FOLDER / "a.txt").write_bytes(b"9.0,9.0,9.0\n")
-    with pytest.raises(ChecksumError, match=r"http://127\.0\.0\.1:\d+/toy-folder/a\.txt"):
-        fetch_dataset("toy", mirror=http_mirror, cache_dir=toy["cache"], dest=toy["dest"])
+    with pytest.raises(ChecksumError, match=r"http://127\.0\.0\.1:\d+/toy-folder/a\.txt") as info:
+        fetch_dataset("toy", mirror=http_mirror, cache_dir=toy["cache"], dest=toy["dest"], retries=0)
+    assert hashlib.sha256(b"9.0,9.0,9.0\n").hexdigest() in str(info.value)
+    assert hashlib.sha256(TOY_FILES["a.txt"]).hexdigest() in str(info.value)
     assert not (toy["cache"] / "toy" / "a.txt").exists()
     assert not toy["dest"].exists()
+    assert [p for p in (toy["cache"] / "toy").rglob("*") if p.is_file()] == []
+
+
+def test_http_failures_are_retried(toy: dict[str, Path], monkeypatch: pytest.MonkeyPatch) -> None:
+    """A server error, then a truncated body: the third attempt gets the file."""
+    monkeypatch.setattr(pooch.core.time, "sleep", lambda seconds: None)  # pooch's back-off
+    attempts: list[str] = []
+
+    class Flaky(_QuietHandler):
+        def do_GET(self) -> None:
+            attempts.append(self.path)
+            if self.path.endswith("a.txt") and attempts.count(self.path) == 1:
+                self.send_error(503)
+            elif self.path.endswith("a.txt") and attempts.count(self.path) == 2:
+                self.send_response(200)
+                self.send_header("Content-Length", "12")
+                self.end_headers()
+                self.wfile.write(b"9.0,9.0,9.0\n")  # the right length, the wrong bytes
+            else:
+                super().do_GET()
+
+    handler = partial(Flaky, directory=str(toy["mirror"]))
+    server = ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=server.serve_forever, args=(0.02,), daemon=True).start()
+    try:
+        url = f"http://127.0.0.1:{server.server_address[1]}"
+        download_dataset("toy", mirror=url, cache_dir=toy["cache"], retries=2)
+    finally:
+        server.shutdown()
+        server.server_close()
+    assert attempts.count(f"/{TOY_FOLDER}/a.txt") == 3
+    assert (toy["cache"] / "toy" / "a.txt").read_bytes() == TOY_FILES["a.txt"]
 
 
 def test_http_timeout_is_an_error(toy: dict[str, Path]) -> None:
@@ -236,7 +271,7 @@ def test_http_timeout_is_an_error(toy: dict[str, Path]) -> None:
     try:
         url = f"http://127.0.0.1:{server.server_address[1]}"
         with pytest.raises(SensorimotorError, match=r"a\.txt: download failed: .*timed out"):
-            download_dataset("toy", mirror=url, cache_dir=toy["cache"], timeout=0.2)
+            download_dataset("toy", mirror=url, cache_dir=toy["cache"], timeout=0.2, retries=0)
     finally:
         released.set()
         server.shutdown()
@@ -250,14 +285,14 @@ def test_default_source_is_github_at_the_commit(
 ) -> None:
     requested: list[str] = []
 
-    def fake_urlopen(request: Any, timeout: float) -> io.BytesIO:
-        requested.append(request.full_url)
-        assert timeout == 5.0
-        assert request.get_header("User-agent").startswith("sensorimotor/")
-        rel = request.full_url.rsplit("/01234567", 1)[1].split("/", 1)[1]
-        return io.BytesIO(TOY_FILES[rel])
+    def fake_download(self: pooch.HTTPDownloader, url: str, output_file: str, _: object) -> None:
+        requested.append(url)
+        assert self.kwargs["timeout"] == 5.0
+        assert self.kwargs["headers"]["User-Agent"].startswith("sensorimotor/")
+        rel = url.rsplit("/01234567", 1)[1].split("/", 1)[1]
+        Path(output_file).write_bytes(TOY_FILES[rel])
 
-    monkeypatch.setattr(fetch.urllib.request, "urlopen", fake_urlopen)
+    monkeypatch.setattr(pooch.HTTPDownloader, "__call__", fake_download)
     download_dataset("toy", cache_dir=toy["cache"], timeout=5.0)
     base = "https://raw.githubusercontent.com/someone/toy-repo/" + DATASETS["toy"].commit
     assert requested == [f"{base}/a.txt", f"{base}/sub/b.bin"]

@@ -12,6 +12,10 @@ URL. Nothing unverified is kept: a file whose sum differs, or that cannot be fet
 is deleted and the fetch fails before anything is imported. Files that were already
 verified stay in the cache, so a second attempt fetches only what is missing.
 
+HTTP(S) downloads go through :mod:`pooch`, with the recorded sums as its registry: it
+verifies each file before giving it its real name, retries a failed download
+(:data:`DEFAULT_RETRIES`) and shows a progress bar of its bytes. A local mirror is copied.
+
 Locations (``$VAR`` overrides the default):
 
 - cache: ``$SENSORIMOTOR_CACHE`` or ``user_cache_dir("sensorimotor")/downloads``,
@@ -24,15 +28,15 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import http.client
+import logging
 import os
 import re
 import secrets
 import shutil
 import sys
-import urllib.error
 import urllib.parse
 import urllib.request
+from collections.abc import Iterator
 from dataclasses import dataclass
 from importlib import resources
 from os import PathLike
@@ -52,6 +56,7 @@ from sensorimotor.errors import (
     DatasetNotFoundError,
     InvalidOptionError,
     SensorimotorError,
+    one_line,
 )
 
 #: Raw file URL at a commit; ``path`` is percent-quoted.
@@ -62,6 +67,8 @@ CACHE_ENV = "SENSORIMOTOR_CACHE"
 DATA_ENV = "SENSORIMOTOR_DATA"
 #: Seconds a connection or a read may stall before the download fails.
 DEFAULT_TIMEOUT = 60.0
+#: Further attempts at a failed download (pooch waits 1 s, then 2 s, ... between them).
+DEFAULT_RETRIES = 3
 
 _CHUNK = 1 << 20
 _SUMS_PACKAGE = "sensorimotor.data"
@@ -345,38 +352,117 @@ def _copy_stream(src: BinaryIO, dst: BinaryIO) -> str:
     return h.hexdigest()
 
 
-def _download(source: _Source, path: str, tmp: Path, timeout: float) -> str:
-    """Write one file of ``source`` to ``tmp``; its SHA-256. Failures name the file."""
+def _checksum_error(source: _Source, path: str, expected: str, actual: str) -> ChecksumError:
+    return ChecksumError(
+        source.locate(path),
+        f"file {path} of dataset {source.entry.name}",
+        f"expected SHA-256 {expected}, found {actual}; the download was deleted",
+    )
+
+
+def _copy_from_mirror(source: _Source, path: str, expected: str, target: Path) -> None:
+    """Copy one file of a local mirror to ``target`` through a temporary sibling, verified."""
     where = source.locate(path)
-    if source.base_dir is not None:
+    # The name ends in ".part" so that importers' globs (*.txt, *.bin) never match it.
+    tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.part")
+    try:
         try:
             with open(where, "rb") as f, tmp.open("wb") as out:
-                return _copy_stream(f, out)
+                actual = _copy_stream(f, out)
         except FileNotFoundError:
             raise DatasetNotFoundError(
                 f"{where}: missing from the mirror (file {path} of dataset {source.entry.name})"
             ) from None
         except OSError as exc:
             raise SensorimotorError(f"{where}: cannot copy from the mirror: {exc}") from exc
-    request = urllib.request.Request(where, headers={"User-Agent": _USER_AGENT})
+        if actual != expected:
+            raise _checksum_error(source, path, expected, actual)
+        os.replace(tmp, target)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+class _HashingDownloader:
+    """pooch's HTTP downloader, keeping the SHA-256 of what it wrote for the checksum error.
+
+    pooch checks the sum itself and deletes a file that does not match, but its error does
+    not say what the file's sum was.
+    """
+
+    def __init__(self, timeout: float, progress: bool) -> None:
+        import pooch
+
+        headers = {"User-Agent": _USER_AGENT}
+        self.http = pooch.HTTPDownloader(timeout=timeout, headers=headers, progressbar=progress)
+        self.sha256: str | None = None
+
+    def __call__(self, url: str, output_file: str, pooch_obj: object) -> None:
+        self.sha256 = None
+        self.http(url, output_file, pooch_obj)
+        self.sha256 = file_sha256(Path(output_file))
+
+
+@contextlib.contextmanager
+def _quiet_pooch() -> Iterator[None]:
+    """pooch logs every download and retry to stderr; the CLI prints one line per error."""
+    import pooch
+
+    logger = pooch.get_logger()
+    level = logger.level
+    logger.setLevel(logging.WARNING)
     try:
-        with urllib.request.urlopen(request, timeout=timeout) as resp, tmp.open("wb") as out:
-            return _copy_stream(resp, out)
-    except urllib.error.HTTPError as exc:
-        raise SensorimotorError(f"{where}: download failed: HTTP {exc.code} {exc.reason}") from exc
-    except urllib.error.URLError as exc:
-        raise SensorimotorError(f"{where}: download failed: {exc.reason}") from exc
-    except TimeoutError as exc:
-        raise SensorimotorError(
-            f"{where}: download failed: no data for {timeout:g} s (timed out)"
-        ) from exc
-    except (OSError, http.client.HTTPException) as exc:
-        # A dropped connection mid-body raises IncompleteRead, which is not an OSError.
-        raise SensorimotorError(f"{where}: download failed: {exc!r}") from exc
+        yield
+    finally:
+        logger.setLevel(level)
+
+
+def _download_http(
+    source: _Source, path: str, expected: str, cache: Path, timeout: float, retries: int, progress: bool
+) -> None:
+    """Download one file into ``cache / path`` with pooch: verified, retried; errors name the URL."""
+    import pooch
+    import requests
+
+    where = source.locate(path)
+    # One registry entry per file: the URL is ours (GitHub's quoting, or the mirror's folder).
+    registry = pooch.create(
+        path=cache,
+        base_url="",
+        registry={path: f"sha256:{expected}"},
+        urls={path: where},
+        retry_if_failed=retries,
+    )
+    downloader = _HashingDownloader(timeout, progress)
+    try:
+        with _quiet_pooch():
+            registry.fetch(path, downloader=downloader)
+    except ValueError as exc:  # pooch's hash mismatch, after the retries
+        if downloader.sha256 is None or downloader.sha256 == expected:
+            raise SensorimotorError(f"{where}: download failed: {exc}") from exc
+        raise _checksum_error(source, path, expected, downloader.sha256) from None
+    except requests.exceptions.HTTPError as exc:
+        resp = exc.response
+        status = f"HTTP {resp.status_code} {resp.reason}" if resp is not None else str(exc)
+        raise SensorimotorError(f"{where}: download failed: {status}") from exc
+    except requests.exceptions.Timeout as exc:
+        raise SensorimotorError(f"{where}: download failed: no data for {timeout:g} s (timed out)") from exc
+    except (requests.exceptions.RequestException, OSError) as exc:
+        raise SensorimotorError(f"{where}: download failed: {one_line(exc)}") from exc
+
+
+def _download(
+    source: _Source, path: str, expected: str, cache: Path, timeout: float, retries: int, progress: bool
+) -> None:
+    """Make ``cache / path`` the verified file from ``source``. Failures name the file."""
+    if source.base_dir is not None:
+        _copy_from_mirror(source, path, expected, cache / path)
+    else:
+        _download_http(source, path, expected, cache, timeout, retries, progress)
 
 
 def _fetch_file(
-    source: _Source, path: str, expected: str, cache: Path, timeout: float
+    source: _Source, path: str, expected: str, cache: Path, timeout: float, retries: int, progress: bool
 ) -> bool:
     """Make ``cache/path`` the verified file; False when it was already there.
 
@@ -390,20 +476,7 @@ def _fetch_file(
         # A stale or damaged copy: it must not survive a failed re-download either.
         target.unlink()
     target.parent.mkdir(parents=True, exist_ok=True)
-    # The name ends in ".part" so that importers' globs (*.txt, *.bin) never match it.
-    tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}.part")
-    try:
-        actual = _download(source, path, tmp, timeout)
-        if actual != expected:
-            raise ChecksumError(
-                source.locate(path),
-                f"file {path} of dataset {source.entry.name}",
-                f"expected SHA-256 {expected}, found {actual}; the download was deleted",
-            )
-        os.replace(tmp, target)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
+    _download(source, path, expected, cache, timeout, retries, progress)
     return True
 
 
@@ -414,6 +487,7 @@ def download_dataset(
     cache_dir: str | PathLike[str] | None = None,
     progress: bool = True,
     timeout: float = DEFAULT_TIMEOUT,
+    retries: int = DEFAULT_RETRIES,
 ) -> Path:
     """Get every file of a dataset into the cache and verify it; no import.
 
@@ -429,16 +503,11 @@ def download_dataset(
     source = _resolve_source(entry, mirror)
     cache = (Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir()) / name
     cache.mkdir(parents=True, exist_ok=True)
-    bar = tqdm(
-        files,
-        desc=f"fetch {name}",
-        unit="file",
-        disable=not progress or not sys.stderr.isatty(),
-        leave=False,
-    )
+    show = progress and sys.stderr.isatty()
+    bar = tqdm(files, desc=f"fetch {name}", unit="file", disable=not show, leave=False)
     with bar:
         for path, sha in bar:
-            _fetch_file(source, path, sha, cache, timeout)
+            _fetch_file(source, path, sha, cache, timeout, retries, show)
     return cache
 
 
@@ -451,6 +520,7 @@ def fetch_dataset(
     overwrite: bool = False,
     progress: bool = True,
     timeout: float = DEFAULT_TIMEOUT,
+    retries: int = DEFAULT_RETRIES,
 ) -> Path:
     """Download a public dataset, verify each file's SHA-256, and import it into the store.
 
@@ -472,9 +542,13 @@ def fetch_dataset(
         Replace an existing dataset at ``dest``; without it an existing ``dest`` is an
         error, raised before anything is downloaded.
     progress : bool
-        Show a progress bar over files (only when stderr is a terminal).
+        Show progress bars over files and over each download's bytes (only when stderr is
+        a terminal).
     timeout : float
         Seconds a connection or read may stall.
+    retries : int
+        Further attempts at a download that failed (a dropped connection, an HTTP error, a
+        wrong sum), after waiting 1, 2, ... s (pooch's ``retry_if_failed``).
 
     Returns
     -------
@@ -502,7 +576,9 @@ def fetch_dataset(
     # Held from before the download: a destination that may not be written (a user's folder
     # for --overwrite, one another process is writing) is refused before anything is fetched.
     with reserve_destination(target, overwrite=overwrite):
-        cache = download_dataset(name, mirror=mirror, cache_dir=cache_dir, progress=progress, timeout=timeout)
+        cache = download_dataset(
+            name, mirror=mirror, cache_dir=cache_dir, progress=progress, timeout=timeout, retries=retries
+        )
         # Looked up on the module at call time so tests can replace the import step.
         return _importers.import_dataset(entry.format, cache, target, overwrite=overwrite)
 
