@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 import math
+import shutil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
-from sensorimotor.data.store import save_dataset
+from sensorimotor.data.store import open_dataset, save_dataset
 from sensorimotor.data.synthetic import make_synthetic_dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
-from sensorimotor.experiments.higy2016 import session_draws, summed_session_accuracy
-from sensorimotor.experiments.runner import run_experiment
+from sensorimotor.evaluation.results import ExperimentResult
+from sensorimotor.experiments.base import get_experiment
+from sensorimotor.experiments.higy2016 import Higy2016Config, session_draws, summed_session_accuracy
+from sensorimotor.experiments.runner import CHECKPOINT_DIR, PREDICTIONS_FILE, check_dependencies, run_experiment
 from sensorimotor.fusion.strategies import STRATEGIES
 
 TINY = {
@@ -153,3 +157,100 @@ def test_bad_configuration(dataset_dir: Path, tmp_path: Path) -> None:
         run_experiment(
             "higy2016", dataset_dir, tmp_path / "v", scheduler="serial", overrides=dict(TINY, features="wavelet")
         )
+
+
+# -- the typed configuration and the two stages of units --------------------------------------
+
+
+def test_config_keeps_the_options_and_their_defaults() -> None:
+    exp = get_experiment("higy2016")
+    assert exp.Config is Higy2016Config
+    full, quick = exp.default_config(quick=False), exp.default_config(quick=True)
+    assert list(full) == [
+        "procedure", "procedures", "modalities", "features", "snapshot_procedures", "snapshot_window", "n_fourier",
+        "n_test_sessions", "repetitions", "strategies", "procedure_strategy", "kernel", "second_kernel",
+        "n_lambdas", "n_sigmas", "train_scores", "n_inner_folds", "coupling", "n_session_draws",
+    ]  # fmt: skip
+    assert full["strategies"] == list(STRATEGIES) and full["procedure_strategy"] == "binary-sign"
+    assert (full["repetitions"], full["n_lambdas"], full["n_sigmas"], full["n_session_draws"]) == (10, 20, 26, 50)
+    assert (quick["repetitions"], quick["n_lambdas"], quick["n_sigmas"], quick["n_session_draws"]) == (1, 10, 8, 10)
+    assert {k: v for k, v in quick.items() if quick[k] != full[k]}.keys() == {
+        "repetitions", "n_lambdas", "n_sigmas", "n_session_draws"
+    }  # fmt: skip
+    with pytest.raises(SensorimotorError, match="n_test_sessions=0"):
+        exp.make_config({"n_test_sessions": 0})
+    with pytest.raises(InvalidOptionError, match="n_session_draw"):
+        exp.make_config({"n_session_draw": 3})
+
+
+def test_second_stage_units_need_the_first_layers(dataset_dir: Path) -> None:
+    exp = get_experiment("higy2016")
+    dataset = open_dataset(dataset_dir)
+    config = exp.make_config(TINY, seed=1)
+    exp.check_config(dataset, config)
+    units = exp.units(dataset, config)
+    check_dependencies(units)  # every need is a unit listed before it
+    by_key = {u.key: u for u in units}
+    first = [f"rep{r}-{p}" for r in range(2) for p in ("lift", "shake")]
+    assert [u.key for u in units[: len(first)]] == first and all(not by_key[k].needs for k in first)
+    fusions = ["hierarchical-multiclass", "averaging", "hierarchical-binary", "binary-sign", "pairwise-coupling"]
+    for r in range(2):
+        for p in ("lift", "shake"):
+            assert by_key[f"rep{r}-evaluate-{p}"].needs == (f"rep{r}-{p}",)
+        # one fusion of every procedure per score strategy (concatenation needs the features)
+        fuse = sorted(k for k in by_key if k.startswith(f"rep{r}-fuse-all-"))
+        assert fuse == sorted(f"rep{r}-fuse-all-{s}" for s in fusions)
+        assert all(by_key[k].needs == (f"rep{r}-lift", f"rep{r}-shake") for k in fuse)
+    assert len(units) == len(first) + 2 * (2 + len(fusions))
+    # one procedure: nothing to fuse across procedures
+    alone = exp.make_config(dict(TINY, procedures=["lift"]), seed=1)
+    assert not [u for u in exp.units(dataset, alone) if "fuse-all" in u.key]
+
+
+def _comparable(result: ExperimentResult) -> dict[str, Any]:
+    """Metrics without the units' timings."""
+    return {k: v for k, v in result.metrics.items() if k != "unit_seconds"}
+
+
+def _predictions(out: Path) -> dict[str, list[Any]]:
+    import pyarrow.parquet as pq
+
+    return pq.read_table(out / PREDICTIONS_FILE).to_pydict()
+
+
+@pytest.fixture(scope="module")
+def serial_run(dataset_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[ExperimentResult, Path]:
+    out = tmp_path_factory.mktemp("higy-serial") / "run"
+    return run_experiment("higy2016", dataset_dir, out, scheduler="serial", overrides=TINY, seed=1), out
+
+
+def test_workers_give_the_serial_metrics(
+    serial_run: tuple[ExperimentResult, Path], dataset_dir: Path, tmp_path: Path
+) -> None:
+    serial, serial_out = serial_run
+    two = run_experiment(
+        "higy2016", dataset_dir, tmp_path / "w2", workers=2, overrides=TINY, seed=1, show_progress=False
+    )
+    assert two.timing.workers == 2
+    assert _comparable(two) == _comparable(serial)
+    assert _predictions(tmp_path / "w2") == _predictions(serial_out)
+
+
+def test_resumes_second_stage_units_to_the_same_metrics(
+    serial_run: tuple[ExperimentResult, Path], dataset_dir: Path, tmp_path: Path
+) -> None:
+    serial, serial_out = serial_run
+    out = tmp_path / "resumed"
+    shutil.copytree(serial_out, out)
+    checkpoints = out / CHECKPOINT_DIR
+    # Part of the second stage lost: a fusion, an evaluation of the studied procedure, one of another.
+    lost = ["rep0-fuse-all-binary-sign", "rep1-fuse-all-averaging", "rep1-evaluate-lift", "rep0-evaluate-shake"]
+    for key in lost:
+        (checkpoints / f"{key}.npz").unlink()
+    (out / "results.json").unlink()
+    (out / PREDICTIONS_FILE).unlink()
+    resumed = run_experiment("higy2016", dataset_dir, out, scheduler="serial", overrides=TINY, seed=1)
+    assert resumed.timing.units_resumed == resumed.timing.units - len(lost)
+    assert all((checkpoints / f"{key}.npz").is_file() for key in lost)
+    assert _comparable(resumed) == _comparable(serial)
+    assert _predictions(out) == _predictions(serial_out)
