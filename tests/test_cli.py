@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -307,3 +308,114 @@ def test_a_truncated_checkpoint_is_one_warning_line_and_the_run_goes_on(
     assert captured.err.count("\n") == 1 and captured.err.startswith(f"warning: {victim}: unreadable checkpoint")
     units = len(list((out / "checkpoints").glob("*.npz")))
     assert f"{units} units ({units - 1} resumed)" in captured.out and victim.is_file()
+
+
+def test_experiments_json_describes_every_option(capsys: pytest.CaptureFixture[str]) -> None:
+    from sensorimotor.experiments import EXPERIMENTS
+
+    assert main(["experiments", "--json"]) == 0
+    listing = json.loads(capsys.readouterr().out)
+    assert [e["name"] for e in listing] == sorted(EXPERIMENTS)
+    for e in listing:
+        cls = EXPERIMENTS[e["name"]]
+        assert (e["summary"], e["paper"]) == (cls.summary, cls.paper)
+        assert [row["name"] for row in e["config"]] == list(cls().default_config(quick=False)), e["name"]
+        for row in e["config"]:
+            assert {"name", "type", "default", "help"} <= set(row) <= {"name", "type", "default", "help", "quick"}
+            assert isinstance(row["type"], str) and row["type"] and isinstance(row["help"], str)
+            if cls.Config is not None:
+                assert row["help"], (e["name"], row["name"])
+    rows = {row["name"]: row for row in next(e for e in listing if e["name"] == "recognition")["config"]}
+    assert rows["max_behaviors"] == {
+        "name": "max_behaviors",
+        "type": "int | None",
+        "default": None,
+        "help": "keep only the first N selected behaviours (None: all)",
+        "quick": 3,
+    }
+    assert rows["C"]["type"] == "float" and "quick" not in rows["C"]
+
+
+def test_experiments_json_falls_back_to_a_dict_configuration(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sensorimotor.experiments import EXPERIMENTS
+    from sensorimotor.experiments.base import Experiment
+
+    class Legacy(Experiment):  # as an experiment is before its conversion to a typed Config
+        name = "legacy-demo"
+        summary = "a dict configuration"
+
+        def default_config(self, *, quick: bool) -> dict[str, Any]:
+            return {"k": 1 if quick else 3, "names": None, "rate": 0.5}
+
+        def units(self, dataset: Any, config: Any) -> list[Any]:
+            return []
+
+        def run_unit(self, dataset: Any, config: Any, unit: Any, seed: int, inputs: Any) -> Any:
+            raise AssertionError("not run")
+
+        def summarize(self, dataset: Any, config: Any, outputs: Any) -> Any:
+            raise AssertionError("not run")
+
+    monkeypatch.setitem(EXPERIMENTS, Legacy.name, Legacy)
+    assert main(["experiments", "--json"]) == 0
+    (legacy,) = [e for e in json.loads(capsys.readouterr().out) if e["name"] == "legacy-demo"]
+    assert legacy["paper"] == "" and legacy["config"] == [
+        {"name": "k", "type": "int", "default": 3, "help": "", "quick": 1},
+        {"name": "names", "type": "None", "default": None, "help": ""},
+        {"name": "rate", "type": "float", "default": 0.5, "help": ""},
+    ]
+
+
+def test_experiments_text_keeps_one_line_each_and_hints_at_json(capsys: pytest.CaptureFixture[str]) -> None:
+    from sensorimotor.experiments import EXPERIMENTS
+
+    assert main(["experiments"]) == 0
+    captured = capsys.readouterr()
+    lines = captured.out.splitlines()
+    assert [line.split()[0] for line in lines] == sorted(EXPERIMENTS)
+    assert "--json" in captured.err
+    assert main(["experiments", "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_reproduce_help_lists_the_experiments(capsys: pytest.CaptureFixture[str]) -> None:
+    from sensorimotor.experiments import EXPERIMENTS
+
+    with pytest.raises(SystemExit) as stop:
+        main(["reproduce", "--help"])
+    assert stop.value.code == 0
+    out = capsys.readouterr().out
+    assert "--set KEY=VALUE" in out and "experiments --json" in out
+    listed = out[out.index("experiments (") :]
+    for name, cls in EXPERIMENTS.items():
+        assert f"  {name:<14} {cls.summary}" in listed.splitlines()
+
+
+def test_the_parser_does_not_import_the_experiments() -> None:
+    # Only `reproduce --help` lists them: every other command starts without importing them all.
+    code = "import sys, sensorimotor.cli as c; c.build_parser(); print('sensorimotor.experiments' in sys.modules)"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize(
+    ("extra", "given", "experiment"),
+    [
+        (["--set", "kk=1"], "--set kk", "recognition"),
+        (["--set", "C=1", "--set", "stream_bin=4"], "--set stream_bin", "recognition"),
+        (["--target", "object"], "--target", "koonce"),
+    ],
+)
+def test_an_unknown_option_is_one_line_listing_the_valid_keys(
+    stored: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], given: str, experiment: str
+) -> None:
+    from sensorimotor.experiments import get_experiment
+
+    argv = ["reproduce", experiment, "--data", str(stored), "--out", str(tmp_path / "o"), "--quiet", *extra]
+    assert main(argv) == 2
+    err = _error_line(capsys)
+    valid = ", ".join(get_experiment(experiment).default_config(quick=False))
+    assert err.startswith(f"error: {given}: {experiment} has no option ") and f"valid keys: {valid} " in err, err
+    assert not (tmp_path / "o").exists()

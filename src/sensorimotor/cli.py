@@ -15,11 +15,14 @@ import tempfile
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sensorimotor import __version__
-from sensorimotor.errors import SensorimotorError, SensorimotorWarning, SimulationError, one_line
+from sensorimotor.errors import InvalidOptionError, SensorimotorError, SensorimotorWarning, SimulationError, one_line
 from sensorimotor.processes import EXIT_TERMINATED, TerminatedError, check_workers, sigterm_as_interrupt
+
+if TYPE_CHECKING:
+    from sensorimotor.experiments.base import Experiment
 
 EXIT_OK = 0
 EXIT_PROBLEMS = 1
@@ -200,12 +203,76 @@ def _add_data_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[t
     p.set_defaults(func=_cmd_data_example)
 
 
+def experiment_options(cls: type[Experiment]) -> list[dict[str, Any]]:
+    """Each option of experiment ``cls``: name, type, default, ``--quick`` default (where different), help.
+
+    Parameters
+    ----------
+    cls : type of Experiment
+        A registered experiment.
+
+    Returns
+    -------
+    list of dict
+        One row per option, as :meth:`~sensorimotor.experiments.config.ExperimentConfig.describe`
+        gives it from the experiment's ``Config``. An experiment that still declares a dict
+        configuration (``Config`` None) gives its keys, the types of their defaults and no help.
+    """
+    if cls.Config is not None:
+        return cls.Config.describe()
+    experiment = cls()
+    quick = experiment.default_config(quick=True)
+    rows = []
+    for name, default in experiment.default_config(quick=False).items():
+        row = {"name": name, "type": "None" if default is None else type(default).__name__, "default": default}
+        row["help"] = ""
+        if name in quick and quick[name] != default:
+            row["quick"] = quick[name]
+        rows.append(row)
+    return rows
+
+
 def _cmd_experiments(args: argparse.Namespace) -> int:
     from sensorimotor.experiments import EXPERIMENTS
 
+    if args.json:
+        listing = [
+            {"name": name, "summary": cls.summary, "paper": cls.paper, "config": experiment_options(cls)}
+            for name, cls in sorted(EXPERIMENTS.items())
+        ]
+        # default=str: a default that JSON cannot hold (a path) is still shown, as text.
+        json.dump(listing, sys.stdout, indent=2, default=str)
+        sys.stdout.write("\n")
+        return EXIT_OK
     for name, cls in sorted(EXPERIMENTS.items()):
         print(f"{name:<14} {cls.summary}")
+    if not args.quiet:  # on stderr, so that stdout stays one experiment a line
+        print("(`sensorimotor experiments --json`: each one's options, with types, defaults and help)", file=sys.stderr)
     return EXIT_OK
+
+
+def _experiments_epilog() -> str:
+    """The registered experiments and their summaries, for ``reproduce --help``."""
+    from sensorimotor.experiments import EXPERIMENTS
+
+    lines = [f"  {name:<14} {cls.summary}" for name, cls in sorted(EXPERIMENTS.items())]
+    return "\n".join(["experiments (`sensorimotor experiments --json` describes their options):", *lines])
+
+
+class _HelpWithExperiments(argparse.Action):
+    """``-h``/``--help`` that lists the registered experiments after the options.
+
+    The list is made when help is asked for, so that building the parser (every command)
+    does not import every experiment.
+    """
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS, **kwargs: Any) -> None:
+        super().__init__(option_strings, dest=dest, default=argparse.SUPPRESS, nargs=0, **kwargs)
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: Any, **kwargs: Any) -> None:
+        parser.epilog = _experiments_epilog()
+        parser.print_help()
+        parser.exit()
 
 
 #: A ``--set`` value that starts like JSON: an array, an object, a quoted string or a number.
@@ -235,28 +302,49 @@ def _parse_set(items: Sequence[str]) -> dict[str, Any]:
     return out
 
 
+#: Options of ``recognition`` that ``reproduce`` takes as flags too (``--target object``).
+_RECOGNITION_FLAGS = ("target", "classifier", "fusion")
+
+
+def _unknown_option(args: argparse.Namespace, key: str) -> SensorimotorError:
+    """The one-line error for an option ``key`` (from ``--set`` or a flag) that the experiment does not have."""
+    from sensorimotor.experiments.base import get_experiment
+
+    given = f"--{key}" if key in _RECOGNITION_FLAGS and getattr(args, key, None) is not None else f"--set {key}"
+    valid = [row["name"] for row in experiment_options(type(get_experiment(args.experiment)))]
+    return SensorimotorError(
+        f"{given}: {args.experiment} has no option {key!r}; valid keys: {', '.join(valid)} "
+        "(`sensorimotor experiments --json` describes them)"
+    )
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from sensorimotor.experiments.runner import RESULTS_FILE, run_experiment
     from sensorimotor.report import write_report
 
     check_workers(args.workers)
     overrides = _parse_set(args.set or [])
-    for key in ("target", "classifier", "fusion"):
+    for key in _RECOGNITION_FLAGS:
         value = getattr(args, key, None)
         if value is not None:
             overrides[key] = value
-    result = run_experiment(
-        args.experiment,
-        args.data,
-        args.out,
-        quick=args.quick,
-        seed=args.seed,
-        scheduler=args.scheduler,
-        workers=args.workers,
-        overrides=overrides,
-        fresh=args.fresh,
-        show_progress=not args.quiet,
-    )
+    try:
+        result = run_experiment(
+            args.experiment,
+            args.data,
+            args.out,
+            quick=args.quick,
+            seed=args.seed,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            overrides=overrides,
+            fresh=args.fresh,
+            show_progress=not args.quiet,
+        )
+    except InvalidOptionError as exc:
+        if exc.name != "option" or exc.value not in overrides:
+            raise
+        raise _unknown_option(args, str(exc.value)) from None
     page = write_report(args.out)
     out = Path(args.out)
     print(
@@ -557,9 +645,17 @@ def build_parser() -> argparse.ArgumentParser:
     _add_data_parser(sub)
     common = [common_options()]
     p = sub.add_parser("experiments", parents=common, help="list the registered experiments")
+    p.add_argument("--json", action="store_true", help="each experiment with its options (type, default, help)")
     p.set_defaults(func=_cmd_experiments)
-    p = sub.add_parser("reproduce", parents=common, help="run an experiment and write results and a report")
-    p.add_argument("experiment", metavar="EXPERIMENT", help="see `sensorimotor experiments`")
+    p = sub.add_parser(
+        "reproduce",
+        parents=common,
+        help="run an experiment and write results and a report",
+        add_help=False,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("-h", "--help", action=_HelpWithExperiments, help="show this help message and the experiments")
+    p.add_argument("experiment", metavar="EXPERIMENT", help="a registered experiment (listed below)")
     p.add_argument("--data", required=True, help="a dataset directory in the store format")
     p.add_argument("--out", required=True, help="output directory (results.json, predictions, figures, report.html)")
     p.add_argument("--quick", action="store_true", help="the experiment's reduced configuration (smoke tests, CI)")
@@ -570,7 +666,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target", choices=("object", "category"), help="(recognition) what to recognise")
     p.add_argument("--classifier", help="(recognition) svm, knn or logreg")
     p.add_argument("--fusion", help="(recognition) sum, weighted, product or weighted-product")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override any configuration value")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a configuration value (the keys: `sensorimotor experiments --json`)",
+    )
     p.set_defaults(func=_cmd_reproduce)
     _add_sim_parsers(sub)
     p = sub.add_parser(

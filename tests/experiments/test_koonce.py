@@ -89,3 +89,25 @@ def test_refuses_data_without_entry_times_and_bad_options(dataset_dir: Path, tmp
         run_experiment(
             "koonce", dataset_dir, tmp_path / "e", quick=True, scheduler="serial", overrides={"stream_threshold": 0.4}
         )
+
+
+def test_the_typed_configuration_keeps_the_options() -> None:
+    from sensorimotor.experiments.koonce import KoonceConfig, KoonceExperiment, _fold_seed
+
+    exp = KoonceExperiment()
+    full, quick = exp.default_config(quick=False), exp.default_config(quick=True)
+    assert len(full) == 21 and (full["n_folds"], full["stream_windows"], full["stream_hop"]) == (5, [10.0, 5.0], 0.5)
+    changed = {k: v for k, v in quick.items() if full[k] != v}
+    assert changed == {
+        "detector_models": ["logistic"],
+        "n_folds": 3,
+        "stream_windows": [10.0],
+        "stream_hop": 1.0,
+        "stream_thresholds": [0.5],
+    }
+    config = exp.make_config(TINY, quick=True, seed=5)
+    assert isinstance(config, KoonceConfig) and config.n_neighbors == 8 and config.stream_windows == [10.0, 5.0]
+    # The detectors' and the streaming evaluation's folds follow the run's seed.
+    assert _fold_seed(config) != _fold_seed(exp.make_config(TINY, quick=True, seed=6))
+    with pytest.raises(SensorimotorError, match="n_folds=1"):
+        exp.make_config({"n_folds": 1})

@@ -25,3 +25,29 @@ def test_category_recognition_quick(shared_data: Path, tmp_path: Path) -> None:
         assert spread["mean"] > np.mean(singles) > 0.2
     assert m["accuracy_all_behaviors"]["mean"] > max(v["mean"] for v in m["accuracy_by_behavior"].values())
     assert "Sinapov et al. 2014" in write_report(tmp_path / "out").read_text()
+
+
+def test_the_typed_configuration_keeps_the_options() -> None:
+    from sensorimotor.errors import InvalidOptionError, SensorimotorError
+    from sensorimotor.experiments.recognition import RecognitionConfig, RecognitionExperiment
+
+    exp = RecognitionExperiment()
+    assert exp.default_config(quick=False) == {
+        "target": "category",
+        "classifier": "logreg",
+        "C": 1.0,
+        "k": 3,
+        "fusion": "weighted-product",
+        "behaviors": None,
+        "modalities": None,
+        "max_behaviors": None,
+        "stream_bins": 10,
+    }
+    assert exp.default_config(quick=True) == dict(exp.default_config(quick=False), max_behaviors=3)
+    config = exp.make_config({"classifier": "knn", "k": 5}, quick=True, seed=2)
+    assert isinstance(config, RecognitionConfig)
+    assert (config.classifier, config.k, config.max_behaviors, config.seed, config.quick) == ("knn", 5, 3, 2, True)
+    with pytest.raises(InvalidOptionError, match="stream_bins"):
+        exp.make_config({"stream_bin": 4})
+    with pytest.raises(SensorimotorError, match="fusion"):
+        exp.make_config({"fusion": "max"})

@@ -220,14 +220,32 @@ def test_a_data_error_in_a_worker_is_the_same_line_on_every_backend(
     assert line.startswith("error: ") and line.count("\n") == 1 and "part-" in line and "Traceback" not in line
 
 
+#: (experiment, option) -> why no value check makes sense for it. Empty: every option of every
+#: typed configuration can be checked (a free-form string still gets ``text()``, which refuses
+#: a number or a list). An option goes here only with its reason, e.g. one whose values are
+#: checked by a dependency that cannot be imported before the run.
+UNCHECKED_OPTIONS: dict[tuple[str, str], str] = {}
+
+
 @pytest.mark.parametrize("name", sorted(EXPERIMENTS))
 def test_every_option_has_a_check(name: str) -> None:
+    import dataclasses
+
     exp = get_experiment(name)
+    if exp.Config is None:  # a dict configuration not converted yet: a check per key of Experiment.options
+        for quick in (False, True):
+            config = exp.default_config(quick=quick)
+            assert set(config) <= set(exp.options), f"{name}: no check for {sorted(set(config) - set(exp.options))}"
+            for key, check in exp.options.items():
+                check(key, config[key])  # the defaults pass their own checks
+        return
+    for f in dataclasses.fields(exp.Config):
+        assert f.metadata.get("help"), f"{name}.{f.name}: no help"
+        if (name, f.name) not in UNCHECKED_OPTIONS:
+            assert f.metadata.get("check") is not None, f"{name}.{f.name}: no check"
     for quick in (False, True):
-        config = exp.default_config(quick=quick)
-        assert set(config) <= set(exp.options), f"{name}: no check for {sorted(set(config) - set(exp.options))}"
-        for key, check in exp.options.items():
-            check(key, config[key])  # the defaults pass their own checks
+        config = exp.make_config({}, quick=quick)  # every check runs on the defaults
+        assert config.quick is quick and set(config.to_dict()) == {"seed", "quick", *exp.default_config(quick=quick)}
 
 
 @pytest.mark.parametrize(

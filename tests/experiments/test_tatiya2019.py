@@ -168,3 +168,37 @@ def test_concatenated_sources_and_checkpoints_in_the_sweep(dataset_dir: Path, tm
         run_experiment(
             "tatiya2019", dataset_dir, tmp_path / "cd", scheduler="serial", overrides=dict(TINY, checkpoints=[30])
         )
+
+
+def test_the_pca_is_a_unit_after_the_one_that_keeps_its_features(dataset_dir: Path) -> None:
+    from sensorimotor.data.store import open_dataset
+    from sensorimotor.experiments.base import UnitOutput
+    from sensorimotor.experiments.tatiya2019 import PCA_UNIT, Tatiya2019Config, Tatiya2019Experiment
+
+    d, exp = open_dataset(dataset_dir), Tatiya2019Experiment()
+    config = exp.make_config(TINY)
+    assert isinstance(config, Tatiya2019Config) and config.repetitions == 2
+    units = exp.units(d, config)
+    assert [u.key for u in units] == [
+        "rep0-lift-audio",
+        "rep0-concatenated-shake-audio",
+        "rep1-lift-audio",
+        "rep1-concatenated-shake-audio",
+        PCA_UNIT,
+    ]
+    assert units[-1].needs == ("rep0-lift-audio",) and all(not u.needs for u in units[:-1])
+    # No PCA without its projection, nor in the shared-category sweep.
+    assert PCA_UNIT not in [u.key for u in exp.units(d, exp.make_config(dict(TINY, sweep_projection="x->y")))]
+    assert PCA_UNIT not in [u.key for u in exp.units(d, exp.make_config(dict(TINY, mode="shared-sweep")))]
+    rng = np.random.default_rng(0)
+    kept = UnitOutput(
+        arrays={
+            "pca.real": rng.normal(size=(6, 4)),
+            "pca.projected": rng.normal(size=(6, 4)),
+            "pca.real_labels": np.array(["a", "b"] * 3),
+            "pca.projected_labels": np.array(["a", "b"] * 3),
+        }
+    )
+    pca = exp.run_unit(d, config, units[-1], 0, {"rep0-lift-audio": kept}).values
+    assert pca["projection"] == "lift-audio->shake-audio" and np.shape(pca["real"]) == (6, 2)
+    assert len(pca["explained_variance"]) == 2 and pca["real_labels"] == ["a", "b"] * 3

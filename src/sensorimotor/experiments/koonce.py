@@ -38,14 +38,16 @@ import itertools
 import math
 import time
 from collections.abc import Mapping
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
-from sensorimotor.experiments.options import Check, integer, names, number, number_list, one_of, text
+from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.options import integer, names, number, number_list, one_of, text
 from sensorimotor.features.correlation import frobenius_distances
 from sensorimotor.tasks.fit_detection import (
     CLUSTERING_METHODS,
@@ -72,9 +74,59 @@ PAPER_SEGMENTS = 2020
 PAPER_TRIALS = 180
 
 
-def _fold_seed(config: Mapping[str, Any]) -> int:
+def _fold_seed(config: KoonceConfig) -> int:
     # Every detector and the streaming evaluation share the folds: derived from the run's seed only.
-    return unit_seed(int(config.get("seed", 0)), "koonce/folds")
+    return unit_seed(config.seed, "koonce/folds")
+
+
+@dataclass(frozen=True)
+class KoonceConfig(ExperimentConfig):
+    """Options of :class:`KoonceExperiment`."""
+
+    # The context: the exploration's joint torques.
+    behavior: str = option("explore", "behaviour of the exploration", text())
+    modality: str = option("torque", "modality of the joint torques", text())
+    segment_length: float = option(10.0, "segment length (s)", number(0, closed="neither"))
+    overlap: float = option(0.5, "overlap of consecutive segments (fraction)", number(0, 1, closed="left"))
+    label_rule: str = option(
+        "exclude", 'a segment containing the entry: "exclude" (left out) or "majority"', one_of(LABEL_RULES)
+    )
+    n_neighbors: int = option(10, "neighbours of the Isomap graph (the paper gives none)", integer(1))
+    max_dimension: int = option(10, "largest Isomap dimension (Fig. 7: 10)", integer(1))
+    detector_models: list[str] = option(
+        list(DETECTOR_MODELS), "fit detector models", names(DETECTOR_MODELS, empty=False), quick=["logistic"]
+    )
+    detector_features: list[str] = option(
+        list(DETECTOR_FEATURES), "fit detector features", names(DETECTOR_FEATURES, empty=False)
+    )
+    headline_model: str = option("logistic", "model of the headline detector", one_of(DETECTOR_MODELS))
+    headline_features: str = option("correlation", "features of the headline detector", one_of(DETECTOR_FEATURES))
+    isomap_dimensions: int = option(3, "dimensions of the detectors' Isomap features", integer(1))
+    n_folds: int = option(5, "trial-held-out folds", integer(2), quick=3)
+    clustering: list[str] = option(
+        list(CLUSTERING_METHODS), "unsupervised clustering methods (2 clusters)", names(CLUSTERING_METHODS)
+    )
+    stream_windows: list[float] = option(
+        [10.0, 5.0],
+        "streaming: window lengths (s; the first is the headline)",
+        number_list(0, closed="neither", empty=False),
+        quick=[10.0],
+    )
+    stream_hop: float = option(0.5, "streaming: step between windows (s)", number(0, closed="neither"), quick=1.0)
+    stream_thresholds: list[float] = option(
+        [0.2, 0.3, 0.5, 0.7, 0.8, 0.9, 0.95],
+        "streaming: alarm thresholds of the detector's score",
+        number_list(0, 1, empty=False),
+        quick=[0.5],
+    )
+    stream_threshold: float = option(0.5, "streaming: the headline threshold (one of stream_thresholds)", number(0, 1))
+    stream_consecutive: int = option(
+        3, "streaming: scores above the threshold in a row that raise the alarm", integer(1)
+    )
+    stream_model: str = option("logistic", "streaming: the detector's model", one_of(DETECTOR_MODELS))
+    held_out_model: str = option(
+        "logistic", "new shape: the model trained on two block shapes, tested on the third", one_of(DETECTOR_MODELS)
+    )
 
 
 @register
@@ -90,81 +142,25 @@ class KoonceExperiment(Experiment):
         "Koonce, Dutell, Farrington, Sukhoy, Griffith, Stoytchev, Learning to Solve Insertion Tasks Using "
         "Exploratory Behaviors"
     )
+    Config = KoonceConfig
 
-    options: ClassVar[Mapping[str, Check]] = {
-        "behavior": text(),
-        "modality": text(),
-        "segment_length": number(0, closed="neither"),
-        "overlap": number(0, 1, closed="left"),
-        "label_rule": one_of(LABEL_RULES),
-        "n_neighbors": integer(1),
-        "max_dimension": integer(1),
-        "detector_models": names(DETECTOR_MODELS, empty=False),
-        "detector_features": names(DETECTOR_FEATURES, empty=False),
-        "headline_model": one_of(DETECTOR_MODELS),
-        "headline_features": one_of(DETECTOR_FEATURES),
-        "isomap_dimensions": integer(1),
-        "n_folds": integer(2),
-        "clustering": names(CLUSTERING_METHODS),
-        "stream_windows": number_list(0, closed="neither", empty=False),
-        "stream_hop": number(0, closed="neither"),
-        "stream_thresholds": number_list(0, 1, empty=False),
-        "stream_threshold": number(0, 1),
-        "stream_consecutive": integer(1),
-        "stream_model": one_of(DETECTOR_MODELS),
-        "held_out_model": one_of(DETECTOR_MODELS),
-    }
-
-    def default_config(self, *, quick: bool) -> dict[str, Any]:
-        return {
-            # The context: the exploration's joint torques.
-            "behavior": "explore",
-            "modality": "torque",
-            # Segments: length (s), overlap fraction; a segment containing the entry: "exclude" or "majority".
-            "segment_length": 10.0,
-            "overlap": 0.5,
-            "label_rule": "exclude",
-            # Isomap: neighbours of the graph (the paper gives none) and the largest dimension (Fig. 7: 10).
-            "n_neighbors": 10,
-            "max_dimension": 10,
-            # Detectors: models x features; the headline one; trial-held-out folds.
-            "detector_models": ["logistic"] if quick else list(DETECTOR_MODELS),
-            "detector_features": list(DETECTOR_FEATURES),
-            "headline_model": "logistic",
-            "headline_features": "correlation",
-            "isomap_dimensions": 3,
-            "n_folds": 3 if quick else 5,
-            # Unsupervised clustering (2 clusters).
-            "clustering": list(CLUSTERING_METHODS),
-            # Streaming: window lengths (s; the first is the headline), step (s), alarm rule.
-            "stream_windows": [10.0] if quick else [10.0, 5.0],
-            "stream_hop": 1.0 if quick else 0.5,
-            "stream_thresholds": [0.5] if quick else [0.2, 0.3, 0.5, 0.7, 0.8, 0.9, 0.95],
-            "stream_threshold": 0.5,
-            "stream_consecutive": 3,
-            "stream_model": "logistic",
-            # New shape: the model trained on two block shapes, tested on the third.
-            "held_out_model": "logistic",
-        }
-
-    def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
-        super().check_config(dataset, config)
-        if (config["behavior"], config["modality"]) not in set(dataset.contexts()):
+    def check_config(self, dataset: Dataset, config: KoonceConfig) -> None:
+        if (config.behavior, config.modality) not in set(dataset.contexts()):
             raise InvalidOptionError(
                 "behavior/modality",
-                f"{config['behavior']}/{config['modality']}",
+                f"{config.behavior}/{config.modality}",
                 [f"{b}/{m}" for b, m in dataset.contexts()],
             )
-        if config["headline_model"] not in config["detector_models"]:
-            raise InvalidOptionError("headline_model", config["headline_model"], config["detector_models"])
-        if config["headline_features"] not in config["detector_features"]:
-            raise InvalidOptionError("headline_features", config["headline_features"], config["detector_features"])
-        if float(config["stream_threshold"]) not in [float(t) for t in config["stream_thresholds"]]:
+        if config.headline_model not in config.detector_models:
+            raise InvalidOptionError("headline_model", config.headline_model, config.detector_models)
+        if config.headline_features not in config.detector_features:
+            raise InvalidOptionError("headline_features", config.headline_features, config.detector_features)
+        if float(config.stream_threshold) not in [float(t) for t in config.stream_thresholds]:
             raise SensorimotorError(
-                f"stream_threshold={config['stream_threshold']} must be one of stream_thresholds "
-                f"{config['stream_thresholds']}"
+                f"stream_threshold={config.stream_threshold} must be one of stream_thresholds "
+                f"{config.stream_thresholds}"
             )
-        by_id = {r.id: r for r in dataset.records if r.behavior == config["behavior"]}
+        by_id = {r.id: r for r in dataset.records if r.behavior == config.behavior}
         missing = [i for i, r in by_id.items() if "entry_time" not in r.metadata]
         if missing:
             raise SensorimotorError(
@@ -172,35 +168,35 @@ class KoonceExperiment(Experiment):
                 "needs trials that record when the block entered its hole (the shape-sorter preset)"
             )
         n_entries = sum(r.metadata["entry_time"] is not None for r in by_id.values())
-        if n_entries < int(config["n_folds"]):
+        if n_entries < config.n_folds:
             raise SensorimotorError(
-                f"{n_entries} trial(s) with an entry: n_folds={config['n_folds']} needs at least that many"
+                f"{n_entries} trial(s) with an entry: n_folds={config.n_folds} needs at least that many"
             )
 
-    def units(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Unit]:
+    def units(self, dataset: Dataset, config: KoonceConfig) -> list[Unit]:
         out = [Unit("embedding")]
-        for f in config["detector_features"]:
-            for m in config["detector_models"]:
+        for f in config.detector_features:
+            for m in config.detector_models:
                 out.append(Unit(f"detector-{f}-{m}", {"features": f, "model": m}))
-        for w in config["stream_windows"]:
+        for w in config.stream_windows:
             out.append(Unit(f"streaming-w{float(w):g}", {"window": float(w)}))
         out.append(Unit("held-out-shape"))
         return out
 
     # -- one unit ---------------------------------------------------------------------------
-    def _trials(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Any]:
-        return load_trials(dataset, behavior=str(config["behavior"]), modality=str(config["modality"]))
+    def _trials(self, dataset: Dataset, config: KoonceConfig) -> list[Any]:
+        return load_trials(dataset, behavior=config.behavior, modality=config.modality)
 
-    def _segments(self, trials: list[Any], config: Mapping[str, Any], length: float | None = None) -> Any:
+    def _segments(self, trials: list[Any], config: KoonceConfig, length: float | None = None) -> Any:
         return build_segments(
             trials,
-            length=float(config["segment_length"] if length is None else length),
-            overlap=float(config["overlap"]),
-            rule=str(config["label_rule"]),
+            length=float(config.segment_length if length is None else length),
+            overlap=float(config.overlap),
+            rule=config.label_rule,
         )
 
     def run_unit(
-        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+        self, dataset: Dataset, config: KoonceConfig, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
     ) -> UnitOutput:
         t0 = time.perf_counter()
         trials = self._trials(dataset, config)
@@ -212,30 +208,28 @@ class KoonceExperiment(Experiment):
                 segs,
                 model=str(unit.params["model"]),
                 features=str(unit.params["features"]),
-                n_folds=int(config["n_folds"]),
+                n_folds=config.n_folds,
                 seed=_fold_seed(config),
-                n_components=int(config["isomap_dimensions"]),
-                n_neighbors=int(config["n_neighbors"]),
+                n_components=config.isomap_dimensions,
+                n_neighbors=config.n_neighbors,
             )
             out = UnitOutput(values={"result": result.to_json()}, arrays={"scores": scores})
         elif unit.key.startswith("streaming-"):
             out = self._streaming_unit(trials, config, float(unit.params["window"]))
         elif unit.key == "held-out-shape":
             segs = self._segments(trials, config)
-            out = UnitOutput(values={"result": held_out_shape(segs, model=str(config["held_out_model"]), seed=seed)})
+            out = UnitOutput(values={"result": held_out_shape(segs, model=config.held_out_model, seed=seed)})
         else:
             raise SensorimotorError(f"unknown unit {unit.key!r}")
         return UnitOutput(values={**out.values, "seconds": time.perf_counter() - t0}, arrays=out.arrays)
 
-    def _embedding_unit(self, trials: list[Any], config: Mapping[str, Any], seed: int) -> UnitOutput:
+    def _embedding_unit(self, trials: list[Any], config: KoonceConfig, seed: int) -> UnitOutput:
         segs = self._segments(trials, config)
         D = frobenius_distances(segs.matrices)
-        dmax = int(config["max_dimension"])
-        emb, geo = isomap_embedding(D, n_components=dmax, n_neighbors=int(config["n_neighbors"]))
+        dmax = config.max_dimension
+        emb, geo = isomap_embedding(D, n_components=dmax, n_neighbors=config.n_neighbors)
         rv = residual_variance(geo, emb, range(1, dmax + 1))
-        clusters = [
-            cluster_segments(segs, method=m, seed=seed, distances=D, embedding=emb) for m in config["clustering"]
-        ]
+        clusters = [cluster_segments(segs, method=m, seed=seed, distances=D, embedding=emb) for m in config.clustering]
         return UnitOutput(
             values={
                 "residual_variance": {str(k): v for k, v in rv.items()},
@@ -259,21 +253,21 @@ class KoonceExperiment(Experiment):
             },
         )
 
-    def _streaming_unit(self, trials: list[Any], config: Mapping[str, Any], window: float) -> UnitOutput:
-        folds = trial_fold_indices(trials, int(config["n_folds"]), seed=_fold_seed(config))
+    def _streaming_unit(self, trials: list[Any], config: KoonceConfig, window: float) -> UnitOutput:
+        folds = trial_fold_indices(trials, config.n_folds, seed=_fold_seed(config))
         every = np.arange(len(trials))
-        thresholds = [float(t) for t in config["stream_thresholds"]]
+        thresholds = [float(t) for t in config.stream_thresholds]
         results, traces = evaluate_streaming(
             trials,
             [np.setdiff1d(every, f) for f in folds],
             folds,
-            model=str(config["stream_model"]),
+            model=config.stream_model,
             window=window,
-            hop=float(config["stream_hop"]),
-            overlap=float(config["overlap"]),
-            rule=str(config["label_rule"]),
+            hop=float(config.stream_hop),
+            overlap=float(config.overlap),
+            rule=config.label_rule,
             thresholds=thresholds,
-            consecutive=int(config["stream_consecutive"]),
+            consecutive=config.stream_consecutive,
             seed=_fold_seed(config),
         )
         lengths = np.array([len(t) for t in traces["times"]], dtype=np.int64)
@@ -289,26 +283,26 @@ class KoonceExperiment(Experiment):
         )
 
     # -- summary -------------------------------------------------------------------------------
-    def summarize(self, dataset: Dataset, config: Mapping[str, Any], outputs: Mapping[str, UnitOutput]) -> Summary:
+    def summarize(self, dataset: Dataset, config: KoonceConfig, outputs: Mapping[str, UnitOutput]) -> Summary:
         trials = self._trials(dataset, config)
         segs = self._segments(trials, config)
         emb_out = outputs["embedding"]
         rv = {int(k): float(v) for k, v in emb_out.values["residual_variance"].items()}
 
         detectors = {}
-        for f in config["detector_features"]:
-            for m in config["detector_models"]:
+        for f in config.detector_features:
+            for m in config.detector_models:
                 detectors[f"{f}/{m}"] = DetectorResult.from_json(outputs[f"detector-{f}-{m}"].values["result"])
-        head_key = f"{config['headline_features']}/{config['headline_model']}"
+        head_key = f"{config.headline_features}/{config.headline_model}"
         head = detectors[head_key]
 
         streaming: dict[str, list[dict[str, Any]]] = {}
         head_stream: StreamingResult | None = None
-        for i, w in enumerate(config["stream_windows"]):
+        for i, w in enumerate(config.stream_windows):
             res = [StreamingResult.from_json(r) for r in outputs[f"streaming-w{float(w):g}"].values["results"]]
             streaming[f"{float(w):g}"] = [r.to_json() for r in res]
             if i == 0:
-                head_stream = next(r for r in res if math.isclose(r.threshold, float(config["stream_threshold"])))
+                head_stream = next(r for r in res if math.isclose(r.threshold, float(config.stream_threshold)))
         assert head_stream is not None
 
         held = outputs["held-out-shape"].values["result"]
@@ -363,7 +357,7 @@ class KoonceExperiment(Experiment):
         metrics["shape_checks"] = _shape_checks(metrics)
 
         emb = emb_out.arrays["embedding"]
-        head_scores = outputs[f"detector-{config['headline_features']}-{config['headline_model']}"].arrays["scores"]
+        head_scores = outputs[f"detector-{config.headline_features}-{config.headline_model}"].arrays["scores"]
         predictions = {
             "trial": segs.trial_ids.astype(object),
             "block": segs.blocks.astype(object),
@@ -375,12 +369,12 @@ class KoonceExperiment(Experiment):
             "z": emb[:, 2] if emb.shape[1] > 2 else np.zeros(len(segs)),
             "score": head_scores,
         }
-        first = f"{float(config['stream_windows'][0]):g}"
+        first = f"{float(config.stream_windows[0]):g}"
         stream_out = outputs[f"streaming-w{first}"]
         metrics["stream_traces"] = _example_traces(stream_out, n=4)
         return Summary(metrics=metrics, predictions=predictions)
 
-    def reference(self, config: Mapping[str, Any]) -> dict[str, Any]:
+    def reference(self, config: KoonceConfig) -> dict[str, Any]:
         return {
             "source": (
                 "Koonce et al., Barrett WAM, 3 blocks x 3 holes x 20 trials, 10 s segments with 50% overlap; "
@@ -394,20 +388,20 @@ class KoonceExperiment(Experiment):
             "are its future work)",
         }
 
-    def deviations(self, config: Mapping[str, Any]) -> list[str]:
+    def deviations(self, config: KoonceConfig) -> list[str]:
         out = [
             "Simulated data (the shape-sorter preset): a 7-DOF torque-controlled arm in MuJoCo holding the block "
             "rigidly, not a Barrett WAM with a BarrettHand; the entry time is the simulation's geometric fact "
             "(block bottom below the plate's top inside the hole), not an experimenter's key press.",
             "Segments containing the entry are "
-            + ("left out" if config["label_rule"] == "exclude" else "labelled by their larger part")
+            + ("left out" if config.label_rule == "exclude" else "labelled by their larger part")
             + " (the paper labels every segment by the experimenter's log and does not say how).",
-            f"Isomap with {config['n_neighbors']} neighbours (the paper gives none); residual variance from the full "
+            f"Isomap with {config.n_neighbors} neighbours (the paper gives none); residual variance from the full "
             "geodesic and embedding distance matrices.",
-            f"Detectors ({', '.join(config['detector_models'])}; on the 21 correlations or a "
-            f"{config['isomap_dimensions']}-D Isomap fitted on the training folds only), clustering, the streaming "
+            f"Detectors ({', '.join(config.detector_models)}; on the 21 correlations or a "
+            f"{config.isomap_dimensions}-D Isomap fitted on the training folds only), clustering, the streaming "
             "detector and the held-out shape are additions: the paper has none of them.",
-            f"Trial-held-out CV: {config['n_folds']} folds of whole trials (stratified by fit), the same folds for "
+            f"Trial-held-out CV: {config.n_folds} folds of whole trials (stratified by fit), the same folds for "
             "every detector and the streaming evaluation.",
         ]
         return out

@@ -11,8 +11,9 @@ folds only), or their product-rule counterparts.
 from __future__ import annotations
 
 from collections import OrderedDict
-from collections.abc import Mapping
-from typing import Any, ClassVar
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -20,7 +21,8 @@ from sensorimotor.data.dataset import ContextData, Dataset
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
-from sensorimotor.experiments.options import Check, check_known, integer, names, number, one_of
+from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.options import check_known, integer, names, number, one_of
 from sensorimotor.fusion.weighted import FUSION_RULES
 from sensorimotor.models.classifiers import CLASSIFIERS
 from sensorimotor.tasks.recognition import (
@@ -73,6 +75,33 @@ def _classes(dataset: Dataset, target: str) -> np.ndarray:
     return np.array(sorted(dataset.categories), dtype=object)
 
 
+@dataclass(frozen=True)
+class RecognitionConfig(ExperimentConfig):
+    """Options of :class:`RecognitionExperiment`."""
+
+    target: str = option(
+        "category", '"category": object-fold CV; "object": trial-fold CV', one_of(("object", "category"))
+    )
+    classifier: str = option(
+        "logreg", "per-context classifier (models.classifiers.CLASSIFIERS)", one_of(sorted(CLASSIFIERS))
+    )
+    C: float = option(1.0, "inverse regularisation of svm and logreg", number(0, closed="neither"))
+    k: int = option(3, "neighbours of knn", integer(1))
+    fusion: str = option(
+        "weighted-product",
+        "fusion rule of accuracy_by_behavior and accuracy_all_behaviors (accuracy_by_rule has every rule)",
+        one_of(sorted(FUSION_RULES)),
+    )
+    behaviors: list[str] | None = option(None, "behaviours to use (None: all)", names(none=True, empty=False))
+    modalities: list[str] | None = option(None, "modalities to use (None: all)", names(none=True, empty=False))
+    max_behaviors: int | None = option(
+        None, "keep only the first N selected behaviours (None: all)", integer(1, none=True), quick=3
+    )
+    stream_bins: int = option(
+        10, "temporal bins for contexts that hold streams rather than feature vectors", integer(1)
+    )
+
+
 @register
 class RecognitionExperiment(Experiment):
     """Per-context models and their fusion; see the module docstring."""
@@ -80,56 +109,25 @@ class RecognitionExperiment(Experiment):
     name = "recognition"
     summary = "object/category recognition: one model per (behaviour, modality), fused across contexts"
     paper = "sinapov2011 protocol; Sinapov et al. 2014 baseline for CY101 categories"
-    options: ClassVar[Mapping[str, Check]] = {
-        "target": one_of(("object", "category")),
-        "classifier": one_of(sorted(CLASSIFIERS)),
-        "C": number(0, closed="neither"),
-        "k": integer(1),
-        "fusion": one_of(sorted(FUSION_RULES)),
-        "behaviors": names(none=True, empty=False),
-        "modalities": names(none=True, empty=False),
-        "max_behaviors": integer(1, none=True),
-        "stream_bins": integer(1),
-    }
+    Config = RecognitionConfig
 
-    def default_config(self, *, quick: bool) -> dict[str, Any]:
-        return {
-            # "category": object-fold CV; "object": trial-fold CV.
-            "target": "category",
-            # Per-context classifier: svm, knn or logreg (models.classifiers.CLASSIFIERS).
-            "classifier": "logreg",
-            # Inverse regularisation of svm/logreg, neighbours of knn.
-            "C": 1.0,
-            "k": 3,
-            # The fusion rule reported as accuracy_by_behavior / accuracy_all_behaviors;
-            # every rule is reported under accuracy_by_rule.
-            "fusion": "weighted-product",
-            # Behaviours and modalities to use (None: all). quick keeps three behaviours.
-            "behaviors": None,
-            "modalities": None,
-            "max_behaviors": 3 if quick else None,
-            # Temporal bins for contexts that hold streams rather than feature vectors.
-            "stream_bins": 10,
-        }
-
-    def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
-        super().check_config(dataset, config)
+    def check_config(self, dataset: Dataset, config: RecognitionConfig) -> None:
         # A name that is not in the dataset would silently select nothing.
-        check_known("behaviors", config["behaviors"], dataset.behaviors)
-        check_known("modalities", config["modalities"], dataset.modalities)
+        check_known("behaviors", config.behaviors, dataset.behaviors)
+        check_known("modalities", config.modalities, dataset.modalities)
         if not self._contexts(dataset, config):
             raise SensorimotorError("no contexts left after the behaviors/modalities selection")
-        if config["classifier"] == "knn":
+        if config.classifier == "knn":
             fewest = self._fewest_training_rows(dataset, config)
-            if int(config["k"]) > fewest:
+            if config.k > fewest:
                 raise SensorimotorError(
-                    f"k={config['k']}: expected at most {fewest}, the fewest training rows of a fold "
+                    f"k={config.k}: expected at most {fewest}, the fewest training rows of a fold "
                     "(the inner folds of the reliability estimate included)"
                 )
 
-    def _fewest_training_rows(self, dataset: Dataset, config: Mapping[str, Any]) -> int:
+    def _fewest_training_rows(self, dataset: Dataset, config: RecognitionConfig) -> int:
         """The smallest training set any k-NN of the run is fitted on (outer and inner folds)."""
-        splitter = protocol_splitter(config["target"])
+        splitter = protocol_splitter(config.target)
         fewest = None
         for b, m in self._contexts(dataset, config):
             data = dataset.context(b, m, kind="labels")
@@ -144,18 +142,18 @@ class RecognitionExperiment(Experiment):
                 fewest = min(sizes) if fewest is None else min(fewest, *sizes)
         return 0 if fewest is None else fewest
 
-    def _contexts(self, dataset: Dataset, config: Mapping[str, Any]) -> list[tuple[str, str]]:
-        behaviors = list(config["behaviors"] or dataset.behaviors)
-        if config["max_behaviors"]:
-            behaviors = behaviors[: int(config["max_behaviors"])]
-        modalities = set(config["modalities"] or dataset.modalities)
+    def _contexts(self, dataset: Dataset, config: RecognitionConfig) -> list[tuple[str, str]]:
+        behaviors = list(config.behaviors or dataset.behaviors)
+        if config.max_behaviors:
+            behaviors = behaviors[: config.max_behaviors]
+        modalities = set(config.modalities or dataset.modalities)
         return [(b, m) for b, m in dataset.contexts() if b in behaviors and m in modalities]
 
-    def _n_folds(self, dataset: Dataset, config: Mapping[str, Any], context: tuple[str, str]) -> int:
+    def _n_folds(self, dataset: Dataset, config: RecognitionConfig, context: tuple[str, str]) -> int:
         data = dataset.context(*context, kind="labels")
-        return len(list(protocol_splitter(config["target"]).split_context(data)))
+        return len(list(protocol_splitter(config.target).split_context(data)))
 
-    def units(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Unit]:
+    def units(self, dataset: Dataset, config: RecognitionConfig) -> list[Unit]:
         out = []
         for b, m in self._contexts(dataset, config):
             for k in range(self._n_folds(dataset, config, (b, m))):
@@ -163,22 +161,22 @@ class RecognitionExperiment(Experiment):
         return out
 
     def run_unit(
-        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+        self, dataset: Dataset, config: RecognitionConfig, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
     ) -> UnitOutput:
         b, m, k = unit.params["behavior"], unit.params["modality"], int(unit.params["fold"])
-        data = _cached_features(dataset, b, m, int(config["stream_bins"]))
-        classes = _classes(dataset, config["target"])
-        params = {"C": config["C"]} if config["classifier"] in ("svm", "logreg") else {"k": config["k"]}
+        data = _cached_features(dataset, b, m, config.stream_bins)
+        classes = _classes(dataset, config.target)
+        params = {"C": config.C} if config.classifier in ("svm", "logreg") else {"k": config.k}
         res = run_context_fold(
             data,
-            target=config["target"],
+            target=config.target,
             fold=k,
             classes=classes,
-            classifier=config["classifier"],
+            classifier=config.classifier,
             classifier_params=params,
             seed=seed,
         )
-        truth = data.labels(config["target"])[res.test_rows]  # type: ignore[arg-type]
+        truth = data.labels(config.target)[res.test_rows]  # type: ignore[arg-type]
         return UnitOutput(
             values={
                 "accuracy": accuracy(truth, classes[res.proba.argmax(axis=1)]),
@@ -192,91 +190,52 @@ class RecognitionExperiment(Experiment):
             },
         )
 
-    def summarize(self, dataset: Dataset, config: Mapping[str, Any], outputs: Mapping[str, UnitOutput]) -> Summary:
-        classes = _classes(dataset, config["target"])
+    def summarize(self, dataset: Dataset, config: RecognitionConfig, outputs: Mapping[str, UnitOutput]) -> Summary:
+        # Fusion here only combines the units' probabilities with their reliabilities (no fitting).
+        classes = _classes(dataset, config.target)
         units = self.units(dataset, config)
         folds = sorted({int(u.params["fold"]) for u in units})
         contexts = self._contexts(dataset, config)
         behaviors = list(dict.fromkeys(b for b, _ in contexts))
         by_unit = {(int(u.params["fold"]), u.params["behavior"], u.params["modality"]): outputs[u.key] for u in units}
-
-        acc_context = {
-            f"{b}/{m}": Spread.of(by_unit[(k, b, m)].values["accuracy"] for k in folds if (k, b, m) in by_unit)
-            for b, m in contexts
-        }
-        reliability = {
-            f"{b}/{m}": Spread.of(by_unit[(k, b, m)].values["reliability"] for k in folds if (k, b, m) in by_unit)
-            for b, m in contexts
-        }
         groups: dict[str, list[tuple[str, str]]] = {b: [c for c in contexts if c[0] == b] for b in behaviors}
         groups["all"] = contexts
-        truth_of: dict[tuple[str, int], str] = {}
-        for out in outputs.values():
-            for o, t, y in zip(out.arrays["objects"], out.arrays["trials"], out.arrays["truth"], strict=True):
-                truth_of[(str(o), int(t))] = str(y)
+        truth_of = _truth_by_item(outputs)
 
+        rows: dict[str, list[Any]] = {k: [] for k in PREDICTION_COLUMNS}
         by_rule: dict[str, dict[str, Any]] = {}
-        rows: dict[str, list[Any]] = {
-            k: [] for k in ("rule", "group", "fold", "object", "trial", "truth", "predicted", "confidence")
-        }
         for rule in FUSION_RULES:
-            per_group: dict[str, list[float]] = {g: [] for g in groups}
-            for k in folds:
-                for g, ctxs in groups.items():
-                    parts = []
-                    for b, m in ctxs:
-                        out = by_unit.get((k, b, m))
-                        if out is None:
-                            continue
-                        keys = [
-                            (str(o), int(t)) for o, t in zip(out.arrays["objects"], out.arrays["trials"], strict=True)
-                        ]
-                        parts.append((keys, out.arrays["proba"], float(out.values["reliability"])))
-                    if not parts:
-                        continue
-                    items, fused = fuse_items(parts, rule=rule, classes=classes)
-                    predicted = classes[fused.argmax(axis=1)]
-                    truth = [truth_of[i] for i in items]
-                    per_group[g].append(accuracy(truth, predicted))
-                    if rule == config["fusion"]:
-                        for (o, t), y, p, conf in zip(items, truth, predicted, fused.max(axis=1), strict=True):
-                            for col, v in zip(rows, (rule, g, k, o, t, y, p, float(conf)), strict=True):
-                                rows[col].append(v)
+            per_group = _fused_accuracies(
+                by_unit,
+                groups,
+                folds,
+                rule=rule,
+                classes=classes,
+                truth_of=truth_of,
+                rows=rows if rule == config.fusion else None,
+            )
             by_rule[rule] = {
                 "by_behavior": {g: Spread.of(v) for g, v in per_group.items() if g != "all"},
                 "all_behaviors": Spread.of(per_group["all"]),
             }
         # Per-context rows too, so every prediction can be inspected.
-        for (k, b, m), out in sorted(by_unit.items()):
-            predicted = classes[out.arrays["proba"].argmax(axis=1)]
-            for o, t, y, p, conf in zip(
-                out.arrays["objects"],
-                out.arrays["trials"],
-                out.arrays["truth"],
-                predicted,
-                out.arrays["proba"].max(axis=1),
-                strict=True,
-            ):
-                for col, v in zip(
-                    rows, ("context", f"{b}/{m}", k, str(o), int(t), str(y), p, float(conf)), strict=True
-                ):
-                    rows[col].append(v)
-        primary = by_rule[config["fusion"]]
+        _add_context_rows(rows, by_unit, classes)
+        primary = by_rule[config.fusion]
         metrics = {
-            "target": config["target"],
+            "target": config.target,
             "chance": 1.0 / len(classes),
             "n_classes": len(classes),
             "n_folds": len(folds),
-            "accuracy_by_context": acc_context,
-            "reliability_by_context": reliability,
+            "accuracy_by_context": _spread_by_context(by_unit, contexts, folds, "accuracy"),
+            "reliability_by_context": _spread_by_context(by_unit, contexts, folds, "reliability"),
             "accuracy_by_behavior": primary["by_behavior"],
             "accuracy_all_behaviors": primary["all_behaviors"],
             "accuracy_by_rule": by_rule,
         }
         return Summary(metrics=metrics, predictions={k: np.asarray(v, dtype=object) for k, v in rows.items()})
 
-    def reference(self, config: Mapping[str, Any]) -> dict[str, Any]:
-        if config["target"] != "category":
+    def reference(self, config: RecognitionConfig) -> dict[str, Any]:
+        if config.target != "category":
             return {}
         return {
             "dataset": "CY101 (cy101-bins / cy101-txt)",
@@ -290,14 +249,96 @@ class RecognitionExperiment(Experiment):
             },
         }
 
-    def deviations(self, config: Mapping[str, Any]) -> list[str]:
+    def deviations(self, config: RecognitionConfig) -> list[str]:
         out = [
             "Public CY101 features (audio, haptic, SURF, vibro) stand in for the 2014 paper's own features; "
             "the 2014 baseline also had proprioception and colour features.",
         ]
-        if config["classifier"] != "svm":
+        if config.classifier != "svm":
             out.append(
-                f"Per-context classifier is {config['classifier']} (the 2014 baseline used SVMs): "
+                f"Per-context classifier is {config.classifier} (the 2014 baseline used SVMs): "
                 "chosen because it fused better on the public features (docs/deviations.md)."
             )
         return out
+
+
+#: Columns of ``predictions.parquet``: fused rows (rule, behaviour or "all") and per-context rows.
+PREDICTION_COLUMNS = ("rule", "group", "fold", "object", "trial", "truth", "predicted", "confidence")
+
+#: A unit's output by (fold, behaviour, modality).
+ByUnit = Mapping[tuple[int, str, str], UnitOutput]
+
+
+def _spread_by_context(
+    by_unit: ByUnit, contexts: Sequence[tuple[str, str]], folds: Sequence[int], value: str
+) -> dict[str, Spread]:
+    """``value`` (accuracy or reliability) of each context over its folds."""
+    return {
+        f"{b}/{m}": Spread.of(by_unit[(k, b, m)].values[value] for k in folds if (k, b, m) in by_unit)
+        for b, m in contexts
+    }
+
+
+def _truth_by_item(outputs: Mapping[str, UnitOutput]) -> dict[tuple[str, int], str]:
+    """The true label of every tested (object, trial)."""
+    truth_of: dict[tuple[str, int], str] = {}
+    for out in outputs.values():
+        for o, t, y in zip(out.arrays["objects"], out.arrays["trials"], out.arrays["truth"], strict=True):
+            truth_of[(str(o), int(t))] = str(y)
+    return truth_of
+
+
+def _fused_accuracies(
+    by_unit: ByUnit,
+    groups: Mapping[str, Sequence[tuple[str, str]]],
+    folds: Sequence[int],
+    *,
+    rule: str,
+    classes: np.ndarray,
+    truth_of: Mapping[tuple[str, int], str],
+    rows: dict[str, list[Any]] | None,
+) -> dict[str, list[float]]:
+    """Accuracy of ``rule``'s fusion of each group's contexts, one value per fold with a prediction.
+
+    ``rows``, if given, collects every fused prediction.
+    """
+    per_group: dict[str, list[float]] = {g: [] for g in groups}
+    for k in folds:
+        for g, ctxs in groups.items():
+            parts = [_fusion_part(by_unit[(k, b, m)]) for b, m in ctxs if (k, b, m) in by_unit]
+            if not parts:
+                continue
+            items, fused = fuse_items(parts, rule=rule, classes=classes)
+            predicted = classes[fused.argmax(axis=1)]
+            truth = [truth_of[i] for i in items]
+            per_group[g].append(accuracy(truth, predicted))
+            if rows is not None:
+                for (o, t), y, p, conf in zip(items, truth, predicted, fused.max(axis=1), strict=True):
+                    _add_row(rows, (rule, g, k, o, t, y, p, float(conf)))
+    return per_group
+
+
+def _fusion_part(out: UnitOutput) -> tuple[list[tuple[str, int]], np.ndarray, float]:
+    """One context's (item keys, probabilities, reliability), as :func:`fuse_items` takes them."""
+    keys = [(str(o), int(t)) for o, t in zip(out.arrays["objects"], out.arrays["trials"], strict=True)]
+    return keys, out.arrays["proba"], float(out.values["reliability"])
+
+
+def _add_row(rows: dict[str, list[Any]], values: Sequence[Any]) -> None:
+    for col, v in zip(rows, values, strict=True):
+        rows[col].append(v)
+
+
+def _add_context_rows(rows: dict[str, list[Any]], by_unit: ByUnit, classes: np.ndarray) -> None:
+    """Each context's own predictions, as rows of rule "context"."""
+    for (k, b, m), out in sorted(by_unit.items()):
+        predicted = classes[out.arrays["proba"].argmax(axis=1)]
+        for o, t, y, p, conf in zip(
+            out.arrays["objects"],
+            out.arrays["trials"],
+            out.arrays["truth"],
+            predicted,
+            out.arrays["proba"].max(axis=1),
+            strict=True,
+        ):
+            _add_row(rows, ("context", f"{b}/{m}", k, str(o), int(t), str(y), p, float(conf)))

@@ -9,15 +9,18 @@ an SVM (and a 3-NN), tested on real target features by object-fold CV; the ideal
 trains on the real target features. Accuracy delta = truth - projected.
 
 One unit per (repetition, source context): its projections to every target are trained
-together in one batched step (:func:`sensorimotor.models.encoder_decoder.fit_many`). The
-``shared-sweep`` mode varies the number of shared categories for one projection (Fig. 6).
+together in one batched step (:func:`sensorimotor.models.encoder_decoder.fit_many`); one
+unit ``pca`` needs the first repetition's unit of ``sweep_projection`` and fits Fig. 5's PCA
+on the features it kept. The ``shared-sweep`` mode varies the number of shared categories
+for one projection (Fig. 6).
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +29,8 @@ from sensorimotor.data.splits import CategorySplitter
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
-from sensorimotor.experiments.options import Check, check_known, flag, integer, names, number, number_list, one_of, text
+from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.options import check_known, flag, integer, names, number, number_list, one_of, text
 from sensorimotor.optional import require
 from sensorimotor.tasks.transfer import PAIRINGS, TRANSFER_CLASSIFIERS, ContextTable, Projector, run_transfer
 
@@ -43,6 +47,8 @@ MODES = ("projections", "shared-sweep")
 #: Source name of the projections from all the other behaviours' contexts concatenated.
 CONCATENATED = "concatenated"
 BASELINES = ("kernel-ridge",)
+#: Key of the unit that fits Fig. 5's PCA on the features kept by the first repetition.
+PCA_UNIT = "pca"
 
 
 def context_name(behavior: str, modality: str) -> str:
@@ -62,6 +68,27 @@ def parse_projection(text: str) -> tuple[tuple[str, str], tuple[str, str]]:
     return (sb, sm), (tb, tm)
 
 
+def _accuracies(
+    units: Sequence[Unit], outputs: Mapping[str, UnitOutput], classifiers: Sequence[str]
+) -> dict[tuple[str, str, str, Any], dict[str, list[float]]]:
+    """(source, target, "method/classifier", n_shared) -> truth, projected, delta and rmse, one per repetition."""
+    acc: dict[tuple[str, str, str, Any], dict[str, list[float]]] = {}
+    for u in units:
+        out = outputs[u.key].values
+        src = CONCATENATED if u.params["source"] is None else context_name(*u.params["source"])
+        for t in u.params["targets"]:
+            tgt = context_name(*t)
+            for method, v in out[tgt].items():
+                for clf in classifiers:
+                    key = (src, tgt, f"{method}/{clf}", u.params["n_shared"])
+                    d = acc.setdefault(key, {"truth": [], "projected": [], "delta": [], "rmse": []})
+                    d["truth"].append(v["truth"][clf])
+                    d["projected"].append(v["projected"][clf])
+                    d["delta"].append(v["truth"][clf] - v["projected"][clf])
+                    d["rmse"].append(v["rmse"])
+    return acc
+
+
 def _pca_points(arrays: Mapping[str, np.ndarray], projection: str) -> dict[str, Any]:
     """Fig. 5: real and projected features of the source-only categories in the real features' 2-D PCA."""
     from sklearn.decomposition import PCA
@@ -77,6 +104,77 @@ def _pca_points(arrays: Mapping[str, np.ndarray], projection: str) -> dict[str, 
     }
 
 
+@dataclass(frozen=True)
+class Tatiya2019Config(ExperimentConfig):
+    """Options of :class:`Tatiya2019Experiment`; the network's defaults are the paper's."""
+
+    mode: str = option(
+        "projections", '"projections": every selected projection; "shared-sweep": Fig. 6 for one', one_of(MODES)
+    )
+    modalities: list[str] = option(["audio", "haptic"], "modalities mapped", names(empty=False))
+    behaviors: list[str] | None = option(None, "behaviours mapped (None: all)", names(none=True, empty=False))
+    projections: list[str] | None = option(
+        None,
+        "projections to run, like shake-haptic->hold-haptic (None: all between the selected contexts of different "
+        "behaviours)",
+        names(none=True),
+        quick=["shake-haptic->hold-haptic", "shake-haptic->tap-audio"],
+    )
+    repetitions: int = option(10, "repetitions (draws of the source-only categories)", integer(1), quick=2)
+    n_held_out: int = option(5, "source-only categories per draw", integer(1))
+    draw_seed: int = option(0, "seed of the category draws", integer(0))
+    shared_counts: list[int] = option(
+        list(range(1, 16)),
+        "Fig. 6: the numbers of shared categories swept",
+        number_list(1, integral=True, empty=False),
+        quick=[1, 7, 15],
+    )
+    sweep_projection: str = option(
+        "shake-haptic->hold-haptic", "Fig. 6: the projection swept (Fig. 5: the one whose PCA is shown)", text()
+    )
+    hidden: list[int] = option([1000, 500, 250], "sizes of the encoder's hidden layers", number_list(1, integral=True))
+    code_size: int = option(125, "size of the code between encoder and decoder", integer(1))
+    learning_rate: float = option(1e-4, "Adam learning rate", number(0, closed="neither"))
+    epochs: int = option(1000, "full-batch training epochs", integer(1), quick=20)
+    checkpoints: list[int] = option(
+        [],
+        'epochs (< epochs) at which the same networks are evaluated too, as methods "encoder-decoder@<epoch>" '
+        "(an accuracy-vs-training-length curve from one run)",
+        number_list(1, integral=True),
+    )
+    pairing: str = option(
+        "all-pairs",
+        'training rows: "all-pairs" (the authors\': every source trial with every target trial of the object) or '
+        '"mean-target" (each source trial with the object\'s mean target)',
+        one_of(PAIRINGS),
+    )
+    early_stopping: bool = option(
+        False, "early stopping on held-out shared objects (False: the paper's fixed epochs)", flag()
+    )
+    # Checked against models.encoder_decoder in check_config (importing it imports torch).
+    device: str = option("auto", "torch device: auto, cpu or cuda", text())
+    precision: str = option(
+        "float32", '"float32" (the paper\'s) or "bfloat16" matrix products (mixed precision)', text()
+    )
+    threads: int | None = option(
+        1,
+        "torch threads per unit (units run in parallel, one per worker, like the runner's BLAS; None: torch's default)",
+        integer(1, none=True),
+    )
+    concatenated_sources: bool = option(
+        True,
+        "beyond the paper: per target, one more network from all the other behaviours' contexts concatenated, "
+        "compared with the best single source for that target",
+        flag(),
+    )
+    classifiers: list[str] = option(
+        list(TRANSFER_CLASSIFIERS),
+        "classifiers on the projected features (the first, svm, is the reported one)",
+        names(TRANSFER_CLASSIFIERS, empty=False),
+    )
+    baselines: list[str] = option(list(BASELINES), "closed-form baselines in the same sweep", names(BASELINES))
+
+
 @register
 class Tatiya2019Experiment(Experiment):
     """Encoder-decoder projections between contexts; see the module docstring."""
@@ -84,103 +182,33 @@ class Tatiya2019Experiment(Experiment):
     name = "tatiya2019"
     summary = "cross-behaviour knowledge transfer: encoder-decoder projections, accuracy delta over 288 projections"
     paper = "Tatiya, Hosseini, Hughes, Sinapov (2019), Sensorimotor cross-behavior knowledge transfer"
+    Config = Tatiya2019Config
 
-    options: ClassVar[Mapping[str, Check]] = {
-        "mode": one_of(MODES),
-        "modalities": names(empty=False),
-        "behaviors": names(none=True, empty=False),
-        "projections": names(none=True),
-        "repetitions": integer(1),
-        "n_held_out": integer(1),
-        "draw_seed": integer(0),
-        "shared_counts": number_list(1, integral=True, empty=False),
-        "sweep_projection": text(),
-        "hidden": number_list(1, integral=True),
-        "code_size": integer(1),
-        "learning_rate": number(0, closed="neither"),
-        "epochs": integer(1),
-        "checkpoints": number_list(1, integral=True),
-        "pairing": one_of(PAIRINGS),
-        "early_stopping": flag(),
-        # Checked against models.encoder_decoder in check_config (importing it imports torch).
-        "device": text(),
-        "precision": text(),
-        "threads": integer(1, none=True),
-        "concatenated_sources": flag(),
-        "classifiers": names(TRANSFER_CLASSIFIERS, empty=False),
-        "baselines": names(BASELINES),
-    }
-
-    def default_config(self, *, quick: bool) -> dict[str, Any]:
-        return {
-            # "projections": every selected projection; "shared-sweep": Fig. 6 for one projection.
-            "mode": "projections",
-            # Modalities and behaviours mapped (None: all behaviours).
-            "modalities": ["audio", "haptic"],
-            "behaviors": None,
-            # Projections to run (None: all between the selected contexts, different behaviours).
-            "projections": ["shake-haptic->hold-haptic", "shake-haptic->tap-audio"] if quick else None,
-            # Repetitions (category draws) and source-only categories per draw.
-            "repetitions": 2 if quick else 10,
-            "n_held_out": 5,
-            "draw_seed": 0,
-            # Fig. 6: shared-category counts and the projection swept.
-            "shared_counts": [1, 7, 15] if quick else list(range(1, 16)),
-            "sweep_projection": "shake-haptic->hold-haptic",
-            # Network (the paper's): hidden layers, code, Adam learning rate, full-batch epochs.
-            "hidden": [1000, 500, 250],
-            "code_size": 125,
-            "learning_rate": 1e-4,
-            "epochs": 20 if quick else 1000,
-            # Epochs (< epochs) at which the same networks are evaluated too, as methods
-            # "encoder-decoder@<epoch>": an accuracy-vs-training-length curve from one run.
-            "checkpoints": [],
-            # Training rows: "all-pairs" (the authors': every source trial with every target trial
-            # of the object) or "mean-target" (each source trial with the object's mean target).
-            "pairing": "all-pairs",
-            # Early stopping on held-out shared objects (False: the paper's fixed epochs).
-            "early_stopping": False,
-            "device": "auto",
-            # "float32" (the paper's) or "bfloat16" matrix products (mixed precision).
-            "precision": "float32",
-            # torch threads per unit (units run in parallel, one per worker, like the runner's BLAS).
-            "threads": 1,
-            # Beyond the paper: per target, one more network from all the other behaviours'
-            # contexts concatenated, compared with the best single source for that target.
-            "concatenated_sources": True,
-            # Classifiers (svm is the reported one) and closed-form baselines in the same sweep.
-            "classifiers": list(TRANSFER_CLASSIFIERS),
-            "baselines": list(BASELINES),
-        }
-
-    def _contexts(self, dataset: Dataset, config: Mapping[str, Any]) -> list[tuple[str, str]]:
-        behaviors = list(config["behaviors"] or dataset.behaviors)
+    def _contexts(self, dataset: Dataset, config: Tatiya2019Config) -> list[tuple[str, str]]:
+        behaviors = list(config.behaviors or dataset.behaviors)
         have = set(dataset.contexts())
-        return [(b, m) for b in behaviors for m in config["modalities"] if (b, m) in have]
+        return [(b, m) for b in behaviors for m in config.modalities if (b, m) in have]
 
-    def _projections(
-        self, dataset: Dataset, config: Mapping[str, Any]
-    ) -> list[tuple[tuple[str, str], tuple[str, str]]]:
-        if config["mode"] == "shared-sweep":
-            return [parse_projection(config["sweep_projection"])]
-        if config["projections"]:
-            return [parse_projection(p) for p in config["projections"]]
+    def _projections(self, dataset: Dataset, config: Tatiya2019Config) -> list[tuple[tuple[str, str], tuple[str, str]]]:
+        if config.mode == "shared-sweep":
+            return [parse_projection(config.sweep_projection)]
+        if config.projections:
+            return [parse_projection(p) for p in config.projections]
         ctxs = self._contexts(dataset, config)
         return [(s, t) for s in ctxs for t in ctxs if s[0] != t[0]]
 
-    def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
-        super().check_config(dataset, config)
+    def check_config(self, dataset: Dataset, config: Tatiya2019Config) -> None:
         torch = require("torch")  # the networks: fail before any work, naming the extra
         from sensorimotor.models.encoder_decoder import DEVICES, PRECISIONS
 
-        one_of(DEVICES)("device", config["device"])
-        one_of(PRECISIONS)("precision", config["precision"])
-        if config["device"] == "cuda" and not torch.cuda.is_available():
+        one_of(DEVICES)("device", config.device)
+        one_of(PRECISIONS)("precision", config.precision)
+        if config.device == "cuda" and not torch.cuda.is_available():
             raise SensorimotorError("device='cuda': torch finds no CUDA device here; use 'auto' or 'cpu'")
-        check_known("behaviors", config["behaviors"], dataset.behaviors)
-        if any(not 1 <= int(e) < int(config["epochs"]) for e in config["checkpoints"]):
-            raise SensorimotorError(f"checkpoints: expected epochs in 1..{int(config['epochs']) - 1}")
-        if config["checkpoints"] and config["early_stopping"]:
+        check_known("behaviors", config.behaviors, dataset.behaviors)
+        if any(not 1 <= int(e) < config.epochs for e in config.checkpoints):
+            raise SensorimotorError(f"checkpoints: expected epochs in 1..{int(config.epochs) - 1}")
+        if config.checkpoints and config.early_stopping:
             raise SensorimotorError("checkpoints and early_stopping cannot be combined")
         have = set(dataset.contexts())
         projections = self._projections(dataset, config)
@@ -193,67 +221,106 @@ class Tatiya2019Experiment(Experiment):
                 if not dataset.modality_specs[c[1]].has_features:
                     raise SensorimotorError(f"context {context_name(*c)} has no feature vectors")
         n_cat = len(dataset.categories)
-        if not 0 < int(config["n_held_out"]) < n_cat:
-            raise SensorimotorError(f"n_held_out={config['n_held_out']}: expected 1..{n_cat - 1}")
-        if any(not 1 <= int(n) <= n_cat - int(config["n_held_out"]) for n in config["shared_counts"]):
-            raise SensorimotorError(f"shared_counts: expected values in 1..{n_cat - int(config['n_held_out'])}")
+        if not 0 < config.n_held_out < n_cat:
+            raise SensorimotorError(f"n_held_out={config.n_held_out}: expected 1..{n_cat - 1}")
+        if any(not 1 <= int(n) <= n_cat - config.n_held_out for n in config.shared_counts):
+            raise SensorimotorError(f"shared_counts: expected values in 1..{n_cat - int(config.n_held_out)}")
 
-    def units(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Unit]:
+    def units(self, dataset: Dataset, config: Tatiya2019Config) -> list[Unit]:
+        projections = self._projections(dataset, config)
         by_source: dict[tuple[str, str], list[tuple[str, str]]] = {}
-        for s, t in self._projections(dataset, config):
+        for s, t in projections:
             by_source.setdefault(s, []).append(t)
         out = []
-        for r in range(int(config["repetitions"])):
-            if config["mode"] == "shared-sweep":
-                (s, t) = self._projections(dataset, config)[0]
-                for n in config["shared_counts"]:
-                    out.append(
-                        Unit(
-                            f"rep{r}-shared{n}", {"rep": r, "source": list(s), "targets": [list(t)], "n_shared": int(n)}
-                        )
-                    )
+        for r in range(config.repetitions):
+            if config.mode == "shared-sweep":
+                out += self._sweep_units(config, r, *projections[0])
             else:
-                for s, ts in by_source.items():
-                    out.append(
-                        Unit(
-                            f"rep{r}-{context_name(*s)}",
-                            {"rep": r, "source": list(s), "targets": [list(t) for t in ts], "n_shared": None},
-                        )
+                out += self._projection_units(dataset, config, r, by_source)
+        pca = self._pca_unit(config, by_source)
+        return out if pca is None else [*out, pca]
+
+    @staticmethod
+    def _sweep_units(
+        config: Tatiya2019Config, rep: int, source: tuple[str, str], target: tuple[str, str]
+    ) -> list[Unit]:
+        """Fig. 6: the one projection with each number of shared categories, in repetition ``rep``."""
+        return [
+            Unit(
+                f"rep{rep}-shared{n}",
+                {"rep": rep, "source": list(source), "targets": [list(target)], "n_shared": int(n)},
+            )
+            for n in config.shared_counts
+        ]
+
+    def _projection_units(
+        self,
+        dataset: Dataset,
+        config: Tatiya2019Config,
+        rep: int,
+        by_source: Mapping[tuple[str, str], Sequence[tuple[str, str]]],
+    ) -> list[Unit]:
+        """Repetition ``rep``: one unit per source context (all its targets), then the concatenated sources."""
+        out = [
+            Unit(
+                f"rep{rep}-{context_name(*s)}",
+                {"rep": rep, "source": list(s), "targets": [list(t) for t in ts], "n_shared": None},
+            )
+            for s, ts in by_source.items()
+        ]
+        if config.concatenated_sources:
+            for t in sorted({t for ts in by_source.values() for t in ts}):
+                out.append(
+                    Unit(
+                        f"rep{rep}-concatenated-{context_name(*t)}",
+                        {
+                            "rep": rep,
+                            "source": None,
+                            "sources": [list(c) for c in self._concatenated_sources(dataset, config, t)],
+                            "targets": [list(t)],
+                            "n_shared": None,
+                        },
                     )
-                if config["concatenated_sources"]:
-                    for t in sorted({t for ts in by_source.values() for t in ts}):
-                        out.append(
-                            Unit(
-                                f"rep{r}-concatenated-{context_name(*t)}",
-                                {
-                                    "rep": r,
-                                    "source": None,
-                                    "sources": [list(c) for c in self._concatenated_sources(dataset, config, t)],
-                                    "targets": [list(t)],
-                                    "n_shared": None,
-                                },
-                            )
-                        )
+                )
         return out
 
+    @staticmethod
+    def _pca_unit(
+        config: Tatiya2019Config, by_source: Mapping[tuple[str, str], Sequence[tuple[str, str]]]
+    ) -> Unit | None:
+        """Fig. 5's PCA, fitted on what the first repetition kept of ``sweep_projection`` (if it is run)."""
+        if config.mode != "projections":
+            return None
+        for s, ts in by_source.items():
+            if any(f"{context_name(*s)}->{context_name(*t)}" == config.sweep_projection for t in ts):
+                return Unit(PCA_UNIT, {"projection": config.sweep_projection}, needs=(f"rep0-{context_name(*s)}",))
+        return None
+
     def _concatenated_sources(
-        self, dataset: Dataset, config: Mapping[str, Any], target: tuple[str, str]
+        self, dataset: Dataset, config: Tatiya2019Config, target: tuple[str, str]
     ) -> list[tuple[str, str]]:
         """Every selected context of another behaviour than the target's (what a robot that
         never performed the target behaviour on the new object would have)."""
         return [c for c in self._contexts(dataset, config) if c[0] != target[0]]
 
-    def _draw(self, dataset: Dataset, config: Mapping[str, Any], rep: int) -> tuple[list[str], list[str]]:
+    def _draw(self, dataset: Dataset, config: Tatiya2019Config, rep: int) -> tuple[list[str], list[str]]:
         """(shared categories in a seeded random order, source-only categories) of repetition ``rep``."""
         cats = sorted(dataset.categories)
-        splitter = CategorySplitter(int(config["n_held_out"]), n_repeats=rep + 1, random_state=int(config["draw_seed"]))
+        splitter = CategorySplitter(config.n_held_out, n_repeats=rep + 1, random_state=config.draw_seed)
         draw = splitter.draws(cats)[rep]
-        order = np.random.default_rng(unit_seed(int(config["draw_seed"]), f"{rep}/order")).permutation(len(draw.shared))
+        order = np.random.default_rng(unit_seed(config.draw_seed, f"{rep}/order")).permutation(len(draw.shared))
         return [draw.shared[i] for i in order], list(draw.held_out)
 
     def run_unit(
-        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+        self, dataset: Dataset, config: Tatiya2019Config, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
     ) -> UnitOutput:
+        if unit.key == PCA_UNIT:
+            (kept,) = inputs.values()
+            return UnitOutput(values=_pca_points(kept.arrays, str(unit.params["projection"])))
+        return self._transfer_unit(dataset, config, unit, seed)
+
+    def _transfer_unit(self, dataset: Dataset, config: Tatiya2019Config, unit: Unit, seed: int) -> UnitOutput:
+        """The projections of one source (or the concatenated sources) to its targets, in one repetition."""
         from sensorimotor.models.encoder_decoder import fit_many
 
         rep = int(unit.params["rep"])
@@ -279,15 +346,15 @@ class Tatiya2019Experiment(Experiment):
                 [X] * len(Ys),
                 list(Ys),
                 seeds=list(seeds),
-                hidden=tuple(int(h) for h in config["hidden"]),
-                code_size=int(config["code_size"]),
-                learning_rate=float(config["learning_rate"]),
-                n_epochs=int(config["epochs"]),
-                early_stopping=bool(config["early_stopping"]),
-                checkpoints=[int(e) for e in config["checkpoints"]],
-                device=str(config["device"]),
-                precision=str(config["precision"]),
-                n_threads=None if config["threads"] is None else int(config["threads"]),
+                hidden=tuple(int(h) for h in config.hidden),
+                code_size=config.code_size,
+                learning_rate=float(config.learning_rate),
+                n_epochs=config.epochs,
+                early_stopping=config.early_stopping,
+                checkpoints=[int(e) for e in config.checkpoints],
+                device=config.device,
+                precision=config.precision,
+                n_threads=config.threads,
             )
 
         outcomes = run_transfer(
@@ -297,12 +364,12 @@ class Tatiya2019Experiment(Experiment):
             held,
             trainer=trainer,
             seeds=[unit_seed(seed, f"{CONCATENATED}->{n}" if concatenated else n) for n in names],
-            classifiers=config["classifiers"],
-            baselines=config["baselines"],
+            classifiers=config.classifiers,
+            baselines=config.baselines,
             seed=seed,
-            keep_features=rep == 0 and config["mode"] == "projections" and not concatenated,
-            pairing=str(config["pairing"]),
-            checkpoints=[int(e) for e in config["checkpoints"]],
+            keep_features=rep == 0 and config.mode == "projections" and not concatenated,
+            pairing=config.pairing,
+            checkpoints=[int(e) for e in config.checkpoints],
         )
         values: dict[str, Any] = {
             "seconds": time.perf_counter() - t0,
@@ -316,7 +383,7 @@ class Tatiya2019Experiment(Experiment):
                 for m, o in res.items()
             }
             o = res["encoder-decoder"]
-            if f"{src_name}->{name}" == config["sweep_projection"] and o.projected is not None:
+            if f"{src_name}->{name}" == config.sweep_projection and o.projected is not None:
                 arrays.update(
                     {
                         "pca.projected": o.projected,
@@ -327,24 +394,10 @@ class Tatiya2019Experiment(Experiment):
                 )
         return UnitOutput(values=values, arrays=arrays)
 
-    def summarize(self, dataset: Dataset, config: Mapping[str, Any], outputs: Mapping[str, UnitOutput]) -> Summary:
-        units = self.units(dataset, config)
-        main_clf = config["classifiers"][0]
-        # (source, target, method, n_shared) -> list over repetitions of (truth, projected, rmse) for main_clf
-        acc: dict[tuple[str, str, str, Any], dict[str, list[float]]] = {}
-        for u in units:
-            out = outputs[u.key].values
-            src = CONCATENATED if u.params["source"] is None else context_name(*u.params["source"])
-            for t in u.params["targets"]:
-                tgt = context_name(*t)
-                for method, v in out[tgt].items():
-                    for clf in config["classifiers"]:
-                        key = (src, tgt, f"{method}/{clf}", u.params["n_shared"])
-                        d = acc.setdefault(key, {"truth": [], "projected": [], "delta": [], "rmse": []})
-                        d["truth"].append(v["truth"][clf])
-                        d["projected"].append(v["projected"][clf])
-                        d["delta"].append(v["truth"][clf] - v["projected"][clf])
-                        d["rmse"].append(v["rmse"])
+    def summarize(self, dataset: Dataset, config: Tatiya2019Config, outputs: Mapping[str, UnitOutput]) -> Summary:
+        units = [u for u in self.units(dataset, config) if u.key != PCA_UNIT]
+        main_clf = config.classifiers[0]
+        acc = _accuracies(units, outputs, config.classifiers)
 
         def entry(src: str, tgt: str, method: str, n_shared: Any) -> dict[str, Any]:
             d = acc[(src, tgt, method, n_shared)]
@@ -358,25 +411,24 @@ class Tatiya2019Experiment(Experiment):
             }
 
         metrics: dict[str, Any] = {
-            "mode": config["mode"],
+            "mode": config.mode,
             "classifier": main_clf,
-            "chance": 1.0 / int(config["n_held_out"]),
+            "chance": 1.0 / config.n_held_out,
         }
-        seconds = [float(o.values["seconds"]) for o in outputs.values()]
+        seconds = [float(outputs[u.key].values["seconds"]) for u in units]
         metrics["unit_seconds"] = Spread.of(seconds)
         keys = sorted({(s, t, n) for s, t, _, n in acc})
-        if config["mode"] == "projections":
+        if config.mode == "projections":
             single = [(s, t, n) for s, t, n in keys if s != CONCATENATED]
             metrics["projections"] = [entry(s, t, f"encoder-decoder/{main_clf}", n) for s, t, n in single]
             metrics["by_method"] = {
                 method: [entry(s, t, method, n) for s, t, n in single if (s, t, method, n) in acc]
                 for method in sorted({m for _, _, m, _ in acc})
             }
-            if config["concatenated_sources"]:
+            if config.concatenated_sources:
                 metrics["concatenated"] = self._concatenated_summary(units, keys, entry, main_clf)
-            for o in outputs.values():
-                if "pca.real" in o.arrays:
-                    metrics["pca"] = _pca_points(o.arrays, config["sweep_projection"])
+            if PCA_UNIT in outputs:
+                metrics["pca"] = dict(outputs[PCA_UNIT].values)
         else:
             metrics["shared_sweep"] = {
                 str(n): entry(s, t, f"encoder-decoder/{main_clf}", n) for s, t, n in sorted(keys, key=lambda k: k[2])
@@ -411,7 +463,7 @@ class Tatiya2019Experiment(Experiment):
             )
         return rows
 
-    def reference(self, config: Mapping[str, Any]) -> dict[str, Any]:
+    def reference(self, config: Tatiya2019Config) -> dict[str, Any]:
         return {
             "source": "Tatiya et al. (2019) result images, SVM, percent (methods.md §2)",
             "top5": {k: {"truth": a, "projected": b} for k, (a, b) in AUTHORS_TOP5.items()},
@@ -419,12 +471,12 @@ class Tatiya2019Experiment(Experiment):
             "shared_sweep": "saturates near 7 shared categories",
         }
 
-    def deviations(self, config: Mapping[str, Any]) -> list[str]:
+    def deviations(self, config: Tatiya2019Config) -> list[str]:
         out = ["PyTorch instead of TensorFlow 1.12; see docs/deviations.md for initialisation and standardisation."]
-        if config["early_stopping"]:
+        if config.early_stopping:
             out.append("Early stopping on held-out shared objects instead of a fixed 1000 epochs.")
-        if config["pairing"] != "all-pairs":
+        if config.pairing != "all-pairs":
             out.append("Each source trial trained against its object's mean target trial instead of all 5x5 pairs.")
-        if int(config["epochs"]) != 1000:
-            out.append(f"{config['epochs']} training epochs instead of the paper's 1000.")
+        if config.epochs != 1000:
+            out.append(f"{config.epochs} training epochs instead of the paper's 1000.")
         return out
