@@ -11,7 +11,8 @@ to one JSON file. Run it before a change and after it, then compare::
 DIR/NAME`` or ``sensorimotor data import ...``); a missing one is skipped and reported.
 ``--quick`` runs the experiments' reduced configurations (the same methods, fewer
 repetitions); by default each case runs as written below. The comparison is exact: any
-number that differs in any digit is reported with its path in the metrics.
+number that differs in any digit is reported with its path in the metrics, except measured
+times (keys named like ``seconds``, ``seconds_total``, ``gcups``), which differ on every run.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import tempfile
 import time
@@ -31,7 +33,7 @@ CASES: list[tuple[str, str, str, dict[str, Any], bool]] = [
     ("recognition-sim", "recognition", "sinapov2011", {"target": "object"}, True),
     ("recognition-cy101", "recognition", "cy101", {}, True),
     ("tatiya2019-cy101", "tatiya2019", "cy101", {}, True),
-    ("sinapov2016-sim", "sinapov2016", "ordering32", {}, True),
+    ("sinapov2016-sim", "sinapov2016", "ordering32", {"thresholds": {"weight": 50, "height": 40, "width": 10}}, True),
     ("sinapov2016-cy101", "sinapov2016", "cy101-txt", {}, True),
     ("koonce-sim", "koonce", "sorter", {}, True),
     ("higy2016-sim", "higy2016", "hh11", {}, True),
@@ -51,8 +53,14 @@ def canonical(value: Any) -> Any:
     return value
 
 
+#: Metrics that are measured times (and rates from them): they differ on every run.
+TIMING = re.compile(r"(^|[_./])(seconds|gcups|wall)([_./]|$)")
+
+
 def differences(a: Any, b: Any, path: str = "") -> list[str]:
-    """Paths at which two canonical values differ."""
+    """Paths at which two canonical values differ (measured times excepted)."""
+    if TIMING.search(path.rsplit("/", 1)[-1]):
+        return []
     if isinstance(a, dict) and isinstance(b, dict):
         out = [f"{path}/{k}: only in one" for k in sorted(set(a) ^ set(b))]
         for k in sorted(set(a) & set(b)):
@@ -85,13 +93,17 @@ def main(argv: list[str] | None = None) -> int:
             continue
         t0 = time.perf_counter()
         with tempfile.TemporaryDirectory() as tmp:
-            result = run_experiment(
-                experiment, path, Path(tmp) / "run", quick=quick, seed=0, workers=args.workers,
-                overrides=overrides, show_progress=False,
-            )  # fmt: skip
-        found[name] = {"experiment": experiment, "overrides": overrides, "metrics": canonical(result.metrics)}
+            try:
+                result = run_experiment(
+                    experiment, path, Path(tmp) / "run", quick=quick, seed=0, workers=args.workers,
+                    overrides=overrides, show_progress=False,
+                )  # fmt: skip
+                metrics = canonical(result.metrics)
+            except Exception as exc:  # recorded, so that an error is a difference too
+                metrics = {"error": f"{type(exc).__name__}: {exc}"}
+        found[name] = {"experiment": experiment, "overrides": overrides, "metrics": metrics}
         print(f"{name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-    args.out.write_text(json.dumps(found, indent=1, sort_keys=True) + "\n")
+        args.out.write_text(json.dumps(found, indent=1, sort_keys=True) + "\n")  # after each case
     if args.compare is None:
         return 0
     before = json.loads(args.compare.read_text())

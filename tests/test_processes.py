@@ -44,7 +44,7 @@ from sensorimotor.experiments.recognition import RecognitionExperiment
 class EndlessRecognition(RecognitionExperiment):
     name = "endless-recognition"
 
-    def run_unit(self, dataset, config, unit, seed):
+    def run_unit(self, dataset, config, unit, seed, inputs):
         Path(os.environ["MARKS"], str(os.getpid())).touch()
         time.sleep(600)
 

@@ -21,7 +21,7 @@ Examples
 >>> Demo.from_mapping({"kk": 5})
 Traceback (most recent call last):
 ...
-sensorimotor.errors.InvalidOptionError: unknown option 'kk'; expected one of: k
+sensorimotor.errors.InvalidOptionError: option='kk' is not one of: 'k'
 """
 
 from __future__ import annotations
