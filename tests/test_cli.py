@@ -6,7 +6,6 @@ import json
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -334,38 +333,6 @@ def test_experiments_json_describes_every_option(capsys: pytest.CaptureFixture[s
         "quick": 3,
     }
     assert rows["C"]["type"] == "float" and "quick" not in rows["C"]
-
-
-def test_experiments_json_falls_back_to_a_dict_configuration(
-    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
-    from sensorimotor.experiments import EXPERIMENTS
-    from sensorimotor.experiments.base import Experiment
-
-    class Legacy(Experiment):  # as an experiment is before its conversion to a typed Config
-        name = "legacy-demo"
-        summary = "a dict configuration"
-
-        def default_config(self, *, quick: bool) -> dict[str, Any]:
-            return {"k": 1 if quick else 3, "names": None, "rate": 0.5}
-
-        def units(self, dataset: Any, config: Any) -> list[Any]:
-            return []
-
-        def run_unit(self, dataset: Any, config: Any, unit: Any, seed: int, inputs: Any) -> Any:
-            raise AssertionError("not run")
-
-        def summarize(self, dataset: Any, config: Any, outputs: Any) -> Any:
-            raise AssertionError("not run")
-
-    monkeypatch.setitem(EXPERIMENTS, Legacy.name, Legacy)
-    assert main(["experiments", "--json"]) == 0
-    (legacy,) = [e for e in json.loads(capsys.readouterr().out) if e["name"] == "legacy-demo"]
-    assert legacy["paper"] == "" and legacy["config"] == [
-        {"name": "k", "type": "int", "default": 3, "help": "", "quick": 1},
-        {"name": "names", "type": "None", "default": None, "help": ""},
-        {"name": "rate", "type": "float", "default": 0.5, "help": ""},
-    ]
 
 
 def test_experiments_text_keeps_one_line_each_and_hints_at_json(capsys: pytest.CaptureFixture[str]) -> None:

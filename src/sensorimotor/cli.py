@@ -215,21 +215,9 @@ def experiment_options(cls: type[Experiment]) -> list[dict[str, Any]]:
     -------
     list of dict
         One row per option, as :meth:`~sensorimotor.experiments.config.ExperimentConfig.describe`
-        gives it from the experiment's ``Config``. An experiment that still declares a dict
-        configuration (``Config`` None) gives its keys, the types of their defaults and no help.
+        gives it from the experiment's ``Config``.
     """
-    if cls.Config is not None:
-        return cls.Config.describe()
-    experiment = cls()
-    quick = experiment.default_config(quick=True)
-    rows = []
-    for name, default in experiment.default_config(quick=False).items():
-        row = {"name": name, "type": "None" if default is None else type(default).__name__, "default": default}
-        row["help"] = ""
-        if name in quick and quick[name] != default:
-            row["quick"] = quick[name]
-        rows.append(row)
-    return rows
+    return cls.Config.describe()
 
 
 def _cmd_experiments(args: argparse.Namespace) -> int:

@@ -232,13 +232,6 @@ def test_every_option_has_a_check(name: str) -> None:
     import dataclasses
 
     exp = get_experiment(name)
-    if exp.Config is None:  # a dict configuration not converted yet: a check per key of Experiment.options
-        for quick in (False, True):
-            config = exp.default_config(quick=quick)
-            assert set(config) <= set(exp.options), f"{name}: no check for {sorted(set(config) - set(exp.options))}"
-            for key, check in exp.options.items():
-                check(key, config[key])  # the defaults pass their own checks
-        return
     for f in dataclasses.fields(exp.Config):
         assert f.metadata.get("help"), f"{name}.{f.name}: no help"
         if (name, f.name) not in UNCHECKED_OPTIONS:
@@ -356,3 +349,24 @@ def test_a_need_that_is_not_listed_before_is_an_error() -> None:
 def test_seed_and_quick_are_not_set_options(dataset: Path, tmp_path: Path) -> None:
     with pytest.raises(SensorimotorError, match="--set seed: set it with --seed"):
         run_experiment("recognition", dataset, tmp_path, overrides={"seed": 3})
+
+
+def test_an_experiment_without_a_typed_config_is_refused() -> None:
+    from sensorimotor.experiments.base import Experiment, register
+
+    class Untyped(Experiment):
+        name = "untyped-demo"
+        summary = "a dict configuration"
+
+        def units(self, dataset, config):
+            return []
+
+        def run_unit(self, dataset, config, unit, seed, inputs):
+            raise AssertionError
+
+        def summarize(self, dataset, config, outputs):
+            raise AssertionError
+
+    with pytest.raises(SensorimotorError, match="'untyped-demo' declares no Config"):
+        register(Untyped)
+    assert "untyped-demo" not in EXPERIMENTS

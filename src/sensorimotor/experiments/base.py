@@ -23,7 +23,6 @@ import numpy as np
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.experiments.config import ExperimentConfig
-from sensorimotor.experiments.options import Check, check_options
 
 
 @dataclass(frozen=True)
@@ -86,15 +85,12 @@ class Experiment(ABC):
     summary: ClassVar[str]
     #: The paper the experiment reproduces, if any.
     paper: ClassVar[str] = ""
-    #: The configuration's dataclass: its fields, their defaults, help and checks.
-    Config: ClassVar[type[ExperimentConfig] | None] = None
-    #: Legacy (dict configurations): a check of each value by key, run by ``check_config``.
-    options: ClassVar[Mapping[str, Check]] = {}
+    #: The configuration's dataclass: its fields, their defaults, help and checks (required:
+    #: :func:`register` refuses an experiment without one).
+    Config: ClassVar[type[ExperimentConfig]]
 
     def default_config(self, *, quick: bool) -> dict[str, Any]:
         """The options' defaults; ``quick`` reduces the size (never the method) for smoke tests."""
-        if self.Config is None:
-            raise NotImplementedError(f"experiment {self.name!r} declares no Config")
         return self.Config.defaults(quick=quick)
 
     def make_config(self, values: Mapping[str, Any], *, quick: bool = False, seed: int = 0) -> Any:
@@ -103,21 +99,12 @@ class Experiment(ABC):
         An unknown key, a wrong type or a value out of range is a one-line error here, before any work.
         ``values`` may be a stored configuration (carrying ``seed`` and ``quick``).
         """
-        if self.Config is not None:
-            return self.Config.from_mapping(values, quick=quick, seed=seed)
-        fixed = {k: values[k] for k in ("seed", "quick") if k in values}
-        config = merge_config(self.default_config(quick=bool(fixed.get("quick", quick))), {
-            k: v for k, v in values.items() if k not in fixed
-        })  # fmt: skip
-        config["seed"] = int(fixed.get("seed", seed))
-        config["quick"] = bool(fixed.get("quick", quick))
-        check_options(config, self.options)
-        return config
+        return self.Config.from_mapping(values, quick=quick, seed=seed)
 
     @staticmethod
-    def config_dict(config: Any) -> dict[str, Any]:
+    def config_dict(config: ExperimentConfig) -> dict[str, Any]:
         """A configuration as JSON-able values (what ``run.json`` and ``results.json`` record)."""
-        return config.to_dict() if isinstance(config, ExperimentConfig) else dict(config)
+        return config.to_dict()
 
     def check_config(self, dataset: Dataset, config: Any) -> None:  # noqa: B027 - optional hook
         """Raise a :class:`SensorimotorError` if ``config`` cannot run on ``dataset``.
@@ -153,9 +140,19 @@ EXPERIMENTS: dict[str, type[Experiment]] = {}
 
 
 def register(cls: type[Experiment]) -> type[Experiment]:
-    """Class decorator: add an experiment to :data:`EXPERIMENTS`."""
+    """Class decorator: add an experiment to :data:`EXPERIMENTS`.
+
+    Raises
+    ------
+    SensorimotorError
+        If the name is taken by another class, or the class declares no ``Config`` (a
+        subclass of :class:`~sensorimotor.experiments.config.ExperimentConfig`).
+    """
     if cls.name in EXPERIMENTS and EXPERIMENTS[cls.name] is not cls:
         raise SensorimotorError(f"experiment {cls.name!r} is registered twice")
+    config = getattr(cls, "Config", None)
+    if not (isinstance(config, type) and issubclass(config, ExperimentConfig)):
+        raise SensorimotorError(f"experiment {cls.name!r} declares no Config (an ExperimentConfig dataclass)")
     EXPERIMENTS[cls.name] = cls
     return cls
 
@@ -168,13 +165,3 @@ def get_experiment(name: str) -> Experiment:
         return EXPERIMENTS[name]()
     except KeyError:
         raise InvalidOptionError("experiment", name, sorted(EXPERIMENTS)) from None
-
-
-def merge_config(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """``base`` updated with ``overrides``; an unknown key is an error listing the known ones."""
-    out = dict(base)
-    for k, v in overrides.items():
-        if k not in base:
-            raise InvalidOptionError("option", k, sorted(base))
-        out[k] = v
-    return out
