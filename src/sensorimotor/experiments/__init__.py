@@ -1,13 +1,22 @@
-"""Paper protocols as registered experiments, and the runner that executes them."""
+"""Paper protocols as registered experiments, and the runner that executes them.
 
-from sensorimotor.experiments import (  # noqa: F401 - registers the experiments
-    higy2016,
-    koonce,
-    recognition,
-    sinapov2011,
-    sinapov2016,
-    tatiya2019,
-)
+Every module of this package other than the framework (:data:`FRAMEWORK`) is an experiment
+and is imported here, found by its name, which registers it (``@register``); a new
+experiment module needs no list to be added to.
+"""
+
+import importlib
+import pkgutil
+
 from sensorimotor.experiments.base import EXPERIMENTS, Experiment, Unit, UnitOutput, get_experiment, register
 
-__all__ = ["EXPERIMENTS", "Experiment", "Unit", "UnitOutput", "get_experiment", "register"]
+#: The modules of the package that are not experiments.
+FRAMEWORK = frozenset({"base", "config", "options", "runner"})
+#: The experiment modules, each registering its experiment as it is imported.
+EXPERIMENT_MODULES = tuple(
+    importlib.import_module(f"{__name__}.{m.name}")
+    for m in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name)
+    if m.name not in FRAMEWORK and not m.name.startswith("_")
+)
+
+__all__ = ["EXPERIMENTS", "EXPERIMENT_MODULES", "Experiment", "Unit", "UnitOutput", "get_experiment", "register"]
