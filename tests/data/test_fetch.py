@@ -150,6 +150,14 @@ def test_packaged_sums_have_the_expected_files() -> None:
     )
 
 
+def test_every_checksum_file_belongs_to_a_registered_dataset() -> None:
+    from importlib import resources
+
+    folder = resources.files("sensorimotor.data").joinpath("sums")
+    sums = {p.name for p in folder.iterdir() if p.name.endswith(".sha256")}
+    assert sums == {f"{name}.sha256" for name in DATASETS}, "a checksum file without an entry, or an entry without one"
+
+
 def test_unknown_dataset_lists_known_names() -> None:
     with pytest.raises(InvalidOptionError, match="icub-grasp"):
         fetch_dataset("no-such-set")
