@@ -21,14 +21,19 @@ Spearman's rho with the true property (and in insertion, on the same tasks), rec
 of series of other lengths (the distance per object pair, so that one tree serves every
 length), and insertion with and without the concept given.
 
-One unit per context does the (costly) order discovery; the summary grounds the orders
-(seconds to a minute: tiny classifiers on 100 series).
+One unit per context does the (costly) order discovery. The grounding units need every
+order unit: per concept, Table 1 in chunks of runs, one unit per threshold of the sweep, per
+insertion model set and per test length, and one unit relating the orders to the properties.
+They draw their series from the run's seed and a tag naming the series (so insertion and the
+length test draw Table 1's training series again rather than wait for it), and
+:meth:`Sinapov2016Experiment.summarize` only aggregates their outputs.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -39,8 +44,8 @@ from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
+from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import (
-    Check,
     check_known,
     flag,
     integer,
@@ -114,6 +119,113 @@ def _clean(stream: np.ndarray) -> np.ndarray:
     return x
 
 
+#: Table 1 runs per recognition unit (a unit of 10 runs takes seconds; more units, more parallel).
+RUNS_PER_UNIT = 10
+
+
+@dataclass(frozen=True)
+class Sinapov2016Config(ExperimentConfig):
+    """The options of ``sinapov2016``: contexts, features, order discovery, grounding and its evaluation."""
+
+    behaviors: list[str] | None = option(
+        None, "behaviours (None: every one of the dataset but skip_behaviors)", names(none=True, empty=False)
+    )
+    skip_behaviors: list[str] | None = option(["look"], "behaviours left out when behaviors is None", names(none=True))
+    modalities: list[str] | None = option(None, "modalities (None: all)", names(none=True, empty=False))
+    only_in: dict[str, list[str]] | None = option(
+        {"fingers": ["grasp"]},
+        "modalities used only in some behaviours (the paper: finger positions of grasp only)",
+        mapping(names(), none=True),
+    )
+    end_value_modalities: list[str] | None = option(
+        ["fingers"],
+        "stream modalities summarised by their last sample (end finger positions) instead of bins",
+        names(none=True),
+    )
+    n_bins: int = option(10, "temporal bins per stream channel", integer(1))
+    standardize: bool = option(
+        False,
+        "z-score every feature dimension over the context's trials first (the paper: raw features, so the "
+        "dimensions with the largest spread dominate the L2 distances)",
+        flag(),
+    )
+    pca_variance: float | None = option(
+        0.975, "PCA to this share of variance before the kNN counts (None: no PCA)",
+        number(0, 1, closed="right", none=True),
+    )  # fmt: skip
+    k: int = option(25, "neighbours per trial in the kNN-count similarity", integer(1))
+    methods: list[str] = option(
+        list(DISCOVERY_METHODS), "discovery methods run per context", names(DISCOVERY_METHODS, empty=False)
+    )
+    main_method: str = option("structural", "the discovery method the paper's results use", one_of(DISCOVERY_METHODS))
+    chain_features: float = option(1000.0, "Kemp-Tenenbaum chain form: virtual features m", number(0, closed="neither"))
+    chain_prior_mean: float = option(
+        0.4, "chain form: prior mean of the edge lengths and of 1/sigma", number(0, closed="neither")
+    )
+    chain_cluster_cost: float = option(3.0, "chain form: log cost of each extra cluster", number(0))
+    chain_tol: float = option(0.01, "chain form: stopping gain (nats)", number(0))
+    chain_seed_pairs: int = option(4, "chain form: random seed pairs per split", integer(1))
+    chain_reversal_passes: int = option(
+        5, "chain form: block-reversal (2-opt) passes of the search (0: splits and single-object moves only)",
+        integer(0),
+    )  # fmt: skip
+    concepts: list[str] | None = option(
+        None, "concepts (None: weight, width, height where the dataset has them)", names(none=True, empty=False)
+    )
+    thresholds: dict[str, float] | None = option(
+        None, "each concept's threshold in the data's units (None: the paper's 50 g, 15 mm, 50 mm converted)",
+        mapping(number(0), none=True),
+    )  # fmt: skip
+    sweep_factors: list[float] = option(
+        [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0],
+        "Fig. 5: thresholds as multiples of each concept's threshold",
+        number_list(0, empty=False),
+    )
+    series_length: int = option(5, "objects per series", integer(3))
+    n_positive: int = option(50, "positive series per data set", integer(1))
+    n_negative: int = option(50, "negative series per data set", integer(1))
+    n_folds: int = option(5, "CV folds of order recognition", integer(2))
+    n_runs: int = option(100, "Table 1: runs averaged", integer(1), quick=3)
+    n_sweep_runs: int = option(20, "Fig. 5: runs averaged per threshold", integer(1), quick=2)
+    classifiers: list[str] = option(
+        list(ORDER_CLASSIFIERS), "classifiers of Table 1", names(ORDER_CLASSIFIERS, empty=False)
+    )
+    knn_k: int = option(1, "k of k-NN (WEKA IBk's default 1)", integer(1))
+    n_insertion_tasks: int = option(500, "insertion: tasks per concept", integer(1), quick=20)
+    n_insertion_models: int = option(5, "insertion: trained model sets the tasks are split over", integer(1), quick=2)
+    # Lengths below 3 have no negatives that change direction (as series_length).
+    test_lengths: list[int] = option(
+        [3, 4, 6, 7], "beyond the paper: series of other lengths recognised by trees trained on series_length",
+        number_list(3, integral=True),
+    )  # fmt: skip
+    n_length_runs: int = option(20, "runs averaged per test length", integer(1), quick=2)
+
+    def __post_init__(self) -> None:
+        # Options that must agree with each other: one line at once, before the data is read.
+        if self.main_method not in self.methods:
+            raise InvalidOptionError("main_method", self.main_method, self.methods)
+        if "tree" not in self.classifiers:
+            raise SensorimotorError("classifiers: 'tree' is needed (threshold sweep, insertion and tree contexts)")
+        for key in ("n_positive", "n_negative"):
+            if int(getattr(self, key)) < int(self.n_folds):
+                raise SensorimotorError(f"{key}={getattr(self, key)}: expected at least n_folds={self.n_folds} series")
+
+
+def insertion_model_sets(n_tasks: int, n_models: int) -> list[tuple[int, int, int]]:
+    """The insertion tasks of one concept split over model sets: ``(model set, first task, tasks)``.
+
+    Sets that get no task (more sets than tasks) are left out.
+    """
+    out = []
+    first = 0
+    for j in range(n_models):
+        count = n_tasks // n_models + (1 if j < n_tasks % n_models else 0)
+        if count:
+            out.append((j, first, count))
+            first += count
+    return out
+
+
 @register
 class Sinapov2016Experiment(Experiment):
     """Order discovery, grounding, recognition and insertion; see the module docstring."""
@@ -127,105 +239,15 @@ class Sinapov2016Experiment(Experiment):
         "Sinapov, Khante, Svetlik, Stone (2016), Learning to Order Objects Using Haptic and Proprioceptive "
         "Exploratory Behaviors"
     )
-
-    options: ClassVar[Mapping[str, Check]] = {
-        "behaviors": names(none=True, empty=False),
-        "skip_behaviors": names(none=True),
-        "modalities": names(none=True, empty=False),
-        "only_in": mapping(names(), none=True),
-        "end_value_modalities": names(none=True),
-        "n_bins": integer(1),
-        "standardize": flag(),
-        "pca_variance": number(0, 1, closed="right", none=True),
-        "k": integer(1),
-        "methods": names(DISCOVERY_METHODS, empty=False),
-        "main_method": one_of(DISCOVERY_METHODS),
-        "chain_features": number(0, closed="neither"),
-        "chain_prior_mean": number(0, closed="neither"),
-        "chain_cluster_cost": number(0),
-        "chain_tol": number(0),
-        "chain_seed_pairs": integer(1),
-        "chain_reversal_passes": integer(0),
-        "concepts": names(none=True, empty=False),
-        "thresholds": mapping(number(0), none=True),
-        "sweep_factors": number_list(0, empty=False),
-        "series_length": integer(3),
-        "n_positive": integer(1),
-        "n_negative": integer(1),
-        "n_folds": integer(2),
-        "n_runs": integer(1),
-        "n_sweep_runs": integer(1),
-        "classifiers": names(ORDER_CLASSIFIERS, empty=False),
-        "knn_k": integer(1),
-        "n_insertion_tasks": integer(1),
-        "n_insertion_models": integer(1),
-        # Lengths below 3 have no negatives that change direction (as series_length).
-        "test_lengths": number_list(3, integral=True),
-        "n_length_runs": integer(1),
-    }
-
-    def default_config(self, *, quick: bool) -> dict[str, Any]:
-        return {
-            # Behaviours (None: every one of the dataset but skip_behaviors) and modalities (None: all).
-            "behaviors": None,
-            "skip_behaviors": ["look"],
-            "modalities": None,
-            # Modalities used only in some behaviours (the paper: finger positions of grasp only).
-            "only_in": {"fingers": ["grasp"]},
-            # Stream modalities summarised by their last sample (end finger positions) instead of bins.
-            "end_value_modalities": ["fingers"],
-            # Temporal bins per stream channel.
-            "n_bins": 10,
-            # Z-score every feature dimension over the context's trials first (the paper: raw features,
-            # so the dimensions with the largest spread dominate the L2 distances).
-            "standardize": False,
-            # PCA to this share of variance before the kNN counts (None: no PCA).
-            "pca_variance": 0.975,
-            # Neighbours per trial in the kNN-count similarity.
-            "k": 25,
-            # Discovery methods run per context, and the one the paper's results use.
-            "methods": list(DISCOVERY_METHODS),
-            "main_method": "structural",
-            # Kemp-Tenenbaum chain form: virtual features m, prior mean of lengths and 1/sigma,
-            # log cost of each extra cluster, stopping gain (nats), random seed pairs per split,
-            # block-reversal (2-opt) passes of the search (0: splits and single-object moves only).
-            "chain_features": 1000.0,
-            "chain_prior_mean": 0.4,
-            "chain_cluster_cost": 3.0,
-            "chain_tol": 0.01,
-            "chain_seed_pairs": 4,
-            "chain_reversal_passes": 5,
-            # Concepts (None: weight, width, height where the dataset has them) and their
-            # thresholds in the data's units (None: the paper's 50 g, 15 mm, 50 mm converted).
-            "concepts": None,
-            "thresholds": None,
-            # Fig. 5: thresholds as multiples of each concept's threshold.
-            "sweep_factors": [0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0],
-            # Series per data set and their length; CV folds; runs averaged.
-            "series_length": 5,
-            "n_positive": 50,
-            "n_negative": 50,
-            "n_folds": 5,
-            "n_runs": 3 if quick else 100,
-            "n_sweep_runs": 2 if quick else 20,
-            # Classifiers of Table 1 and k of k-NN (WEKA IBk's default 1).
-            "classifiers": list(ORDER_CLASSIFIERS),
-            "knn_k": 1,
-            # Insertion: tasks per concept, split over this many trained model sets.
-            "n_insertion_tasks": 20 if quick else 500,
-            "n_insertion_models": 2 if quick else 5,
-            # Beyond the paper: series of other lengths recognised by trees trained on length 5.
-            "test_lengths": [3, 4, 6, 7],
-            "n_length_runs": 2 if quick else 20,
-        }
+    Config: ClassVar[type[ExperimentConfig]] = Sinapov2016Config
 
     # -- what the run is made of -----------------------------------------------------------
 
-    def _contexts(self, dataset: Dataset, config: Mapping[str, Any]) -> list[tuple[str, str]]:
-        behaviors = config["behaviors"]
-        skip = set(config["skip_behaviors"] or [])
-        mods = config["modalities"]
-        only_in = dict(config["only_in"] or {})
+    def _contexts(self, dataset: Dataset, config: Sinapov2016Config) -> list[tuple[str, str]]:
+        behaviors = config.behaviors
+        skip = set(config.skip_behaviors or [])
+        mods = config.modalities
+        only_in = dict(config.only_in or {})
         out = []
         for b, m in dataset.contexts():
             if (behaviors is not None and b not in behaviors) or (behaviors is None and b in skip):
@@ -237,13 +259,16 @@ class Sinapov2016Experiment(Experiment):
             out.append((b, m))
         return out
 
-    def _concepts(self, dataset: Dataset, config: Mapping[str, Any]) -> list[str]:
-        if config["concepts"] is not None:
-            return list(config["concepts"])
+    def _order_keys(self, dataset: Dataset, config: Sinapov2016Config) -> list[str]:
+        return [f"order-{b}-{m}" for b, m in self._contexts(dataset, config)]
+
+    def _concepts(self, dataset: Dataset, config: Sinapov2016Config) -> list[str]:
+        if config.concepts is not None:
+            return list(config.concepts)
         return [c for c in ("weight", "width", "height") if c in dataset.property_specs]
 
-    def _thresholds(self, dataset: Dataset, config: Mapping[str, Any]) -> dict[str, float]:
-        given = dict(config["thresholds"] or {})
+    def _thresholds(self, dataset: Dataset, config: Sinapov2016Config) -> dict[str, float]:
+        given = dict(config.thresholds or {})
         out = {}
         for c in self._concepts(dataset, config):
             if c in given:
@@ -262,17 +287,9 @@ class Sinapov2016Experiment(Experiment):
         vals = dataset.property_values(concept)
         return np.array([float(vals.get(o, np.nan)) for o in dataset.object_names], dtype=np.float64)  # type: ignore[arg-type]
 
-    def check_config(self, dataset: Dataset, config: Mapping[str, Any]) -> None:
-        super().check_config(dataset, config)
-        if config["main_method"] not in config["methods"]:
-            raise InvalidOptionError("main_method", config["main_method"], config["methods"])
-        if "tree" not in config["classifiers"]:
-            raise SensorimotorError("classifiers: 'tree' is needed (threshold sweep, insertion and tree contexts)")
-        check_known("behaviors", config["behaviors"], dataset.behaviors)
-        check_known("modalities", config["modalities"], sorted(dataset.modality_specs))
-        for key in ("n_positive", "n_negative"):
-            if int(config[key]) < int(config["n_folds"]):
-                raise SensorimotorError(f"{key}={config[key]}: expected at least n_folds={config['n_folds']} series")
+    def check_config(self, dataset: Dataset, config: Sinapov2016Config) -> None:
+        check_known("behaviors", config.behaviors, dataset.behaviors)
+        check_known("modalities", config.modalities, sorted(dataset.modality_specs))
         if not self._contexts(dataset, config):
             raise SensorimotorError("no context left after behaviors/skip_behaviors/modalities/only_in")
         concepts = self._concepts(dataset, config)
@@ -286,8 +303,8 @@ class Sinapov2016Experiment(Experiment):
                 numeric = sorted(n for n, s in dataset.property_specs.items() if s.type == "number")
                 raise InvalidOptionError("concepts", c, numeric)
         # A threshold of a concept not studied would be silently ignored.
-        check_known("thresholds", list(config["thresholds"] or {}), concepts)
-        L = int(config["series_length"])
+        check_known("thresholds", list(config.thresholds or {}), concepts)
+        L = config.series_length
         for c, t in self._thresholds(dataset, config).items():
             if count_increasing_series(self._values(dataset, c), L, t) < 1:
                 raise SensorimotorError(
@@ -295,13 +312,51 @@ class Sinapov2016Experiment(Experiment):
                     f"{dataset.property_specs[c].unit} at every step; lower thresholds[{c!r}]"
                 )
 
-    def units(self, dataset: Dataset, config: Mapping[str, Any]) -> list[Unit]:
-        return [Unit(f"order-{b}-{m}", {"behavior": b, "modality": m}) for b, m in self._contexts(dataset, config)]
+    def units(self, dataset: Dataset, config: Sinapov2016Config) -> list[Unit]:
+        """One order unit per context, then the grounding units, each needing every order unit.
 
-    # -- one unit: a context's orders -------------------------------------------------------
+        Per concept: Table 1 in chunks of :data:`RUNS_PER_UNIT` runs, one unit per threshold of
+        the sweep, per insertion model set and per test length; and one unit relating the
+        orders to the properties.
+        """
+        orders = [Unit(f"order-{b}-{m}", {"behavior": b, "modality": m}) for b, m in self._contexts(dataset, config)]
+        needs = tuple(u.key for u in orders)
+        out = [*orders, Unit("properties", {"kind": "properties"}, needs)]
+        for c in self._concepts(dataset, config):
+            for start in range(0, config.n_runs, RUNS_PER_UNIT):
+                stop = min(start + RUNS_PER_UNIT, config.n_runs)
+                params = {"kind": "recognition", "concept": c, "start": start, "stop": stop}
+                out.append(Unit(f"recognition-{c}-runs{start}-{stop - 1}", params, needs))
+            for i, f in enumerate(config.sweep_factors):
+                out.append(Unit(f"sweep-{c}-{i}", {"kind": "sweep", "concept": c, "factor": f}, needs))
+            for j, first, count in insertion_model_sets(config.n_insertion_tasks, config.n_insertion_models):
+                params = {"kind": "insertion", "concept": c, "model_set": j, "first_task": first, "count": count}
+                out.append(Unit(f"insertion-{c}-{j}", params, needs))
+            for i, length in enumerate(config.test_lengths):
+                out.append(Unit(f"length-{c}-{i}", {"kind": "length", "concept": c, "length": length}, needs))
+        return out
+
+    def run_unit(
+        self, dataset: Dataset, config: Sinapov2016Config, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+    ) -> UnitOutput:
+        kind = str(unit.params.get("kind", "order"))
+        if kind == "order":
+            return self._run_order(dataset, config, unit, seed)
+        work = {
+            "properties": self._run_properties,
+            "recognition": self._run_recognition,
+            "sweep": self._run_sweep,
+            "insertion": self._run_insertion,
+            "length": self._run_length,
+        }[kind]
+        # The grounding units draw their series from the run's seed and a tag (not from the
+        # unit's own seed), as the summary did before they were units: the same series and folds.
+        return work(dataset, config, unit.params, self._positions(dataset, config, inputs))
+
+    # -- the order units: a context's orders ------------------------------------------------
 
     def context_features(
-        self, dataset: Dataset, config: Mapping[str, Any], behavior: str, modality: str
+        self, dataset: Dataset, config: Sinapov2016Config, behavior: str, modality: str
     ) -> tuple[np.ndarray, np.ndarray]:
         """One feature vector per trial of a context, and the trials' objects."""
         spec = dataset.modality_specs[modality]
@@ -314,40 +369,39 @@ class Sinapov2016Experiment(Experiment):
         else:
             data = dataset.context(behavior, modality, kind="streams")
             assert data.streams is not None
-            if modality in (config["end_value_modalities"] or []):
+            if modality in (config.end_value_modalities or []):
                 X = np.stack([_clean(s)[-1] for s in data.streams])
             else:
-                X = np.stack([temporal_bin_means(_clean(s), n_bins=int(config["n_bins"])) for s in data.streams])
+                X = np.stack([temporal_bin_means(_clean(s), n_bins=config.n_bins) for s in data.streams])
         return np.where(np.isfinite(X), X, 0.0), data.objects
 
-    def run_unit(
-        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
-    ) -> UnitOutput:
+    def _run_order(self, dataset: Dataset, config: Sinapov2016Config, unit: Unit, seed: int) -> UnitOutput:
+        """A context's kNN-count similarity and its order by every discovery method."""
         t0 = time.perf_counter()
         b, m = str(unit.params["behavior"]), str(unit.params["modality"])
         X, objects = self.context_features(dataset, config, b, m)
         dim = int(X.shape[1])
-        if config["standardize"]:
+        if config.standardize:
             sd = X.std(axis=0)
             X = (X - X.mean(axis=0)) / np.where(sd > 0, sd, 1.0)
-        pv = config["pca_variance"]
+        pv = config.pca_variance
         if pv is not None and float(pv) < 1 and X.shape[1] > 1 and X.shape[0] > 2:
             X = PCA(n_components=float(pv), svd_solver="full").fit_transform(X)
         names = list(dataset.object_names)
-        R = knn_count_similarity(X, list(objects), names, k=int(config["k"]))
+        R = knn_count_similarity(X, list(objects), names, k=config.k)
         present = np.isin(np.array(names, dtype=object), objects)
         t_sim = time.perf_counter() - t0
         arrays: dict[str, np.ndarray] = {"similarity": R, "present": present}
         values: dict[str, Any] = {"context": f"{b}/{m}", "dimension": dim, "pca_dimension": int(X.shape[1])}
         chain = {
-            "n_features": float(config["chain_features"]),
-            "prior_mean": float(config["chain_prior_mean"]),
-            "cluster_cost": float(config["chain_cluster_cost"]),
-            "tol": float(config["chain_tol"]),
-            "n_seed_pairs": int(config["chain_seed_pairs"]),
-            "max_reversal_passes": int(config["chain_reversal_passes"]),
+            "n_features": float(config.chain_features),
+            "prior_mean": float(config.chain_prior_mean),
+            "cluster_cost": float(config.chain_cluster_cost),
+            "tol": float(config.chain_tol),
+            "n_seed_pairs": int(config.chain_seed_pairs),
+            "max_reversal_passes": config.chain_reversal_passes,
         }
-        for method in config["methods"]:
+        for method in config.methods:
             t1 = time.perf_counter()
             positions, est = discover_order(
                 R, method=method, present=present, params=chain if method == "structural" else None, random_state=seed
@@ -362,185 +416,51 @@ class Sinapov2016Experiment(Experiment):
         values["seconds"] = time.perf_counter() - t0
         return UnitOutput(values=values, arrays=arrays)
 
-    # -- summary --------------------------------------------------------------------------------
+    # -- the grounding units: series described by their distances to the orders ------------
 
-    def summarize(self, dataset: Dataset, config: Mapping[str, Any], outputs: Mapping[str, UnitOutput]) -> Summary:
-        t0 = time.perf_counter()
-        seed = int(config.get("seed", 0))
-        contexts = self._contexts(dataset, config)
-        cnames = [f"{b}/{m}" for b, m in contexts]
-        keys = [f"order-{b}-{m}" for b, m in contexts]
-        methods = list(config["methods"])
-        main = str(config["main_method"])
-        names = list(dataset.object_names)
-        positions = {me: np.stack([outputs[k].arrays[f"positions.{me}"] for k in keys]) for me in methods}
+    def _positions(
+        self, dataset: Dataset, config: Sinapov2016Config, inputs: Mapping[str, UnitOutput]
+    ) -> dict[str, np.ndarray]:
+        """Each method's orders of every context, shape (n_contexts, n_objects), from the order units."""
+        keys = self._order_keys(dataset, config)
+        return {me: np.stack([inputs[k].arrays[f"positions.{me}"] for k in keys]) for me in config.methods}
+
+    def _draw(
+        self, dataset: Dataset, config: Sinapov2016Config, concept: str, tag: str, threshold: float,
+        length: int | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, bool]:  # fmt: skip
+        """Labelled series of ``concept``, drawn from the run's seed and ``tag`` (the same series wherever drawn)."""
+        rng = np.random.default_rng(unit_seed(config.seed, f"sinapov2016/{tag}"))
+        return sample_series(
+            self._values(dataset, concept),
+            n_positive=config.n_positive,
+            n_negative=config.n_negative,
+            length=config.series_length if length is None else length,
+            threshold=threshold,
+            rng=rng,
+            exclude=None,
+        )
+
+    def _training_series(
+        self, dataset: Dataset, config: Sinapov2016Config, concept: str, run: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Table 1's series of ``concept`` in ``run`` (the training series of insertion and of other lengths)."""
+        series, y, _ = self._draw(
+            dataset, config, concept, f"{concept}/run{run}", self._thresholds(dataset, config)[concept]
+        )
+        return series, y
+
+    def _tree(self, config: Sinapov2016Config) -> Any:
+        return make_order_classifier("tree", knn_k=config.knn_k)
+
+    def _run_properties(
+        self, dataset: Dataset, config: Sinapov2016Config, params: Mapping[str, Any], positions: dict[str, np.ndarray]
+    ) -> UnitOutput:
+        """Spearman's rho of every order with every property, the clusters' property means (Fig. 4)."""
+        cnames = [f"{b}/{m}" for b, m in self._contexts(dataset, config)]
         concepts = self._concepts(dataset, config)
         thresholds = self._thresholds(dataset, config)
         values = {c: self._values(dataset, c) for c in concepts}
-        units = {c: dataset.property_specs[c].unit for c in concepts}
-        L = int(config["series_length"])
-        n_pos, n_neg, folds = int(config["n_positive"]), int(config["n_negative"]), int(config["n_folds"])
-        clf_names = list(config["classifiers"])
-        classifiers = {n: make_order_classifier(n, knn_k=int(config["knn_k"])) for n in clf_names}
-        tree = classifiers["tree"]
-
-        def draw(concept: str, tag: str, threshold: float, length: int = L, exclude: Any = None) -> Any:
-            rng = np.random.default_rng(unit_seed(seed, f"sinapov2016/{tag}"))
-            return sample_series(
-                values[concept],
-                n_positive=n_pos,
-                n_negative=n_neg,
-                length=length,
-                threshold=threshold,
-                rng=rng,
-                exclude=exclude,
-            )
-
-        # Table 1 (and the methods compared), the tree's contexts
-        runs = int(config["n_runs"])
-        acc: dict[str, dict[str, dict[str, list[float]]]] = {
-            me: {c: {n: [] for n in clf_names} for c in concepts} for me in methods
-        }
-        train_sets: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {c: [] for c in concepts}
-        roots: dict[str, dict[str, int]] = {c: {} for c in concepts}
-        importances: dict[str, np.ndarray] = {c: np.zeros(len(contexts)) for c in concepts}
-        root_share: dict[str, list[float]] = {c: [] for c in concepts}
-        distinct: dict[str, bool] = {c: True for c in concepts}
-        for c in concepts:
-            for r in range(runs):
-                series, y, ok = draw(c, f"{c}/run{r}", thresholds[c])
-                distinct[c] &= ok
-                train_sets[c].append((series, y))
-                for me in methods:
-                    X = series_distances(series, positions[me])
-                    res = recognition_accuracy(
-                        X, y, classifiers, n_folds=folds, random_state=unit_seed(seed, f"folds/{c}/{r}")
-                    )
-                    for n in clf_names:
-                        acc[me][c][n].append(res[n])
-                    if me == main:
-                        fitted = clone(tree).fit(X, y)
-                        t = fitted.tree_
-                        if t.node_count > 1:
-                            root = cnames[int(t.feature[0])]
-                            roots[c][root] = roots[c].get(root, 0) + 1
-                            depth = np.asarray(fitted.decision_path(X).sum(axis=1)).ravel() - 1
-                            root_share[c].append(float(np.mean(depth == 1)))
-                        importances[c] += fitted.feature_importances_ / runs
-
-        def table(me: str) -> dict[str, dict[str, float]]:
-            return {c: {n: float(np.mean(acc[me][c][n])) for n in clf_names} for c in concepts}
-
-        tree_contexts = {
-            c: {
-                "root": {k: v / runs for k, v in sorted(roots[c].items(), key=lambda kv: -kv[1])},
-                "root_decision_share": float(np.mean(root_share[c])) if root_share[c] else float("nan"),
-                "importance": {
-                    cnames[i]: float(importances[c][i])
-                    for i in np.argsort(-importances[c])[:5]
-                    if importances[c][i] > 0
-                },
-            }
-            for c in concepts
-        }
-
-        # Fig. 5: the tree's accuracy by threshold
-        sweep: dict[str, list[dict[str, Any]]] = {}
-        for c in concepts:
-            rows = []
-            for f in config["sweep_factors"]:
-                th = float(f) * thresholds[c]
-                available = count_increasing_series(values[c], L, th)
-                accs: list[float] = []
-                if available >= 1:
-                    for r in range(int(config["n_sweep_runs"])):
-                        series, y, _ = draw(c, f"{c}/sweep{f}/run{r}", th)
-                        X = series_distances(series, positions[main])
-                        accs.append(
-                            recognition_accuracy(
-                                X, y, {"tree": tree}, n_folds=folds, random_state=unit_seed(seed, f"sweep/{c}/{f}/{r}")
-                            )["tree"]
-                        )
-                rows.append(
-                    {"factor": float(f), "threshold": th, "positive_series": available, "accuracy": Spread.of(accs)}
-                )
-            sweep[c] = rows
-
-        # Fig. 6: insertion (concept not given: max over every concept's tree; and given), the same
-        # tasks for every discovery method
-        n_models = int(config["n_insertion_models"])
-        n_tasks = int(config["n_insertion_tasks"])
-        hist_by: dict[str, dict[str, dict[str, list[int]]]] = {me: {"any": {}, "given": {}} for me in methods}
-        pred_cols: dict[str, list[Any]] = {
-            k: [] for k in ("method", "concept", "task", "model_set", "true_slot", "slot_any", "slot_given")
-        }
-        for c in concepts:
-            errors: dict[str, dict[str, list[int]]] = {me: {"any": [], "given": []} for me in methods}
-            task = 0
-            for j in range(n_models):
-                count = n_tasks // n_models + (1 if j < n_tasks % n_models else 0)
-                if count == 0:
-                    continue
-                used = {tuple(s.tolist()) for s in train_sets[c][j % runs][0]}
-                rng = np.random.default_rng(unit_seed(seed, f"sinapov2016/insert/{c}/{j}"))
-                full, _, _ = sample_series(
-                    values[c], n_positive=count, n_negative=0, length=L, threshold=thresholds[c], rng=rng, exclude=used
-                )
-                removed = rng.integers(0, L, size=count)
-                rest = np.stack([np.delete(s, p) for s, p in zip(full, removed, strict=True)])
-                objs = full[np.arange(count), removed]
-                for me in methods:
-                    models = []
-                    for c2 in concepts:
-                        series_j, y_j = train_sets[c2][j % runs]
-                        models.append(clone(tree).fit(series_distances(series_j, positions[me]), y_j))
-                    ties = np.random.default_rng(unit_seed(seed, f"sinapov2016/insert-ties/{me}/{c}/{j}"))
-                    slots_any, _ = insert_objects(rest, objs, positions[me], models, ties)
-                    slots_given, _ = insert_objects(rest, objs, positions[me], [models[concepts.index(c)]], ties)
-                    errors[me]["any"] += np.abs(slots_any - removed).tolist()
-                    errors[me]["given"] += np.abs(slots_given - removed).tolist()
-                    for t_ in range(count):
-                        row = (me, c, task + t_, j, int(removed[t_]), int(slots_any[t_]), int(slots_given[t_]))
-                        for col, v in zip(pred_cols, row, strict=True):
-                            pred_cols[col].append(v)
-                task += count
-            for me in methods:
-                for mode in ("any", "given"):
-                    hist_by[me][mode][c] = np.bincount(
-                        np.asarray(errors[me][mode], dtype=np.int64), minlength=L
-                    ).tolist()
-        hist = hist_by[main]
-
-        def within_one(h: Sequence[int]) -> float:
-            return float(sum(h[:2]) / max(sum(h), 1))
-
-        # beyond the paper: series of other lengths, recognised by trees trained on length 5. The
-        # paper's d sums over length^2 object pairs, so a tree's thresholds learnt at length 5 do not
-        # fit other lengths; "per_pair" divides d by length^2 (trees are unaffected at one length).
-        by_length: dict[str, dict[str, dict[str, Any]]] = {"per_pair": {}, "raw": {}}
-        for c in concepts:
-            for kind in by_length:
-                by_length[kind][c] = {}
-            for length in config["test_lengths"]:
-                n_len = int(length)
-                if n_len < 3 or count_increasing_series(values[c], n_len, thresholds[c]) < 1:
-                    for kind in by_length:
-                        by_length[kind][c][str(length)] = Spread.of([])
-                    continue
-                accs: dict[str, list[float]] = {kind: [] for kind in by_length}
-                for r in range(int(config["n_length_runs"])):
-                    series_r, y_r = train_sets[c][r % runs]
-                    model = clone(tree).fit(series_distances(series_r, positions[main]) / L**2, y_r)
-                    test, y_t, _ = draw(c, f"{c}/length{length}/run{r}", thresholds[c], length=n_len)
-                    d_test = series_distances(test, positions[main])
-                    accs["per_pair"].append(float(np.mean(model.predict(d_test / n_len**2) == y_t)))
-                    accs["raw"].append(float(np.mean(model.predict(d_test / L**2) == y_t)))
-                for kind in by_length:
-                    by_length[kind][c][str(length)] = Spread.of(accs[kind])
-            for kind in by_length:
-                by_length[kind][c][str(L)] = Spread.of(acc[main][c]["tree"])
-
-        # Spearman's rho of each context's order with each property; Fig. 4 orders
         spearman = {
             me: {
                 cn: {c: float(v) for c, v in zip(concepts, col, strict=True)}
@@ -549,8 +469,9 @@ class Sinapov2016Experiment(Experiment):
                     strict=True,
                 )
             }
-            for me in methods
+            for me in config.methods
         }  # fmt: skip
+        main = config.main_method
         cluster_means: dict[str, Any] = {}
         for ci, cn in enumerate(cnames):
             p = positions[main][ci]
@@ -559,31 +480,280 @@ class Sinapov2016Experiment(Experiment):
                 "sizes": [int((p == k).sum()) for k in range(K)],
                 "means": {c: [float(np.nanmean(values[c][p == k])) for k in range(K)] for c in concepts},
             }
-        example_orders = {}
+        available = {c: count_increasing_series(values[c], config.series_length, thresholds[c]) for c in concepts}
+        out = {"spearman": spearman, "cluster_means": cluster_means, "positive_series_available": available}
+        return UnitOutput(values=out)
+
+    def _run_recognition(
+        self, dataset: Dataset, config: Sinapov2016Config, params: Mapping[str, Any], positions: dict[str, np.ndarray]
+    ) -> UnitOutput:
+        """Table 1 for some runs of one concept: every classifier's CV accuracy, and the main method's tree."""
+        c = str(params["concept"])
+        cnames = [f"{b}/{m}" for b, m in self._contexts(dataset, config)]
+        classifiers = {n: make_order_classifier(n, knn_k=config.knn_k) for n in config.classifiers}
+        runs = range(int(params["start"]), int(params["stop"]))
+        acc = np.zeros((len(runs), len(config.methods), len(classifiers)))
+        roots = np.full(len(runs), -1, dtype=np.int64)  # -1: the tree is one leaf
+        root_share = np.full(len(runs), np.nan)
+        importance = np.zeros((len(runs), len(cnames)))
+        distinct = np.zeros(len(runs), dtype=bool)
+        for i, r in enumerate(runs):
+            series, y, distinct[i] = self._draw(dataset, config, c, f"{c}/run{r}", self._thresholds(dataset, config)[c])
+            for mi, me in enumerate(config.methods):
+                X = series_distances(series, positions[me])
+                res = recognition_accuracy(
+                    X, y, classifiers, n_folds=config.n_folds, random_state=unit_seed(config.seed, f"folds/{c}/{r}")
+                )
+                acc[i, mi] = [res[n] for n in classifiers]
+                if me == config.main_method:
+                    fitted = clone(classifiers["tree"]).fit(X, y)
+                    if fitted.tree_.node_count > 1:
+                        roots[i] = int(fitted.tree_.feature[0])
+                        depth = np.asarray(fitted.decision_path(X).sum(axis=1)).ravel() - 1
+                        root_share[i] = float(np.mean(depth == 1))
+                    importance[i] = fitted.feature_importances_
+        arrays = {
+            "accuracy": acc,
+            "root": roots,
+            "root_share": root_share,
+            "importance": importance,
+            "distinct": distinct,
+        }
+        return UnitOutput(arrays=arrays)
+
+    def _run_sweep(
+        self, dataset: Dataset, config: Sinapov2016Config, params: Mapping[str, Any], positions: dict[str, np.ndarray]
+    ) -> UnitOutput:
+        """Fig. 5 at one threshold of one concept: the tree's CV accuracy in every sweep run."""
+        c, f = str(params["concept"]), params["factor"]
+        th = float(f) * self._thresholds(dataset, config)[c]
+        available = count_increasing_series(self._values(dataset, c), config.series_length, th)
+        accs: list[float] = []
+        if available >= 1:
+            tree = {"tree": self._tree(config)}
+            for r in range(config.n_sweep_runs):
+                # ``f`` as configured (0.0 or 0) names the series, as it always has
+                series, y, _ = self._draw(dataset, config, c, f"{c}/sweep{f}/run{r}", th)
+                X = series_distances(series, positions[config.main_method])
+                seed = unit_seed(config.seed, f"sweep/{c}/{f}/{r}")
+                accs.append(recognition_accuracy(X, y, tree, n_folds=config.n_folds, random_state=seed)["tree"])
+        return UnitOutput(values={"threshold": th, "positive_series": available, "accuracy": accs})
+
+    def _run_insertion(
+        self, dataset: Dataset, config: Sinapov2016Config, params: Mapping[str, Any], positions: dict[str, np.ndarray]
+    ) -> UnitOutput:
+        """Fig. 6 for one model set of one concept: the slot chosen for each removed object, by every method.
+
+        The models are trees trained on one Table 1 run's series of every concept; the tasks are
+        positive series not among that run's training series of this concept.
+        """
+        c, j, count = str(params["concept"]), int(params["model_set"]), int(params["count"])
+        concepts = self._concepts(dataset, config)
+        L, run = config.series_length, j % config.n_runs
+        train = {c2: self._training_series(dataset, config, c2, run) for c2 in concepts}
+        used = {tuple(s.tolist()) for s in train[c][0]}
+        rng = np.random.default_rng(unit_seed(config.seed, f"sinapov2016/insert/{c}/{j}"))
+        full, _, _ = sample_series(
+            self._values(dataset, c), n_positive=count, n_negative=0, length=L,
+            threshold=self._thresholds(dataset, config)[c], rng=rng, exclude=used,
+        )  # fmt: skip
+        removed = rng.integers(0, L, size=count)
+        rest = np.stack([np.delete(s, p) for s, p in zip(full, removed, strict=True)])
+        objs = full[np.arange(count), removed]
+        arrays: dict[str, np.ndarray] = {"removed": removed}
+        for me in config.methods:
+            tree = self._tree(config)
+            models = [clone(tree).fit(series_distances(s, positions[me]), y) for s, y in train.values()]
+            ties = np.random.default_rng(unit_seed(config.seed, f"sinapov2016/insert-ties/{me}/{c}/{j}"))
+            arrays[f"slot_any.{me}"], _ = insert_objects(rest, objs, positions[me], models, ties)
+            arrays[f"slot_given.{me}"], _ = insert_objects(rest, objs, positions[me], [models[concepts.index(c)]], ties)
+        return UnitOutput(arrays=arrays)
+
+    def _run_length(
+        self, dataset: Dataset, config: Sinapov2016Config, params: Mapping[str, Any], positions: dict[str, np.ndarray]
+    ) -> UnitOutput:
+        """Beyond the paper: series of another length, recognised by trees trained on ``series_length``.
+
+        The paper's d sums over length^2 object pairs, so a tree's thresholds learnt at one
+        length do not fit others; "per_pair" divides d by length^2 (trees are unaffected at one
+        length), "raw" scales every length's d as the training length's.
+        """
+        c, length = str(params["concept"]), params["length"]
+        n_len, L = int(length), config.series_length
+        threshold = self._thresholds(dataset, config)[c]
+        accs: dict[str, list[float]] = {"per_pair": [], "raw": []}
+        if n_len < 3 or count_increasing_series(self._values(dataset, c), n_len, threshold) < 1:
+            return UnitOutput(values=accs)
+        main = positions[config.main_method]
+        for r in range(config.n_length_runs):
+            series_r, y_r = self._training_series(dataset, config, c, r % config.n_runs)
+            model = clone(self._tree(config)).fit(series_distances(series_r, main) / L**2, y_r)
+            test, y_t, _ = self._draw(dataset, config, c, f"{c}/length{length}/run{r}", threshold, length=n_len)
+            d_test = series_distances(test, main)
+            accs["per_pair"].append(float(np.mean(model.predict(d_test / n_len**2) == y_t)))
+            accs["raw"].append(float(np.mean(model.predict(d_test / L**2) == y_t)))
+        return UnitOutput(values=accs)
+
+    # -- summary: the units' outputs aggregated ---------------------------------------------
+
+    def _unit_params(
+        self, dataset: Dataset, config: Sinapov2016Config, kind: str, concept: str
+    ) -> list[tuple[str, Mapping[str, Any]]]:
+        """Keys and params of one concept's units of ``kind``, in the order of :meth:`units`."""
+        return [
+            (u.key, u.params)
+            for u in self.units(dataset, config)
+            if u.params.get("kind") == kind and u.params.get("concept") == concept
+        ]
+
+    def _recognition_metrics(
+        self, dataset: Dataset, config: Sinapov2016Config, outputs: Mapping[str, UnitOutput]
+    ) -> tuple[dict[str, dict[str, dict[str, list[float]]]], dict[str, Any], dict[str, bool]]:
+        """Table 1's accuracies (method -> concept -> classifier -> one per run), the tree's contexts, distinctness."""
+        cnames = [f"{b}/{m}" for b, m in self._contexts(dataset, config)]
+        acc: dict[str, dict[str, dict[str, list[float]]]] = {me: {} for me in config.methods}
+        tree_contexts: dict[str, Any] = {}
+        distinct: dict[str, bool] = {}
+        runs = config.n_runs
+        for c in self._concepts(dataset, config):
+            parts = [outputs[k].arrays for k, _ in self._unit_params(dataset, config, "recognition", c)]
+            run = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+            for mi, me in enumerate(config.methods):
+                acc[me][c] = {n: run["accuracy"][:, mi, ni].tolist() for ni, n in enumerate(config.classifiers)}
+            roots: dict[str, int] = {}
+            for r in run["root"]:  # counted in run order, so that ties keep the first seen first
+                if r >= 0:
+                    roots[cnames[r]] = roots.get(cnames[r], 0) + 1
+            shares = run["root_share"][run["root"] >= 0].tolist()
+            importances = np.zeros(len(cnames))
+            for row in run["importance"]:  # summed run by run, as the runs were once done
+                importances += row / runs
+            tree_contexts[c] = {
+                "root": {k: v / runs for k, v in sorted(roots.items(), key=lambda kv: -kv[1])},
+                "root_decision_share": float(np.mean(shares)) if shares else float("nan"),
+                "importance": {
+                    cnames[i]: float(importances[i]) for i in np.argsort(-importances)[:5] if importances[i] > 0
+                },
+            }
+            distinct[c] = bool(run["distinct"].all())
+        return acc, tree_contexts, distinct
+
+    def _sweep_metrics(
+        self, dataset: Dataset, config: Sinapov2016Config, outputs: Mapping[str, UnitOutput]
+    ) -> dict[str, list[dict[str, Any]]]:
+        """Fig. 5: per concept, one row per threshold factor."""
+        sweep = {}
+        for c in self._concepts(dataset, config):
+            rows = []
+            for key, params in self._unit_params(dataset, config, "sweep", c):
+                v = outputs[key].values
+                rows.append({
+                    "factor": float(params["factor"]), "threshold": v["threshold"],
+                    "positive_series": v["positive_series"], "accuracy": Spread.of(v["accuracy"]),
+                })  # fmt: skip
+            sweep[c] = rows
+        return sweep
+
+    def _insertion_metrics(
+        self, dataset: Dataset, config: Sinapov2016Config, outputs: Mapping[str, UnitOutput]
+    ) -> tuple[dict[str, dict[str, dict[str, list[int]]]], dict[str, list[Any]]]:
+        """Fig. 6: each method's histogram of |error| per mode and concept, and one prediction row per task."""
+        L = config.series_length
+        hist_by: dict[str, dict[str, dict[str, list[int]]]] = {me: {"any": {}, "given": {}} for me in config.methods}
+        cols: dict[str, list[Any]] = {
+            k: [] for k in ("method", "concept", "task", "model_set", "true_slot", "slot_any", "slot_given")
+        }
+        for c in self._concepts(dataset, config):
+            errors: dict[str, dict[str, list[int]]] = {me: {"any": [], "given": []} for me in config.methods}
+            for key, params in self._unit_params(dataset, config, "insertion", c):
+                arrays = outputs[key].arrays
+                removed = arrays["removed"]
+                for me in config.methods:
+                    slots = {mode: arrays[f"slot_{mode}.{me}"] for mode in ("any", "given")}
+                    for mode, s in slots.items():
+                        errors[me][mode] += np.abs(s - removed).tolist()
+                    for t, true in enumerate(removed.tolist()):
+                        row = (me, c, int(params["first_task"]) + t, int(params["model_set"]), int(true),
+                               int(slots["any"][t]), int(slots["given"][t]))  # fmt: skip
+                        for col, v in zip(cols, row, strict=True):
+                            cols[col].append(v)
+            for me in config.methods:
+                for mode in ("any", "given"):
+                    hist_by[me][mode][c] = np.bincount(
+                        np.asarray(errors[me][mode], dtype=np.int64), minlength=L
+                    ).tolist()
+        return hist_by, cols
+
+    def _length_metrics(
+        self,
+        dataset: Dataset,
+        config: Sinapov2016Config,
+        outputs: Mapping[str, UnitOutput],
+        tree_accuracy: Mapping[str, list[float]],
+    ) -> dict[str, dict[str, dict[str, Spread]]]:
+        """Recognition of series of other lengths ("per_pair" and "raw" distances); the training length from Table 1."""
+        by_length: dict[str, dict[str, dict[str, Spread]]] = {"per_pair": {}, "raw": {}}
+        for c in self._concepts(dataset, config):
+            for kind in by_length:
+                by_length[kind][c] = {}
+            for key, params in self._unit_params(dataset, config, "length", c):
+                for kind in by_length:
+                    by_length[kind][c][str(params["length"])] = Spread.of(outputs[key].values[kind])
+            for kind in by_length:
+                by_length[kind][c][str(config.series_length)] = Spread.of(tree_accuracy[c])
+        return by_length
+
+    @staticmethod
+    def _example_orders(
+        names: Sequence[str], cnames: Sequence[str], positions: np.ndarray, spearman: Mapping[str, Any],
+        cluster_means: Mapping[str, Any], concepts: Sequence[str],
+    ) -> dict[str, Any]:  # fmt: skip
+        """Fig. 4: per concept, the context whose order best follows it, with its clusters and their means."""
+        out = {}
         for c in concepts:
-            rhos = {cn: abs(spearman[main][cn][c]) for cn in cnames if np.isfinite(spearman[main][cn][c])}
+            rhos = {cn: abs(spearman[cn][c]) for cn in cnames if np.isfinite(spearman[cn][c])}
             if not rhos:
                 continue
             best = max(rhos, key=lambda k: rhos[k])
-            p = positions[main][cnames.index(best)]
-            example_orders[c] = {
+            p = positions[list(cnames).index(best)]
+            out[c] = {
                 "context": best,
-                "rho": spearman[main][best][c],
+                "rho": spearman[best][c],
                 "clusters": [[names[i] for i in np.flatnonzero(p == k)] for k in range(int(p.max()) + 1)],
                 "means": cluster_means[best]["means"][c],
             }
+        return out
 
-        outs = [outputs[k] for k in keys]
+    def summarize(self, dataset: Dataset, config: Sinapov2016Config, outputs: Mapping[str, UnitOutput]) -> Summary:
+        t0 = time.perf_counter()
+        contexts = self._contexts(dataset, config)
+        cnames = [f"{b}/{m}" for b, m in contexts]
+        outs = [outputs[k] for k in self._order_keys(dataset, config)]
+        methods, main = list(config.methods), config.main_method
+        names = list(dataset.object_names)
+        concepts = self._concepts(dataset, config)
+        clf_names = list(config.classifiers)
+        props = outputs["properties"].values
+        spearman = props["spearman"]
+        acc, tree_contexts, distinct = self._recognition_metrics(dataset, config, outputs)
+        hist_by, pred_cols = self._insertion_metrics(dataset, config, outputs)
+        hist = hist_by[main]
+        by_length = self._length_metrics(dataset, config, outputs, {c: acc[main][c]["tree"] for c in concepts})
+        main_positions = np.stack([o.arrays[f"positions.{main}"] for o in outs])
+
+        def within_one(h: Sequence[int]) -> float:
+            return float(sum(h[:2]) / max(sum(h), 1))
+
         metrics: dict[str, Any] = {
             "n_objects": len(names),
             "contexts": cnames,
             "concepts": concepts,
-            "thresholds": thresholds,
-            "units": units,
+            "thresholds": self._thresholds(dataset, config),
+            "units": {c: dataset.property_specs[c].unit for c in concepts},
             "main_method": main,
-            "positive_series_available": {c: count_increasing_series(values[c], L, thresholds[c]) for c in concepts},
+            "positive_series_available": props["positive_series_available"],
             "series_distinct": distinct,
-            "order_recognition": table(main),
+            "order_recognition": {c: {n: float(np.mean(acc[main][c][n])) for n in clf_names} for c in concepts},
             "order_recognition_std": {
                 c: {n: float(np.std(acc[main][c][n])) for n in clf_names} for c in concepts
             },
@@ -591,7 +761,7 @@ class Sinapov2016Experiment(Experiment):
                 me: {c: {n: Spread.of(acc[me][c][n]) for n in clf_names} for c in concepts} for me in methods
             },
             "tree_contexts": tree_contexts,
-            "threshold_sweep": sweep,
+            "threshold_sweep": self._sweep_metrics(dataset, config, outputs),
             "insertion_error_histogram": hist["any"],
             "insertion_within_one": {c: within_one(h) for c, h in hist["any"].items()},
             "insertion_error_histogram_given_concept": hist["given"],
@@ -612,8 +782,10 @@ class Sinapov2016Experiment(Experiment):
             },
             "n_clusters": {me: {cn: int(o.values[f"{me}.n_clusters"]) for cn, o in zip(cnames, outs, strict=True)}
                            for me in methods},
-            "cluster_means": cluster_means,
-            "example_orders": example_orders,
+            "cluster_means": props["cluster_means"],
+            "example_orders": self._example_orders(
+                names, cnames, main_positions, spearman[main], props["cluster_means"], concepts
+            ),
             "discovery_seconds": {
                 me: Spread.of(float(o.values[f"{me}.seconds"]) for o in outs) for me in methods
             },
@@ -672,7 +844,7 @@ class Sinapov2016Experiment(Experiment):
                 )
         return out
 
-    def reference(self, config: Mapping[str, Any]) -> dict[str, Any]:
+    def reference(self, config: Sinapov2016Config) -> dict[str, Any]:
         return {
             "source": (
                 "Sinapov et al. (2016), Kinova Mico arm, 32 objects x 7 behaviours x 5 trials, 15 contexts; "
@@ -684,7 +856,7 @@ class Sinapov2016Experiment(Experiment):
             "thresholds": {c: f"{v:g} {u}" for c, (v, u) in PAPER_THRESHOLDS.items()},
         }
 
-    def deviations(self, config: Mapping[str, Any]) -> list[str]:
+    def deviations(self, config: Sinapov2016Config) -> list[str]:
         out = [
             "Order discovery: our own implementation of the Kemp-Tenenbaum chain form (not the authors' MATLAB code): "
             "every object-to-cluster edge shares one length, and the search's splits and single-object moves are "
@@ -692,29 +864,36 @@ class Sinapov2016Experiment(Experiment):
             "candidate splits only; a move may take an object to the cluster of one of its 5 most similar objects "
             "or to a cluster beside its own"
             + (
-                f"; beyond the methods page, up to {config['chain_reversal_passes']} block reversals (2-opt on the "
+                f"; beyond the methods page, up to {config.chain_reversal_passes} block reversals (2-opt on the "
                 "path) after each split and at the end undo folds that single-object moves cannot."
-                if int(config["chain_reversal_passes"]) > 0
+                if config.chain_reversal_passes > 0
                 else "."
             ),
             "Classifiers: scikit-learn, not WEKA. k-NN with k = "
-            f"{config['knn_k']} and the SVM (polynomial kernel (x.y)^2, C = 1) on min-max scaled features; the "
+            f"{config.knn_k} and the SVM (polynomial kernel (x.y)^2, C = 1) on min-max scaled features; the "
             "C4.5 tree is an entropy tree (information gain, not gain ratio; no pruning; >= 2 series per leaf).",
             "Negative series: random arrangements of distinct objects whose property both rises and falls; "
             "positives are drawn uniformly over all series that rise by more than the threshold at every step.",
             "Insertion: 500 tasks per concept split over "
-            f"{config['n_insertion_models']} model sets (each trained on one run's series of every concept); the "
+            f"{config.n_insertion_models} model sets (each trained on one run's series of every concept); the "
             "removed object's true slot is where it was; ties between slots are broken at random.",
             "An object a context has no data for (e.g. 17 objects lack hold/haptic in CY101) is tied with every "
             "other object in that context's order (h = 0).",
         ]
-        if config["pca_variance"] is not None:
-            out.append(f"Features reduced by PCA to {config['pca_variance']} of their variance (the authors' code).")
-        if config["thresholds"]:
-            out.append(f"Thresholds set by hand: {config['thresholds']}.")
-        if config["standardize"]:
+        if config.pca_variance is not None:
+            out.append(f"Features reduced by PCA to {config.pca_variance} of their variance (the authors' code).")
+        if config.thresholds:
+            out.append(f"Thresholds set by hand: {config.thresholds}.")
+        if config.standardize:
             out.append("Feature dimensions z-scored over each context's trials before PCA (the paper: raw features).")
         return out
 
 
-__all__ = ["PAPER_TABLE1", "Sinapov2016Experiment", "paper_threshold"]
+__all__ = [
+    "PAPER_TABLE1",
+    "RUNS_PER_UNIT",
+    "Sinapov2016Config",
+    "Sinapov2016Experiment",
+    "insertion_model_sets",
+    "paper_threshold",
+]
