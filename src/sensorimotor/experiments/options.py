@@ -3,8 +3,8 @@
 Every field of an experiment's configuration carries one of these checks
 (:func:`sensorimotor.experiments.config.option`); building the configuration runs them
 first, so that ``--set C=-1`` or ``--set behaviors=5`` is a one-line error naming the
-option, not a scikit-learn or Python traceback after minutes of work. Each factory below returns a :data:`Check`; the range checks use
-:func:`sklearn.utils.check_scalar`.
+option, not a scikit-learn or Python traceback after minutes of work. Each factory below
+returns a :data:`Check`; the range checks use :func:`sklearn.utils.check_scalar`.
 
 Examples
 --------
