@@ -137,6 +137,15 @@ def test_serial_and_two_workers_agree(dataset_dir: Path, tmp_path: Path) -> None
     ).read_bytes()
 
 
+def test_a_dask_cluster_runs_the_units_that_need_units(dataset_dir: Path, tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    cfg = dict(SMALL, behaviors=["lift", "drop"])
+    a = run_experiment("sinapov2011", dataset_dir, tmp_path / "a", scheduler="serial", overrides=cfg, seed=1)
+    b = run_experiment("sinapov2011", dataset_dir, tmp_path / "b", scheduler="local:2", overrides=cfg, seed=1)
+    assert b.timing.backend.startswith("dask") and a.timing.units == b.timing.units
+    assert _metrics(tmp_path / "a", timings=False) == _metrics(tmp_path / "b", timings=False)
+
+
 def test_resume_with_fusion_checkpoints_deleted(dataset_dir: Path, tmp_path: Path) -> None:
     cfg = dict(SMALL, behaviors=["lift", "push"])
     out = tmp_path / "run"
