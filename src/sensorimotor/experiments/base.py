@@ -21,8 +21,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.errors import SensorimotorError
 from sensorimotor.experiments.config import ExperimentConfig
+from sensorimotor.registry import Registry
 
 
 @dataclass(frozen=True)
@@ -136,7 +137,7 @@ class Experiment(ABC):
         return []
 
 
-EXPERIMENTS: dict[str, type[Experiment]] = {}
+EXPERIMENTS: Registry[type[Experiment]] = Registry("experiment", "experiment")
 
 
 def register(cls: type[Experiment]) -> type[Experiment]:
@@ -148,20 +149,14 @@ def register(cls: type[Experiment]) -> type[Experiment]:
         If the name is taken by another class, or the class declares no ``Config`` (a
         subclass of :class:`~sensorimotor.experiments.config.ExperimentConfig`).
     """
-    if cls.name in EXPERIMENTS and EXPERIMENTS[cls.name] is not cls:
-        raise SensorimotorError(f"experiment {cls.name!r} is registered twice")
     config = getattr(cls, "Config", None)
     if not (isinstance(config, type) and issubclass(config, ExperimentConfig)):
         raise SensorimotorError(f"experiment {cls.name!r} declares no Config (an ExperimentConfig dataclass)")
-    EXPERIMENTS[cls.name] = cls
-    return cls
+    return EXPERIMENTS.add(cls.name, cls, again_ok=True)
 
 
 def get_experiment(name: str) -> Experiment:
     """A fresh instance of the experiment registered as ``name``."""
     from sensorimotor import experiments  # noqa: F401 - registers the built-in experiments
 
-    try:
-        return EXPERIMENTS[name]()
-    except KeyError:
-        raise InvalidOptionError("experiment", name, sorted(EXPERIMENTS)) from None
+    return EXPERIMENTS.lookup(name)()

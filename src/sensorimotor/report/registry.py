@@ -16,10 +16,11 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from sensorimotor.errors import SensorimotorError
+from sensorimotor.registry import Registry
 from sensorimotor.report.formatting import format_cell
 from sensorimotor.report.types import ReportBuilder, ReportInput, Section, Table
 
-REPORT_BUILDERS: dict[str, ReportBuilder] = {}
+REPORT_BUILDERS: Registry[ReportBuilder] = Registry("report builder for experiment", "experiment")
 
 
 def register_report(experiment: str, builder: ReportBuilder) -> ReportBuilder:
@@ -42,11 +43,7 @@ def register_report(experiment: str, builder: ReportBuilder) -> ReportBuilder:
     SensorimotorError
         If another builder is already registered for ``experiment``.
     """
-    known = REPORT_BUILDERS.get(experiment)
-    if known is not None and known is not builder:
-        raise SensorimotorError(f"report builder for experiment {experiment!r} is registered twice")
-    REPORT_BUILDERS[experiment] = builder
-    return builder
+    return REPORT_BUILDERS.add(experiment, builder, again_ok=True)
 
 
 def section_builder(experiment: str) -> Callable[[ReportBuilder], ReportBuilder]:

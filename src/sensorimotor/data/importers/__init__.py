@@ -21,7 +21,8 @@ from typing import Any, Literal
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.importers._text import describe
-from sensorimotor.errors import DatasetNotFoundError, InvalidOptionError, SensorimotorError
+from sensorimotor.errors import DatasetNotFoundError
+from sensorimotor.registry import Registry
 
 
 @dataclass(frozen=True)
@@ -86,7 +87,7 @@ _ALLOW_OUTSIDE = ImporterOption(
 )
 
 #: Every import format by name, in registration order (add one with :func:`register_importer`).
-IMPORTERS: dict[str, Importer] = {}
+IMPORTERS: Registry[Importer] = Registry("import format", "format")
 
 
 def register_importer(importer: Importer) -> Importer:
@@ -99,10 +100,7 @@ def register_importer(importer: Importer) -> Importer:
     """
     if not isinstance(importer, Importer):
         raise TypeError(f"expected an Importer, got {type(importer).__name__}")
-    if importer.name in IMPORTERS:
-        raise SensorimotorError(f"import format {importer.name!r} is registered twice")
-    IMPORTERS[importer.name] = importer
-    return importer
+    return IMPORTERS.add(importer.name, importer)
 
 
 for _importer in (
@@ -178,10 +176,7 @@ def get_importer(name: str) -> Importer:
     InvalidOptionError
         If there is none (the one-line message lists the registered formats).
     """
-    try:
-        return IMPORTERS[name]
-    except (KeyError, TypeError):  # TypeError: an unhashable name
-        raise InvalidOptionError("format", name, sorted(IMPORTERS)) from None
+    return IMPORTERS.lookup(name)
 
 
 def load_source(format: str, src: str | PathLike[str], **options: Any) -> Dataset:

@@ -23,11 +23,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from types import MappingProxyType
 
-from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.registry import Registry
 from sensorimotor.sim.scenes import arm, handheld, shape_sorter
 from sensorimotor.sim.scenes.base import CatalogueFn, ConfigFn, Scene, SceneBackend, SimulateFn
 
-_REGISTRY: dict[str, Scene] = {}
+_REGISTRY: Registry[Scene] = Registry("scene", "scene")
 #: Every registered scene by name, in registration order (read-only: use :func:`register_scene`).
 SCENES: Mapping[str, Scene] = MappingProxyType(_REGISTRY)
 
@@ -43,10 +43,7 @@ def register_scene(scene: Scene) -> Scene:
     """
     if not isinstance(scene, Scene):
         raise TypeError(f"expected a Scene, got {type(scene).__name__}")
-    if scene.name in _REGISTRY:
-        raise SensorimotorError(f"scene {scene.name!r} is registered twice")
-    _REGISTRY[scene.name] = scene
-    return scene
+    return _REGISTRY.add(scene.name, scene)
 
 
 def get_scene(name: str) -> Scene:
@@ -57,10 +54,7 @@ def get_scene(name: str) -> Scene:
     InvalidOptionError
         If there is none (the one-line message lists the registered scenes).
     """
-    try:
-        return _REGISTRY[name]
-    except (KeyError, TypeError):  # TypeError: an unhashable name
-        raise InvalidOptionError("scene", name, tuple(_REGISTRY)) from None
+    return _REGISTRY.lookup(name)
 
 
 for _module in (arm, handheld, shape_sorter):
