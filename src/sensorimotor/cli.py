@@ -456,8 +456,9 @@ def _add_sim_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[t
 
 # -- demo and trained models ------------------------------------------------------------
 #: Bump when the demo's data or configuration change, so an old cache is not reused (2: the
-#: scenes' contact priorities of MuJoCo 4.1). The engine's version is part of the key too.
-DEMO_VERSION = 2
+#: scenes' contact priorities of MuJoCo 4.1; 3: seeds derived by ``sensorimotor.seeding``).
+#: The engine's version is part of the key too.
+DEMO_VERSION = 3
 #: The demo's experiment configuration: the sinapov2011 protocol in full on the demo data,
 #: with fewer object-subset sizes for Figs. 9-10.
 DEMO_OVERRIDES: dict[str, Any] = {"object_counts": [2, 5, 10, 15, 20], "n_subsets": 10}

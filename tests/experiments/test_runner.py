@@ -17,7 +17,6 @@ from sensorimotor.data import save_dataset
 from sensorimotor.data.synthetic import make_synthetic_dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError, SensorimotorWarning
 from sensorimotor.experiments import EXPERIMENTS, get_experiment
-from sensorimotor.experiments.base import unit_seed
 from sensorimotor.experiments.runner import CHECKPOINT_DIR, Backend, load_checkpoint, run_experiment
 
 OVERRIDES = {"target": "object"}
@@ -94,11 +93,6 @@ def test_other_config_in_same_out_is_refused(dataset: Path, tmp_path: Path) -> N
 def test_unknown_option_is_refused(dataset: Path, tmp_path: Path) -> None:
     with pytest.raises(InvalidOptionError, match="classifier"):
         run_experiment("recognition", dataset, tmp_path, overrides={"clasifier": "svm"})
-
-
-def test_seed_changes_unit_seeds() -> None:
-    assert unit_seed(0, "a") == unit_seed(0, "a")
-    assert unit_seed(0, "a") != unit_seed(1, "a") != unit_seed(0, "b")
 
 
 def test_backend_parsing() -> None:

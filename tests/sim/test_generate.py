@@ -318,6 +318,17 @@ def test_the_engine_version_is_recorded_and_another_one_cannot_extend_the_datase
     assert fingerprint(finished) == before
 
 
+def test_a_dataset_seeded_by_another_derivation_is_not_resumed(
+    finished: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    assert open_dataset(finished).info.extra["generation"]["seeding"] == generate.SEEDING_SCHEME
+    before = fingerprint(finished)
+    monkeypatch.setattr(generate, "SEEDING_SCHEME", "another/9")
+    with pytest.raises(SensorimotorError, match="seeding='sha256-key-path/1'"):
+        run(finished)
+    assert fingerprint(finished) == before
+
+
 def test_older_datasets_name_their_engine_in_the_simulator_field() -> None:
     assert generate._stored_engine({}, {"simulator": "MuJoCo 4.0.1"}) == "4.0.1"
     assert generate._stored_engine({"mujoco": "4.1.0"}, {"simulator": "MuJoCo 4.0.1"}) == "4.1.0"

@@ -55,7 +55,11 @@ def test_matched_block_enters_its_hole_and_stays() -> None:
     k = round(rec.entry_time * rec.rate)
     # Entry is geometric: before it the bottom is above the rim, after it below, within the hole.
     assert rec.block[: k - 1, 2].min() > PLATE_TOP - 0.004
-    assert rec.in_hole[k:].mean() > 0.9 and rec.block[:, 2].min() < PLATE_TOP - 0.01
+    # It stays: its bottom never rises back to the plate's top (the later moves may lift it a
+    # little above the 4 mm that count as "in the hole", but never out), and it is in the hole
+    # most of the time.
+    assert rec.block[k:, 2].max() < PLATE_TOP - 0.001
+    assert rec.in_hole[k:].mean() > 0.8 and rec.block[:, 2].min() < PLATE_TOP - 0.01
     assert rec.torque.shape == (rec.position.shape[0], 7) and np.isfinite(rec.torque).all()
     # One push, then the behaviour of the entry and one more (two moves each).
     assert [m["kind"] for m in rec.moves] == ["push", "t1", "t2", "t1", "t2"]

@@ -12,7 +12,6 @@ the others, and :meth:`Experiment.summarize` only aggregates.
 
 from __future__ import annotations
 
-import hashlib
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -64,11 +63,6 @@ class Summary:
     metrics: Mapping[str, Any]
     predictions: Mapping[str, np.ndarray] = field(default_factory=dict)
 
-
-def unit_seed(seed: int, key: str) -> int:
-    """A 32-bit seed for one unit, from the run's seed and the unit's key (stable across runs)."""
-    digest = hashlib.sha256(f"{int(seed)}/{key}".encode()).digest()
-    return int.from_bytes(digest[:4], "little")
 
 
 class Experiment(ABC):

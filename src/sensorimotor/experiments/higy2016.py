@@ -49,7 +49,7 @@ from sklearn.base import clone
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
-from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
+from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import check_known, integer, names, one_of, text
 from sensorimotor.features.haptic import fourier, snapshot
@@ -63,6 +63,7 @@ from sensorimotor.fusion.strategies import (
     scorer_kind,
 )
 from sensorimotor.models.rls import KERNELS
+from sensorimotor.seeding import derive_seed
 
 #: Values of the ``features`` option: what stream modalities become.
 FEATURES = ("snapshot", "fourier", "both")
@@ -321,7 +322,7 @@ class Higy2016Experiment(Experiment):
         self, sessions: Sequence[tuple[str, int]], classes: Sequence[str], config: Higy2016Config, rep: int
     ) -> tuple[np.ndarray, np.ndarray]:
         """Indices (into ``sessions``) of the training and test sessions of repetition ``rep``."""
-        rng = np.random.default_rng(unit_seed(config.seed, f"higy2016/split/rep{rep}"))
+        rng = np.random.default_rng(derive_seed(config.seed, f"higy2016/split/rep{rep}"))
         objects = np.array([o for o, _ in sessions], dtype=object)
         test = []
         for c in classes:
@@ -337,7 +338,7 @@ class Higy2016Experiment(Experiment):
         One generator per repetition, drawn in (k, object) order: every unit of the repetition
         that needs the sets draws the same ones.
         """
-        rng = np.random.default_rng(unit_seed(config.seed, f"higy2016/sessions/rep{rep}"))
+        rng = np.random.default_rng(derive_seed(config.seed, f"higy2016/sessions/rep{rep}"))
         K = config.n_test_sessions
         return {
             k: {c: session_draws(K, k, config.n_session_draws, rng) for c in range(n_classes)} for k in range(1, K + 1)
@@ -483,7 +484,7 @@ class Higy2016Experiment(Experiment):
             assert template is not None
             scorers[kind] = []
             for ci, (Xa, Xb) in enumerate(zip(Xtr, Xte, strict=True)):
-                fitted = clone(template).set_params(random_state=unit_seed(seed, f"{kind}/{ci}")).fit(Xa, ytr)
+                fitted = clone(template).set_params(random_state=derive_seed(seed, f"{kind}/{ci}")).fit(Xa, ytr)
                 scorers[kind].append(fitted)
                 arrays[f"{ci}.{_SHORT[kind]}_train"] = fitted.train_scores_
                 arrays[f"{ci}.{_SHORT[kind]}_test"] = fitted.decision_function(Xb)
@@ -593,7 +594,7 @@ class Higy2016Experiment(Experiment):
         short = _SHORT[str(scorer_kind(s))]
         n_contexts = {p: len(self._contexts(dataset, config, p)) for p in procedures}
         parts = [(inputs[f"rep{rep}-{p}"].arrays, ci) for p in procedures for ci in range(n_contexts[p])]
-        clf = self._fusion(config, s, unit_seed(config.seed, f"all/{rep}"))
+        clf = self._fusion(config, s, derive_seed(config.seed, f"all/{rep}"))
         clf.fit_from_scores([a[f"{ci}.{short}_train"] for a, ci in parts], ytr)
         S = clf.decision_function_from_scores([a[f"{ci}.{short}_test"] for a, ci in parts])
         values: dict[str, Any] = {"accuracy": _accuracy(S, yte)}

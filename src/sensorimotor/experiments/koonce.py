@@ -45,10 +45,11 @@ import numpy as np
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
-from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
+from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import integer, names, number, number_list, one_of, text
 from sensorimotor.features.correlation import frobenius_distances
+from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.fit_detection import (
     CLUSTERING_METHODS,
     DETECTOR_FEATURES,
@@ -76,7 +77,7 @@ PAPER_TRIALS = 180
 
 def _fold_seed(config: KoonceConfig) -> int:
     # Every detector and the streaming evaluation share the folds: derived from the run's seed only.
-    return unit_seed(config.seed, "koonce/folds")
+    return derive_seed(config.seed, "koonce/folds")
 
 
 @dataclass(frozen=True)

@@ -43,10 +43,11 @@ from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.store import dataset_fingerprint, open_dataset
 from sensorimotor.errors import SensorimotorError, SensorimotorWarning, one_line
 from sensorimotor.evaluation.results import ExperimentResult, Timing
-from sensorimotor.experiments.base import Experiment, Unit, UnitOutput, get_experiment, unit_seed
+from sensorimotor.experiments.base import Experiment, Unit, UnitOutput, get_experiment
 from sensorimotor.optional import missing_extra
 from sensorimotor.processes import check_workers, init_worker, stop_pool
 from sensorimotor.progress import progress as progress_bar
+from sensorimotor.seeding import derive_seed
 
 RESULTS_FILE = "results.json"
 PREDICTIONS_FILE = "predictions.parquet"
@@ -122,7 +123,7 @@ def execute_unit(
     exp = get_experiment(experiment)
     typed = exp.make_config(config)
     with threadpool_limits(1):
-        out = exp.run_unit(_dataset(data_path), typed, unit, unit_seed(seed, unit.key), dict(inputs or {}))
+        out = exp.run_unit(_dataset(data_path), typed, unit, derive_seed(seed, unit.key), dict(inputs or {}))
     return unit.key, UnitOutput(dict(out.values), {k: np.asarray(v) for k, v in out.arrays.items()})
 
 

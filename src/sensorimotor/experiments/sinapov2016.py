@@ -43,7 +43,7 @@ from sklearn.decomposition import PCA
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
-from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
+from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import (
     check_known,
@@ -56,6 +56,7 @@ from sensorimotor.experiments.options import (
     one_of,
 )
 from sensorimotor.features.temporal import temporal_bin_means
+from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.ordering import (
     DISCOVERY_METHODS,
     ORDER_CLASSIFIERS,
@@ -430,7 +431,7 @@ class Sinapov2016Experiment(Experiment):
         length: int | None = None,
     ) -> tuple[np.ndarray, np.ndarray, bool]:  # fmt: skip
         """Labelled series of ``concept``, drawn from the run's seed and ``tag`` (the same series wherever drawn)."""
-        rng = np.random.default_rng(unit_seed(config.seed, f"sinapov2016/{tag}"))
+        rng = np.random.default_rng(derive_seed(config.seed, f"sinapov2016/{tag}"))
         return sample_series(
             self._values(dataset, concept),
             n_positive=config.n_positive,
@@ -502,7 +503,7 @@ class Sinapov2016Experiment(Experiment):
             for mi, me in enumerate(config.methods):
                 X = series_distances(series, positions[me])
                 res = recognition_accuracy(
-                    X, y, classifiers, n_folds=config.n_folds, random_state=unit_seed(config.seed, f"folds/{c}/{r}")
+                    X, y, classifiers, n_folds=config.n_folds, random_state=derive_seed(config.seed, f"folds/{c}/{r}")
                 )
                 acc[i, mi] = [res[n] for n in classifiers]
                 if me == config.main_method:
@@ -535,7 +536,7 @@ class Sinapov2016Experiment(Experiment):
                 # ``f`` as configured (0.0 or 0) names the series, as it always has
                 series, y, _ = self._draw(dataset, config, c, f"{c}/sweep{f}/run{r}", th)
                 X = series_distances(series, positions[config.main_method])
-                seed = unit_seed(config.seed, f"sweep/{c}/{f}/{r}")
+                seed = derive_seed(config.seed, f"sweep/{c}/{f}/{r}")
                 accs.append(recognition_accuracy(X, y, tree, n_folds=config.n_folds, random_state=seed)["tree"])
         return UnitOutput(values={"threshold": th, "positive_series": available, "accuracy": accs})
 
@@ -552,7 +553,7 @@ class Sinapov2016Experiment(Experiment):
         L, run = config.series_length, j % config.n_runs
         train = {c2: self._training_series(dataset, config, c2, run) for c2 in concepts}
         used = {tuple(s.tolist()) for s in train[c][0]}
-        rng = np.random.default_rng(unit_seed(config.seed, f"sinapov2016/insert/{c}/{j}"))
+        rng = np.random.default_rng(derive_seed(config.seed, f"sinapov2016/insert/{c}/{j}"))
         full, _, _ = sample_series(
             self._values(dataset, c), n_positive=count, n_negative=0, length=L,
             threshold=self._thresholds(dataset, config)[c], rng=rng, exclude=used,
@@ -564,7 +565,7 @@ class Sinapov2016Experiment(Experiment):
         for me in config.methods:
             tree = self._tree(config)
             models = [clone(tree).fit(series_distances(s, positions[me]), y) for s, y in train.values()]
-            ties = np.random.default_rng(unit_seed(config.seed, f"sinapov2016/insert-ties/{me}/{c}/{j}"))
+            ties = np.random.default_rng(derive_seed(config.seed, f"sinapov2016/insert-ties/{me}/{c}/{j}"))
             arrays[f"slot_any.{me}"], _ = insert_objects(rest, objs, positions[me], models, ties)
             arrays[f"slot_given.{me}"], _ = insert_objects(rest, objs, positions[me], [models[concepts.index(c)]], ties)
         return UnitOutput(arrays=arrays)

@@ -28,10 +28,11 @@ from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.splits import CategorySplitter
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
-from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register, unit_seed
+from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import check_known, flag, integer, names, number, number_list, one_of, text
 from sensorimotor.optional import require
+from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.transfer import PAIRINGS, TRANSFER_CLASSIFIERS, ContextTable, Projector, run_transfer
 
 #: The authors' minimum-delta projections, read off their result images (methods.md §2):
@@ -308,7 +309,7 @@ class Tatiya2019Experiment(Experiment):
         cats = sorted(dataset.categories)
         splitter = CategorySplitter(config.n_held_out, n_repeats=rep + 1, random_state=config.draw_seed)
         draw = splitter.draws(cats)[rep]
-        order = np.random.default_rng(unit_seed(config.draw_seed, f"{rep}/order")).permutation(len(draw.shared))
+        order = np.random.default_rng(derive_seed(config.draw_seed, f"{rep}/order")).permutation(len(draw.shared))
         return [draw.shared[i] for i in order], list(draw.held_out)
 
     def run_unit(
@@ -363,7 +364,7 @@ class Tatiya2019Experiment(Experiment):
             shared,
             held,
             trainer=trainer,
-            seeds=[unit_seed(seed, f"{CONCATENATED}->{n}" if concatenated else n) for n in names],
+            seeds=[derive_seed(seed, f"{CONCATENATED}->{n}" if concatenated else n) for n in names],
             classifiers=config.classifiers,
             baselines=config.baselines,
             seed=seed,

@@ -27,6 +27,7 @@ import numpy as np
 
 from sensorimotor.data import ObjectInfo, Quantity
 from sensorimotor.errors import DataFormatError, InvalidOptionError
+from sensorimotor.seeding import generator
 from sensorimotor.sim.events import MATERIALS
 from sensorimotor.sim.materials import CONTENT_KINDS, content_props
 
@@ -436,7 +437,7 @@ def make_catalogue(kind: str, n_objects: int, *, seed: int) -> list[ObjectParams
         raise InvalidOptionError("kind", kind, CATALOGUES)
     if isinstance(n_objects, bool) or not isinstance(n_objects, int | np.integer) or n_objects < 1:
         raise DataFormatError(None, "n_objects", f"expected a positive integer, got {n_objects!r}")
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), CATALOGUES.index(kind)]))
+    rng = generator(seed, "catalogue", kind)
     if kind == "sinapov2011":
         return _household(int(n_objects), rng)
     if kind == "handheld":

@@ -3,7 +3,7 @@
 :func:`run_episode` gives the noise-free physics (arrays and contact events);
 :func:`simulate_interaction` adds sensor noise and sound and returns an
 :class:`~sensorimotor.data.Interaction` ready for a dataset. All randomness comes from the
-``seed``: one :class:`numpy.random.SeedSequence` is split into independent streams for the
+``seed``: :func:`sensorimotor.seeding.streams` derives independent, named streams for the
 trial variation, the contents' starting positions, the sensor noise and the audio, so e.g.
 turning audio off does not change the torques.
 """
@@ -19,6 +19,7 @@ import numpy as np
 
 from sensorimotor.data import Interaction, Signal
 from sensorimotor.errors import InvalidOptionError
+from sensorimotor.seeding import streams
 from sensorimotor.sim.behaviors import BEHAVIORS, Script, Segment, TrialVariation, draw_variation, make_script
 from sensorimotor.sim.catalogue import ObjectParams
 from sensorimotor.sim.control import (
@@ -32,7 +33,7 @@ from sensorimotor.sim.control import (
     oscillation_segment,
 )
 from sensorimotor.sim.events import ContactEvent
-from sensorimotor.sim.sensors import ContactEventDetector, add_sensor_noise, seed_streams
+from sensorimotor.sim.sensors import ContactEventDetector, add_sensor_noise
 from sensorimotor.sim.world import ARM_JOINTS, FINGER_JOINTS, TIMESTEP, make_world
 
 __all__ = ["BEHAVIORS", "EpisodeResult", "SimConfig", "run_episode", "simulate_interaction"]
@@ -184,7 +185,7 @@ class EpisodeResult:
 
 
 def _streams(seed: int) -> dict[str, np.random.Generator]:
-    return seed_streams(seed, ("variation", "pieces", "sensors", "audio"))
+    return streams(seed, ("variation", "pieces", "sensors", "audio"))
 
 
 def _trajectory(seg: Segment, kin: Kinematics, q_cmd: np.ndarray, rate: float) -> JointTrajectory:

@@ -9,7 +9,7 @@ few interactions so that an interrupted run resumes where it stopped.
 Two things make the dataset independent of how it was produced:
 
 - each interaction's seed derives from ``(seed, object name, behaviour, trial)`` through
-  :class:`numpy.random.SeedSequence` of a SHA-256 digest (not Python's salted ``hash``),
+  :mod:`sensorimotor.seeding` (a SHA-256 digest of the names, not Python's salted ``hash``),
   so it does not depend on the order, the process or the worker count (in a preset of
   sessions, from ``(seed, object name, trial)``: a session's behaviours share it);
 - interactions are added to the dataset in the canonical order (object, behaviour,
@@ -24,7 +24,6 @@ datasets.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import inspect
 import json
 import math
@@ -61,6 +60,8 @@ from sensorimotor.errors import (
 )
 from sensorimotor.processes import init_worker, stop_pool
 from sensorimotor.progress import progress as progress_bar
+from sensorimotor.seeding import SCHEME as SEEDING_SCHEME
+from sensorimotor.seeding import derive_seed
 from sensorimotor.sim.presets import SimPreset, get_preset
 from sensorimotor.sim.scenes import CatalogueFn, ConfigFn, SceneBackend, SimulateFn, get_scene
 
@@ -69,7 +70,9 @@ GENERATION_KEY = "generation"
 #: Parameters that must match for a rerun to resume an existing dataset. The engine's version
 #: ("mujoco") must match too, and is checked first, with a message of its own: another MuJoCo
 #: release moves the numbers, so one dataset must not mix two.
-RESUME_KEYS = ("preset", "catalogue", "seed", "n_objects", "n_trials", "behaviors", "config_overrides", "sensorimotor")
+RESUME_KEYS = (
+    "preset", "catalogue", "seed", "seeding", "n_objects", "n_trials", "behaviors", "config_overrides", "sensorimotor"
+)
 #: Commit after this many interactions: at most this many are lost to a hard crash, and a
 #: commit (which rewrites the small manifests) stays rare next to the simulation.
 COMMIT_EVERY = 10
@@ -186,27 +189,24 @@ def interaction_id(object_name: str, behavior: str, trial: int) -> str:
 def interaction_seed(seed: int, object_name: str, behavior: str, trial: int) -> int:
     """The seed of one interaction, derived from the run's seed and what is simulated.
 
-    The derivation is stable across processes, platforms and Python versions: the
-    object, behaviour and trial are hashed with SHA-256 and fed, with ``seed``, to a
-    :class:`numpy.random.SeedSequence`.
+    ``derive_seed(seed, "interaction", object_name, behavior, trial, bits=63)``
+    (:mod:`sensorimotor.seeding`): stable across processes, platforms and Python versions,
+    and independent of which other objects, behaviours or trials the run has.
 
     Returns
     -------
     int
         A seed in ``[0, 2**63)``.
     """
-    digest = hashlib.sha256(f"{object_name}\x00{behavior}\x00{int(trial)}".encode()).digest()
-    words = [int(w) for w in np.frombuffer(digest, dtype="<u4")]
-    state = np.random.SeedSequence([int(seed), *words]).generate_state(1, np.uint64)[0]
-    return int(state >> np.uint64(1))
+    return derive_seed(seed, "interaction", object_name, behavior, int(trial), bits=63)
 
 
 def session_seed(seed: int, object_name: str, trial: int) -> int:
     """The seed shared by the behaviours of one session (a preset with ``sessions``).
 
-    Like :func:`interaction_seed`, with no behaviour in the digest.
+    Like :func:`interaction_seed`, keyed by ``("session", object_name, trial)``.
     """
-    return interaction_seed(seed, object_name, "", trial)
+    return derive_seed(seed, "session", object_name, int(trial), bits=63)
 
 
 # -- the physics, resolved lazily ------------------------------------------------------
@@ -530,6 +530,7 @@ def run_generation(
         "preset": spec.name,
         "catalogue": spec.catalogue,
         "seed": seed,
+        "seeding": SEEDING_SCHEME,
         "n_objects": n_objects,
         "n_trials": n_trials,
         "behaviors": list(spec.behaviors),

@@ -51,6 +51,7 @@ import numpy as np
 
 from sensorimotor.data import Interaction, ModalitySpec, Signal
 from sensorimotor.errors import InvalidOptionError
+from sensorimotor.seeding import streams
 from sensorimotor.sim.catalogue import ObjectParams
 from sensorimotor.sim.control import min_jerk
 from sensorimotor.sim.hand import (
@@ -61,7 +62,7 @@ from sensorimotor.sim.hand import (
     PROXIMAL_MAX,
     make_hand_world,
 )
-from sensorimotor.sim.sensors import add_sensor_noise, seed_streams
+from sensorimotor.sim.sensors import add_sensor_noise
 
 __all__ = [
     "HANDHELD_BEHAVIORS",
@@ -341,7 +342,7 @@ class ProcedureRecord:
 
 
 def _streams(seed: int) -> dict[str, np.random.Generator]:
-    return seed_streams(seed, ("session", *HANDHELD_BEHAVIORS))
+    return streams(seed, ("session", *HANDHELD_BEHAVIORS))
 
 
 def _weigh_profile(n: int, dt: float, var: SessionVariation, config: HandheldConfig) -> np.ndarray:

@@ -22,22 +22,10 @@ every step:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
 from sensorimotor.sim.events import ContactEvent, Surface
 from sensorimotor.sim.world import ROLE_CONTENT, ROLE_OBJECT, World
-
-
-def seed_streams(seed: int, names: Sequence[str]) -> dict[str, np.random.Generator]:
-    """Independent generators, one per name, spawned from one seed (``SeedSequence.spawn``).
-
-    Every scene draws each kind of randomness (variation, sensors, ...) from its own stream,
-    so adding draws to one leaves the others' values unchanged.
-    """
-    seqs = np.random.SeedSequence(int(seed)).spawn(len(names))
-    return {n: np.random.default_rng(s) for n, s in zip(names, seqs, strict=True)}
 
 
 def add_sensor_noise(

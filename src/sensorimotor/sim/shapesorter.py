@@ -55,8 +55,9 @@ import numpy as np
 
 from sensorimotor.data import Interaction, ObjectInfo, Signal
 from sensorimotor.errors import InvalidOptionError
+from sensorimotor.seeding import streams
 from sensorimotor.sim.control import DEFAULT_KD, DEFAULT_KP, Q_NOMINAL, Kinematics, cartesian_segment, down_orientation
-from sensorimotor.sim.sensors import add_sensor_noise, seed_streams
+from sensorimotor.sim.sensors import add_sensor_noise
 from sensorimotor.sim.world import (
     ARM_JOINTS,
     FINGER_MAX,
@@ -541,7 +542,7 @@ class TrialRecord:
 
 
 def _streams(seed: int) -> dict[str, np.random.Generator]:
-    return seed_streams(seed, ("exploration", "sensors"))
+    return streams(seed, ("exploration", "sensors"))
 
 
 def _torque_limits(world: ShapeSorterWorld, q: np.ndarray, config: ShapeSorterConfig) -> np.ndarray:

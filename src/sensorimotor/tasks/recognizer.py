@@ -30,6 +30,7 @@ from sensorimotor.data.store import atomic_write_bytes
 from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError, check_positive_integer
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.models.alignment_knn import nearest_codes, neighbour_shares, vote
+from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.interactive import SequenceOptions, modality_vectors, stream_vectors, tokenize
 from sensorimotor.tasks.online import choose_next, normalise
 
@@ -105,7 +106,7 @@ class InteractiveRecognizer:
         options : SequenceOptions, optional
             Stream preprocessing (default: the paper's).
         seed : int
-            Seed of the SOMs.
+            Seed of the SOMs (one per modality, keyed by its name).
         precision : str
             Alignment kernel precision.
         """
@@ -120,11 +121,12 @@ class InteractiveRecognizer:
         gaps: dict[str, float] = {}
         contexts: dict[tuple[str, str], dict[str, Any]] = {}
         contrib: dict[str, dict[tuple[int, int], np.ndarray]] = {}
-        for i, m in enumerate(mods):
+        for m in mods:
             by_b = modality_vectors(dataset, m, behs, options=options)
             if not by_b:
                 continue
-            som = SOMQuantizer(n_rows=som_shape[0], n_cols=som_shape[1], n_epochs=som_epochs, random_state=seed + i)
+            som_seed = derive_seed(seed, "som", m)
+            som = SOMQuantizer(n_rows=som_shape[0], n_cols=som_shape[1], n_epochs=som_epochs, random_state=som_seed)
             som.fit([v for _, vecs in by_b.values() for v in vecs])
             soms[m] = som
             costs = som.node_distances()
