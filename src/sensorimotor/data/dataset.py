@@ -288,6 +288,61 @@ class Dataset:
         present = {(r.behavior, m) for r in self._records for m in r.modalities}
         return [(b, m) for b in self.behaviors for m in self._modalities if (b, m) in present]
 
+    def feature_dimension(self, behavior: str, modality: str) -> int | None:
+        """Length of the feature vectors of the context (None when it has none).
+
+        A modality's behaviours may differ (:attr:`ModalitySpec.dimensions`); an unknown
+        modality is an :class:`InvalidOptionError` listing the known ones.
+        """
+        if modality not in self._modalities:
+            raise InvalidOptionError("modality", modality, sorted(self._modalities))
+        if not any(r.behavior == behavior and modality in r.feature_modalities for r in self._records):
+            return None
+        return self._modalities[modality].feature_dimension(behavior)
+
+    def common_feature_dimension(
+        self, modality: str, behaviors: Iterable[str] | None = None, *, needed_by: str
+    ) -> int | None:
+        """The one length of ``modality``'s feature vectors over ``behaviors``, or an error naming two contexts.
+
+        For what combines a modality's features across behaviours (stacks their rows, or fits
+        one model on them): contexts used one at a time need no such check.
+
+        Parameters
+        ----------
+        modality : str
+            The modality.
+        behaviors : iterable of str, optional
+            The behaviours combined (default: every behaviour of the dataset); those without
+            features of ``modality`` are left out.
+        needed_by : str
+            What needs one feature space, for the message (``"the online recogniser"``).
+
+        Returns
+        -------
+        int or None
+            The common dimension; None when no behaviour has features of ``modality``.
+
+        Raises
+        ------
+        SensorimotorError
+            Two behaviours' feature vectors differ in length: ``modality 'audio' has 24
+            features in crush and 9 in grasp; NEEDED_BY needs one feature space per modality``.
+        """
+        first: tuple[str, int] | None = None
+        for b in self.behaviors if behaviors is None else behaviors:
+            d = self.feature_dimension(b, modality)
+            if d is None:
+                continue
+            if first is None:
+                first = (b, d)
+            elif d != first[1]:
+                raise SensorimotorError(
+                    f"modality {modality!r} has {first[1]} features in {first[0]} and {d} in {b}; "
+                    f"{needed_by} needs one feature space per modality"
+                )
+        return None if first is None else first[1]
+
     # -- access --------------------------------------------------------------------
     def interaction(self, interaction_id: str) -> Interaction:
         """The interaction with this id, arrays included."""

@@ -202,12 +202,12 @@ def _check_row_fields(c: _Collector, where: str, r: dict[str, Any], objects: set
 
 
 def _feature_part(
-    c: _Collector, where: str, rel: str, spec: ModalitySpec, parts: _FeatureParts
+    c: _Collector, where: str, rel: str, dimension: int, parts: _FeatureParts
 ) -> tuple[dict[str, int], np.ndarray] | None:
     """The feature part at ``rel``, read once; an unreadable part is reported at its first row."""
     if rel not in parts:
         try:
-            part_ids, X = read_feature_part(c.root / rel, spec.dimension or 0)
+            part_ids, X = read_feature_part(c.root / rel, dimension)
             parts[rel] = ({iid: j for j, iid in enumerate(part_ids)}, X)
         except SensorimotorError as exc:
             c.problem(where, str(exc))
@@ -220,7 +220,17 @@ def _check_feature_vector(
 ) -> None:
     """The interaction's row of its feature part: present, with the manifest's checksum, NaN only if allowed."""
     rel = e["path"]
-    part = _feature_part(c, where, rel, spec, parts)
+    # The dimension of the part's own context: a modality's behaviours may differ.
+    behavior = rel.split("/")[1] if rel.count("/") >= 3 else ""
+    dimension = spec.feature_dimension(behavior)
+    if dimension is None:
+        c.problem(
+            where, f"modality {e['modality']!r} has no feature dimension for behaviour {behavior!r} in schema.json"
+        )
+        return
+    if list(e["shape"]) != [dimension]:
+        c.problem(where, f"feature vector ({e['modality']}) shape {e['shape']} differs from the schema's [{dimension}]")
+    part = _feature_part(c, where, rel, dimension, parts)
     if part is None:
         return
     index, X = part

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any, Literal
 
@@ -263,9 +263,47 @@ class ObjectInfo:
         return v.value if isinstance(v, Quantity) else math.nan
 
 
+def _feature_dimensions(
+    name: str, dimension: int | None, dimensions: Mapping[str, int]
+) -> tuple[int | None, dict[str, int]]:
+    """``(dimension, dimensions)`` in their one canonical form, checked.
+
+    A modality whose behaviours all have the same number of features is stored with that
+    number alone, so a dataset without per-behaviour dimensions keeps its schema (and its
+    checksum) of before they existed.
+    """
+    where = f"modality {name!r}"
+    widths: dict[str, int] = {}
+    for behavior, width in dict(dimensions).items():
+        check_name("behavior", behavior)
+        if isinstance(width, bool) or not isinstance(width, (int, np.integer)) or width < 0:
+            raise DataFormatError(
+                None, where, f"expected an integer feature dimension >= 0 for behaviour {behavior!r}, got {width!r}"
+            )
+        widths[behavior] = int(width)
+    if dimension is not None:
+        if isinstance(dimension, bool) or not isinstance(dimension, (int, np.integer)) or dimension < 0:
+            raise DataFormatError(None, where, f"expected an integer feature dimension >= 0, got {dimension!r}")
+        dimension = int(dimension)
+    distinct = set(widths.values())
+    if dimension is not None and distinct - {dimension}:
+        raise DataFormatError(
+            None, where, "expected either one feature dimension or per-behaviour dimensions that differ, got both"
+        )
+    if len(distinct) == 1:
+        return distinct.pop(), {}
+    return dimension, widths if len(distinct) > 1 else {}
+
+
 @dataclass(frozen=True)
 class ModalitySpec:
-    """What a modality holds: a stream (rate, channels, units), feature vectors (dimension), or both."""
+    """What a modality holds: a stream (rate, channels, units), feature vectors (dimension), or both.
+
+    A modality's feature vectors have one length in each context (behaviour, modality).
+    When every behaviour has the same length it is ``dimension`` (and ``dimensions`` is
+    empty); when behaviours differ, ``dimension`` is None and ``dimensions`` maps each
+    behaviour to its own length. :meth:`feature_dimension` answers for either form.
+    """
 
     name: str
     rate: float | None = None
@@ -275,6 +313,30 @@ class ModalitySpec:
     description: str = ""
     #: Whether NaN values are legitimate (missing samples) rather than an error.
     allow_nan: bool = False
+    #: Length of the feature vectors of each behaviour, only where behaviours differ
+    #: (equal lengths are folded into ``dimension``). Not hashed: a mapping is not hashable.
+    dimensions: Mapping[str, int] = field(default_factory=dict, hash=False)
+
+    def __post_init__(self) -> None:
+        dimension, dimensions = _feature_dimensions(self.name, self.dimension, self.dimensions)
+        object.__setattr__(self, "dimension", dimension)
+        object.__setattr__(self, "dimensions", MappingProxyType(dimensions))
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # A mappingproxy does not pickle: rebuild from a plain dict (worker processes, deepcopy).
+        return (
+            type(self),
+            (
+                self.name,
+                self.rate,
+                self.channels,
+                self.units,
+                self.dimension,
+                self.description,
+                self.allow_nan,
+                dict(self.dimensions),
+            ),
+        )
 
     @property
     def has_stream(self) -> bool:
@@ -282,7 +344,43 @@ class ModalitySpec:
 
     @property
     def has_features(self) -> bool:
-        return self.dimension is not None
+        return self.dimension is not None or bool(self.dimensions)
+
+    @property
+    def per_behavior_dimensions(self) -> bool:
+        """Whether the feature vectors' length differs from one behaviour to another."""
+        return bool(self.dimensions)
+
+    def feature_dimension(self, behavior: str) -> int | None:
+        """Length of this modality's feature vectors in ``behavior`` (None: no features known there)."""
+        if self.dimension is not None:
+            return self.dimension
+        return self.dimensions.get(behavior)
+
+    def with_feature_dimension(self, behavior: str, width: int, *, known: Sequence[str] = ()) -> ModalitySpec:
+        """This spec with ``behavior``'s feature vectors ``width`` long.
+
+        Parameters
+        ----------
+        behavior : str
+            The behaviour whose dimension is set.
+        width : int
+            Its feature vectors' length.
+        known : sequence of str
+            The behaviours that already have this modality's features; needed only to turn a
+            single ``dimension`` into per-behaviour dimensions (each of them keeps it).
+        """
+        widths = {b: self.dimension for b in known} if self.dimension is not None else dict(self.dimensions)
+        widths[behavior] = int(width)
+        return replace(self, dimension=None, dimensions=widths)
+
+    def restricted_to(self, behaviors: Iterable[str]) -> ModalitySpec:
+        """This spec with the per-behaviour dimensions of ``behaviors`` only (a dataset's selection)."""
+        if not self.dimensions:
+            return self
+        keep = set(behaviors)
+        widths = {b: d for b, d in self.dimensions.items() if b in keep}
+        return replace(self, dimension=None, dimensions=widths)
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"name": self.name, "description": self.description, "allow_nan": self.allow_nan}
@@ -294,7 +392,11 @@ class ModalitySpec:
                 "dtype": "float64",
                 "shape": ["n_timepoints", len(self.channels or ())],
             }
-        if self.has_features:
+        if self.dimensions:
+            # Only where behaviours differ: a single dimension is written as before, so the
+            # schema (and its checksum) of such a dataset is what it always was.
+            out["features"] = {"dimensions": dict(self.dimensions), "dtype": "float64", "shape": ["n_features"]}
+        elif self.has_features:
             out["features"] = {"dimension": self.dimension, "dtype": "float64", "shape": [self.dimension]}
         return out
 
@@ -302,14 +404,21 @@ class ModalitySpec:
     def from_json(cls, obj: Mapping[str, Any]) -> ModalitySpec:
         stream = obj.get("stream")
         feats = obj.get("features")
+        dimension = None if feats is None or feats.get("dimension") is None else int(feats["dimension"])
+        dimensions = {} if feats is None else feats.get("dimensions") or {}
+        if not isinstance(dimensions, Mapping):
+            raise TypeError(f"modality {obj.get('name')!r}: features.dimensions must be an object")
+        if feats is not None and dimension is None and not dimensions:
+            raise KeyError(f"modality {obj.get('name')!r}: features.dimension")
         return cls(
             name=str(obj["name"]),
             rate=None if stream is None or stream.get("rate") is None else float(stream["rate"]),
             channels=None if stream is None else tuple(stream["channels"]),
             units=None if stream is None else tuple(stream["units"]),
-            dimension=None if feats is None else int(feats["dimension"]),
+            dimension=dimension,
             description=str(obj.get("description", "")),
             allow_nan=bool(obj.get("allow_nan", False)),
+            dimensions=dimensions,
         )
 
 

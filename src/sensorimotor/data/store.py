@@ -802,11 +802,18 @@ class StoreSource:
     def _load_features(self, behavior: str, modality: str) -> Mapping[str, np.ndarray]:
         """All committed feature vectors of a context, each verified against its manifest SHA-256."""
         out: dict[str, np.ndarray] = {}
-        dim = self._modalities[modality].dimension or 0
+        # Per context: a modality's behaviours may each have their own number of features.
+        dim = self._modalities[modality].feature_dimension(behavior)
         expected = self._feature_entries.get((behavior, modality), {})
+        if dim is None and expected:
+            raise DataFormatError(
+                self._root / SCHEMA_FILE,
+                f"modality {modality!r}",
+                f"expected a feature dimension for behaviour {behavior!r} (its manifest rows have feature vectors)",
+            )
         for rel in sorted({rel for rel, _ in expected.values()}):
             path = self._root / rel
-            ids, X = read_feature_part(path, dim)
+            ids, X = read_feature_part(path, dim or 0)
             for i, iid in enumerate(ids):
                 want = expected.get(iid)
                 if want is None or want[0] != rel:
@@ -830,7 +837,11 @@ class StoreSource:
 
 
 def read_feature_part(path: Path, dimension: int) -> tuple[list[str], np.ndarray]:
-    """Read one feature part file: its ids and the ``(n, dimension)`` matrix."""
+    """Read one feature part file: its ids and the ``(n, dimension)`` matrix.
+
+    ``dimension`` is the length of the vectors of the part's context
+    (:meth:`ModalitySpec.feature_dimension` of its behaviour).
+    """
     try:
         table = pq.read_table(path)
     except (pa.ArrowException, OSError) as exc:
@@ -1319,7 +1330,8 @@ def save_dataset(dataset: Dataset, path: str | PathLike[str], *, overwrite: bool
         info=dataset.info,
         objects=dataset.objects.values(),
         interactions=iter(dataset),
-        modalities=dataset.modality_specs,
+        # A selection keeps the per-behaviour dimensions of its own behaviours only.
+        modalities={m: spec.restricted_to(dataset.behaviors) for m, spec in dataset.modality_specs.items()},
         properties=dataset.property_specs,
         behaviors=dataset.behaviors,
         overwrite=overwrite,

@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from sensorimotor.data.dataset import Dataset
+from sensorimotor.data.records import ModalitySpec
 
 
 @dataclass(frozen=True)
@@ -20,6 +21,8 @@ class ModalitySummary:
     dimension: int | None
     behaviors: tuple[str, ...]
     description: str = ""
+    #: Feature dimension of each behaviour, only where they differ (``dimension`` is then None).
+    dimensions: dict[str, int] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -71,6 +74,10 @@ class DatasetSummary:
                 what.append(f"{m.channels} channels at {m.rate:g} Hz" if m.rate else f"{m.channels} channels")
             if m.dimension is not None:
                 what.append(f"{m.dimension}-D features")
+            elif m.dimensions:
+                # One dimension per behaviour: "24-D features in crush, 9-D in grasp".
+                per = [f"{d}-D in {b}" for b, d in m.dimensions.items()]
+                what.append(", ".join([per[0].replace("-D", "-D features", 1), *per[1:]]))
             lines.append(f"    {m.name}: {m.kind}, {'; '.join(what)}; in {len(m.behaviors)} behaviors")
         if self.properties:
             lines.append("  object properties: " + ", ".join(f"{k} [{v}]" for k, v in self.properties.items()))
@@ -98,6 +105,20 @@ class DatasetSummary:
         else:
             lines.append("  exact duplicate trials: none")
         return "\n".join(lines)
+
+
+def _dimensions(dataset: Dataset, modality: str, spec: ModalitySpec) -> tuple[int | None, dict[str, int]]:
+    """``modality``'s feature dimension, or (None and) each behaviour's where the dataset's behaviours differ.
+
+    Over the behaviours present only: a selection of behaviours that agree has one dimension.
+    """
+    if not spec.per_behavior_dimensions:
+        return spec.dimension, {}
+    have = {r.behavior for r in dataset.records if modality in r.feature_modalities}
+    dims = {b: d for b in dataset.behaviors if b in have and (d := spec.feature_dimension(b)) is not None}
+    if len(set(dims.values())) == 1:
+        return next(iter(dims.values())), {}
+    return None, dims
 
 
 def summarize_dataset(dataset: Dataset) -> DatasetSummary:
@@ -130,15 +151,17 @@ def summarize_dataset(dataset: Dataset) -> DatasetSummary:
     for m in dataset.modalities:
         spec = dataset.modality_specs[m]
         kind = "+".join(k for k, has in (("stream", spec.has_stream), ("features", spec.has_features)) if has)
+        dimension, dimensions = _dimensions(dataset, m, spec)
         details.append(
             ModalitySummary(
                 name=m,
                 kind=kind,
                 rate=spec.rate,
                 channels=len(spec.channels) if spec.channels is not None else None,
-                dimension=spec.dimension,
+                dimension=dimension,
                 behaviors=tuple(b for b in dataset.behaviors if b in behaviors_of[m]),
                 description=spec.description,
+                dimensions=dimensions,
             )
         )
     return DatasetSummary(

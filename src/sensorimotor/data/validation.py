@@ -3,7 +3,8 @@
 :class:`SchemaBuilder` keeps the modality and property specs of a dataset under
 construction: it infers a spec from the first record that uses a new modality or
 property and checks every later record against it, so a dataset's arrays always agree
-with its schema.
+with its schema. A modality's feature vectors have one length per context: behaviours may
+differ (see :meth:`SchemaBuilder._feature_spec`), the trials of one context may not.
 """
 
 from __future__ import annotations
@@ -42,6 +43,9 @@ class SchemaBuilder:
     ) -> None:
         self.modalities: dict[str, ModalitySpec] = dict(modalities or {})
         self.properties: dict[str, PropertySpec] = dict(properties or {})
+        # Modalities whose feature dimension this builder inferred, with the behaviours seen
+        # so far: their behaviours may each have their own number of features.
+        self._inferred: dict[str, list[str]] = {}
 
     # -- objects ---------------------------------------------------------------------
     def add_objects(self, objects: Iterable[ObjectInfo], existing: Mapping[str, ObjectInfo]) -> dict[str, ObjectInfo]:
@@ -85,7 +89,9 @@ class SchemaBuilder:
             spec = self.modalities.get(m)
             if spec is None or not spec.has_stream:
                 base = spec or ModalitySpec(m)
-                spec = ModalitySpec(m, s.rate, s.channels, s.units, base.dimension, base.description, base.allow_nan)
+                spec = ModalitySpec(
+                    m, s.rate, s.channels, s.units, base.dimension, base.description, base.allow_nan, base.dimensions
+                )
                 self.modalities[m] = spec
             if s.channels != spec.channels:
                 raise DataFormatError(
@@ -104,17 +110,39 @@ class SchemaBuilder:
             if not spec.allow_nan and np.issubdtype(s.samples.dtype, np.floating) and not np.isfinite(s.samples).all():
                 raise DataFormatError(None, f"{where}, modality {m!r}", "expected finite samples, found NaN or inf")
         for m, v in it.features.items():
-            spec = self.modalities.get(m)
-            if spec is None or not spec.has_features:
-                base = spec or ModalitySpec(m)
-                spec = ModalitySpec(
-                    m, base.rate, base.channels, base.units, int(v.shape[0]), base.description, base.allow_nan
-                )
-                self.modalities[m] = spec
-            if v.shape[0] != spec.dimension:
-                raise DataFormatError(
-                    None, f"{where}, modality {m!r}", f"expected {spec.dimension} features, got {v.shape[0]}"
-                )
+            spec = self._feature_spec(m, it.behavior, int(v.shape[0]), f"{where}, modality {m!r}")
             if not spec.allow_nan and not np.isfinite(v).all():
                 raise DataFormatError(None, f"{where}, modality {m!r}", "expected finite features, found NaN or inf")
         seen_ids.add(it.id)
+
+    def _feature_spec(self, modality: str, behavior: str, width: int, where: str) -> ModalitySpec:
+        """The spec of ``modality`` once a ``width``-long vector of ``behavior`` is checked against it.
+
+        Each context's first vector fixes its length where the spec does not: in a modality
+        whose dimension this builder inferred, or one that already has per-behaviour
+        dimensions, a new behaviour may have its own. A single dimension given to the
+        builder (declared, or read from a stored schema) holds for every behaviour.
+        """
+        spec = self.modalities.get(modality)
+        if spec is None or not spec.has_features:
+            base = spec or ModalitySpec(modality)
+            spec = ModalitySpec(modality, base.rate, base.channels, base.units, width, base.description, base.allow_nan)
+            self.modalities[modality] = spec
+            self._inferred[modality] = [behavior]
+            return spec
+        known = self._inferred.get(modality)
+        expected = spec.feature_dimension(behavior)
+        if known is not None and behavior not in known:
+            known.append(behavior)
+            if expected != width:
+                spec = spec.with_feature_dimension(behavior, width, known=known[:-1])
+                self.modalities[modality] = spec
+                return spec
+        elif expected is None:
+            spec = spec.with_feature_dimension(behavior, width)
+            self.modalities[modality] = spec
+            return spec
+        if width != expected:
+            detail = f" for behaviour {behavior!r}" if spec.per_behavior_dimensions else ""
+            raise DataFormatError(None, where, f"expected {expected} features{detail}, got {width}")
+        return spec

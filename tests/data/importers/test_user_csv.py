@@ -12,6 +12,7 @@ from sensorimotor.data.examples import EXAMPLES, example_path
 from sensorimotor.data.examples.make_examples import write_examples
 from sensorimotor.data.importers import load_source
 from sensorimotor.data.importers.user_csv import (
+    context_feature_names,
     load_csv_wav,
     load_features_csv,
     read_objects_csv,
@@ -157,20 +158,41 @@ def test_features_csv_objects_errors_surface(tmp_path: Path) -> None:
     _raises(load_features_csv, src, "objects.csv", "line 2, column 'weight[g]'", "expected a number")
 
 
-def test_features_csv_inconsistent_feature_count(tmp_path: Path) -> None:
-    src = _features_dir(tmp_path, press_haptic__csv="object,trial,f1,f2,f3\nball,1,1,2,3\n")
-    _raises(
-        load_features_csv,
-        src,
-        "press_haptic.csv",
-        "line 1",
-        "expected 2 features for modality 'haptic' as in lift_haptic.csv, found 3",
-    )
+def test_features_csv_per_behavior_feature_counts(tmp_path: Path) -> None:
+    # A feature set reduced per context: haptic has 2 features in lift and 3 in press.
+    src = _features_dir(tmp_path, press_haptic__csv="object,trial,p1,p2,p3\nball,1,1,2,3\ncup_a,1,4,5,6\n")
+    ds = load_features_csv(src)
+    spec = ds.modality_specs["haptic"]
+    assert spec.dimension is None and dict(spec.dimensions) == {"lift": 2, "press": 3}
+    assert (spec.feature_dimension("lift"), spec.feature_dimension("press")) == (2, 3)
+    assert ds.context("lift", "haptic").X.shape == (3, 2)
+    np.testing.assert_array_equal(ds.context("press", "haptic").X, [[4, 5, 6], [1, 2, 3]])  # objects.csv order
+    assert ds.info.extra["feature_names"]["haptic"] == {"lift": ["f1", "f2"], "press": ["p1", "p2", "p3"]}
+    assert context_feature_names(ds, "press", "haptic") == ["p1", "p2", "p3"]
+    assert "3 in press (p1, p2, p3)" in spec.description
+    stored = open_dataset(save_dataset(ds, tmp_path / "stored"))
+    assert stored.modality_specs["haptic"] == spec
+    assert context_feature_names(stored, "lift", "haptic") == ["f1", "f2"]
+    np.testing.assert_array_equal(stored.context("press", "haptic").X, ds.context("press", "haptic").X)
 
 
-def test_features_csv_inconsistent_feature_names(tmp_path: Path) -> None:
+def test_features_csv_per_behavior_feature_names(tmp_path: Path) -> None:
+    # The same number of features under other names: one dimension, names per behaviour.
     src = _features_dir(tmp_path, press_haptic__csv="object,trial,f2,f1\nball,1,1,2\n")
-    _raises(load_features_csv, src, "press_haptic.csv", "line 1", "feature names of modality 'haptic'")
+    ds = load_features_csv(src)
+    assert ds.modality_specs["haptic"].dimension == 2 and not ds.modality_specs["haptic"].dimensions
+    assert ds.info.extra["feature_names"]["haptic"] == {"lift": ["f1", "f2"], "press": ["f2", "f1"]}
+    assert context_feature_names(ds, "press", "haptic") == ["f2", "f1"]
+
+
+def test_features_csv_feature_names_of_one_list(tmp_path: Path) -> None:
+    # Every behaviour with the same features: one list, as before per-context lists existed.
+    ds = load_features_csv(_features_dir(tmp_path, press_haptic__csv="object,trial,f1,f2\nball,1,1,2\n"))
+    assert ds.info.extra["feature_names"] == {"haptic": ["f1", "f2"]}
+    assert ds.modality_specs["haptic"].description == "2 features per trial (f1, f2), from features-csv"
+    assert context_feature_names(ds, "press", "haptic") == ["f1", "f2"]
+    assert context_feature_names(ds, "press", "audio") is None
+    assert context_feature_names(load_source("csv-wav", example_path("csv-wav")), "press", "audio") is None
 
 
 def test_features_csv_bad_file_name(tmp_path: Path) -> None:

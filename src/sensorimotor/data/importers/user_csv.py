@@ -373,17 +373,20 @@ def load_features_csv(src: str | PathLike[str], *, allow_outside: bool = False) 
     Dataset
         One interaction per (object, behaviour, trial), id ``<object>/<behavior>/<trial>``,
         holding a feature vector of shape (n_features,) for each modality of that
-        behaviour recorded for that trial. Feature names are in the modality description
-        and in ``info.extra["feature_names"]``.
+        behaviour recorded for that trial. Each context has its own feature list: a
+        modality's behaviours may differ in their number of features (then the modality's
+        spec has a dimension per behaviour, :attr:`ModalitySpec.dimensions`) and in their
+        names. Feature names are in the modality description and in
+        ``info.extra["feature_names"]`` (see :func:`context_feature_names`).
 
     Raises
     ------
     DataFormatError
         For a missing ``objects.csv`` or context file, a malformed header, an unknown
         object, a duplicate (object, trial), a non-numeric, empty or NaN cell, a row of the
-        wrong width, a trial outside 0..1e9, a modality whose feature names differ between
-        behaviours, a directory or symbolic link loop where a file belongs, or a file of
-        ``contexts.csv`` outside ``src`` without ``allow_outside``.
+        wrong width, a trial outside 0..1e9, two files of one context, a directory or
+        symbolic link loop where a file belongs, or a file of ``contexts.csv`` outside
+        ``src`` without ``allow_outside``.
     """
     root = Path(src)
     if not root.is_dir():
@@ -402,8 +405,8 @@ def load_features_csv(src: str | PathLike[str], *, allow_outside: bool = False) 
     if not files:
         raise DataFormatError(root, None, "expected at least one context file <behavior>_<modality>.csv")
 
-    feature_names: dict[str, tuple[list[str], Path]] = {}
     context_file: dict[tuple[str, str], Path] = {}
+    names_of: dict[tuple[str, str], list[str]] = {}
     values: dict[tuple[str, str, int], dict[str, np.ndarray]] = {}
     for path in files:
         behavior, modality = mapping[path][:2] if path in mapping else _split_context(path)
@@ -414,24 +417,9 @@ def load_features_csv(src: str | PathLike[str], *, allow_outside: bool = False) 
                 f"context {behavior}/{modality} is also read from {context_file[(behavior, modality)].name}",
             )
         context_file[(behavior, modality)] = path
-        header_line, names, table = _read_feature_table(path, objects)
-        if modality in feature_names:
-            ref, ref_path = feature_names[modality]
-            if len(names) != len(ref):
-                raise DataFormatError(
-                    path,
-                    f"line {header_line}",
-                    f"expected {len(ref)} features for modality {modality!r} as in {ref_path.name}, found {len(names)}",
-                )
-            if names != ref:
-                raise DataFormatError(
-                    path,
-                    f"line {header_line}",
-                    f"expected the feature names of modality {modality!r} as in {ref_path.name} "
-                    f"({_summarise_names(ref)}), found {_summarise_names(names)}",
-                )
-        else:
-            feature_names[modality] = (names, path)
+        # Each context has its own feature list: a modality's behaviours may differ in
+        # number and names of features (a feature set reduced per context).
+        _, names_of[(behavior, modality)], table = _read_feature_table(path, objects)
         for (obj, trial), vector in table.items():
             values.setdefault((obj, behavior, trial), {})[modality] = vector
 
@@ -448,23 +436,63 @@ def load_features_csv(src: str | PathLike[str], *, allow_outside: bool = False) 
             values.items(), key=lambda kv: (kv[0][1], order[kv[0][0]], kv[0][2])
         )
     ]
-    modalities = {
-        m: ModalitySpec(
-            m,
-            dimension=len(names),
-            description=(f"{len(names)} features per trial ({_summarise_names(names)}), from features-csv"),
-        )
-        for m, (names, _) in feature_names.items()
-    }
+    modalities, feature_names = _feature_specs(names_of)
     info = DatasetInfo(
         name=root.resolve().name or "features-csv",
         description=f"Feature vectors imported from {root.resolve().name}/ (features-csv format)",
         provenance=f"features-csv import: {OBJECTS_FILE} and {len(files)} context files",
-        extra={"feature_names": {m: names for m, (names, _) in feature_names.items()}},
+        extra={"feature_names": feature_names},
     )
     return Dataset.from_interactions(
         interactions, objects_list, info=info, modalities=modalities, properties=properties
     )
+
+
+FeatureNames = list[str] | dict[str, list[str]]
+
+
+def _feature_specs(
+    names_of: Mapping[tuple[str, str], list[str]],
+) -> tuple[dict[str, ModalitySpec], dict[str, FeatureNames]]:
+    """Each modality's spec and feature names, from the feature names of each context.
+
+    A modality whose contexts all have the same feature names keeps one list of names (and
+    one dimension); otherwise its names are given per behaviour, and its dimension is per
+    behaviour where the numbers of features differ.
+    """
+    by_modality: dict[str, dict[str, list[str]]] = {}
+    for (behavior, modality), names in names_of.items():
+        by_modality.setdefault(modality, {})[behavior] = names
+    specs: dict[str, ModalitySpec] = {}
+    feature_names: dict[str, FeatureNames] = {}
+    for m, per in by_modality.items():
+        per = {b: per[b] for b in sorted(per)}
+        lists = list(per.values())
+        if all(names == lists[0] for names in lists):
+            feature_names[m] = lists[0]
+            description = f"{len(lists[0])} features per trial ({_summarise_names(lists[0])}), from features-csv"
+        else:
+            feature_names[m] = per
+            described = "; ".join(
+                f"{len(n)} in {b} ({', '.join(n[:3])}{', ...' if len(n) > 3 else ''})" for b, n in per.items()
+            )
+            description = f"features per trial by behaviour: {described}; from features-csv"
+        specs[m] = ModalitySpec(m, dimensions={b: len(names) for b, names in per.items()}, description=description)
+    return specs, feature_names
+
+
+def context_feature_names(dataset: Dataset, behavior: str, modality: str) -> list[str] | None:
+    """The feature names of a context as a features-csv import recorded them, or None.
+
+    ``info.extra["feature_names"]`` holds, per modality, one list of names (every behaviour
+    has those features) or a mapping of behaviour to its list (the contexts differ).
+    Datasets from other sources record none.
+    """
+    names = dict(dataset.info.extra).get("feature_names")
+    entry = names.get(modality) if isinstance(names, Mapping) else None
+    if isinstance(entry, Mapping):
+        entry = entry.get(behavior)
+    return [str(n) for n in entry] if isinstance(entry, list) else None
 
 
 # -- csv-wav -------------------------------------------------------------------------------
@@ -879,6 +907,7 @@ def _labels(stream: _Stream) -> str:
 
 
 __all__ = [
+    "context_feature_names",
     "load_csv_wav",
     "load_features_csv",
     "read_objects_csv",
