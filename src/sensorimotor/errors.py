@@ -6,6 +6,7 @@ Every error a user can cause (a malformed file, an unknown id, a bad option) is 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from os import PathLike
 from typing import Any
 
@@ -97,6 +98,27 @@ class ChecksumError(DataFormatError):
 
 class DatasetNotFoundError(SensorimotorError, FileNotFoundError):
     """A path that should hold a dataset does not."""
+
+
+class DataRequirementError(SensorimotorError, ValueError):
+    """A dataset lacks what an experiment needs (raised before any work).
+
+    Parameters
+    ----------
+    experiment : str
+        The experiment's name.
+    dataset : str
+        The dataset (its directory, or its name when in memory).
+    problems : sequence of str
+        One line per unmet requirement: what is missing and which ``--set`` or importer
+        option would fix it; joined with "; " into the message's one line.
+    """
+
+    def __init__(self, experiment: str, dataset: str, problems: Sequence[str]) -> None:
+        self.experiment = experiment
+        self.dataset = dataset
+        self.problems = tuple(problems)
+        super().__init__(f"{dataset}: cannot run {experiment}: " + "; ".join(self.problems))
 
 
 class InvalidOptionError(SensorimotorError, ValueError):

@@ -12,7 +12,7 @@ import pytest
 
 from sensorimotor.data.store import open_dataset, save_dataset
 from sensorimotor.data.synthetic import make_synthetic_dataset
-from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.errors import DataRequirementError, InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import ExperimentResult
 from sensorimotor.experiments.base import get_experiment
 from sensorimotor.experiments.higy2016 import Higy2016Config, session_draws, summed_session_accuracy
@@ -139,7 +139,7 @@ def test_bad_configuration(dataset_dir: Path, tmp_path: Path) -> None:
         run_experiment(
             "higy2016", dataset_dir, tmp_path / "x", scheduler="serial", overrides=dict(TINY, n_test_sessions=6)
         )
-    with pytest.raises(InvalidOptionError, match="lift"):
+    with pytest.raises(DataRequirementError, match=r"procedure='grasp': 'grasp' is not a behaviour .* lift"):
         run_experiment("higy2016", dataset_dir, tmp_path / "y", scheduler="serial", overrides={"procedure": "grasp"})
     with pytest.raises(InvalidOptionError, match="binary-sign"):
         run_experiment(

@@ -11,7 +11,7 @@ from sensorimotor.data import DatasetInfo, Interaction, ObjectInfo, Signal
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.store import save_dataset
 from sensorimotor.data.synthetic import make_synthetic_dataset
-from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.errors import DataRequirementError, InvalidOptionError, SensorimotorError
 from sensorimotor.experiments.runner import run_experiment
 from sensorimotor.report.html import write_report
 from sensorimotor.tasks.fit_detection import make_synthetic_trials
@@ -77,7 +77,7 @@ def test_runs_every_figure_and_writes_the_report(dataset_dir: Path, tmp_path: Pa
 
 def test_refuses_data_without_entry_times_and_bad_options(dataset_dir: Path, tmp_path: Path) -> None:
     plain = save_dataset(make_synthetic_dataset(n_categories=2, objects_per_category=2, seed=0), tmp_path / "plain")
-    with pytest.raises(InvalidOptionError):
+    with pytest.raises(DataRequirementError, match="context explore/torque is not in the dataset"):
         run_experiment("koonce", plain, tmp_path / "b", quick=True, scheduler="serial")
     with pytest.raises(SensorimotorError, match="entry_time"):
         run_experiment("koonce", plain, tmp_path / "c", quick=True, scheduler="serial", overrides={"behavior": "lift"})

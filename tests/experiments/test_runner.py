@@ -15,7 +15,7 @@ import pytest
 
 from sensorimotor.data import save_dataset
 from sensorimotor.data.synthetic import make_synthetic_dataset
-from sensorimotor.errors import InvalidOptionError, SensorimotorError, SensorimotorWarning
+from sensorimotor.errors import DataRequirementError, InvalidOptionError, SensorimotorError, SensorimotorWarning
 from sensorimotor.experiments import EXPERIMENTS, get_experiment
 from sensorimotor.experiments.runner import CHECKPOINT_DIR, Backend, load_checkpoint, run_experiment
 
@@ -246,8 +246,11 @@ def test_every_option_has_a_check(name: str) -> None:
         ({"classifier": "knn", "k": 100}, "k=100: expected at most 12, the fewest training rows"),
         ({"behaviors": 5}, 'behaviors=5: expected null or a non-empty list of names like ["a", "b"]'),
         ({"behaviors": "lift"}, 'behaviors="lift": expected null or a non-empty list of names'),
-        ({"behaviors": ["lift", "press"]}, "behaviors='press' is not one of: 'lift', 'shake'"),
-        ({"modalities": ["torqe"]}, "modalities='torqe' is not one of"),
+        (
+            {"behaviors": ["lift", "press"]},
+            "behaviors=['lift', 'press']: 'press' is not a behaviour of the dataset; expected some of: lift, shake",
+        ),
+        ({"modalities": ["torqe"]}, "modalities=['torqe']: 'torqe' is not a modality of the dataset"),
         ({"max_behaviors": -1}, "max_behaviors=-1: expected null or an integer >= 1"),
         ({"max_behaviors": 0}, "max_behaviors=0: expected null or an integer >= 1"),
         ({"stream_bins": 2.5}, "stream_bins=2.5: expected an integer >= 1"),
@@ -267,7 +270,10 @@ def test_bad_values_fail_before_any_work(
     config = {**OVERRIDES, **overrides}
     with pytest.raises(SensorimotorError) as info:
         run_experiment("recognition", dataset, tmp_path / "out", scheduler="serial", overrides=config)
-    assert str(info.value).startswith(message) and "\n" not in str(info.value)
+    assert "\n" not in str(info.value)
+    # What the data lack is one line after the dataset and the experiment, one problem each.
+    text = "; ".join(info.value.problems) if isinstance(info.value, DataRequirementError) else str(info.value)
+    assert text.startswith(message)
     assert not (tmp_path / "out").exists()
 
 

@@ -13,7 +13,7 @@ the others, and :meth:`Experiment.summarize` only aggregates.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -22,6 +22,7 @@ import numpy as np
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.experiments.config import ExperimentConfig
+from sensorimotor.experiments.requirements import Problem, Requirement, check_requirements
 from sensorimotor.registry import Registry
 
 
@@ -101,11 +102,28 @@ class Experiment(ABC):
         """A configuration as JSON-able values (what ``run.json`` and ``results.json`` record)."""
         return config.to_dict()
 
+    def requirements(self) -> Sequence[Requirement]:
+        """What the experiment needs of a dataset (:mod:`sensorimotor.experiments.requirements`).
+
+        Each requirement reads the dataset's index and the configuration; the runner checks
+        them all before any work and names every unmet one in one line, and ``sensorimotor
+        data info`` lists them for the default configuration. Declare here every condition
+        on the data (names that exist, streams or feature vectors, enough objects, categories
+        or trials); keep :meth:`check_config` for what the configuration alone decides.
+        """
+        return ()
+
+    def data_problems(self, dataset: Dataset, config: Any) -> list[Problem]:
+        """The unmet :meth:`requirements` of ``config`` on ``dataset``, in declaration order."""
+        return check_requirements(self.requirements(), dataset, config)
+
     def check_config(self, dataset: Dataset, config: Any) -> None:  # noqa: B027 - optional hook
-        """Raise a :class:`SensorimotorError` if ``config`` cannot run on ``dataset``.
+        """Raise a :class:`SensorimotorError` if ``config`` cannot run, whatever the data.
 
         The values' types and ranges are already checked (:meth:`make_config`); this checks
-        what depends on the dataset (names of behaviours that exist, enough objects).
+        what remains of the configuration: options that must agree with each other, an extra
+        or a device that must be there. The runner calls it before it checks the
+        :meth:`requirements`; ``sensorimotor data info`` does not call it.
         """
 
     @abstractmethod

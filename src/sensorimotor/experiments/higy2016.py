@@ -47,11 +47,18 @@ import numpy as np
 from sklearn.base import clone
 
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
-from sensorimotor.experiments.options import check_known, integer, names, one_of, text
+from sensorimotor.experiments.options import integer, names, one_of, text
+from sensorimotor.experiments.requirements import (
+    Condition,
+    EnoughObjects,
+    KnownNames,
+    Requirement,
+    SessionsPerObject,
+)
 from sensorimotor.features.haptic import fourier, snapshot
 from sensorimotor.fusion.coupling import COUPLING_METHODS, one_vs_one_pairs
 from sensorimotor.fusion.strategies import (
@@ -351,29 +358,37 @@ class Higy2016Experiment(Experiment):
         ps = config.procedure_strategy
         return list(dict.fromkeys([*[s for s in config.strategies if s in SCORE_STRATEGIES], ps]))
 
-    def check_config(self, dataset: Dataset, config: Higy2016Config) -> None:
-        if config.procedure not in dataset.behaviors:
-            raise InvalidOptionError("procedure", config.procedure, dataset.behaviors)
-        check_known("procedures", config.procedures, dataset.behaviors)
-        check_known("snapshot_procedures", config.snapshot_procedures, dataset.behaviors)
-        check_known("modalities", config.modalities, sorted(dataset.modality_specs))
+    def requirements(self) -> tuple[Requirement, ...]:
+        return (
+            KnownNames("procedure", "behavior"),
+            KnownNames("procedures", "behavior"),
+            KnownNames("snapshot_procedures", "behavior"),
+            KnownNames("modalities", "modality"),
+            Condition(
+                "procedure contexts",
+                "every procedure has a selected modality with streams or feature vectors",
+                self._procedure_problem,
+            ),
+            EnoughObjects(2, because="higy2016 recognises objects", fix="import more objects"),
+            SessionsPerObject(
+                lambda c: int(c.n_test_sessions) + 2,
+                sessions=lambda ds, c: self._sessions(ds, c)[0],
+                because=lambda c: (
+                    f"n_test_sessions={c.n_test_sessions} needs at least {int(c.n_test_sessions) + 2} "
+                    "(2 left for training)"
+                ),
+                fix="lower n_test_sessions (--set n_test_sessions=N), or record more trials",
+            ),
+        )
+
+    def _procedure_problem(self, dataset: Dataset, config: Higy2016Config) -> str | None:
         for p in self._procedures(dataset, config):
-            if not self._contexts(dataset, config, p):
-                raise SensorimotorError(f"procedure {p!r} has no selected modality with streams or feature vectors")
-        classes = self._classes(dataset)
-        if len(classes) < 2:
-            raise SensorimotorError("higy2016 needs at least 2 objects")
-        sessions, _ = self._sessions(dataset, config)
-        counts = {c: 0 for c in classes}
-        for o, _ in sessions:
-            counts[o] += 1
-        fewest = min(counts, key=lambda c: counts[c])
-        need = config.n_test_sessions + 2
-        if counts[fewest] < need:
-            raise SensorimotorError(
-                f"object {fewest!r} has {counts[fewest]} sessions in every selected context: n_test_sessions="
-                f"{config.n_test_sessions} needs at least {need} (2 left for training); lower n_test_sessions"
-            )
+            if p in dataset.behaviors and not self._contexts(dataset, config, p):
+                return (
+                    f"procedure {p!r} has no selected modality with streams or feature vectors "
+                    f"(modalities={config.modalities!r}); --set modalities or procedures"
+                )
+        return None
 
     def units(self, dataset: Dataset, config: Higy2016Config) -> list[Unit]:
         """First layers per (repetition, procedure); then their evaluations and the fusions of every procedure.

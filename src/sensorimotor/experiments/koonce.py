@@ -48,6 +48,7 @@ from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import integer, names, number, number_list, one_of, text
+from sensorimotor.experiments.requirements import Condition, ContextsHold, InteractionMetadata, Requirement
 from sensorimotor.features.correlation import frobenius_distances
 from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.fit_detection import (
@@ -145,13 +146,77 @@ class KoonceExperiment(Experiment):
     )
     Config = KoonceConfig
 
+    def requirements(self) -> tuple[Requirement, ...]:
+        return (
+            ContextsHold(
+                lambda ds, c: [(c.behavior, c.modality)],
+                holding="streams",
+                fix="--set behavior=B modality=M to the exploration's joint torques",
+            ),
+            Condition("rate", "a sample rate of the torque modality", self._rate_problem),
+            InteractionMetadata(
+                "entry_time",
+                lambda ds, c: [r for r in ds.records if r.behavior == c.behavior],
+                because="koonce needs trials that record when the block entered its hole (seconds, null when it "
+                "never did), as the shape-sorter preset does (sensorimotor simulate shape-sorter)",
+            ),
+            Condition("entries", "at least n_folds trials with an entry", self._entries_problem),
+            Condition(
+                "held-out shape",
+                "for every block shape, trials with an entry on the other shapes (the held-out shape detector)",
+                self._shapes_problem,
+            ),
+        )
+
+    @staticmethod
+    def _entry_times_missing(dataset: Dataset, config: KoonceConfig) -> bool:
+        """Whether a trial has no entry time at all (InteractionMetadata says so; nothing else is counted)."""
+        return any("entry_time" not in r.metadata for r in dataset.records if r.behavior == config.behavior)
+
+    @staticmethod
+    def _entries(dataset: Dataset, config: KoonceConfig) -> list[Any]:
+        """The behaviour's records that have an entry time (not null)."""
+        return [
+            r for r in dataset.records if r.behavior == config.behavior and r.metadata.get("entry_time") is not None
+        ]
+
+    def _rate_problem(self, dataset: Dataset, config: KoonceConfig) -> str | None:
+        spec = dataset.modality_specs.get(config.modality)
+        if spec is None or not spec.has_stream or (spec.rate or 0) > 0:
+            return None
+        return f"modality {config.modality!r} has no sample rate: the segments are {config.segment_length:g} s long"
+
+    def _entries_problem(self, dataset: Dataset, config: KoonceConfig) -> str | None:
+        n_entries = len(self._entries(dataset, config))
+        if self._entry_times_missing(dataset, config) or n_entries >= config.n_folds:
+            return None
+        if not any(r.behavior == config.behavior for r in dataset.records):
+            return None  # ContextsHold says so
+        return (
+            f"{n_entries} trial(s) with an entry: n_folds={config.n_folds} needs at least that many "
+            "(--set n_folds=N, at least 2)"
+        )
+
+    def _shapes_problem(self, dataset: Dataset, config: KoonceConfig) -> str | None:
+        """Each block shape's detector trains on the other shapes' segments, fits among them."""
+
+        def block(obj: str) -> str:
+            return str(dataset.objects[obj].properties.get("block", dataset.objects[obj].category))
+
+        if self._entry_times_missing(dataset, config):
+            return None
+        shapes = sorted({block(r.object) for r in dataset.records if r.behavior == config.behavior})
+        entered = {block(r.object) for r in self._entries(dataset, config)}
+        for b in shapes:
+            if not entered - {b}:
+                return (
+                    f"block shape {b!r}: no other shape has a trial with an entry to train its held-out-shape "
+                    f"detector on (shapes: {', '.join(shapes)}; the block is the object's 'block' property, else "
+                    "its category)"
+                )
+        return None
+
     def check_config(self, dataset: Dataset, config: KoonceConfig) -> None:
-        if (config.behavior, config.modality) not in set(dataset.contexts()):
-            raise InvalidOptionError(
-                "behavior/modality",
-                f"{config.behavior}/{config.modality}",
-                [f"{b}/{m}" for b, m in dataset.contexts()],
-            )
         if config.headline_model not in config.detector_models:
             raise InvalidOptionError("headline_model", config.headline_model, config.detector_models)
         if config.headline_features not in config.detector_features:
@@ -160,18 +225,6 @@ class KoonceExperiment(Experiment):
             raise SensorimotorError(
                 f"stream_threshold={config.stream_threshold} must be one of stream_thresholds "
                 f"{config.stream_thresholds}"
-            )
-        by_id = {r.id: r for r in dataset.records if r.behavior == config.behavior}
-        missing = [i for i, r in by_id.items() if "entry_time" not in r.metadata]
-        if missing:
-            raise SensorimotorError(
-                f"interaction {missing[0]!r} (and {len(missing) - 1} more) has no 'entry_time' metadata: koonce "
-                "needs trials that record when the block entered its hole (the shape-sorter preset)"
-            )
-        n_entries = sum(r.metadata["entry_time"] is not None for r in by_id.values())
-        if n_entries < config.n_folds:
-            raise SensorimotorError(
-                f"{n_entries} trial(s) with an entry: n_folds={config.n_folds} needs at least that many"
             )
 
     def units(self, dataset: Dataset, config: KoonceConfig) -> list[Unit]:

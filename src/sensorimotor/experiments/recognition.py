@@ -10,6 +10,8 @@ folds only), or their product-rule counterparts.
 
 from __future__ import annotations
 
+import inspect
+import sys
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -22,9 +24,10 @@ from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
-from sensorimotor.experiments.options import check_known, integer, names, number, one_of
+from sensorimotor.experiments.options import integer, names, number, one_of
+from sensorimotor.experiments.requirements import Condition, KnownNames, Requirement, SelectedContexts
 from sensorimotor.fusion.weighted import FUSION_RULES
-from sensorimotor.models.classifiers import CLASSIFIERS
+from sensorimotor.models.classifiers import CLASSIFIERS, make_classifier
 from sensorimotor.tasks.recognition import (
     accuracy,
     context_features,
@@ -75,6 +78,72 @@ def _classes(dataset: Dataset, target: str) -> np.ndarray:
     return np.array(sorted(dataset.categories), dtype=object)
 
 
+def svm_calibration_folds() -> int:
+    """The SVM's calibration folds as :func:`make_classifier` makes it: each class needs that many rows."""
+    return int(inspect.signature(make_classifier).parameters["calibration_folds"].default)
+
+
+@dataclass
+class TrainingStats:
+    """The smallest training folds of a run, outer and inner (what the classifiers are fitted on).
+
+    Attributes
+    ----------
+    contexts : int
+        Contexts looked at.
+    unsplittable : str or None
+        The first context whose protocol gives no folds (``"lift/audio"``), if any; the
+        counts stop there.
+    fewest_rows, fewest_classes, fewest_per_class : int
+        The fewest rows, classes, and rows of one class of any training fold, and the context
+        of each (``*_at``).
+    """
+
+    contexts: int = 0
+    unsplittable: str | None = None
+    fewest_rows: int = sys.maxsize
+    fewest_rows_at: str = ""
+    fewest_classes: int = sys.maxsize
+    fewest_classes_at: str = ""
+    fewest_per_class: int = sys.maxsize
+    fewest_per_class_at: str = ""
+
+    def add(self, labels: np.ndarray, where: str) -> None:
+        """Count one training fold's labels, shape (n_rows,)."""
+        _, counts = np.unique(np.asarray(labels).astype(str), return_counts=True)
+        if labels.shape[0] < self.fewest_rows:
+            self.fewest_rows, self.fewest_rows_at = int(labels.shape[0]), where
+        if counts.size < self.fewest_classes:
+            self.fewest_classes, self.fewest_classes_at = int(counts.size), where
+        if counts.size and int(counts.min()) < self.fewest_per_class:
+            self.fewest_per_class, self.fewest_per_class_at = int(counts.min()), where
+
+    @classmethod
+    def of(cls, dataset: Dataset, contexts: Sequence[tuple[str, str]], target: str) -> TrainingStats:
+        """The folds of ``target``'s protocol in every context, and the inner folds of each (labels only)."""
+        stats = cls()
+        splitter = protocol_splitter(target)
+        for b, m in contexts:
+            data = dataset.context(b, m, kind="labels")
+            stats.contexts += 1
+            try:
+                folds = list(splitter.split_context(data))
+            except SensorimotorError:
+                stats.unsplittable = f"{b}/{m}"
+                return stats
+            y = data.labels(target)  # type: ignore[arg-type]
+            for train, _ in folds:
+                stats.add(y[train], f"{b}/{m}")
+                try:
+                    inner = list(splitter.split_context(select_rows(data, train)))
+                except SensorimotorError:
+                    inner = []
+                if len(inner) >= 2:  # as run_context_fold: fewer, and it skips the reliability estimate
+                    for itrain, _ in inner:
+                        stats.add(y[train][itrain], f"{b}/{m} (an inner fold of the reliability estimate)")
+        return stats
+
+
 @dataclass(frozen=True)
 class RecognitionConfig(ExperimentConfig):
     """Options of :class:`RecognitionExperiment`."""
@@ -111,36 +180,63 @@ class RecognitionExperiment(Experiment):
     paper = "sinapov2011 protocol; Sinapov et al. 2014 baseline for CY101 categories"
     Config = RecognitionConfig
 
-    def check_config(self, dataset: Dataset, config: RecognitionConfig) -> None:
-        # A name that is not in the dataset would silently select nothing.
-        check_known("behaviors", config.behaviors, dataset.behaviors)
-        check_known("modalities", config.modalities, dataset.modalities)
-        if not self._contexts(dataset, config):
-            raise SensorimotorError("no contexts left after the behaviors/modalities selection")
-        if config.classifier == "knn":
-            fewest = self._fewest_training_rows(dataset, config)
-            if config.k > fewest:
-                raise SensorimotorError(
-                    f"k={config.k}: expected at most {fewest}, the fewest training rows of a fold "
-                    "(the inner folds of the reliability estimate included)"
-                )
+    def requirements(self) -> tuple[Requirement, ...]:
+        return (
+            KnownNames("behaviors", "behavior"),
+            KnownNames("modalities", "modality"),
+            SelectedContexts(
+                self._contexts,
+                options="behaviors/modalities/max_behaviors",
+                fix="--set behaviors=null modalities=null to use every context",
+            ),
+            Condition(
+                "folds",
+                "the protocol's folds (object folds within categories, or trial folds) and training folds "
+                "that the classifier can fit: two classes, k rows for knn, calibration rows for svm",
+                self._fold_problem,
+            ),
+        )
 
-    def _fewest_training_rows(self, dataset: Dataset, config: RecognitionConfig) -> int:
-        """The smallest training set any k-NN of the run is fitted on (outer and inner folds)."""
-        splitter = protocol_splitter(config.target)
-        fewest = None
-        for b, m in self._contexts(dataset, config):
-            data = dataset.context(b, m, kind="labels")
-            for train, _ in splitter.split_context(data):
-                sizes = [len(train)]
-                try:
-                    inner = [len(t) for t, _ in splitter.split_context(select_rows(data, train))]
-                except SensorimotorError:
-                    inner = []
-                if len(inner) >= 2:  # as run_context_fold: fewer, and it skips the reliability estimate
-                    sizes += inner
-                fewest = min(sizes) if fewest is None else min(fewest, *sizes)
-        return 0 if fewest is None else fewest
+    def _fold_problem(self, dataset: Dataset, config: RecognitionConfig) -> str | None:
+        """Why some fold cannot be set up or fitted (one line), else None."""
+        stats = TrainingStats.of(dataset, self._contexts(dataset, config), config.target)
+        if stats.contexts == 0:
+            return None  # no context: SelectedContexts says so
+        if stats.unsplittable is not None and config.target == "category":
+            return (
+                f"target='category': the object folds need a category with at least 2 objects, and no category "
+                f"of context {stats.unsplittable} has two; group the objects into categories (objects.csv), "
+                "or --set target=object"
+            )
+        if stats.unsplittable is not None:
+            return (
+                f"target='object': the trial folds need at least 2 distinct trials, and context "
+                f"{stats.unsplittable} has one; record more trials, or --set target=category"
+            )
+        unit = "object" if config.target == "object" else "category"
+        if config.classifier in ("logreg", "svm") and stats.fewest_classes < 2:
+            fix = (
+                "give every category at least 2 objects (objects.csv), or --set target=object"
+                if config.target == "category"
+                else "record more trials or objects"
+            )
+            return (
+                f"context {stats.fewest_classes_at}: a training fold holds a single {unit}; "
+                f"classifier={config.classifier!r} needs two; {fix}"
+            )
+        if config.classifier == "knn" and config.k > stats.fewest_rows:
+            return (
+                f"k={config.k}: expected at most {stats.fewest_rows}, the fewest training rows of a fold "
+                f"(context {stats.fewest_rows_at}); --set k={max(stats.fewest_rows, 1)}"
+            )
+        need = svm_calibration_folds()
+        if config.classifier == "svm" and stats.fewest_per_class < need:
+            return (
+                f"classifier='svm': its probability calibration ({need}-fold) needs {need} training rows of "
+                f"every {unit}, and a training fold of context {stats.fewest_per_class_at} has "
+                f"{stats.fewest_per_class}; --set classifier=logreg, or record more trials"
+            )
+        return None
 
     def _contexts(self, dataset: Dataset, config: RecognitionConfig) -> list[tuple[str, str]]:
         behaviors = list(config.behaviors or dataset.behaviors)

@@ -44,6 +44,7 @@ from sensorimotor.data.store import dataset_fingerprint, open_dataset
 from sensorimotor.errors import SensorimotorError, SensorimotorWarning, one_line
 from sensorimotor.evaluation.results import ExperimentResult, Timing
 from sensorimotor.experiments.base import Experiment, Unit, UnitOutput, get_experiment
+from sensorimotor.experiments.requirements import require_data
 from sensorimotor.optional import missing_extra
 from sensorimotor.processes import check_workers, init_worker, stop_pool
 from sensorimotor.progress import progress as progress_bar
@@ -429,7 +430,10 @@ def run_experiment(
             raise SensorimotorError(f"--set {key}: set it with --{key}")
     typed = experiment.make_config(overrides or {}, quick=quick, seed=int(seed))  # before the data: a bad --set is
     dataset = open_dataset(data_path)  # one line at once
-    experiment.check_config(dataset, typed)
+    experiment.check_config(dataset, typed)  # options that disagree, a missing extra: what --set or pip fixes
+    # What the data lack, every unmet requirement in one line: before the run directory, a
+    # checkpoint or a unit exists (the checks read the dataset's index only).
+    require_data(experiment, dataset, typed)
     config = experiment.config_dict(typed)
     backend = Backend.parse(scheduler, workers)
     if backend.kind == "dask" and backend.address is not None:

@@ -37,11 +37,18 @@ from scipy import stats
 
 from sensorimotor.align import PRECISIONS, alignment_distances, default_gap
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import integer, mapping, names, number, number_list, one_of, text
+from sensorimotor.experiments.requirements import (
+    Condition,
+    KnownNames,
+    ModalitiesHold,
+    Requirement,
+    SelectedContexts,
+)
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.models.alignment_knn import neighbour_shares
 from sensorimotor.optional import require
@@ -675,24 +682,55 @@ class Sinapov2011Experiment(Experiment):
             conditions["combined"] = list(mods)
         return conditions
 
+    def requirements(self) -> tuple[Requirement, ...]:
+        return (
+            KnownNames("behaviors", "behavior"),
+            KnownNames("modalities", "modality"),
+            ModalitiesHold("modalities", "streams", fix="sinapov2011 aligns raw streams: --set modalities to those"),
+            SelectedContexts(
+                self._stream_contexts,
+                holding="streams",
+                fix="sinapov2011 aligns raw streams: import the recordings themselves (csv-wav, rosbag2), "
+                "not feature vectors",
+            ),
+            Condition("object_counts", "object-set sizes (object_counts) that the objects allow", self._counts_problem),
+            Condition("trials", "at least 2 trials per context (and folds) for the trial folds", self._trials_problem),
+        )
+
+    def _stream_contexts(self, dataset: Dataset, config: Sinapov2011Config) -> list[tuple[str, str]]:
+        """The contexts the run aligns: its behaviours' stream modalities (on the objects kept)."""
+        data = self._data(dataset, config)
+        have = set(data.contexts())
+        mods = self._modalities(data, config)
+        return [(b, m) for b in self._behaviors(data, config) for m in mods if (b, m) in have]
+
+    def _counts_problem(self, dataset: Dataset, config: Sinapov2011Config) -> str | None:
+        data = self._data(dataset, config)
+        if self._object_counts(data, config):
+            return None
+        return (
+            f"object_counts {config.object_counts}: expected sizes from 2 to the {len(data.object_names)} objects "
+            "(--set object_counts='[2, ...]')"
+        )
+
+    def _trials_problem(self, dataset: Dataset, config: Sinapov2011Config) -> str | None:
+        """Table I's trial folds: fold k = trial k, so a context needs 2 trials, and ``folds`` at most its trials."""
+        data = self._data(dataset, config)
+        trials: dict[tuple[str, str], set[int]] = {}
+        for r in data.records:
+            for m in r.signal_modalities:
+                trials.setdefault((r.behavior, m), set()).add(r.trial)
+        need = 2 if config.folds is None else int(config.folds)
+        for b, m in self._stream_contexts(dataset, config):
+            n = len(trials.get((b, m), ()))
+            if 0 < n < need:  # none: no streams there, which ModalitiesHold and SelectedContexts report
+                fix = f"--set folds={n}" if config.folds is not None and n >= 2 else "record more trials"
+                return f"context {b}/{m} has {n} distinct trial(s): the trial folds need {need} (folds); {fix}"
+        return None
+
     def check_config(self, dataset: Dataset, config: Sinapov2011Config) -> None:
         if "dtw-knn" in config.peers:
             require("peers")  # before any work, not at the first fold
-        for m in config.modalities or []:
-            if m not in dataset.modality_specs:
-                raise InvalidOptionError("modalities", m, sorted(dataset.modality_specs))
-            if dataset.modality_specs[m].has_features:
-                raise SensorimotorError(f"modality {m!r} holds feature vectors; sinapov2011 needs raw streams")
-        for b in config.behaviors or []:
-            if b not in dataset.behaviors:
-                raise InvalidOptionError("behaviors", b, dataset.behaviors)
-        data = self._data(dataset, config)
-        if not self._modalities(data, config) or not self._behaviors(data, config):
-            raise SensorimotorError("sinapov2011 needs at least one behaviour with a stream modality")
-        if not self._object_counts(data, config):
-            raise SensorimotorError(
-                f"object_counts {config.object_counts}: expected sizes from 2 to the {len(data.object_names)} objects"
-            )
 
     def _object_counts(self, data: Dataset, config: Sinapov2011Config) -> list[int]:
         """Subset sizes that fit the data (larger ones are dropped, so one config serves every dataset)."""

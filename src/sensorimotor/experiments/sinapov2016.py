@@ -46,7 +46,6 @@ from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import (
-    check_known,
     flag,
     integer,
     mapping,
@@ -54,6 +53,14 @@ from sensorimotor.experiments.options import (
     number,
     number_list,
     one_of,
+)
+from sensorimotor.experiments.requirements import (
+    Condition,
+    DistinctValues,
+    KnownNames,
+    NumericProperties,
+    Requirement,
+    SelectedContexts,
 )
 from sensorimotor.features.temporal import temporal_bin_means
 from sensorimotor.seeding import derive_seed
@@ -288,30 +295,66 @@ class Sinapov2016Experiment(Experiment):
         vals = dataset.property_values(concept)
         return np.array([float(vals.get(o, np.nan)) for o in dataset.object_names], dtype=np.float64)  # type: ignore[arg-type]
 
-    def check_config(self, dataset: Dataset, config: Sinapov2016Config) -> None:
-        check_known("behaviors", config.behaviors, dataset.behaviors)
-        check_known("modalities", config.modalities, sorted(dataset.modality_specs))
-        if not self._contexts(dataset, config):
-            raise SensorimotorError("no context left after behaviors/skip_behaviors/modalities/only_in")
+    def requirements(self) -> tuple[Requirement, ...]:
+        return (
+            KnownNames("behaviors", "behavior"),
+            KnownNames("modalities", "modality"),
+            SelectedContexts(self._contexts, options="behaviors/skip_behaviors/modalities/only_in"),
+            NumericProperties(
+                self._concepts,
+                option="concepts",
+                default="by default weight, width and height, where the objects have them",
+            ),
+            Condition("thresholds", "a threshold for every concept, in its unit", self._thresholds_problem),
+            DistinctValues(
+                self._concepts,
+                lambda c: int(c.series_length),
+                because="the objects of one series, series_length",
+                fix="--set series_length=N (at least 3), or concepts",
+            ),
+            Condition(
+                "series",
+                "a series of series_length objects increasing by more than the threshold, per concept",
+                self._series_problem,
+            ),
+        )
+
+    def _thresholds_problem(self, dataset: Dataset, config: Sinapov2016Config) -> str | None:
         concepts = self._concepts(dataset, config)
-        if not concepts:
-            raise SensorimotorError(
-                f"dataset {dataset.info.name!r} has none of the properties weight, width, height; set concepts"
+        # A threshold of a concept not studied would be silently ignored.
+        unknown = [c for c in config.thresholds or {} if c not in concepts]
+        if unknown:
+            return (
+                f"thresholds: {', '.join(map(repr, unknown))} is not among the concepts studied "
+                f"({', '.join(concepts) or 'none'}); --set thresholds or concepts"
             )
+        given = dict(config.thresholds or {})
         for c in concepts:
             spec = dataset.property_specs.get(c)
-            if spec is None or spec.type != "number":
-                numeric = sorted(n for n, s in dataset.property_specs.items() if s.type == "number")
-                raise InvalidOptionError("concepts", c, numeric)
-        # A threshold of a concept not studied would be silently ignored.
-        check_known("thresholds", list(config.thresholds or {}), concepts)
-        L = config.series_length
-        for c, t in self._thresholds(dataset, config).items():
-            if count_increasing_series(self._values(dataset, c), L, t) < 1:
-                raise SensorimotorError(
-                    f"thresholds: no series of {L} objects increases in {c} by more than {t:g} "
-                    f"{dataset.property_specs[c].unit} at every step; lower thresholds[{c!r}]"
+            if spec is not None and spec.type == "number" and c not in given and paper_threshold(c, spec.unit) is None:
+                return (
+                    f"thresholds: concept {c!r} (unit {spec.unit!r}) has no paper threshold to convert; give one "
+                    "with --set thresholds='{\"" + c + "\": VALUE}'"
                 )
+        return None
+
+    def _series_problem(self, dataset: Dataset, config: Sinapov2016Config) -> str | None:
+        L = int(config.series_length)
+        given = dict(config.thresholds or {})
+        for c in self._concepts(dataset, config):
+            spec = dataset.property_specs.get(c)
+            t = None if spec is None else given.get(c, paper_threshold(c, spec.unit))
+            if spec is None or spec.type != "number" or t is None:
+                continue  # NumericProperties and the thresholds say why
+            values = self._values(dataset, c)
+            if np.unique(values[np.isfinite(values)]).size < L:
+                continue  # DistinctValues says so
+            if count_increasing_series(values, L, float(t)) < 1:
+                return (
+                    f"thresholds: no series of {L} objects increases in {c} by more than {float(t):g} "
+                    f"{spec.unit} at every step; lower thresholds[{c!r}] (--set thresholds='{{\"{c}\": VALUE}}')"
+                )
+        return None
 
     def units(self, dataset: Dataset, config: Sinapov2016Config) -> list[Unit]:
         """One order unit per context, then the grounding units, each needing every order unit.

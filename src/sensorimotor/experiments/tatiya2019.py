@@ -18,6 +18,7 @@ for one projection (Fig. 6).
 from __future__ import annotations
 
 import time
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -30,7 +31,15 @@ from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
-from sensorimotor.experiments.options import check_known, flag, integer, names, number, number_list, one_of, text
+from sensorimotor.experiments.options import flag, integer, names, number, number_list, one_of, text
+from sensorimotor.experiments.requirements import (
+    Condition,
+    ContextsHold,
+    EnoughCategories,
+    KnownNames,
+    Requirement,
+    contexts_holding,
+)
 from sensorimotor.optional import require
 from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.transfer import PAIRINGS, TRANSFER_CLASSIFIERS, ContextTable, Projector, run_transfer
@@ -103,6 +112,46 @@ def _pca_points(arrays: Mapping[str, np.ndarray], projection: str) -> dict[str, 
         "projected_labels": [str(c) for c in arrays["pca.projected_labels"]],
         "explained_variance": pca.explained_variance_ratio_.tolist(),
     }
+
+
+def _training_objects(members: Sequence[str], category_of: Mapping[str, str]) -> list[list[str]] | str:
+    """The training objects of each object fold of ``members`` (sorted by name), or why there is none."""
+    by_cat: dict[str, list[str]] = {}
+    for o in members:
+        by_cat.setdefault(category_of[o], []).append(o)
+    if not by_cat:
+        return "no source-only category has an object in the target"
+    n = min(len(v) for v in by_cat.values())
+    return [[o for v in by_cat.values() for i, o in enumerate(v) if i != k] for k in range(n)]
+
+
+def _fold_problem(
+    config: Tatiya2019Config,
+    rows: Mapping[tuple[tuple[str, str], str], int],
+    folds: list[list[str]] | str,
+    category_of: Mapping[str, str],
+    source: tuple[str, str],
+    target: tuple[str, str],
+) -> str | None:
+    """Why one projection's object folds cannot be fitted (``rows``: feature rows per context and object)."""
+    if isinstance(folds, str):
+        return folds
+    for k, train in enumerate(folds):
+        classes = {category_of[o] for o in train}
+        if "svm" in config.classifiers and len(classes) < 2:
+            return (
+                f"object fold {k} of the source-only categories trains on {len(classes)} categories; the svm needs "
+                "two (a category with one object leaves only the others to train on): import more objects per "
+                "category"
+            )
+        n_target = sum(rows.get((target, o), 0) for o in train)
+        n_source = sum(rows.get((source, o), 0) for o in train)
+        if min(n_target, n_source) < (3 if "knn" in config.classifiers else 1):  # 3 neighbours
+            return (
+                f"object fold {k} of the source-only categories trains on {n_target} target and {n_source} source "
+                "rows: import more objects per category"
+            )
+    return None
 
 
 @dataclass(frozen=True)
@@ -198,6 +247,101 @@ class Tatiya2019Experiment(Experiment):
         ctxs = self._contexts(dataset, config)
         return [(s, t) for s in ctxs for t in ctxs if s[0] != t[0]]
 
+    def requirements(self) -> tuple[Requirement, ...]:
+        return (
+            KnownNames("behaviors", "behavior"),
+            Condition("projections", "at least one projection between selected contexts", self._no_projection),
+            ContextsHold(
+                self._projected_contexts,
+                holding="features",
+                fix="tatiya2019 maps feature vectors: --set projections or modalities to feature contexts",
+            ),
+            EnoughCategories(
+                lambda c: int(c.n_held_out) + max(int(n) for n in c.shared_counts),
+                because=lambda c: (
+                    f"n_held_out={c.n_held_out} source-only ones plus up to {max(c.shared_counts)} shared ones, "
+                    "shared_counts"
+                ),
+                fix="--set n_held_out=N shared_counts='[...]' with N plus the largest shared count at most the "
+                "categories",
+            ),
+            Condition(
+                "source-only folds",
+                "in every draw, object folds of the source-only categories with training sets the classifiers fit",
+                self._held_out_problem,
+            ),
+            Condition(
+                "concatenated_sources",
+                "with concatenated_sources, every target has contexts of other behaviours that share trials",
+                self._concatenation_problem,
+            ),
+        )
+
+    def _no_projection(self, dataset: Dataset, config: Tatiya2019Config) -> str | None:
+        if self._projections(dataset, config):
+            return None
+        feature = sorted({m for _, m in contexts_holding(dataset, "features")})
+        return (
+            f"no projections selected: no two behaviours have feature contexts of modalities {config.modalities} "
+            f"(feature modalities of the dataset: {', '.join(feature) or 'none'}); --set modalities or projections"
+        )
+
+    def _held_out_problem(self, dataset: Dataset, config: Tatiya2019Config) -> str | None:
+        """A draw whose object folds inside its source-only categories leave a classifier nothing to fit.
+
+        As :func:`~sensorimotor.tasks.transfer.object_folds`: fold k tests the k-th object (by name)
+        of every source-only category in the target, as many folds as the smallest such category
+        has objects; each fold trains on the other objects, in the target and in the source.
+        """
+        if not 0 < int(config.n_held_out) < len(dataset.categories):
+            return None  # EnoughCategories says so
+        rows: Counter[tuple[tuple[str, str], str]] = Counter()
+        for r in dataset.records:
+            for m in r.feature_modalities:
+                rows[((r.behavior, m), r.object)] += 1
+        with_features = {c for c, _ in rows}
+        category_of = {o: dataset.objects[o].category for o in sorted(dataset.object_names)}
+        draws = CategorySplitter(config.n_held_out, n_repeats=config.repetitions, random_state=config.draw_seed)
+        folds: dict[tuple[tuple[str, str], tuple[str, ...]], list[list[str]] | str] = {}
+        for rep, draw in enumerate(draws.draws(sorted(dataset.categories))):
+            for source, target in dict.fromkeys(self._projections(dataset, config)):
+                if not {source, target} <= with_features:
+                    continue  # ContextsHold says so
+                key = (target, draw.held_out)
+                if key not in folds:
+                    members = [o for o, c in category_of.items() if c in draw.held_out and rows[(target, o)]]
+                    folds[key] = _training_objects(members, category_of)
+                problem = _fold_problem(config, rows, folds[key], category_of, source, target)
+                if problem is not None:
+                    return f"repetition {rep}, {context_name(*source)}->{context_name(*target)}: {problem}"
+        return None
+
+    def _projected_contexts(self, dataset: Dataset, config: Tatiya2019Config) -> list[tuple[str, str]]:
+        """Every context a projection reads or writes."""
+        return list(dict.fromkeys(c for p in self._projections(dataset, config) for c in p))
+
+    def _concatenation_problem(self, dataset: Dataset, config: Tatiya2019Config) -> str | None:
+        """A target with no other behaviour's contexts, or whose sources share no (object, trial)."""
+        if not config.concatenated_sources or config.mode != "projections":
+            return None
+        rows: dict[tuple[str, str], set[tuple[str, int]]] = {}
+        for r in dataset.records:
+            for m in r.modalities:  # a context without features is ContextsHold's problem
+                rows.setdefault((r.behavior, m), set()).add((r.object, r.trial))
+        for t in sorted({t for _, t in self._projections(dataset, config)}):
+            sources = self._concatenated_sources(dataset, config, t)
+            if not sources:
+                return (
+                    f"concatenated_sources: target {context_name(*t)} has no selected context of another "
+                    "behaviour to concatenate; --set concatenated_sources=false, or select more behaviours"
+                )
+            if not set.intersection(*(rows.get(c, set()) for c in sources)):
+                return (
+                    f"concatenated_sources: the contexts of other behaviours than {context_name(*t)}'s share no "
+                    "(object, trial); --set concatenated_sources=false"
+                )
+        return None
+
     def check_config(self, dataset: Dataset, config: Tatiya2019Config) -> None:
         torch = require("torch")  # the networks: fail before any work, naming the extra
         from sensorimotor.models.encoder_decoder import DEVICES, PRECISIONS
@@ -206,26 +350,13 @@ class Tatiya2019Experiment(Experiment):
         one_of(PRECISIONS)("precision", config.precision)
         if config.device == "cuda" and not torch.cuda.is_available():
             raise SensorimotorError("device='cuda': torch finds no CUDA device here; use 'auto' or 'cpu'")
-        check_known("behaviors", config.behaviors, dataset.behaviors)
         if any(not 1 <= int(e) < config.epochs for e in config.checkpoints):
             raise SensorimotorError(f"checkpoints: expected epochs in 1..{int(config.epochs) - 1}")
         if config.checkpoints and config.early_stopping:
             raise SensorimotorError("checkpoints and early_stopping cannot be combined")
-        have = set(dataset.contexts())
-        projections = self._projections(dataset, config)
-        if not projections:
-            raise SensorimotorError("no projections selected")
-        for s, t in projections:
-            for c in (s, t):
-                if c not in have:
-                    raise SensorimotorError(f"context {context_name(*c)} is not in the dataset")
-                if not dataset.modality_specs[c[1]].has_features:
-                    raise SensorimotorError(f"context {context_name(*c)} has no feature vectors")
-        n_cat = len(dataset.categories)
-        if not 0 < config.n_held_out < n_cat:
-            raise SensorimotorError(f"n_held_out={config.n_held_out}: expected 1..{n_cat - 1}")
-        if any(not 1 <= int(n) <= n_cat - config.n_held_out for n in config.shared_counts):
-            raise SensorimotorError(f"shared_counts: expected values in 1..{n_cat - int(config.n_held_out)}")
+        if int(config.n_held_out) < 2 and "svm" in config.classifiers:
+            # An SVC cannot be fitted on one class (the source-only categories are its classes).
+            raise SensorimotorError("n_held_out=1: the svm classifier needs at least 2 source-only categories")
 
     def units(self, dataset: Dataset, config: Tatiya2019Config) -> list[Unit]:
         projections = self._projections(dataset, config)
