@@ -68,12 +68,45 @@ def _cmd_data_import(args: argparse.Namespace) -> int:
 def _cmd_data_info(args: argparse.Namespace) -> int:
     from sensorimotor.data.store import open_dataset
     from sensorimotor.data.summary import summarize_dataset
+    from sensorimotor.experiments.requirements import experiment_readiness, readiness_json, render_readiness
 
-    summary = summarize_dataset(open_dataset(args.dataset))
+    dataset = open_dataset(args.dataset)
+    summary = summarize_dataset(dataset)
+    # Which experiments the data can feed (their default configurations), and why not: the
+    # data layer cannot know the experiments, so the two parts meet here.
+    readiness = experiment_readiness(dataset)
     if args.json:
-        _print_json(summary.to_json())
+        _print_json(summary.to_json() | {"experiments": readiness_json(readiness)})
     else:
         print(summary.render())
+        print(render_readiness(readiness))
+    return EXIT_OK
+
+
+def _cmd_data_objects(args: argparse.Namespace) -> int:
+    from sensorimotor.data.catalog import object_rows, rows_to_csv, rows_to_text
+    from sensorimotor.data.store import open_dataset
+
+    dataset = open_dataset(args.dataset)
+    rows = object_rows(dataset)
+    if args.json:
+        _print_json([r.to_json() for r in rows])
+    else:
+        sys.stdout.write(rows_to_csv(rows, dataset) if args.csv else rows_to_text(rows, dataset))
+    return EXIT_OK
+
+
+def _cmd_data_export(args: argparse.Namespace) -> int:
+    from sensorimotor.data.export import export_dataset
+
+    if not args.quiet:
+        print(f"exporting {args.dataset} as {args.format} ...", file=sys.stderr)
+    report = export_dataset(args.dataset, args.out, args.format, overwrite=args.overwrite, progress=not args.quiet)
+    print(f"wrote {report.path}: {report.interactions} interactions, {report.files} files")
+    renamed = {m: n for m, n in report.modalities.items() if m != n}
+    for m, n in renamed.items():
+        print(f"  modality {m} comes back as {n}")
+    print(f"read it back with: {report.import_command}")
     return EXIT_OK
 
 
@@ -175,10 +208,26 @@ def _add_data_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[t
             p.add_argument(flag, dest=o.keyword, type=float if o.kind == "float" else str, help=text)
     p.set_defaults(func=_cmd_data_import)
 
-    p = dsub.add_parser("info", parents=common, help="summarise a dataset")
+    p = dsub.add_parser(
+        "info", parents=common, help="summarise a dataset, and list which experiments it can run (and why not)"
+    )
     p.add_argument("dataset", metavar="DATASET")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--json", action="store_true", help="print one JSON object (experiments: runnable, problems)")
     p.set_defaults(func=_cmd_data_info)
+
+    p = dsub.add_parser("objects", parents=common, help="list the objects: category, properties, trials per context")
+    p.add_argument("dataset", metavar="DATASET")
+    form = p.add_mutually_exclusive_group()
+    form.add_argument("--json", action="store_true", help="print a JSON list, one object per entry")
+    form.add_argument("--csv", action="store_true", help="print CSV: a column per property and per context")
+    p.set_defaults(func=_cmd_data_objects)
+
+    p = dsub.add_parser("export", parents=common, help="write a dataset in an import format (round trips)")
+    p.add_argument("dataset", metavar="DATASET", help="a stored dataset directory")
+    p.add_argument("out", metavar="OUT", help="the directory to write")
+    p.add_argument("--format", required=True, choices=("features-csv", "csv-wav", "rosbag2"), help="the format")
+    p.add_argument("--overwrite", action="store_true", help="replace OUT if it is an earlier export (or empty)")
+    p.set_defaults(func=_cmd_data_export)
 
     p = dsub.add_parser("validate", parents=common, help="re-check schema, shapes and checksums; list every problem")
     p.add_argument("dataset", metavar="DATASET")

@@ -1,5 +1,6 @@
 """Records, datasets, the on-disk store, importers, splits and downloads."""
 
+from sensorimotor.data.build import build_dataset
 from sensorimotor.data.dataset import ContextData, Dataset, InteractionRecord
 from sensorimotor.data.records import (
     DatasetInfo,
@@ -30,6 +31,7 @@ __all__ = [
     "PropertySpec",
     "Quantity",
     "Signal",
+    "build_dataset",
     "create_dataset",
     "open_dataset",
     "save_dataset",

@@ -168,6 +168,10 @@ def _copy_example(name: str) -> Callable[[Path], None]:
     return write
 
 
+def _copy_lerobot(root: Path) -> None:
+    shutil.copytree(Path(__file__).parent / "lerobot_fixtures" / "v3.0", root)
+
+
 BUILDERS: dict[str, Callable[[Path], None]] = {
     "features-csv": _copy_example("features-csv"),
     "csv-wav": _copy_example("csv-wav"),
@@ -176,6 +180,7 @@ BUILDERS: dict[str, Callable[[Path], None]] = {
     "icub-grasp": _write_icub,
     "ijcai2016": _write_ijcai2016,
     "rosbag2": _write_rosbag2,
+    "lerobot": _copy_lerobot,
 }
 
 
@@ -183,6 +188,8 @@ def source_argv(fmt: str, src: Path) -> list[str]:
     """SRC and the format's options for a source folder built by :data:`BUILDERS`."""
     if fmt == "rosbag2":
         return [str(src / "bag"), "--manifest", str(src / "manifest.csv"), "--objects", str(src / "objects.csv")]
+    if fmt == "lerobot":
+        return [str(src), "--task-pattern", r"(?P<behavior>\w+) the (?P<object>.+)"]
     return [str(src)]
 
 
@@ -402,6 +409,10 @@ CASES: list[Case] = [
     *_cases("rosbag2", "bag/metadata.yaml", *TEXT),
     *_cases("rosbag2", DB3, truncate_bytes, empty, junk_header, symlink_loop, directory),
     *_cases("rosbag2", "bag", nan_bag, names="/joint_states"),
+    # lerobot (a v3.0 dataset written by lerobot 0.4.4): its metadata and its frames.
+    *_cases("lerobot", "meta/info.json", *TEXT),
+    *_cases("lerobot", "meta/episodes/chunk-000/file-000.parquet", truncate_bytes, empty, junk_header, symlink_loop),
+    *_cases("lerobot", "data/chunk-000/file-000.parquet", truncate_bytes, empty, junk_header, symlink_loop, directory),
 ]  # fmt: skip
 
 

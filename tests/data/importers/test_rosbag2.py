@@ -641,3 +641,33 @@ def test_nan_in_float_audio_names_the_chunk(tmp_path: Path) -> None:
     err = info.value
     assert err.path == "b" and err.where == "topic '/mic', message index 2"
     assert "m.csv line 3 (cup/lift/1), got nan in channel 'ch0'" in err.expected
+
+
+def test_names_csv_renames_streams(bag: Path, manifest: Path, tmp_path: Path) -> None:
+    names = tmp_path / "names.csv"
+    names.write_text("modality,imported_as,note\ntorque,joint_states.effort,x\naudio,audio,same\n")
+    ds = load_rosbag2(bag, manifest=manifest, names=names)
+    assert set(ds.modalities) == {"joint_states.position", "torque", "wrist_ft", "audio"}
+    plain = load_rosbag2(bag, manifest=manifest)
+    it, ref = ds.interaction("cup/lift/1"), plain.interaction("cup/lift/1")
+    assert np.array_equal(it.signals["torque"].samples, ref.signals["joint_states.effort"].samples)
+    assert ds.modality_specs["torque"].units == ("N*m",) * 3
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("imported_as,modality\nnope,torque\n", r"line 2, column 'imported_as': expected one of the bag's streams"),
+        ("imported,modality\naudio,sound\n", r"line 1: expected columns imported_as and modality"),
+        ("imported_as,modality\naudio,\n", r"line 2: expected a modality name"),
+        ("imported_as,modality\naudio,a\naudio,b\n", r"line 3: expected 'audio' once"),
+        ("imported_as,modality\naudio,wrist_ft\n", r"two streams would be 'wrist_ft'"),
+        ("", r"line 1: expected a header"),
+    ],
+)
+def test_a_bad_names_csv_is_one_line(bag: Path, manifest: Path, tmp_path: Path, text: str, match: str) -> None:
+    names = tmp_path / "names.csv"
+    names.write_text(text)
+    with pytest.raises(DataFormatError, match=match) as exc:
+        load_rosbag2(bag, manifest=manifest, names=names)
+    assert str(names) in str(exc.value) and "\n" not in str(exc.value)

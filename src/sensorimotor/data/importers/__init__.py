@@ -161,6 +161,50 @@ for _importer in (
                 "optional objects.csv (name, category, numeric properties)",
                 "path",
             ),
+            ImporterOption(
+                "--names",
+                "names",
+                "optional CSV of imported_as,modality renaming streams (an export's modalities.csv)",
+                "path",
+            ),
+        ),
+    ),
+    Importer(
+        "lerobot",
+        "LeRobot datasets (codebase v2.1, v3.0): one interaction per episode, float features as streams",
+        f"{_PKG}.lerobot:load_lerobot",
+        (
+            ImporterOption(
+                "--mapping",
+                "mapping",
+                "CSV of episode_index,object,behavior[,trial], a row for every episode",
+                "path",
+            ),
+            ImporterOption(
+                "--object-from",
+                "object_from",
+                "take each episode's object from 'task' (its task string) or a column of the episodes table",
+                "str",
+            ),
+            ImporterOption(
+                "--behavior-from",
+                "behavior_from",
+                "take each episode's behaviour from 'task' or a column of the episodes table",
+                "str",
+            ),
+            ImporterOption(
+                "--task-pattern",
+                "task_pattern",
+                "regular expression the task string matches, with groups (?P<object>...) and/or (?P<behavior>...)",
+                "str",
+            ),
+            ImporterOption("--behavior", "behavior", "one behaviour for every episode", "str"),
+            ImporterOption(
+                "--objects",
+                "objects",
+                "optional objects.csv (name, category, numeric properties)",
+                "path",
+            ),
         ),
     ),
 ):

@@ -910,11 +910,55 @@ def _read_bag(bag: Path) -> tuple[list[_Stream | _AudioStream], dict[str, Any], 
     return streams, extra, start_ns, last_ns
 
 
+def read_names_csv(path: Path, imported: Sequence[str]) -> dict[str, str]:
+    """The renames of a names CSV: ``{imported modality: modality}``.
+
+    Parameters
+    ----------
+    path : Path
+        CSV with columns ``imported_as`` and ``modality`` (others are ignored), such as the
+        ``modalities.csv`` that ``sensorimotor data export --format rosbag2`` writes.
+    imported : sequence of str
+        The modalities the bag gives (every ``imported_as`` must be one of them).
+
+    Returns
+    -------
+    dict of str to str
+        Only the rows that rename; a stream not listed keeps its name.
+    """
+    rows = iter_csv_rows(path)
+    first = next(rows, None)
+    if first is None:
+        raise DataFormatError(path, "line 1", "expected a header with columns imported_as,modality")
+    header = [c.strip() for c in first[1]]
+    if "imported_as" not in header or "modality" not in header:
+        raise DataFormatError(path, "line 1", f"expected columns imported_as and modality, found {header}")
+    i, j = header.index("imported_as"), header.index("modality")
+    names: dict[str, str] = {}
+    for line, cells in rows:
+        if len(cells) <= max(i, j):
+            raise DataFormatError(path, f"line {line}", f"expected {len(header)} cells, found {len(cells)}")
+        src, dst = cells[i].strip(), cells[j].strip()
+        if src not in imported:
+            expected = f"expected one of the bag's streams {list(imported)}, got {src!r}"
+            raise DataFormatError(path, f"line {line}, column 'imported_as'", expected)
+        if not dst or src in names:
+            what = "a modality name" if not dst else f"{src!r} once"
+            raise DataFormatError(path, f"line {line}", f"expected {what}")
+        names[src] = dst
+    final = [names.get(m, m) for m in imported]
+    dup = next((m for m in final if final.count(m) > 1), None)
+    if dup is not None:
+        raise DataFormatError(path, None, f"expected distinct modality names; two streams would be {dup!r}")
+    return {k: v for k, v in names.items() if k != v}
+
+
 def load_rosbag2(
     src: str | PathLike[str],
     *,
     manifest: str | PathLike[str] | None = None,
     objects: str | PathLike[str] | None = None,
+    names: str | PathLike[str] | None = None,
 ) -> Dataset:
     """Cut a ROS 2 bag into interactions, one per manifest row.
 
@@ -931,6 +975,9 @@ def load_rosbag2(
     objects : path-like, optional
         ``objects.csv`` with ``name,category`` and numeric ``property[unit]`` columns.
         Without it, each manifest object is its own category.
+    names : path-like, optional
+        CSV with columns ``imported_as,modality`` renaming imported streams (the
+        ``modalities.csv`` of a rosbag2 export gives each stream its original name back).
 
     Returns
     -------
@@ -977,6 +1024,9 @@ def load_rosbag2(
         object_list = [ObjectInfo(name, name) for name in dict.fromkeys(w.object for w in windows)]
         properties = {}
     streams, extra, start_ns, last_ns = _read_bag(bag)
+    if names is not None:
+        renames = read_names_csv(Path(names), [s.modality for s in streams])
+        streams = [replace(s, modality=renames.get(s.modality, s.modality)) for s in streams]
     windows = _place_windows(windows, manifest_path, start_ns, last_ns)
 
     interactions: list[Interaction] = []
@@ -1031,4 +1081,5 @@ __all__ = [
     "decode_pcm",
     "load_rosbag2",
     "modality_key",
+    "read_names_csv",
 ]
