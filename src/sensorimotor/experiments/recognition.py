@@ -60,7 +60,7 @@ _FEATURE_CACHE: OrderedDict[tuple[int, str, str, int], ContextData] = OrderedDic
 _FEATURE_CACHE_SIZE = 8
 
 
-def _cached_features(dataset: Dataset, behavior: str, modality: str, n_bins: int) -> ContextData:
+def cached_context_features(dataset: Dataset, behavior: str, modality: str, n_bins: int) -> ContextData:
     key = (id(dataset), behavior, modality, n_bins)
     if key in _FEATURE_CACHE:
         _FEATURE_CACHE.move_to_end(key)
@@ -260,7 +260,7 @@ class RecognitionExperiment(Experiment):
         self, dataset: Dataset, config: RecognitionConfig, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
     ) -> UnitOutput:
         b, m, k = unit.params["behavior"], unit.params["modality"], int(unit.params["fold"])
-        data = _cached_features(dataset, b, m, config.stream_bins)
+        data = cached_context_features(dataset, b, m, config.stream_bins)
         classes = _classes(dataset, config.target)
         params = {"C": config.C} if config.classifier in ("svm", "logreg") else {"k": config.k}
         res = run_context_fold(

@@ -76,7 +76,24 @@ def expected_entropy(
         ``sum_o' P(o') H(P(. | o'))`` in bits.
     """
     prior = normalise(score) if posterior is None else np.asarray(posterior, dtype=np.float64)
-    C = confusion(contributions, codes, score.shape[0])
+    return entropy_after(prior, confusion(contributions, codes, score.shape[0]))
+
+
+def entropy_after(prior: np.ndarray, C: np.ndarray) -> float:
+    """Expected entropy (bits) of the belief ``prior`` after an outcome of confusion matrix ``C``.
+
+    Parameters
+    ----------
+    prior : ndarray of shape (n_classes,)
+        The belief now.
+    C : ndarray of shape (n_classes, n_classes)
+        ``C[o, o'] ~ P(outcome o' | class o)`` (:func:`confusion`).
+
+    Returns
+    -------
+    float
+        ``sum_o' P(o') H(P(. | o'))``.
+    """
     joint = prior[:, None] * C
     p_out = joint.sum(axis=0)
     post = joint / np.where(p_out > 0, p_out, 1.0)[None, :]

@@ -96,16 +96,18 @@ def run_context_fold(
     classifier: str,
     classifier_params: Mapping[str, float | int],
     seed: int,
+    splitter: Splitter | None = None,
 ) -> ContextFold:
     """Train on every fold but ``fold`` of the protocol, predict it, and estimate reliability.
 
     The reliability is the accuracy of out-of-fold predictions of the same protocol run
     inside the training rows (for category recognition: object folds of the training
-    objects), so no test row influences it.
+    objects), so no test row influences it. ``splitter`` replaces the protocol's own
+    (:func:`protocol_splitter`), outside and inside, for example with a fixed number of folds.
     """
     if data.X is None:
         raise SensorimotorError(f"context {data.behavior}/{data.modality} has no feature matrix")
-    splitter = protocol_splitter(target)
+    splitter = splitter or protocol_splitter(target)
     folds = list(splitter.split_context(data))
     if not 0 <= fold < len(folds):
         raise SensorimotorError(f"fold {fold} does not exist: the protocol gives {len(folds)} folds")
@@ -119,7 +121,8 @@ def run_context_fold(
     oof = np.full((train.shape[0], classes.shape[0]), np.nan)
     reliability = float("nan")
     try:
-        inner_folds = list(protocol_splitter(target).split_context(inner))
+        # A fixed number of folds may leave some empty inside the smaller training part.
+        inner_folds = [(a, b) for a, b in splitter.split_context(inner) if a.size and b.size]
     except SensorimotorError:
         inner_folds = []
     if len(inner_folds) >= 2:

@@ -1,0 +1,94 @@
+"""Report sections of ``active``: accuracy against cost per policy, and what each spends to decide."""
+
+from __future__ import annotations
+
+from sensorimotor.report.figures import lines
+from sensorimotor.report.formatting import MISSING
+from sensorimotor.report.registry import register_report
+from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
+
+
+def _unit(run: ReportInput) -> str:
+    return "s" if "duration" in str(run.metrics.get("cost_source", "")) else "cost units"
+
+
+def summary_paragraphs(run: ReportInput) -> list[str]:
+    """The query, the protocol, the costs and the stopping rule."""
+    m = run.metrics
+    rule = m["stop_rule"]
+    budget = f", a budget of {rule['budget']:g}" if rule.get("budget") else ""
+    costs = ", ".join(f"{b} {c:.2f}" for b, c in m["costs"].items())
+    return [
+        f"Query {m['query']!r} on {run.data.get('name')}: {len(m['classes'])} answers (chance "
+        f"{100 * m['chance']:.1f}%), {m['n_items']} held-out items in {m['n_folds']} folds, each explored with "
+        f"{len(m['behaviors'])} behaviours.",
+        f"Costs ({m['cost_source']}): {costs}. A policy stops once its top answer reaches "
+        f"{100 * rule['confidence']:.0f}% or the next behaviour's expected gain per cost is below "
+        f"{rule['min_gain_per_cost']:g} bits{budget}; 'all' performs every behaviour.",
+    ]
+
+
+def policy_table(run: ReportInput) -> Table:
+    """Accuracy at the stop, cost and behaviours to the decision, and cost to a fixed accuracy."""
+    m = run.metrics
+    target = m["cost_at_accuracy"]["accuracy"]
+    rows = []
+    for p, acc in m["accuracy_at_stop"].items():
+        reach = m["cost_at_accuracy"].get(p)
+        rows.append(
+            [
+                p,
+                f"{100 * acc:.1f}",
+                f"{m['cost_to_decision'][p]:.2f}",
+                f"{m['behaviors_to_decision'][p]:.2f}",
+                MISSING if reach is None else f"{reach:.2f}",
+            ]
+        )
+    unit = _unit(run)
+    return Table(
+        f"Each policy at its stop: accuracy (%), mean cost ({unit}) and behaviours spent; budget ({unit}) at which "
+        f"it first reaches {100 * target:.1f}% (the all-behaviours accuracy less 2 points)",
+        ["policy", "accuracy", "cost", "behaviours", f"budget to {100 * target:.1f}%"],
+        rows,
+    )
+
+
+def first_behavior_table(run: ReportInput) -> Table:
+    """How often each policy performed each behaviour first (%)."""
+    m = run.metrics
+    behaviors = m["behaviors"]
+    rows = [[p, *(f"{100 * shares.get(b, 0.0):.0f}" for b in behaviors)] for p, shares in m["first_behavior"].items()]
+    return Table("The behaviour performed first (% of sessions)", ["policy", *behaviors], rows)
+
+
+def cost_figure(run: ReportInput) -> Figure:
+    """Accuracy against the cost spent, one line per policy."""
+    m = run.metrics
+    curves = m["accuracy_by_cost"]
+    budgets = [b for b, _ in next(iter(curves.values()))]
+    series = {p: ([100 * a for _, a in c], None) for p, c in curves.items()}
+    return Figure(
+        "accuracy_by_cost",
+        "Accuracy against the cost spent: each session answers with the behaviours that fit the budget",
+        lines(
+            budgets,
+            series,
+            xlabel=f"budget ({_unit(run)})",
+            chance=100 * m["chance"],
+            title=f"query {m['query']}",
+        ),
+    )
+
+
+SECTIONS = (
+    SectionSpec("Summary", paragraphs=[summary_paragraphs], tables=[policy_table], figures=[cost_figure]),
+    SectionSpec("First behaviour", tables=[first_behavior_table]),
+)
+
+
+def active_sections(run: ReportInput) -> list[Section]:
+    """The report of an ``active`` run."""
+    return build_sections(SECTIONS, run)
+
+
+register_report("active", active_sections)

@@ -1,0 +1,112 @@
+"""Cost-aware active exploration: gains, policies, stopping, accuracy by cost."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sensorimotor.tasks.active import (
+    BehaviorModel,
+    StopRule,
+    accuracy_by_cost,
+    best_fixed_order,
+    entropy_bits,
+    evaluate_policies,
+    expected_gain,
+    log_posterior,
+    run_session,
+)
+
+K = 4
+
+
+def _outputs(rng: np.random.Generator, codes: np.ndarray, sharpness: float) -> np.ndarray:
+    """Log-probabilities of a behaviour whose models see the class with the given sharpness."""
+    logits = rng.normal(size=(codes.shape[0], K)) + sharpness * np.eye(K)[codes]
+    return logits - np.log(np.exp(logits).sum(axis=1, keepdims=True))
+
+
+def _world(seed: int = 0) -> tuple[dict[str, BehaviorModel], dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    train = np.repeat(np.arange(K), 30)
+    test = np.repeat(np.arange(K), 10)
+    spec = {"cheap": (1.0, 2.0), "pricey": (10.0, 6.0), "noise": (1.0, 0.0)}  # cost, sharpness
+    models = {b: BehaviorModel(c, _outputs(rng, train, s), train) for b, (c, s) in spec.items()}
+    tests = {b: _outputs(rng, test, s) for b, (_, s) in spec.items()}
+    return models, tests, test, np.log(np.full(K, 1.0 / K))
+
+
+def test_entropy_and_posterior() -> None:
+    assert entropy_bits(np.full(4, 0.25)) == pytest.approx(2.0)
+    assert entropy_bits(np.array([1.0, 0.0])) == 0.0
+    post = np.exp(log_posterior(np.log(np.full(2, 0.5)), [np.log([0.9, 0.1]), np.log([0.9, 0.1])]))
+    assert post == pytest.approx([0.81 / 0.82, 0.01 / 0.82])
+
+
+def test_an_uninformative_behaviour_gains_nothing() -> None:
+    models, _, _, prior = _world()
+    gains = {b: expected_gain(prior, m) for b, m in models.items()}
+    assert gains["noise"] < 0.1 < gains["cheap"] < gains["pricey"] <= 2.0
+    # Once the belief is certain, nothing is left to gain.
+    certain = np.log(np.array([1 - 3e-12, 1e-12, 1e-12, 1e-12]))
+    assert expected_gain(certain, models["pricey"]) < 1e-6
+
+
+def test_cost_aware_and_greedy_choose_differently() -> None:
+    models, tests, truth, prior = _world()
+    never = StopRule(confidence=2.0)
+    runs = evaluate_policies(tests, truth, models, prior, never, fixed_order=list(models), seed=0, random_repeats=2)
+    assert set(runs["info-gain-per-cost"].first) == {"cheap"}
+    assert set(runs["greedy-entropy"].first) == {"pricey"}
+    # Without a stop every policy ends having done everything, with the same answer.
+    for r in runs.values():
+        assert (r.stop == 3).all() and np.allclose(r.cumulative_cost[:, -1], 12.0)
+    assert runs["random"].correct.shape == (2 * truth.shape[0], 4)
+    assert runs["all"].accuracy_at_stop == runs["greedy-entropy"].accuracy_at_stop
+
+
+def test_the_stop_rule() -> None:
+    models, tests, _, prior = _world()
+    item = {b: v[0] for b, v in tests.items()}
+    confident = run_session(lambda lp, u: u[0], item, models, prior, StopRule(confidence=0.5))
+    assert confident.stop >= 1 and confident.confidence[confident.stop] >= 0.5
+    assert (confident.confidence[1 : confident.stop] < 0.5).all()
+    # A budget of 1 admits one cheap behaviour and not the next.
+    budget = run_session(lambda lp, u: u[0], item, models, prior, StopRule(confidence=2.0, budget=1.0))
+    assert budget.order[0] == "cheap" and budget.stop == 1
+    # A gain threshold stops before a behaviour that is expected to show nothing.
+    gain = run_session(lambda lp, u: u[-1], item, models, prior, StopRule(confidence=2.0, min_gain_per_cost=0.05))
+    assert gain.order[0] == "noise" and gain.stop == 0
+    assert StopRule().stops(0.95, 0, 1.0, 0.0, 1.0) is False  # no decision before any behaviour
+
+
+def test_random_orders_are_seeded() -> None:
+    models, tests, truth, prior = _world()
+    rule = StopRule(confidence=0.8)
+    a = evaluate_policies(tests, truth, models, prior, rule, fixed_order=list(models), seed=3, policies=("random",))
+    b = evaluate_policies(tests, truth, models, prior, rule, fixed_order=list(models), seed=3, policies=("random",))
+    c = evaluate_policies(tests, truth, models, prior, rule, fixed_order=list(models), seed=4, policies=("random",))
+    assert np.array_equal(a["random"].first, b["random"].first)
+    assert not np.array_equal(a["random"].first, c["random"].first)
+
+
+def test_best_fixed_order_starts_with_the_most_accurate() -> None:
+    models, _, _, prior = _world()
+    logliks = {b: m.train_loglik for b, m in models.items()}
+    order = best_fixed_order(logliks, models["cheap"].train_codes, prior, {b: m.cost for b, m in models.items()})
+    assert order[0] == "pricey" and set(order) == set(models)
+
+
+def test_accuracy_by_cost() -> None:
+    cum = np.array([[0.0, 1.0, 3.0], [0.0, 2.0, 3.0]])
+    correct = np.array([[False, True, True], [False, False, True]])
+    got = accuracy_by_cost(cum, correct, np.array([0.0, 1.0, 2.0, 3.0, math.inf]))
+    assert got.tolist() == [0.0, 0.5, 0.5, 1.0, 1.0]
+
+
+def test_unknown_policy() -> None:
+    models, tests, truth, prior = _world()
+    with pytest.raises(Exception, match="policies"):
+        evaluate_policies(tests, truth, models, prior, StopRule(), fixed_order=list(models), seed=0, policies=("x",))
