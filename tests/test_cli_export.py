@@ -70,7 +70,7 @@ def test_existing_out_needs_overwrite_and_must_be_ours(
     argv = ["data", "export", str(stored), str(out), "--format", "csv-wav", "--quiet"]
     assert main(argv) == 0
     assert main(argv) == 2
-    assert "already exists (pass --overwrite" in _error_line(capsys)
+    assert "already exists (pass overwrite" in _error_line(capsys)
     assert main([*argv, "--overwrite"]) == 0
     assert main(["data", "export", str(stored), str(stored), "--format", "csv-wav", "--overwrite"]) == 2
     assert "refusing to write" in _error_line(capsys)

@@ -44,16 +44,13 @@ from sensorimotor.data.dataset import Dataset, InteractionRecord
 from sensorimotor.data.importers.user_csv import CONTEXTS_FILE, MANIFEST_FILE, OBJECTS_FILE, WORDS_COLUMN
 from sensorimotor.data.records import Interaction, PropertySpec, Quantity, Signal
 from sensorimotor.data.store import (
-    _destination_lock_path,
-    _LockFile,
+    _check_destination,
     _lstat,
-    _make_dirs,
-    _remove_dirs,
-    _remove_stale_temps,
     _replace_dir,
     _tmp_sibling,
     check_not_source,
     open_dataset,
+    reserve_destination,
 )
 from sensorimotor.data.wav import encode_wav
 from sensorimotor.errors import InvalidOptionError, SensorimotorError, SensorimotorWarning
@@ -204,26 +201,11 @@ def _is_our_export(root: Path) -> bool:
     return isinstance(content, dict) and content.get("format") == EXPORT_FORMAT_NAME
 
 
-def _check_export_destination(root: Path, shown: str | PathLike[str], *, overwrite: bool) -> None:
-    """Raise unless an export may be written at ``root``; as the store's, with our own marker."""
-    if not os.path.lexists(root):
-        for parent in root.parents:
-            if os.path.lexists(parent):
-                if not parent.is_dir():
-                    raise SensorimotorError(f"{shown}: cannot be created: {parent} is a file, not a directory")
-                return
-        return
-    if root.is_symlink():
-        raise SensorimotorError(f"{shown}: is a symbolic link; refusing to replace it (give another OUT)")
-    if not root.is_dir():
-        raise SensorimotorError(f"{shown}: is a file; expected a new directory (or an export to overwrite)")
-    if not overwrite:
-        raise SensorimotorError(f"{shown}: already exists (pass --overwrite to replace an export of ours)")
-    if not _is_our_export(root):
-        raise SensorimotorError(
-            f"{shown}: not an export of ours (no {EXPORT_MARKER}); refusing to overwrite it: "
-            "--overwrite replaces only an earlier export or an empty directory"
-        )
+#: Why ``--overwrite`` refuses a directory that is not an export of ours.
+EXPORT_REFUSAL = (
+    f"not an export of ours (no {EXPORT_MARKER}); refusing to overwrite it: "
+    "--overwrite replaces only an earlier export or an empty directory"
+)
 
 
 def _check_out(out: Path, source: Path | None, *, overwrite: bool) -> None:
@@ -232,47 +214,31 @@ def _check_out(out: Path, source: Path | None, *, overwrite: bool) -> None:
         check_not_source(out, source)
         if Path(os.path.abspath(source)).resolve() in Path(os.path.abspath(out)).resolve().parents:
             raise SensorimotorError(f"{out}: is inside the dataset {source}; refusing to write an export there")
-    _check_export_destination(Path(os.path.abspath(out)), out, overwrite=overwrite)
+    root = Path(os.path.abspath(out))
+    try:
+        _check_destination(root, out, overwrite=overwrite, replaceable=_is_our_export, refusal=EXPORT_REFUSAL)
+    except OSError as exc:
+        raise SensorimotorError(f"{out}: cannot be created ({exc.strerror or exc})") from None
 
 
 @contextlib.contextmanager
 def _export_directory(out: str | PathLike[str], *, overwrite: bool) -> Iterator[Path]:
-    """Reserve ``out`` (lock beside it), yield a hidden sibling to build in, rename it into place."""
-    shown = out
-    root = Path(os.path.abspath(out))
-    if not root.name:
-        raise SensorimotorError(f"{shown}: expected a directory that an export can be written to")
-    try:
-        _check_export_destination(root, shown, overwrite=overwrite)
-        made = _make_dirs(root.parent)
-    except OSError as exc:
-        raise SensorimotorError(f"{shown}: cannot be created ({exc.strerror or exc})") from None
-    lock = _LockFile(_destination_lock_path(root), shown)
-    try:
+    """Reserve ``out`` as the store reserves a dataset's destination, yield a hidden sibling to build in,
+    and rename it into place."""
+    with reserve_destination(out, overwrite=overwrite, replaceable=_is_our_export, refusal=EXPORT_REFUSAL) as root:
+        tmp = _tmp_sibling(root, "new")
         try:
-            lock.acquire()
-            try:
-                _remove_stale_temps(root)
-                _check_export_destination(root, shown, overwrite=overwrite)  # again, under the lock
-                tmp = _tmp_sibling(root, "new")
-                tmp.mkdir()
-                try:
-                    yield tmp
-                    _replace_dir(tmp, root, shown)
-                finally:
-                    if tmp.exists():
-                        shutil.rmtree(tmp, ignore_errors=True)
-            finally:
-                lock.release()
+            tmp.mkdir()
+            yield tmp
+            _replace_dir(tmp, root, out)
         except OSError as exc:
             where = f": {exc.filename}" if exc.filename else ""
             raise SensorimotorError(
-                f"{shown}: cannot be written ({exc.strerror or exc}{where}); it was left as it was"
+                f"{out}: cannot be written ({exc.strerror or exc}{where}); it was left as it was"
             ) from None
-    except BaseException:
-        if not os.path.lexists(root):
-            _remove_dirs(made)  # the parents this export created
-        raise
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _write_text(path: Path, text: str) -> None:

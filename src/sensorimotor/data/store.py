@@ -300,11 +300,27 @@ def _is_replaceable(root: Path) -> bool:
     return isinstance(schema, dict) and schema.get("format") == FORMAT_NAME
 
 
-def _check_destination(root: Path, shown: str | PathLike[str], *, overwrite: bool) -> None:
+#: What ``overwrite`` refuses to replace, after "<path>: " (see :func:`_check_destination`).
+DATASET_REFUSAL = (
+    f"not a sensorimotor dataset (no {SCHEMA_FILE} of ours); "
+    "refusing to overwrite it: overwrite replaces only a dataset or an empty directory"
+)
+
+
+def _check_destination(
+    root: Path,
+    shown: str | PathLike[str],
+    *,
+    overwrite: bool,
+    replaceable: Callable[[Path], bool] = _is_replaceable,
+    refusal: str = DATASET_REFUSAL,
+) -> None:
     """Raise unless a dataset may be written at ``root``: a new path, or (with ``overwrite``) ours.
 
-    ``shown`` is the path as the user gave it, for the messages. OSError (a name too long,
-    no permission) propagates for the caller to report.
+    ``shown`` is the path as the user gave it, for the messages. ``replaceable`` says which
+    existing directories ``overwrite`` may replace (by default a dataset of ours or an empty
+    one), and ``refusal`` the message for the others. OSError (a name too long, no
+    permission) propagates for the caller to report.
     """
     st = _lstat(root)
     if st is not None:
@@ -320,11 +336,8 @@ def _check_destination(root: Path, shown: str | PathLike[str], *, overwrite: boo
             )
         if not overwrite:
             raise SensorimotorError(f"{shown}: already exists (pass overwrite to replace it)")
-        if not _is_replaceable(root):
-            raise SensorimotorError(
-                f"{shown}: not a sensorimotor dataset (no {SCHEMA_FILE} of ours); "
-                "refusing to overwrite it: overwrite replaces only a dataset or an empty directory"
-            )
+        if not replaceable(root):
+            raise SensorimotorError(f"{shown}: {refusal}")
         return
     for parent in root.parents:
         try:
@@ -449,10 +462,18 @@ def _create_error(shown: str | PathLike[str], exc: OSError) -> SensorimotorError
 
 
 @contextlib.contextmanager
-def reserve_destination(path: str | PathLike[str], *, overwrite: bool = False) -> Iterator[Path]:
+def reserve_destination(
+    path: str | PathLike[str],
+    *,
+    overwrite: bool = False,
+    replaceable: Callable[[Path], bool] = _is_replaceable,
+    refusal: str = DATASET_REFUSAL,
+) -> Iterator[Path]:
     """Hold a dataset destination for one writer, from before its build until after its rename.
 
-    On entering: check that a dataset may be written at ``path`` (see :func:`write_dataset`),
+    ``replaceable`` and ``refusal`` say what ``overwrite`` may replace (see
+    :func:`_check_destination`): another kind of directory of ours, such as an export, gives
+    its own. On entering: check that a dataset may be written at ``path`` (see :func:`write_dataset`),
     create its missing parents, take the lock beside it and remove what killed writers of it
     left. On leaving by an error, the parents it created are removed again. A thread that
     holds a destination may reserve it again (``import_dataset`` holds it while it loads and
@@ -472,7 +493,7 @@ def reserve_destination(path: str | PathLike[str], *, overwrite: bool = False) -
     shown = path
     root = Path(os.path.abspath(path))
     try:
-        _check_destination(root, shown, overwrite=overwrite)
+        _check_destination(root, shown, overwrite=overwrite, replaceable=replaceable, refusal=refusal)
         if not root.name:  # "/" of all things, and not a dataset of ours
             raise SensorimotorError(f"{shown}: expected a directory that a dataset can be written to")
         lock = _LockFile(_destination_lock_path(root), shown)
@@ -495,7 +516,7 @@ def reserve_destination(path: str | PathLike[str], *, overwrite: bool = False) -
                 _remove_stale_temps(root)
                 # Again, under the lock: another writer may have finished in the meantime,
                 # and a name too long shows only once its parent exists.
-                _check_destination(root, shown, overwrite=overwrite)
+                _check_destination(root, shown, overwrite=overwrite, replaceable=replaceable, refusal=refusal)
             except OSError as exc:
                 raise _create_error(shown, exc) from None
             # An appending writer holds the dataset's own lock: fail now, not after the build
