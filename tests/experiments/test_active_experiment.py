@@ -122,3 +122,11 @@ def test_report_sections(stored: Path, tmp_path: Path) -> None:
     table = sections[0].tables[0]
     assert [row[0] for row in table.rows] == list(POLICIES)
     assert sections[0].figures[0].png.startswith(b"\x89PNG")
+
+
+def test_a_dataset_of_one_behaviour_is_refused(tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    items = [{"object": f"o{i}", "behavior": "grasp", "features": {"f": rng.normal(size=3)}} for i in range(3)] * 3
+    build_dataset({f"o{i}": {"category": "c"} for i in range(3)}, items, out=tmp_path / "ds")
+    with pytest.raises(DataRequirementError, match=r"the dataset has one behaviour \(grasp\)"):
+        _run(tmp_path / "ds", tmp_path / "r", query="object")

@@ -12,12 +12,12 @@ from sensorimotor.tasks.active import (
     StopRule,
     accuracy_by_cost,
     best_fixed_order,
-    entropy_bits,
     evaluate_policies,
     expected_gain,
     log_posterior,
     run_session,
 )
+from sensorimotor.tasks.online import entropy
 
 K = 4
 
@@ -39,8 +39,8 @@ def _world(seed: int = 0) -> tuple[dict[str, BehaviorModel], dict[str, np.ndarra
 
 
 def test_entropy_and_posterior() -> None:
-    assert entropy_bits(np.full(4, 0.25)) == pytest.approx(2.0)
-    assert entropy_bits(np.array([1.0, 0.0])) == 0.0
+    assert entropy(np.full(4, 0.25)) == pytest.approx(2.0)
+    assert entropy(np.array([1.0, 0.0])) == 0.0
     post = np.exp(log_posterior(np.log(np.full(2, 0.5)), [np.log([0.9, 0.1]), np.log([0.9, 0.1])]))
     assert post == pytest.approx([0.81 / 0.82, 0.01 / 0.82])
 

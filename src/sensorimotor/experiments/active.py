@@ -167,9 +167,14 @@ class ActiveExperiment(Experiment):
 
     def _behavior_problem(self, dataset: Dataset, config: ActiveConfig) -> str | None:
         behaviors = self._behaviors(dataset, config)
-        if len(behaviors) < 2:
-            return f"only {behaviors} selected: choosing what to do next needs two behaviours (--set behaviors=...)"
-        return None
+        if len(behaviors) >= 2:
+            return None
+        if len(dataset.behaviors) < 2:
+            return (
+                f"the dataset has one behaviour ({', '.join(dataset.behaviors)}): choosing what to do next needs "
+                "two; record (or import) more behaviours"
+            )
+        return f"only {behaviors} selected: choosing what to do next needs two behaviours (--set behaviors=...)"
 
     # -- the work -------------------------------------------------------------------------
     def _contexts(self, dataset: Dataset, config: ActiveConfig) -> list[tuple[str, str]]:

@@ -42,7 +42,7 @@ from sensorimotor.data.importers._text import iter_csv_rows, parse_float
 from sensorimotor.data.records import Quantity
 from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError
 from sensorimotor.seeding import generator
-from sensorimotor.tasks.online import confusion, entropy_after
+from sensorimotor.tasks.online import confusion, entropy, entropy_after
 
 __all__ = [
     "BUCKET_NAMES",
@@ -53,7 +53,6 @@ __all__ = [
     "StopRule",
     "accuracy_by_cost",
     "best_fixed_order",
-    "entropy_bits",
     "evaluate_policies",
     "expected_gain",
     "log_posterior",
@@ -130,14 +129,6 @@ class BehaviorModel:
             object.__setattr__(self, "confusion", confusion(_softmax(self.train_loglik), self.train_codes, k))
 
 
-def entropy_bits(p: np.ndarray) -> np.ndarray:
-    """Shannon entropy in bits along the last axis (0 log 0 = 0)."""
-    q = np.asarray(p, dtype=np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        terms = np.where(q > 0, q * np.log2(np.where(q > 0, q, 1.0)), 0.0)
-    return -terms.sum(axis=-1)
-
-
 def _softmax(logits: np.ndarray) -> np.ndarray:
     z = logits - logits.max(axis=-1, keepdims=True)
     e = np.exp(z)
@@ -160,7 +151,7 @@ def expected_gain(log_post: np.ndarray, model: BehaviorModel) -> float:
     """
     post = np.exp(log_post)
     assert model.confusion is not None
-    return max(0.0, float(entropy_bits(post)) - entropy_after(post, model.confusion))
+    return max(0.0, float(entropy(post)) - entropy_after(post, model.confusion))
 
 
 @dataclass(frozen=True)
