@@ -45,10 +45,10 @@ from sensorimotor.data.importers.user_csv import CONTEXTS_FILE, MANIFEST_FILE, O
 from sensorimotor.data.records import Interaction, PropertySpec, Quantity, Signal
 from sensorimotor.data.store import (
     _check_destination,
-    _lstat,
     _replace_dir,
     _tmp_sibling,
     check_not_source,
+    empty_or_marked,
     open_dataset,
     reserve_destination,
 )
@@ -188,17 +188,7 @@ def objects_csv_text(dataset: Dataset) -> str:
 # -- the destination -------------------------------------------------------------------------
 def _is_our_export(root: Path) -> bool:
     """Whether ``overwrite`` may replace the directory ``root``: an export of ours, or empty."""
-    if not any(root.iterdir()):
-        return True
-    marker = root / EXPORT_MARKER
-    st = _lstat(marker)
-    if st is None or not marker.is_file() or marker.is_symlink() or st.st_size > 1 << 20:
-        return False
-    try:
-        content = json.loads(marker.read_bytes())
-    except (OSError, ValueError):
-        return False
-    return isinstance(content, dict) and content.get("format") == EXPORT_FORMAT_NAME
+    return empty_or_marked(root, EXPORT_MARKER, EXPORT_FORMAT_NAME, max_bytes=1 << 20)
 
 
 #: Why ``--overwrite`` refuses a directory that is not an export of ours.

@@ -285,19 +285,29 @@ def _lstat(path: Path) -> os.stat_result | None:
         return None
 
 
-def _is_replaceable(root: Path) -> bool:
-    """Whether ``--overwrite`` may replace the directory ``root``: a dataset of ours, or empty."""
+def empty_or_marked(root: Path, marker: str, format_name: str, *, max_bytes: int) -> bool:
+    """Whether directory ``root`` is empty, or holds our JSON ``marker`` file of ``format_name``.
+
+    The marker must be a regular file (not a link) of at most ``max_bytes`` holding a JSON
+    object whose ``"format"`` is ``format_name``: what says a directory is one of ours that
+    ``--overwrite`` may replace (a dataset's ``schema.json``, an export's ``export.json``).
+    """
     if not any(root.iterdir()):
         return True
-    f = root / SCHEMA_FILE
+    f = root / marker
     st = _lstat(f)
-    if st is None or not stat.S_ISREG(st.st_mode) or st.st_size > 64 << 20:
+    if st is None or not stat.S_ISREG(st.st_mode) or st.st_size > max_bytes:
         return False
     try:
-        schema = json.loads(f.read_bytes())
+        content = json.loads(f.read_bytes())
     except (OSError, ValueError):
         return False
-    return isinstance(schema, dict) and schema.get("format") == FORMAT_NAME
+    return isinstance(content, dict) and content.get("format") == format_name
+
+
+def _is_replaceable(root: Path) -> bool:
+    """Whether ``--overwrite`` may replace the directory ``root``: a dataset of ours, or empty."""
+    return empty_or_marked(root, SCHEMA_FILE, FORMAT_NAME, max_bytes=64 << 20)
 
 
 #: What ``overwrite`` refuses to replace, after "<path>: " (see :func:`_check_destination`).

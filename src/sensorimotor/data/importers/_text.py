@@ -17,6 +17,10 @@ from sensorimotor.errors import DataFormatError
 #: The largest trial number accepted: far above any real count of trials, far below int64
 #: (which the store writes), so that a typo such as ``1e20`` is caught where it is read.
 MAX_TRIAL = 1_000_000_000
+#: A stream's consecutive time stamps may differ from its period by at most this fraction of
+#: it (0.5: intervals in [0.5, 1.5] x the period); beyond it the stream is not at its rate.
+#: Shared by the importers that read stamped samples (rosbag2, lerobot).
+MAX_PERIOD_DEVIATION = 0.5
 _INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
 #: Cell values longer than this are shortened in error messages.
 _SHOWN_CHARS = 40

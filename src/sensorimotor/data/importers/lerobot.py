@@ -44,7 +44,15 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.importers._text import iter_csv_rows, parse_int, parse_trial, read_text, require_file, shown
+from sensorimotor.data.importers._text import (
+    MAX_PERIOD_DEVIATION,
+    iter_csv_rows,
+    parse_int,
+    parse_trial,
+    read_text,
+    require_file,
+    shown,
+)
 from sensorimotor.data.importers.user_csv import read_objects_csv
 from sensorimotor.data.records import DatasetInfo, Interaction, ModalitySpec, ObjectInfo, Signal, check_name
 from sensorimotor.errors import DataFormatError, SensorimotorError, one_line
@@ -69,9 +77,6 @@ BOOKKEEPING_FEATURES: tuple[str, ...] = ("timestamp", "frame_index", "episode_in
 FLOAT_DTYPES: tuple[str, ...] = ("float16", "float32", "float64")
 #: Feature dtypes that have no Parquet column (the frames are in video files).
 VIDEO_DTYPES: tuple[str, ...] = ("video",)
-#: An episode's consecutive timestamps may differ from 1/fps by at most this fraction of it
-#: (as in the rosbag2 importer); beyond it the stream is not at the dataset's rate.
-MAX_PERIOD_DEVIATION = 0.5
 #: The episode field that is its task string.
 TASK_FIELD = "task"
 #: The columns of the mapping CSV.

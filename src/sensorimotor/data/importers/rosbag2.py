@@ -45,7 +45,14 @@ from typing import Any
 import numpy as np
 
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.importers._text import MISSING, file_problem, iter_csv_rows, parse_float, parse_trial
+from sensorimotor.data.importers._text import (
+    MAX_PERIOD_DEVIATION,
+    MISSING,
+    file_problem,
+    iter_csv_rows,
+    parse_float,
+    parse_trial,
+)
 from sensorimotor.data.importers.user_csv import read_objects_csv
 from sensorimotor.data.records import (
     DatasetInfo,
@@ -86,10 +93,9 @@ WRENCH_CHANNELS: tuple[str, ...] = (
 )
 WRENCH_UNITS: tuple[str, ...] = ("N", "N", "N", "N*m", "N*m", "N*m")
 
-#: A window's consecutive stamps may differ from the topic's median period by at most
-#: this fraction of it (0.5: periods in [0.5, 1.5] x median), and its first and last
-#: samples must lie within (1 + this) periods of the window's edges.
-MAX_PERIOD_DEVIATION = 0.5
+# MAX_PERIOD_DEVIATION (importers._text): a window's consecutive stamps may differ from the
+# topic's median period by at most that fraction of it, and its first and last samples must
+# lie within (1 + it) periods of the window's edges.
 
 #: Header stamps more than this many seconds (median) away from the bag's receive times
 #: are taken to be on another clock, which the manifest's times cannot refer to.
