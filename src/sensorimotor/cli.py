@@ -340,7 +340,7 @@ def _parse_set(items: Sequence[str]) -> dict[str, Any]:
 
 
 #: Options of ``recognition`` that ``reproduce`` takes as flags too (``--target object``).
-_RECOGNITION_FLAGS = ("target", "classifier", "fusion")
+_RECOGNITION_FLAGS = ("target", "classifier", "fusion", "scene")
 
 
 def _unknown_option(args: argparse.Namespace, key: str) -> SensorimotorError:
@@ -671,6 +671,115 @@ def _cmd_model_recognize(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_model_fit_active(args: argparse.Namespace) -> int:
+    from sensorimotor.data.store import open_dataset
+    from sensorimotor.experiments.runner import prepare_out_dir
+    from sensorimotor.tasks.active_model import ActiveModel
+
+    prepare_out_dir(args.out, keep=False)  # before the training, not after it
+    dataset = open_dataset(args.data)
+    model = ActiveModel.fit(
+        dataset,
+        query=args.query,
+        buckets=args.buckets,
+        behaviors=args.behaviors.split(",") if args.behaviors else None,
+        modalities=args.modalities.split(",") if args.modalities else None,
+        costs=args.costs,
+        seed=args.seed,
+    )
+    out = model.save(args.out)
+    costs = ", ".join(f"{b} {c:.2f}" for b, c in model.costs.items())
+    print(f"trained on {len(dataset)} interactions for query {model.query!r} ({len(model.classes)} answers)")
+    print(f"costs ({model.cost_source}): {costs}; best fixed order: {', '.join(model.fixed_order)}")
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def _stop_rule(args: argparse.Namespace) -> Any:
+    """``explore``'s stopping rule from its flags, each checked."""
+    from sensorimotor.tasks.active import StopRule
+
+    checks = (
+        ("--confidence", args.confidence, 0 < args.confidence <= 1, "a number in (0, 1]"),
+        ("--min-gain-per-cost", args.min_gain_per_cost, args.min_gain_per_cost >= 0, "a number >= 0"),
+        ("--budget", args.budget, args.budget >= 0, "a number >= 0 (0: no budget)"),
+    )
+    for flag, value, ok, expected in checks:
+        if not ok:
+            raise SensorimotorError(f"{flag} {value}: expected {expected}")
+    return StopRule(args.confidence, args.min_gain_per_cost, args.budget or float("inf"))
+
+
+def _cmd_explore(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from sensorimotor.data.store import atomic_write_bytes
+    from sensorimotor.report.figures import exploration_figure
+    from sensorimotor.tasks.active import POLICIES
+    from sensorimotor.tasks.active_model import (
+        ActiveModel,
+        explore_object,
+        first_unseen_trial,
+        live_simulator,
+        session_log,
+    )
+
+    model = ActiveModel.load(args.model)
+    if args.query is not None and args.query != model.query:
+        raise SensorimotorError(
+            f"--query {args.query}: the model answers {model.query!r}; train one for {args.query!r} with "
+            f"`sensorimotor model fit-active --data DATA --query {args.query} --out MODEL`"
+        )
+    if args.policy not in POLICIES:
+        raise InvalidOptionError("--policy", args.policy, POLICIES)
+    sim = live_simulator(model, args.scene, seed=args.seed)
+    objects = args.objects.split(",") if args.objects else sim.objects[:1]
+    unknown = [o for o in objects if o not in sim.objects]
+    if unknown:
+        raise InvalidOptionError("--objects", unknown[0], tuple(sim.objects))
+    trial = args.trial or first_unseen_trial(model, args.seed)
+    if trial < first_unseen_trial(model, args.seed):
+        raise SensorimotorError(
+            f"--trial {trial}: with seed {args.seed} that trial is in the model's training data; "
+            f"use --trial {first_unseen_trial(model, args.seed)} or later, or another --seed"
+        )
+    rule = None if args.policy == "all" else _stop_rule(args)
+    out = Path(args.out)
+    correct = 0
+    for obj in objects:
+        truth = model.answers.get(obj)
+        print(f"{obj} (trial {trial}, seed {args.seed}; query {model.query!r}, truth {truth}), policy {args.policy}:")
+
+        def perform(behavior: str, obj: str = obj) -> dict[str, np.ndarray]:
+            return {m: np.asarray(sig.samples) for m, sig in sim.perform(obj, behavior, trial).signals.items()}
+
+        def show(step: Any) -> None:
+            top = np.argsort(-step.posterior)[:3]
+            belief = ", ".join(f"{model.classes[i]} {step.posterior[i]:.2f}" for i in top)
+            print(f"  {step.behavior:<8} cost {step.cost:.2f} (spent {step.spent:.2f}; expected gain "
+                  f"{step.gain_per_cost:.3f} bits per unit)  ->  {belief}")  # fmt: skip
+
+        result = explore_object(model, perform, policy=args.policy, rule=rule, seed=args.seed, on_step=show)
+        header = {"model": str(args.model), "scene": args.scene, "object": obj, "trial": trial, "seed": args.seed,
+                  "policy": args.policy, "cost_unit": "s" if "duration" in model.cost_source else "cost",
+                  "stop_rule": None if rule is None else {"confidence": rule.confidence,
+                  "min_gain_per_cost": rule.min_gain_per_cost, "budget": args.budget or None}}  # fmt: skip
+        records = session_log(model, result, header=header, truth=truth)
+        decision = records[-1]
+        correct += bool(decision["correct"])
+        verdict = {True: "correct", False: "wrong", None: "truth unknown"}[decision["correct"]]
+        print(f"  answer: {decision['answer']} ({verdict}) after {decision['behaviors']} behaviour(s), "
+              f"cost {decision['spent']:.2f}; stopped: {decision['stopped']}")  # fmt: skip
+        stem = out / f"{obj}-trial{trial}-{args.policy}"
+        lines = "".join(json.dumps(r) + "\n" for r in records)
+        atomic_write_bytes(stem.with_suffix(".jsonl"), lines.encode())
+        atomic_write_bytes(stem.with_suffix(".png"), exploration_figure(records))
+        print(f"  wrote {stem}.jsonl and {stem}.png")
+    if len(objects) > 1:
+        print(f"{correct} of {len(objects)} answered correctly")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sensorimotor",
@@ -704,6 +813,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target", choices=("object", "category"), help="(recognition) what to recognise")
     p.add_argument("--classifier", help="(recognition) svm, knn or logreg")
     p.add_argument("--fusion", help="(recognition) sum, weighted, product or weighted-product")
+    p.add_argument("--scene", help="(active) closed loop: the preset that simulated --data performs the test trials")
     p.add_argument(
         "--set",
         action="append",
@@ -750,6 +860,36 @@ def build_parser() -> argparse.ArgumentParser:
         "--order", default="auto", help="auto (the model picks the next behaviour) or a comma-separated order"
     )
     p.set_defaults(func=_cmd_model_recognize)
+    p = msub.add_parser(
+        "fit-active", parents=common, help="train the model `explore` answers a query with (arrays + JSON)"
+    )
+    p.add_argument("--data", required=True, help="a dataset directory (the simulated preset's, for explore)")
+    p.add_argument("--out", required=True, help="model directory to write (model.json, arrays.npz)")
+    p.add_argument("--query", default="object", help="object, category, property:NAME or word:WORD (default object)")
+    p.add_argument("--buckets", type=int, default=3, help="classes of a numeric property query (default 3)")
+    p.add_argument("--behaviors", help="comma-separated behaviours (default: all)")
+    p.add_argument("--modalities", help="comma-separated modalities (default: all)")
+    p.add_argument("--costs", help="a behavior,cost CSV (default: mean recorded durations)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the classifiers (default 0)")
+    p.set_defaults(func=_cmd_model_fit_active)
+    p = sub.add_parser(
+        "explore",
+        parents=common,
+        help="closed loop: the simulated robot explores objects until the policy can answer the query",
+    )
+    p.add_argument("--model", required=True, help="a directory written by `sensorimotor model fit-active`")
+    p.add_argument("--scene", required=True, help="the simulation preset the model was trained on")
+    p.add_argument("--objects", help="comma-separated objects of the scene (default: its first)")
+    p.add_argument("--query", help="the model's query (checked; a model answers the query it was trained for)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the live interactions and of the random policy")
+    p.add_argument("--trial", type=int, help="trial number to perform (default: the first the model never saw)")
+    p.add_argument("--policy", default="info-gain-per-cost", help="info-gain-per-cost (default), greedy-entropy, "
+                   "random, best-fixed or all")  # fmt: skip
+    p.add_argument("--confidence", type=float, default=0.9, help="stop at this belief in the top answer (0.9)")
+    p.add_argument("--min-gain-per-cost", type=float, default=0.0, help="stop below this expected gain per cost")
+    p.add_argument("--budget", type=float, default=0.0, help="stop before exceeding this cost (0: none)")
+    p.add_argument("--out", default="runs/explore", help="where the session logs and figures go (runs/explore)")
+    p.set_defaults(func=_cmd_explore)
     return parser
 
 

@@ -121,7 +121,11 @@ def test_report_sections(stored: Path, tmp_path: Path) -> None:
     assert [s.title for s in sections] == ["Summary", "First behaviour"]
     table = sections[0].tables[0]
     assert [row[0] for row in table.rows] == list(POLICIES)
-    assert sections[0].figures[0].png.startswith(b"\x89PNG")
+    assert [f.name for f in sections[0].figures] == ["accuracy_by_cost", "accuracy_within_budget"]
+    assert all(f.png.startswith(b"\x89PNG") for f in sections[0].figures)
+    # Told a budget, no policy spends more than it.
+    for curve in m["accuracy_within_budget"].values():
+        assert all(spent <= budget + 1e-9 for budget, _, spent in curve)
 
 
 def test_a_dataset_of_one_behaviour_is_refused(tmp_path: Path) -> None:

@@ -5,7 +5,7 @@ import io
 import numpy as np
 from PIL import Image
 
-from sensorimotor.report.figures import HEATMAP_ANNOTATE_MAX, heatmap
+from sensorimotor.report.figures import HEATMAP_ANNOTATE_MAX, exploration_figure, heatmap
 
 
 def _size(png: bytes) -> tuple[int, int]:
@@ -19,3 +19,17 @@ def test_heatmap_of_many_classes_stops_growing() -> None:
     w_small, _ = _size(heatmap(small, small, rng.random((5, 5))))
     w_big, h_big = _size(heatmap(big, big, rng.random((len(big), len(big)))))
     assert w_small < w_big <= 16 * 110 + 100 and h_big <= 14 * 110 + 100
+
+
+def test_exploration_figure_of_a_session_log() -> None:
+    belief = {"a": 0.2, "b": 0.3, "c": 0.5}
+    records = [
+        {"record": "session", "query": "object", "object": "a", "truth": "a",
+         "prior": {"a": 1 / 3, "b": 1 / 3, "c": 1 / 3}, "stop_rule": {"confidence": 0.9}, "cost_unit": "s"},
+        {"record": "step", "step": 1, "behavior": "lift", "cost": 1.5, "spent": 1.5, "posterior": belief},
+        {"record": "step", "step": 2, "behavior": "drop", "cost": 1.0, "spent": 2.5,
+         "posterior": {"a": 0.95, "b": 0.03, "c": 0.02}},
+        {"record": "decision", "answer": "a", "correct": True, "stopped": "confidence", "behaviors": 2, "spent": 2.5},
+    ]  # fmt: skip
+    png = exploration_figure(records, classes_shown=2)
+    assert png.startswith(b"\x89PNG") and _size(png)[0] > 300

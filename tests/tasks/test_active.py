@@ -7,14 +7,18 @@ import math
 import numpy as np
 import pytest
 
+from sensorimotor.errors import InvalidOptionError
 from sensorimotor.tasks.active import (
     BehaviorModel,
     StopRule,
     accuracy_by_cost,
+    accuracy_within_budgets,
     best_fixed_order,
     evaluate_policies,
     expected_gain,
+    explore,
     log_posterior,
+    policy_chooser,
     run_session,
 )
 from sensorimotor.tasks.online import entropy
@@ -110,3 +114,74 @@ def test_unknown_policy() -> None:
     models, tests, truth, prior = _world()
     with pytest.raises(Exception, match="policies"):
         evaluate_policies(tests, truth, models, prior, StopRule(), fixed_order=list(models), seed=0, policies=("x",))
+
+
+def test_explore_performs_only_what_the_policy_asks_for() -> None:
+    models, tests, _, prior = _world()
+    asked: list[str] = []
+
+    def observe(b: str) -> np.ndarray:
+        asked.append(b)
+        return tests[b][0]
+
+    seen = []
+    choose = policy_chooser("info-gain-per-cost", models, fixed_order=list(models), seed=0)
+    result = explore(choose, observe, models, prior, StopRule(confidence=0.6), on_step=seen.append)
+    # It stopped for confidence before the end, and performed nothing after the stop.
+    assert result.stopped == "confidence" and 0 < len(result.steps) < 3
+    assert asked == [s.behavior for s in result.steps] == [s.behavior for s in seen]
+    assert result.steps[-1].posterior.max() >= 0.6 and result.answer == int(np.argmax(result.steps[-1].posterior))
+    assert result.steps[-1].spent == pytest.approx(sum(models[b].cost for b in asked))
+    # The same item played by run_session takes the same steps up to its stop.
+    session = run_session(choose, {b: v[0] for b, v in tests.items()}, models, prior, StopRule(confidence=0.6))
+    assert session.stop == len(result.steps) and list(session.order[: session.stop]) == asked
+    # Without a rule every behaviour is performed.
+    everything = explore(choose, observe, models, prior, None)
+    assert everything.stopped == "exhausted" and len(everything.steps) == 3
+
+
+def test_a_budget_makes_a_policy_choose_among_what_fits() -> None:
+    models, tests, _, prior = _world()
+    item = {b: v[0] for b, v in tests.items()}
+    greedy = policy_chooser("greedy-entropy", models, fixed_order=list(models), seed=0)
+    # Unbudgeted, greedy entropy starts with the pricey behaviour (cost 10)...
+    assert run_session(greedy, item, models, prior, StopRule(confidence=2.0)).order[0] == "pricey"
+    # ...within a budget of 5 it cannot, so it does what fits, and stops when nothing does.
+    s = run_session(greedy, item, models, prior, StopRule(confidence=2.0, budget=5.0))
+    assert s.order[: s.stop] == ("cheap", "noise") and s.cumulative_cost[s.stop] == pytest.approx(2.0)
+    assert StopRule(budget=5.0).reason(0.1, 1, 1.0, 4.5, 1.0) == "budget"
+    assert StopRule(confidence=0.5).reason(0.6, 1, 1.0, 0.0, 1.0) == "confidence"
+    assert StopRule(min_gain_per_cost=0.5).reason(0.1, 0, 0.1, 0.0, 1.0) == "gain"
+
+
+def test_accuracy_within_budgets() -> None:
+    models, tests, truth, prior = _world()
+    budgets = np.array([0.0, 1.0, 2.0, 12.0])
+    within = accuracy_within_budgets(
+        tests, truth, models, prior, StopRule(confidence=2.0), budgets, fixed_order=list(models), seed=0,
+        random_repeats=2,
+    )  # fmt: skip
+    correct = {p: c for p, (c, _) in within.items()}
+    spent = {p: c for p, (_, c) in within.items()}
+    assert correct["random"].shape == (4, 2 * truth.shape[0]) and correct["all"].shape == (4, truth.shape[0])
+    # Nothing fits a budget of 0: the prior's answer. A budget of everything: every behaviour.
+    first = int(np.argmax(prior))
+    for p, v in correct.items():
+        assert v[0].mean() == pytest.approx(np.mean(truth == first)), p
+        assert (spent[p] <= budgets[:, None] + 1e-9).all(), p
+    full = evaluate_policies(tests, truth, models, prior, StopRule(confidence=2.0), fixed_order=list(models), seed=0)
+    assert correct["info-gain-per-cost"][-1].mean() == pytest.approx(full["all"].accuracy_at_stop)
+    # Told a budget of 1, the cost-aware policy does the cheap telling behaviour, never the blind one.
+    assert correct["info-gain-per-cost"][1].mean() > correct["random"][1].mean()
+
+
+def test_policy_choosers() -> None:
+    models, _, _, prior = _world()
+    untried = list(models)
+    a = policy_chooser("random", models, fixed_order=untried, seed=3)
+    b = policy_chooser("random", models, fixed_order=untried, seed=3)
+    assert [a(prior, untried[i:]) for i in range(3)] == [b(prior, untried[i:]) for i in range(3)]
+    fixed = policy_chooser("best-fixed", models, fixed_order=["noise", "cheap", "pricey"], seed=0)
+    assert fixed(prior, untried) == "noise"
+    with pytest.raises(InvalidOptionError, match="policy"):
+        policy_chooser("psychic", models, fixed_order=untried, seed=0)

@@ -10,7 +10,13 @@ unit then plays every policy on every test item: ``info-gain-per-cost``, ``greed
 ``random``, ``best-fixed`` and ``all``.
 
 Protocols, as ``recognition``: trial folds for the object query, object folds within each
-class for the others (a property class plays the part of a category). Costs are each
+class for the others (a property class plays the part of a category).
+
+Closed loop (``--scene PRESET``, on a dataset that preset simulated): the recorded trials
+train, and the preset's robot performs new trials live (``live-<behaviour>`` units: every
+object, ``live_trials`` trials numbered after the recorded ones, so seeds never used in
+training); their features are computed as the recorded ones' and they are the test items,
+in one fold for the object query and in the same object folds for the others. Costs are each
 behaviour's mean recorded duration in the fold's training items (``end - start``), or a
 user's costs CSV; a dataset without durations (feature tables) counts one per behaviour.
 
@@ -29,7 +35,6 @@ from typing import Any
 import numpy as np
 
 from sensorimotor.data.dataset import ContextData, Dataset
-from sensorimotor.data.splits import ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
@@ -40,18 +45,25 @@ from sensorimotor.models.classifiers import CLASSIFIERS
 from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.active import (
     POLICIES,
-    PROBABILITY_FLOOR,
     BehaviorModel,
     PolicyRuns,
     StopRule,
     accuracy_by_cost,
+    accuracy_within_budgets,
+    behavior_logliks,
     best_fixed_order,
+    common_items,
     evaluate_policies,
+    filled,
+    log_class_prior,
     query_labels,
+    query_splitter,
     read_costs_csv,
     recorded_costs,
+    relabelled,
+    stacked,
 )
-from sensorimotor.tasks.recognition import Splitter, run_context_fold
+from sensorimotor.tasks.recognition import LiveSplitter, Splitter, run_context_fold, stream_features
 
 #: Points of the ``accuracy_by_cost`` grid (budgets 0 .. the cost of every behaviour).
 GRID_POINTS = 21
@@ -88,32 +100,14 @@ class ActiveConfig(ExperimentConfig):
     n_folds: int = option(
         5, "object folds (at most the largest answer's objects) of queries but object (a fold per trial)", integer(2)
     )
-
-
-def _relabelled(data: ContextData, labels: Mapping[str, str]) -> ContextData:
-    """The context with the query's class in place of each row's category (rows without one dropped)."""
-    keep = np.array([o in labels for o in data.objects], dtype=bool)
-    rows = np.flatnonzero(keep)
-    return ContextData(
-        data.behavior,
-        data.modality,
-        data.ids[rows],
-        data.objects[rows],
-        np.array([labels[o] for o in data.objects[rows]], dtype=object),
-        data.trials[rows],
-        X=None if data.X is None else data.X[rows],
+    scene: str = option(
+        "",
+        "closed loop: the preset that simulated the dataset; its robot performs the test trials live (empty: recorded)",
+        text(),
     )
-
-
-def _finite(data: ContextData) -> ContextData:
-    """The context with each missing feature (NaN) set to its column's mean over the rows that have it."""
-    if data.X is None or np.isfinite(data.X).all():
-        return data
-    X = np.where(np.isfinite(data.X), data.X, np.nan)
-    with np.errstate(all="ignore"):
-        fill = np.nan_to_num(np.nanmean(X, axis=0), nan=0.0)
-    X = np.where(np.isnan(X), fill[None, :], X)
-    return ContextData(data.behavior, data.modality, data.ids, data.objects, data.categories, data.trials, X=X)
+    live_trials: int = option(
+        2, "closed loop: new trials per object, numbered after the recorded ones", integer(1), quick=1
+    )
 
 
 @register
@@ -135,7 +129,28 @@ class ActiveExperiment(Experiment):
             ),
             Condition("query", "a query with at least two answers among the objects", self._query_problem),
             Condition("behaviours", "at least two behaviours, tried on common trials", self._behavior_problem),
+            Condition("scene", "closed loop: a dataset simulated by the preset --scene names", self._scene_problem),
         )
+
+    def _scene_problem(self, dataset: Dataset, config: ActiveConfig) -> str | None:
+        if not config.scene:
+            return None
+        generation = _generation(dataset)
+        made_by = generation.get("preset")
+        if made_by is None:
+            return (
+                f"scene={config.scene!r}: the closed loop trains on a dataset the simulator made, and this one was "
+                "not simulated; simulate the preset (sensorimotor simulate PRESET --out DIR), or drop --scene"
+            )
+        if made_by != config.scene:
+            return (
+                f"scene={config.scene!r}: the dataset was simulated by preset {made_by!r}, whose objects the model "
+                f"knows; run with --scene {made_by}"
+            )
+        missing = [k for k in ("seed", "n_objects") if k not in generation]
+        if missing:
+            return f"scene={config.scene!r}: the dataset's generation parameters lack {missing}; simulate it again"
+        return None
 
     def _query_problem(self, dataset: Dataset, config: ActiveConfig) -> str | None:
         try:
@@ -189,45 +204,94 @@ class ActiveExperiment(Experiment):
         return "object" if config.query == "object" else "category"
 
     def _splitter(self, dataset: Dataset, config: ActiveConfig) -> Splitter:
-        if config.query == "object":
-            return TrialFoldSplitter()
-        # A property class may hold dozens of objects: a fold per object would be as many folds.
-        labels = list(query_labels(dataset, config.query, buckets=config.buckets).values())
-        largest = max(labels.count(c) for c in set(labels))
-        return ObjectFoldSplitter(n_splits=min(config.n_folds, largest))
+        labels = query_labels(dataset, config.query, buckets=config.buckets)
+        protocol = query_splitter(labels, config.query, n_folds=config.n_folds)
+        if not config.scene:
+            return protocol
+        # Closed loop: the recorded trials train; the live ones (after them) test. The object
+        # query has one fold (every object is known); the others hold out objects by folds.
+        outer = None if config.query == "object" else protocol
+        return LiveSplitter(first_live_trial=_first_live_trial(dataset), inner=protocol, outer=outer)  # type: ignore[arg-type]
 
     def _labelled(self, dataset: Dataset, config: ActiveConfig, context: tuple[str, str], kind: str) -> ContextData:
         labels = query_labels(dataset, config.query, buckets=config.buckets)
         if kind == "labels":
-            return _relabelled(dataset.context(*context, kind="labels"), labels)
-        return _finite(_relabelled(cached_context_features(dataset, *context, config.stream_bins), labels))
+            return relabelled(dataset.context(*context, kind="labels"), labels)
+        return filled(relabelled(cached_context_features(dataset, *context, config.stream_bins), labels))
+
+    def _n_folds(self, dataset: Dataset, config: ActiveConfig, first: ContextData) -> int:
+        if config.scene and config.query == "object":
+            return 1
+        protocol = query_splitter(query_labels(dataset, config.query, buckets=config.buckets), config.query,
+                                  n_folds=config.n_folds)  # fmt: skip
+        return len(list(protocol.split_context(first)))
 
     def units(self, dataset: Dataset, config: ActiveConfig) -> list[Unit]:
         contexts = self._contexts(dataset, config)
         first = self._labelled(dataset, config, contexts[0], "labels")
-        n_folds = len(list(self._splitter(dataset, config).split_context(first)))
+        n_folds = self._n_folds(dataset, config, first)
         out: list[Unit] = []
+        if config.scene:
+            # Each behaviour performed live on every object, once for every fold and policy.
+            out += [Unit(f"live-{b}", {"live": b}) for b in self._behaviors(dataset, config)]
         for k in range(n_folds):
             keys = []
             for b, m in contexts:
                 keys.append(f"fold{k}-{b}-{m}")
-                out.append(Unit(keys[-1], {"fold": k, "behavior": b, "modality": m}))
+                needs = (f"live-{b}",) if config.scene else ()
+                out.append(Unit(keys[-1], {"fold": k, "behavior": b, "modality": m}, needs=needs))
             out.append(Unit(f"policies-fold{k}", {"fold": k}, needs=tuple(keys)))
         return out
 
     def run_unit(
         self, dataset: Dataset, config: ActiveConfig, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
     ) -> UnitOutput:
+        if "live" in unit.params:
+            return self._live_unit(dataset, config, str(unit.params["live"]))
         if "behavior" in unit.params:
-            return self._context_unit(dataset, config, unit, seed)
+            return self._context_unit(dataset, config, unit, seed, inputs)
         return self._policy_unit(dataset, config, unit, seed, inputs)
+
+    def _live_unit(self, dataset: Dataset, config: ActiveConfig, behavior: str) -> UnitOutput:
+        """The robot performs ``behavior`` on every object as new trials; their features and durations."""
+        from sensorimotor.sim.generate import LiveSimulator
+
+        generation = _generation(dataset)
+        sim = LiveSimulator(
+            config.scene,
+            seed=int(generation["seed"]),
+            n_objects=int(generation["n_objects"]),
+            config_overrides=generation.get("config_overrides") or {},
+        )
+        first = _first_live_trial(dataset)
+        modalities = [m for b, m in self._contexts(dataset, config) if b == behavior]
+        rows: dict[str, list[np.ndarray]] = {m: [] for m in modalities}
+        objects, trials, durations = [], [], []
+        for obj in dataset.object_names:
+            for trial in range(first, first + config.live_trials):
+                it = sim.perform(obj, behavior, trial)
+                for m in modalities:
+                    rows[m].append(stream_features(np.asarray(it.signals[m].samples), dataset.modality_specs[m].rate,
+                                                   n_bins=config.stream_bins))  # fmt: skip
+                objects.append(obj)
+                trials.append(trial)
+                durations.append(float(it.end - it.start) if it.end is not None and it.start is not None else np.nan)
+        arrays = {f"X/{m}": np.stack(v) for m, v in rows.items()}
+        arrays |= {"objects": np.array(objects, dtype=str), "trials": np.array(trials, dtype=np.int64),
+                   "durations": np.array(durations)}  # fmt: skip
+        return UnitOutput(values={"behavior": behavior}, arrays=arrays)
 
     def _classes(self, dataset: Dataset, config: ActiveConfig) -> np.ndarray:
         return np.array(sorted(set(query_labels(dataset, config.query, buckets=config.buckets).values())), dtype=object)
 
-    def _context_unit(self, dataset: Dataset, config: ActiveConfig, unit: Unit, seed: int) -> UnitOutput:
+    def _context_unit(
+        self, dataset: Dataset, config: ActiveConfig, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+    ) -> UnitOutput:
         b, m, k = unit.params["behavior"], unit.params["modality"], int(unit.params["fold"])
         data = self._labelled(dataset, config, (b, m), "features")
+        if config.scene:
+            live = inputs[f"live-{b}"]
+            data = _with_live_rows(data, live, m, query_labels(dataset, config.query, buckets=config.buckets))
         params = {"C": config.C} if config.classifier in ("svm", "logreg") else {"k": config.k}
         target = self._target(config)
         res = run_context_fold(
@@ -269,10 +333,10 @@ class ActiveExperiment(Experiment):
         labels = query_labels(dataset, config.query, buckets=config.buckets)
         code = {c: i for i, c in enumerate(classes)}
         behaviors = self._behaviors(dataset, config)
-        test = _behavior_logliks(inputs.values(), "test", behaviors)
-        train = _behavior_logliks(inputs.values(), "train", behaviors)
-        test_items = _common_items(test)
-        train_items = _common_items(train)
+        test = behavior_logliks(_outputs(inputs.values(), "test"), behaviors)
+        train = behavior_logliks(_outputs(inputs.values(), "train"), behaviors)
+        test_items = common_items(test)
+        train_items = common_items(train)
         if not test_items or not train_items:
             raise SensorimotorError(
                 f"fold {unit.params['fold']}: no item (object, trial) has every behaviour in both its training and "
@@ -281,13 +345,12 @@ class ActiveExperiment(Experiment):
         truth = np.array([code[labels[o]] for o, _ in test_items], dtype=np.int64)
         train_codes = np.array([code[labels[o]] for o, _ in train_items], dtype=np.int64)
         costs, cost_source = self._costs(dataset, config, behaviors, {o for o, _ in train_items})
-        models = {b: BehaviorModel(costs[b], _stack(train[b], train_items), train_codes) for b in behaviors}
-        frequency = np.bincount(train_codes, minlength=len(classes)) + 1.0
-        log_prior = np.log(frequency / frequency.sum())
+        models = {b: BehaviorModel(costs[b], stacked(train[b], train_items), train_codes) for b in behaviors}
+        log_prior = log_class_prior(train_codes, len(classes))
         order = best_fixed_order({b: m.train_loglik for b, m in models.items()}, train_codes, log_prior, costs)
         rule = StopRule(config.confidence, config.min_gain_per_cost, config.budget or float("inf"))
         runs = evaluate_policies(
-            {b: _stack(test[b], test_items) for b in behaviors},
+            {b: stacked(test[b], test_items) for b in behaviors},
             truth,
             models,
             log_prior,
@@ -296,10 +359,16 @@ class ActiveExperiment(Experiment):
             seed=derive_seed(seed, "random-orders"),
             random_repeats=config.random_repeats,
         )
-        arrays: dict[str, np.ndarray] = {}
+        budgets = np.linspace(0.0, float(sum(costs.values())), GRID_POINTS)
+        within = accuracy_within_budgets(
+            {b: stacked(test[b], test_items) for b in behaviors}, truth, models, log_prior, rule, budgets,
+            fixed_order=order, seed=derive_seed(seed, "random-orders"), random_repeats=config.random_repeats,
+        )  # fmt: skip
+        arrays: dict[str, np.ndarray] = {"budgets": budgets}
         for p, r in runs.items():
             arrays |= {f"{p}/cost": r.cumulative_cost, f"{p}/correct": r.correct, f"{p}/stop": r.stop}
             arrays[f"{p}/first"] = r.first.astype(str)
+            arrays[f"{p}/within"], arrays[f"{p}/within_cost"] = within[p]
         return UnitOutput(
             values={"costs": costs, "cost_source": cost_source, "best_fixed_order": list(order), "n_items": len(truth)},
             arrays=arrays,
@@ -330,13 +399,32 @@ class ActiveExperiment(Experiment):
             "accuracy_by_cost": {p: [[float(b), float(a)] for b, a in zip(budgets, c, strict=True)]
                                  for p, c in curves.items()},
             "cost_at_accuracy": _cost_at(budgets, curves, target),
+            "accuracy_within_budget": _within_budget(folds),
             "first_behavior": {p: _shares(r.first) for p, r in runs.items()},
             "best_fixed_orders": [list(o.values["best_fixed_order"]) for o in folds],
+            "mode": "closed loop" if config.scene else "recorded",
         }  # fmt: skip
+        if config.scene:
+            live = [o for key, o in sorted(outputs.items()) if key.startswith("live-")]
+            metrics["closed_loop"] = {
+                "scene": config.scene,
+                "first_live_trial": _first_live_trial(dataset),
+                "live_trials": config.live_trials,
+                "live_interactions": int(sum(o.arrays["trials"].shape[0] for o in live)),
+                "live_durations": {str(o.values["behavior"]): float(np.nanmean(o.arrays["durations"])) for o in live},
+            }
         return Summary(metrics=metrics)
 
     def deviations(self, config: ActiveConfig) -> list[str]:
+        loop = (
+            ["Closed loop: each (object, behaviour, new trial) is simulated once and every policy chooses from those "
+             "interactions (an interaction is a deterministic function of its seed, so it is the one the policy "
+             "would have got by asking for it then)."]
+            if config.scene
+            else []
+        )  # fmt: skip
         return [
+            *loop,
             "No paper defines this experiment; its policies, costs and stopping rule follow the issue that asked "
             "for it, on the online recogniser's models (sinapov2011).",
             "best-fixed is built greedily (the behaviour that most raises training accuracy next), not by trying "
@@ -344,33 +432,42 @@ class ActiveExperiment(Experiment):
         ]
 
 
-def _behavior_logliks(
-    outputs: Sequence[UnitOutput] | Any, part: str, behaviors: Sequence[str]
-) -> dict[str, dict[tuple[str, int], np.ndarray]]:
-    """Per behaviour, each item's weighted log-probabilities summed over the behaviour's modalities."""
-    out: dict[str, dict[tuple[str, int], np.ndarray]] = {b: {} for b in behaviors}
-    for o in outputs:
-        b = str(o.values["behavior"])
-        w = float(o.values["reliability"])
-        w = w if np.isfinite(w) else 1.0
-        proba = o.arrays[f"{part}_proba"]
-        for obj, trial, p in zip(o.arrays[f"{part}_objects"], o.arrays[f"{part}_trials"], proba, strict=True):
-            if not np.isfinite(p).all():
-                continue  # an inner fold that could not be fitted: no out-of-fold output
-            key = (str(obj), int(trial))
-            ll = w * np.log(np.clip(p, PROBABILITY_FLOOR, 1.0))
-            out[b][key] = out[b].get(key, 0.0) + ll
-    return out
+def _outputs(outputs: Any, part: str) -> list[tuple[str, float, Any, Any, np.ndarray]]:
+    """The context units' outputs of ``part`` (``test`` or ``train``) as :func:`behavior_logliks` takes them."""
+    return [
+        (str(o.values["behavior"]), float(o.values["reliability"]), o.arrays[f"{part}_objects"],
+         o.arrays[f"{part}_trials"], o.arrays[f"{part}_proba"])
+        for o in outputs
+        if "reliability" in o.values
+    ]  # fmt: skip
 
 
-def _common_items(per_behavior: Mapping[str, Mapping[tuple[str, int], np.ndarray]]) -> list[tuple[str, int]]:
-    """The items every behaviour saw, in a fixed (object, trial) order."""
-    sets = [set(v) for v in per_behavior.values()]
-    return sorted(set.intersection(*sets)) if sets else []
+def _generation(dataset: Dataset) -> Mapping[str, Any]:
+    """How the simulator made the dataset (``schema.json`` info.extra.generation), or {}."""
+    generation = dataset.info.extra.get("generation")
+    return generation if isinstance(generation, Mapping) else {}
 
 
-def _stack(values: Mapping[tuple[str, int], np.ndarray], items: Sequence[tuple[str, int]]) -> np.ndarray:
-    return np.stack([values[i] for i in items])
+def _first_live_trial(dataset: Dataset) -> int:
+    """The first trial number no recorded interaction uses: live trials are new ones."""
+    return max(r.trial for r in dataset.records) + 1
+
+
+def _with_live_rows(data: ContextData, live: UnitOutput, modality: str, labels: Mapping[str, str]) -> ContextData:
+    """The recorded context with the live unit's rows of ``modality`` appended (the query's labels)."""
+    objects = live.arrays["objects"].astype(object)
+    trials = live.arrays["trials"]
+    ids = np.array([f"{o}/{data.behavior}/{t}" for o, t in zip(objects, trials, strict=True)], dtype=object)
+    assert data.X is not None
+    return ContextData(
+        data.behavior,
+        data.modality,
+        np.concatenate([data.ids, ids]),
+        np.concatenate([data.objects, objects]),
+        np.concatenate([data.categories, np.array([labels[o] for o in objects], dtype=object)]),
+        np.concatenate([data.trials, trials]),
+        X=np.concatenate([data.X, live.arrays[f"X/{modality}"]]),
+    )
 
 
 def _concatenated(folds: Sequence[UnitOutput], policy: str) -> PolicyRuns:
@@ -380,6 +477,21 @@ def _concatenated(folds: Sequence[UnitOutput], policy: str) -> PolicyRuns:
         np.concatenate([o.arrays[f"{policy}/stop"] for o in folds]),
         np.concatenate([o.arrays[f"{policy}/first"] for o in folds]).astype(object),
     )
+
+
+def _within_budget(folds: Sequence[UnitOutput]) -> dict[str, list[list[float]]]:
+    """Per policy, ``[budget, accuracy, mean cost spent]`` of the runs told their budget.
+
+    The budgets are a grid from 0 to the cost of every behaviour in each fold (whose costs
+    come from its own training items); the mean of the folds' grids is reported.
+    """
+    budgets = np.mean([o.arrays["budgets"] for o in folds], axis=0)
+    out = {}
+    for p in POLICIES:
+        correct = np.concatenate([o.arrays[f"{p}/within"] for o in folds], axis=1).mean(axis=1)
+        spent = np.concatenate([o.arrays[f"{p}/within_cost"] for o in folds], axis=1).mean(axis=1)
+        out[p] = [[float(b), float(a), float(c)] for b, a, c in zip(budgets, correct, spent, strict=True)]
+    return out
 
 
 def _mean_costs(folds: Sequence[UnitOutput], behaviors: Sequence[str]) -> dict[str, float]:

@@ -357,3 +357,47 @@ def operating_curve(streaming: Mapping[str, Sequence[Mapping[str, Any]]]) -> byt
     ax.legend(fontsize=7)
     ax.set_title("streaming detector: thresholds (labels)", fontsize=9)
     return figure_png(fig)
+
+
+def exploration_figure(records: Sequence[Mapping[str, Any]], *, classes_shown: int = 4) -> bytes:
+    """A live exploration (``explore``'s session log): the belief against the cost spent.
+
+    Parameters
+    ----------
+    records : sequence of mapping
+        The session log (:func:`sensorimotor.tasks.active_model.session_log`): a ``session``
+        record, ``step`` records, a ``decision`` record.
+    classes_shown : int
+        The answers drawn: the truth and those with the highest final belief.
+    """
+    head = next(r for r in records if r.get("record") == "session")
+    steps = [r for r in records if r.get("record") == "step"]
+    decision = next(r for r in records if r.get("record") == "decision")
+    beliefs = [head["prior"], *(s["posterior"] for s in steps)]
+    spent = [0.0, *(float(s["spent"]) for s in steps)]
+    final = beliefs[-1]
+    shown = sorted(final, key=lambda c: -final[c])[:classes_shown]
+    truth = head.get("truth")
+    if truth in final and truth not in shown:
+        shown[-1] = truth
+    fig, ax = plt.subplots(figsize=(7.5, 4.0))
+    for c in shown:
+        style = {"linewidth": 2.5, "color": "black"} if c == truth else {"linewidth": 1.5}
+        ax.step(spent, [b[c] for b in beliefs], where="post", marker="o", label=c + (" (truth)" if c == truth else ""),
+                **style)  # fmt: skip
+    threshold = (head.get("stop_rule") or {}).get("confidence")
+    if threshold is not None:
+        ax.axhline(float(threshold), linestyle="--", color="grey", linewidth=1, label=f"confidence {threshold:g}")
+    for s in steps:
+        ax.annotate(s["behavior"], (float(s["spent"]), 1.02), xycoords=("data", "axes fraction"), ha="center",
+                    fontsize=8, rotation=30)  # fmt: skip
+    ax.set_xlabel(f"cost spent ({head.get('cost_unit', 'cost')})")
+    ax.set_ylabel(f"belief ({head.get('query')})")
+    ax.set_ylim(0, 1.0)
+    ax.set_xlim(left=0)
+    verdict = {True: "correct", False: "wrong", None: "truth unknown"}[decision.get("correct")]
+    why = {"confidence": "confident enough", "gain": "too little expected gain", "budget": "budget spent",
+           "exhausted": "every behaviour done"}.get(str(decision["stopped"]), str(decision["stopped"]))  # fmt: skip
+    ax.set_title(f"{head.get('object', '')}: {decision['answer']} ({verdict}); {why}", fontsize=10, pad=28)
+    ax.legend(fontsize=8, loc="center right")
+    return figure_png(fig)

@@ -18,10 +18,18 @@ def summary_paragraphs(run: ReportInput) -> list[str]:
     rule = m["stop_rule"]
     budget = f", a budget of {rule['budget']:g}" if rule.get("budget") else ""
     costs = ", ".join(f"{b} {c:.2f}" for b, c in m["costs"].items())
+    loop = m.get("closed_loop")
+    mode = (
+        f" In closed loop: the robot of preset {loop['scene']!r} performed {loop['live_interactions']} new "
+        f"interactions ({loop['live_trials']} trial(s) per object and behaviour, from trial "
+        f"{loop['first_live_trial']}, seeds never used in training); the recorded trials trained."
+        if loop
+        else ""
+    )
     return [
         f"Query {m['query']!r} on {run.data.get('name')}: {len(m['classes'])} answers (chance "
         f"{100 * m['chance']:.1f}%), {m['n_items']} held-out items in {m['n_folds']} folds, each explored with "
-        f"{len(m['behaviors'])} behaviours.",
+        f"{len(m['behaviors'])} behaviours.{mode}",
         f"Costs ({m['cost_source']}): {costs}. A policy stops once its top answer reaches "
         f"{100 * rule['confidence']:.0f}% or the next behaviour's expected gain per cost is below "
         f"{rule['min_gain_per_cost']:g} bits{budget}; 'all' performs every behaviour.",
@@ -80,8 +88,29 @@ def cost_figure(run: ReportInput) -> Figure:
     )
 
 
+def within_budget_figure(run: ReportInput) -> Figure | None:
+    """Accuracy of each policy told its budget (a run per budget); None for runs before the metric."""
+    m = run.metrics
+    curves = m.get("accuracy_within_budget")
+    if not curves:
+        return None
+    budgets = [row[0] for row in next(iter(curves.values()))]
+    series = {p: ([100 * row[1] for row in c], None) for p, c in curves.items()}
+    return Figure(
+        "accuracy_within_budget",
+        "Accuracy within a budget the policy is told: it chooses among the behaviours that still fit and stops "
+        "when none does (or when confident); a run per budget",
+        lines(budgets, series, xlabel=f"budget ({_unit(run)})", chance=100 * m["chance"], title=f"query {m['query']}"),
+    )
+
+
 SECTIONS = (
-    SectionSpec("Summary", paragraphs=[summary_paragraphs], tables=[policy_table], figures=[cost_figure]),
+    SectionSpec(
+        "Summary",
+        paragraphs=[summary_paragraphs],
+        tables=[policy_table],
+        figures=[cost_figure, within_budget_figure],
+    ),
     SectionSpec("First behaviour", tables=[first_behavior_table]),
 )
 

@@ -209,6 +209,13 @@ def session_seed(seed: int, object_name: str, trial: int) -> int:
     return derive_seed(seed, "session", object_name, int(trial), bits=63)
 
 
+def trial_seed(spec: SimPreset, seed: int, object_name: str, behavior: str, trial: int) -> int:
+    """The seed one interaction of preset ``spec`` is simulated with (a session's, where it has sessions)."""
+    if spec.sessions:
+        return session_seed(seed, object_name, trial)
+    return interaction_seed(seed, object_name, behavior, trial)
+
+
 # -- the physics, resolved lazily ------------------------------------------------------
 def engine_version() -> str | None:
     """The version of the MuJoCo that simulates (``None`` without MuJoCo)."""
@@ -559,13 +566,8 @@ def run_generation(
     else:
         _check_resumable(root, params)
 
-    def task_seed(name: str, behavior: str, trial: int) -> int:
-        if spec.sessions:
-            return session_seed(seed, name, trial)
-        return interaction_seed(seed, name, behavior, trial)
-
     tasks = [
-        _Task(o, b, t, task_seed(o.name, b, t), spec.scene)
+        _Task(o, b, t, trial_seed(spec, seed, o.name, b, t), spec.scene)
         for o in objects
         for b in spec.behaviors
         for t in range(1, n_trials + 1)
@@ -611,6 +613,81 @@ def run_generation(
         workers=used_workers,
         audio="audio" in _modality_specs(config),
     )
+
+
+class LiveSimulator:
+    """The simulated robot, live: performs one behaviour on one object of a preset when asked.
+
+    The objects are those ``simulate PRESET --seed SEED --objects N_OBJECTS`` makes (the
+    catalogue depends on the seed and on their number), and an interaction of trial ``t`` is
+    the one that run would store as trial ``t``; a trial past the stored ones is one that no
+    dataset of that run holds (its seed is derived from its number, never used in training).
+
+    Parameters
+    ----------
+    preset : str
+        A key of :data:`sensorimotor.sim.presets.PRESETS`.
+    seed : int
+        The run's seed: of the interactions and, unless ``catalogue_seed`` is given, of the
+        catalogue.
+    catalogue_seed : int or None
+        The seed of the run whose objects to use, when the interactions take another.
+    n_objects : int or None
+        The catalogue's size (the preset's when None).
+    config_overrides : mapping, optional
+        As :func:`generate_dataset`'s.
+    """
+
+    def __init__(
+        self,
+        preset: str,
+        *,
+        seed: int = 0,
+        catalogue_seed: int | None = None,
+        n_objects: int | None = None,
+        config_overrides: Mapping[str, Any] | None = None,
+    ) -> None:
+        self.spec = get_preset(preset)
+        _check_seed(seed)
+        if catalogue_seed is not None:
+            _check_seed(catalogue_seed)
+        if n_objects is not None:
+            check_positive_integer("n_objects", n_objects)
+        self.seed = int(seed)
+        self.catalogue_seed = self.seed if catalogue_seed is None else int(catalogue_seed)
+        backend = load_backend(self.spec.scene)
+        self._simulate = backend.simulate
+        self._config = _build_config(backend.config_type, self.spec, _json_normalised(config_overrides))
+        n = int(n_objects or self.spec.n_objects)
+        objects = backend.make_catalogue(self.spec.catalogue, n, seed=self.catalogue_seed)
+        self._objects = {o.name: o for o in objects}
+
+    @property
+    def objects(self) -> list[str]:
+        """The names of the catalogue's objects."""
+        return list(self._objects)
+
+    @property
+    def behaviors(self) -> tuple[str, ...]:
+        return tuple(self.spec.behaviors)
+
+    def object_info(self, name: str) -> ObjectInfo:
+        """The object's name, category and properties, as a dataset of the preset stores them."""
+        return self._object(name).to_object_info()
+
+    def _object(self, name: str) -> Any:
+        if name not in self._objects:
+            raise InvalidOptionError("object", name, tuple(self._objects))
+        return self._objects[name]
+
+    def perform(self, object_name: str, behavior: str, trial: int) -> Interaction:
+        """Simulate ``behavior`` on the object as trial ``trial`` (single-threaded, deterministic)."""
+        if behavior not in self.spec.behaviors:
+            raise InvalidOptionError("behavior", behavior, tuple(self.spec.behaviors))
+        check_positive_integer("trial", trial)
+        obj = self._object(object_name)
+        seed = trial_seed(self.spec, self.seed, obj.name, behavior, trial)
+        return _simulate_task(self._simulate, _Task(obj, behavior, int(trial), seed, self.spec.scene), self._config)
 
 
 def generate_dataset(

@@ -32,34 +32,49 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
-from sensorimotor.data.dataset import Dataset, InteractionRecord
+from sensorimotor.data.dataset import ContextData, Dataset, InteractionRecord
 from sensorimotor.data.importers._text import iter_csv_rows, parse_float
 from sensorimotor.data.records import Quantity
+from sensorimotor.data.splits import ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError
 from sensorimotor.seeding import generator
-from sensorimotor.tasks.online import confusion, entropy, entropy_after
+from sensorimotor.tasks.online import confusion, entropy
 
 __all__ = [
     "BUCKET_NAMES",
     "POLICIES",
     "BehaviorModel",
+    "Exploration",
     "PolicyRuns",
     "Session",
+    "Step",
     "StopRule",
     "accuracy_by_cost",
+    "accuracy_within_budgets",
+    "behavior_logliks",
     "best_fixed_order",
+    "common_items",
     "evaluate_policies",
     "expected_gain",
+    "explore",
+    "filled",
+    "log_class_prior",
     "log_posterior",
+    "policy_chooser",
     "query_labels",
+    "query_splitter",
     "read_costs_csv",
     "recorded_costs",
+    "relabelled",
     "run_session",
+    "stacked",
+    "weighted_loglik",
 ]
 
 #: Policy names, in the order reports list them.
@@ -90,11 +105,15 @@ class StopRule:
 
     def stops(self, confidence: float, n_done: int, gain_per_cost: float, spent: float, cost: float) -> bool:
         """Whether to stop before performing a behaviour of ``cost`` with that expected gain."""
+        return self.reason(confidence, n_done, gain_per_cost, spent, cost) is not None
+
+    def reason(self, confidence: float, n_done: int, gain_per_cost: float, spent: float, cost: float) -> str | None:
+        """Why to stop before performing a behaviour of ``cost`` (``confidence``, ``gain`` or ``budget``), or None."""
         if n_done > 0 and confidence >= self.confidence:
-            return True
+            return "confidence"
         if gain_per_cost < self.min_gain_per_cost:
-            return True
-        return spent + cost > self.budget
+            return "gain"
+        return "budget" if spent + cost > self.budget else None
 
 
 @dataclass(frozen=True)
@@ -128,6 +147,12 @@ class BehaviorModel:
             k = self.train_loglik.shape[1]
             object.__setattr__(self, "confusion", confusion(_softmax(self.train_loglik), self.train_codes, k))
 
+    @cached_property
+    def row_entropy(self) -> np.ndarray:
+        """``H(C[y, :])`` for each class ``y`` (bits), shape (n_classes,)."""
+        assert self.confusion is not None
+        return entropy(self.confusion)
+
 
 def _softmax(logits: np.ndarray) -> np.ndarray:
     z = logits - logits.max(axis=-1, keepdims=True)
@@ -151,7 +176,10 @@ def expected_gain(log_post: np.ndarray, model: BehaviorModel) -> float:
     """
     post = np.exp(log_post)
     assert model.confusion is not None
-    return max(0.0, float(entropy(post)) - entropy_after(post, model.confusion))
+    # H(belief) - E[H(belief | y')] is the mutual information of the class and the outcome,
+    # H(P(y')) - sum_y P(y) H(C[y, :]), since C's rows sum to one: one product with C instead
+    # of the posterior of every outcome (tasks.online.entropy_after gives the same).
+    return max(0.0, float(entropy(post @ model.confusion)) - float(post @ model.row_entropy))
 
 
 @dataclass(frozen=True)
@@ -205,6 +233,18 @@ def _in_order(order: Sequence[str]) -> Chooser:
     return choose
 
 
+def _fitting(untried: list[str], models: Mapping[str, BehaviorModel], spent: float, rule: StopRule | None) -> list[str]:
+    """The untried behaviours a policy may choose from: within a budget, those that still fit in it."""
+    if rule is None or not math.isfinite(rule.budget):
+        return untried
+    return [b for b in untried if spent + models[b].cost <= rule.budget * (1 + 1e-12) + 1e-12]
+
+
+def _random_order(behaviors: Sequence[str], seed: int, item: int, repeat: int) -> list[str]:
+    """Item ``item``'s random order number ``repeat``: ``generator(seed, "random", item, repeat)``."""
+    return [behaviors[j] for j in generator(seed, "random", item, repeat).permutation(len(behaviors))]
+
+
 def run_session(
     choose: Chooser,
     item_logliks: Mapping[str, np.ndarray],
@@ -233,6 +273,11 @@ def run_session(
     stop: int | None = None
     while len(order) < len(behaviors):
         untried = [b for b in behaviors if b not in order]
+        if stop is None:
+            fits = _fitting(untried, models, costs[-1], rule)
+            if not fits:
+                stop = len(order)
+            untried = fits or untried
         b = choose(log_post, untried)
         gpc = expected_gain(log_post, models[b]) / models[b].cost
         if stop is None and rule is not None and rule.stops(conf[-1], len(order), gpc, costs[-1], models[b].cost):
@@ -251,6 +296,122 @@ def run_session(
         np.asarray(gains),
         len(order) if stop is None else stop,
     )
+
+
+@dataclass(frozen=True)
+class Step:
+    """One behaviour performed in a live exploration (:func:`explore`).
+
+    Attributes
+    ----------
+    behavior : str
+    cost : float
+        Its cost (the model's: the mean recorded duration in the training data).
+    spent : float
+        The cost spent after it.
+    gain_per_cost : float
+        Its expected information gain (bits) per unit cost when it was chosen.
+    posterior : ndarray of shape (n_classes,)
+        The belief after it.
+    """
+
+    behavior: str
+    cost: float
+    spent: float
+    gain_per_cost: float
+    posterior: np.ndarray
+
+
+@dataclass(frozen=True)
+class Exploration:
+    """A live exploration: the steps, the answer and why it stopped.
+
+    Attributes
+    ----------
+    steps : tuple of Step
+    prior : ndarray of shape (n_classes,)
+    answer : int
+        The belief's top class at the end.
+    stopped : str
+        ``confidence``, ``gain``, ``budget`` (:meth:`StopRule.reason`) or ``exhausted``
+        (every behaviour done).
+    """
+
+    steps: tuple[Step, ...]
+    prior: np.ndarray
+    answer: int
+    stopped: str
+
+
+def explore(
+    choose: Chooser,
+    observe: Callable[[str], np.ndarray],
+    models: Mapping[str, BehaviorModel],
+    log_prior: np.ndarray,
+    rule: StopRule | None,
+    *,
+    on_step: Callable[[Step], None] | None = None,
+) -> Exploration:
+    """Explore live: ask ``choose`` for a behaviour, ``observe`` it, update, until ``rule`` stops.
+
+    Unlike :func:`run_session`, a behaviour is performed only when the policy asks for it,
+    and nothing is performed after the stop.
+
+    Parameters
+    ----------
+    choose : callable
+        ``(log_belief, untried behaviours) -> behaviour``.
+    observe : callable
+        ``behaviour -> ndarray of shape (n_classes,)``: performs it and returns its weighted
+        log-probabilities.
+    models : mapping of str to BehaviorModel
+    log_prior : ndarray of shape (n_classes,)
+    rule : StopRule or None
+        None: every behaviour.
+    on_step : callable, optional
+        Called with each step as soon as it is done (progress, a log).
+    """
+    log_post = log_posterior(log_prior, [])
+    prior = np.exp(log_post)
+    steps: list[Step] = []
+    stopped = "exhausted"
+    spent = 0.0
+    while len(steps) < len(models):
+        untried = _fitting([b for b in models if b not in {s.behavior for s in steps}], models, spent, rule)
+        if not untried:
+            stopped = "budget"
+            break
+        b = choose(log_post, untried)
+        cost = models[b].cost
+        gpc = expected_gain(log_post, models[b]) / cost
+        why = None if rule is None else rule.reason(float(np.exp(log_post.max())), len(steps), gpc, spent, cost)
+        if why is not None:
+            stopped = why
+            break
+        log_post = log_posterior(log_post, [observe(b)])
+        spent += cost
+        steps.append(Step(b, cost, spent, gpc, np.exp(log_post)))
+        if on_step is not None:
+            on_step(steps[-1])
+    return Exploration(tuple(steps), prior, int(np.argmax(log_post)), stopped)
+
+
+def policy_chooser(
+    policy: str, models: Mapping[str, BehaviorModel], *, fixed_order: Sequence[str], seed: int
+) -> Chooser:
+    """The chooser of one of :data:`POLICIES` (``random``: one order drawn from ``seed``)."""
+    behaviors = list(models)
+    if policy == "info-gain-per-cost":
+        return _by_gain(models, per_cost=True)
+    if policy == "greedy-entropy":
+        return _by_gain(models, per_cost=False)
+    if policy == "best-fixed":
+        return _in_order(fixed_order)
+    if policy == "all":
+        return _in_order(behaviors)
+    if policy == "random":
+        return _in_order([behaviors[j] for j in generator(seed, "random").permutation(len(behaviors))])
+    raise InvalidOptionError("policy", policy, POLICIES)
 
 
 def best_fixed_order(
@@ -334,6 +495,7 @@ def evaluate_policies(
     seed: int,
     random_repeats: int = 10,
     policies: Sequence[str] = POLICIES,
+    all_rule: StopRule | None = None,
 ) -> dict[str, PolicyRuns]:
     """Every policy on every test item.
 
@@ -355,6 +517,8 @@ def evaluate_policies(
         Random orders per item.
     policies : sequence of str
         Which of :data:`POLICIES` to run.
+    all_rule : StopRule or None
+        The rule of ``all`` (None: it performs every behaviour).
     """
     unknown = [p for p in policies if p not in POLICIES]
     if unknown:
@@ -365,24 +529,69 @@ def evaluate_policies(
     n_items = truth.shape[0]
     items = [{b: test_logliks[b][i] for b in behaviors} for i in range(n_items)]
     out: dict[str, PolicyRuns] = {}
-    choosers: dict[str, Chooser] = {
-        "info-gain-per-cost": _by_gain(models, per_cost=True),
-        "greedy-entropy": _by_gain(models, per_cost=False),
-        "best-fixed": _in_order(fixed_order),
-        "all": _in_order(behaviors),
-    }
     for p in policies:
         if p == "random":
             sessions, truths = [], []
             for i, item in enumerate(items):
                 for r in range(random_repeats):
-                    order = [behaviors[j] for j in generator(seed, "random", i, r).permutation(len(behaviors))]
+                    order = _random_order(behaviors, seed, i, r)
                     sessions.append(run_session(_in_order(order), item, models, log_prior, rule))
                     truths.append(int(truth[i]))
             out[p] = _collect(sessions, truths)
             continue
-        stop_rule = None if p == "all" else rule
-        out[p] = _collect([run_session(choosers[p], item, models, log_prior, stop_rule) for item in items], truth)
+        stop_rule = all_rule if p == "all" else rule
+        choose = policy_chooser(p, models, fixed_order=fixed_order, seed=seed)
+        out[p] = _collect([run_session(choose, item, models, log_prior, stop_rule) for item in items], truth)
+    return out
+
+
+def accuracy_within_budgets(
+    test_logliks: Mapping[str, np.ndarray],
+    truth: np.ndarray,
+    models: Mapping[str, BehaviorModel],
+    log_prior: np.ndarray,
+    rule: StopRule,
+    budgets: np.ndarray,
+    *,
+    fixed_order: Sequence[str],
+    seed: int,
+    random_repeats: int = 10,
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each policy told its budget: whether its answer is right when it stops, and what it spent.
+
+    Unlike :func:`accuracy_by_cost`, which reads one unbudgeted run at every budget, each
+    budget here is a run of its own (:func:`explore`, which performs nothing after the stop):
+    the policy chooses only among the behaviours that still fit, and stops when none does (or
+    by ``rule``'s confidence and gain). ``all`` performs the behaviours in the dataset's order
+    while they fit. The random orders are :func:`evaluate_policies`' (same seed, same orders).
+
+    Returns
+    -------
+    dict of str to (ndarray of bool, ndarray), each of shape (n_budgets, n_sessions)
+        Per policy, whether each session's answer at its stop is right, and the cost it spent.
+    """
+    behaviors = list(models)
+    n_items = truth.shape[0]
+    items = [{b: test_logliks[b][i] for b in behaviors} for i in range(n_items)]
+    plays: dict[str, list[tuple[Chooser, int]]] = {
+        p: [(policy_chooser(p, models, fixed_order=fixed_order, seed=seed), i) for i in range(n_items)]
+        for p in POLICIES
+        if p != "random"
+    }
+    plays["random"] = [(_in_order(_random_order(behaviors, seed, i, r)), i) for i in range(n_items)
+                       for r in range(random_repeats)]  # fmt: skip
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for p in POLICIES:
+        correct = np.zeros((budgets.shape[0], len(plays[p])), dtype=bool)
+        spent = np.zeros((budgets.shape[0], len(plays[p])))
+        for j, budget in enumerate(budgets):
+            told = replace(rule, confidence=math.inf, min_gain_per_cost=0.0) if p == "all" else rule
+            told = replace(told, budget=float(budget))
+            for s, (choose, i) in enumerate(plays[p]):
+                e = explore(choose, items[i].__getitem__, models, log_prior, told)
+                correct[j, s] = e.answer == truth[i]
+                spent[j, s] = e.steps[-1].spent if e.steps else 0.0
+        out[p] = (correct, spent)
     return out
 
 
@@ -407,6 +616,77 @@ def accuracy_by_cost(cumulative_cost: np.ndarray, correct: np.ndarray, budgets: 
         k = (cumulative_cost <= budget * (1 + 1e-12) + 1e-12).sum(axis=1) - 1
         out[j] = correct[rows, np.maximum(k, 0)].mean()
     return out
+
+
+# -- training data for the policies -------------------------------------------------------
+def relabelled(data: ContextData, labels: Mapping[str, str]) -> ContextData:
+    """The context with the query's class in place of each row's category (rows without one dropped)."""
+    keep = np.array([o in labels for o in data.objects], dtype=bool)
+    rows = np.flatnonzero(keep)
+    return ContextData(
+        data.behavior,
+        data.modality,
+        data.ids[rows],
+        data.objects[rows],
+        np.array([labels[o] for o in data.objects[rows]], dtype=object),
+        data.trials[rows],
+        X=None if data.X is None else data.X[rows],
+    )
+
+
+def filled(data: ContextData) -> ContextData:
+    """The context with each missing feature (NaN) set to its column's mean over the rows that have it."""
+    if data.X is None or np.isfinite(data.X).all():
+        return data
+    X = np.where(np.isfinite(data.X), data.X, np.nan)
+    with np.errstate(all="ignore"):
+        fill = np.nan_to_num(np.nanmean(X, axis=0), nan=0.0)
+    X = np.where(np.isnan(X), fill[None, :], X)
+    return ContextData(data.behavior, data.modality, data.ids, data.objects, data.categories, data.trials, X=X)
+
+
+def weighted_loglik(proba: np.ndarray, reliability: float) -> np.ndarray:
+    """A context's contribution to the belief: its log-probabilities (floored) times its reliability (NaN: 1)."""
+    w = float(reliability) if np.isfinite(reliability) else 1.0
+    return w * np.log(np.clip(proba, PROBABILITY_FLOOR, 1.0))
+
+
+#: One context's outputs: (behaviour, reliability, objects, trials, probabilities of shape (n, n_classes)).
+ContextOutputs = tuple[str, float, Sequence[str], Sequence[int], np.ndarray]
+
+
+def behavior_logliks(
+    parts: Iterable[ContextOutputs], behaviors: Sequence[str]
+) -> dict[str, dict[tuple[str, int], np.ndarray]]:
+    """Per behaviour, each item's weighted log-probabilities summed over the behaviour's modalities.
+
+    Rows whose probabilities are not finite (an inner fold that could not be fitted) are skipped.
+    """
+    out: dict[str, dict[tuple[str, int], np.ndarray]] = {b: {} for b in behaviors}
+    for b, reliability, objects, trials, proba in parts:
+        for obj, trial, p in zip(objects, trials, proba, strict=True):
+            if not np.isfinite(p).all():
+                continue
+            key = (str(obj), int(trial))
+            out[b][key] = out[b].get(key, 0.0) + weighted_loglik(p, reliability)
+    return out
+
+
+def common_items(per_behavior: Mapping[str, Mapping[tuple[str, int], np.ndarray]]) -> list[tuple[str, int]]:
+    """The items every behaviour saw, in a fixed (object, trial) order."""
+    sets = [set(v) for v in per_behavior.values()]
+    return sorted(set.intersection(*sets)) if sets else []
+
+
+def stacked(values: Mapping[tuple[str, int], np.ndarray], items: Sequence[tuple[str, int]]) -> np.ndarray:
+    """``values`` of ``items``, shape (n_items, n_classes)."""
+    return np.stack([values[i] for i in items])
+
+
+def log_class_prior(codes: np.ndarray, n_classes: int) -> np.ndarray:
+    """Log of the training classes' frequencies, each count plus one."""
+    frequency = np.bincount(codes, minlength=n_classes) + 1.0
+    return np.log(frequency / frequency.sum())
 
 
 # -- queries and costs ---------------------------------------------------------------------
@@ -466,6 +746,21 @@ def query_labels(dataset: Dataset, query: str, *, buckets: int = 3) -> dict[str,
     if all(isinstance(v, Quantity) for v in values.values()):
         return _bucketed({o: v.value for o, v in values.items()}, buckets, name)  # type: ignore[union-attr]
     return {o: " ".join(v) if isinstance(v, tuple) else str(v) for o, v in values.items()}
+
+
+def query_splitter(
+    labels: Mapping[str, str], query: str, *, n_folds: int = 5
+) -> TrialFoldSplitter | ObjectFoldSplitter:
+    """The folds of a query: a fold per trial for the object, else object folds within each answer.
+
+    A property's answer may hold dozens of objects: a fold per object would be as many folds,
+    so at most ``n_folds``.
+    """
+    if query == "object":
+        return TrialFoldSplitter()
+    answers = list(labels.values())
+    largest = max(answers.count(c) for c in set(answers))
+    return ObjectFoldSplitter(n_splits=min(n_folds, largest))
 
 
 def recorded_costs(records: Iterable[InteractionRecord], behaviors: Sequence[str]) -> dict[str, float] | None:

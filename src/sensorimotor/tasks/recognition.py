@@ -7,8 +7,9 @@ fused. Reliability weights come from cross-validation inside the training rows o
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -20,7 +21,37 @@ from sensorimotor.features.temporal import temporal_bin_means
 from sensorimotor.fusion.weighted import split_rule
 from sensorimotor.models.classifiers import make_classifier
 
-Splitter = ObjectFoldSplitter | TrialFoldSplitter
+
+@dataclass(frozen=True)
+class LiveSplitter:
+    """Recorded rows train, rows performed live test (closed loop: ``active --scene``).
+
+    A row is live when its trial is ``first_live_trial`` or later. With live rows, ``outer``
+    None gives one fold (every recorded row trains, every live row tests), and object folds
+    give a fold per set of held-out objects (the recorded rows of the others train, the live
+    rows of those objects test). Without live rows (the training part itself, for the
+    reliabilities and out-of-fold outputs) it splits as ``inner``.
+    """
+
+    first_live_trial: int
+    inner: ObjectFoldSplitter | TrialFoldSplitter
+    outer: ObjectFoldSplitter | None = None
+
+    def split_context(self, data: ContextData) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        live = np.asarray(data.trials) >= self.first_live_trial
+        if not live.any():
+            yield from self.inner.split_context(data)
+            return
+        recorded = np.flatnonzero(~live)
+        if self.outer is None:
+            yield recorded, np.flatnonzero(live)
+            return
+        for train, test in self.outer.split_context(select_rows(data, recorded)):
+            held = set(data.objects[recorded[test]].tolist())
+            yield recorded[train], np.flatnonzero(live & np.isin(data.objects, list(held)))
+
+
+Splitter = ObjectFoldSplitter | TrialFoldSplitter | LiveSplitter
 
 #: Streams sampled at least this fast (Hz) are treated as audio.
 AUDIO_RATE_THRESHOLD = 4000.0
@@ -46,11 +77,30 @@ def context_features(dataset: Dataset, behavior: str, modality: str, *, n_bins: 
     if spec.has_features:
         return dataset.context(behavior, modality, kind="features")
     data = dataset.context(behavior, modality, kind="streams")
-    if (spec.rate or 0) >= AUDIO_RATE_THRESHOLD:
-        X = np.stack([binned_log_spectrogram(s, rate=float(spec.rate), n_time_bins=n_bins) for s in data.streams or []])
-    else:
-        X = np.stack([temporal_bin_means(s, n_bins=n_bins) for s in data.streams or []])
+    X = np.stack([stream_features(s, spec.rate, n_bins=n_bins) for s in data.streams or []])
     return ContextData(data.behavior, data.modality, data.ids, data.objects, data.categories, data.trials, X=X)
+
+
+def stream_features(samples: np.ndarray, rate: float | None, *, n_bins: int = 10) -> np.ndarray:
+    """One stream's fixed-length features, as :func:`context_features` computes them.
+
+    Parameters
+    ----------
+    samples : ndarray of shape (n_samples, n_channels)
+    rate : float or None
+        Its sampling rate (Hz); at least :data:`AUDIO_RATE_THRESHOLD`: audio.
+    n_bins : int
+        Time bins.
+
+    Returns
+    -------
+    ndarray of shape (n_features,)
+        A binned log spectrogram (``n_bins`` x 10 frequency bins) for audio, else the mean
+        of each channel in ``n_bins`` time bins.
+    """
+    if (rate or 0) >= AUDIO_RATE_THRESHOLD:
+        return binned_log_spectrogram(samples, rate=float(rate or 0), n_time_bins=n_bins)
+    return temporal_bin_means(samples, n_bins=n_bins)
 
 
 def select_rows(data: ContextData, rows: np.ndarray) -> ContextData:
@@ -112,26 +162,61 @@ def run_context_fold(
     if not 0 <= fold < len(folds):
         raise SensorimotorError(f"fold {fold} does not exist: the protocol gives {len(folds)} folds")
     train, test = folds[fold]
+    fitted = fit_context(
+        select_rows(data, train),
+        target=target,
+        classes=classes,
+        classifier=classifier,
+        classifier_params=classifier_params,
+        seed=seed,
+        splitter=splitter,
+    )
+    proba = _aligned_proba(fitted.model, data.X[test], classes)
+    return ContextFold(test, proba, train, fitted.oof_proba, fitted.reliability)
+
+
+@dataclass(frozen=True)
+class FittedContext:
+    """One context's classifier fitted on its training rows, with their out-of-fold outputs."""
+
+    model: Any  # the fitted pipeline (models.classifiers.make_classifier)
+    oof_proba: np.ndarray  # (n_rows, n_classes), NaN when no inner CV was possible
+    reliability: float  # accuracy of those outputs (NaN when no inner CV was possible)
+
+
+def fit_context(
+    data: ContextData,
+    *,
+    target: str,
+    classes: np.ndarray,
+    classifier: str,
+    classifier_params: Mapping[str, float | int],
+    seed: int,
+    splitter: Splitter,
+) -> FittedContext:
+    """Fit ``classifier`` on every row of ``data``, and estimate its reliability by ``splitter``'s folds in them.
+
+    The out-of-fold outputs are each row's probabilities from a model that did not see it
+    (nor, for object folds, its object); their accuracy is the context's reliability.
+    """
+    assert data.X is not None
     y = data.labels(target)  # type: ignore[arg-type]
     model = make_classifier(classifier, random_state=seed, **classifier_params)  # type: ignore[arg-type]
-    model.fit(data.X[train], y[train])
-    proba = _aligned_proba(model, data.X[test], classes)
-
-    inner = select_rows(data, train)
-    oof = np.full((train.shape[0], classes.shape[0]), np.nan)
+    model.fit(data.X, y)
+    oof = np.full((data.X.shape[0], classes.shape[0]), np.nan)
     reliability = float("nan")
     try:
         # A fixed number of folds may leave some empty inside the smaller training part.
-        inner_folds = [(a, b) for a, b in splitter.split_context(inner) if a.size and b.size]
+        inner_folds = [(a, b) for a, b in splitter.split_context(data) if a.size and b.size]
     except SensorimotorError:
         inner_folds = []
     if len(inner_folds) >= 2:
         for itrain, itest in inner_folds:
             m = make_classifier(classifier, random_state=seed, **classifier_params)  # type: ignore[arg-type]
-            m.fit(inner.X[itrain], y[train][itrain])  # type: ignore[index]
-            oof[itest] = _aligned_proba(m, inner.X[itest], classes)  # type: ignore[index]
-        reliability = float(np.mean(classes[oof.argmax(axis=1)] == y[train]))
-    return ContextFold(test, proba, train, oof, reliability)
+            m.fit(data.X[itrain], y[itrain])
+            oof[itest] = _aligned_proba(m, data.X[itest], classes)
+        reliability = float(np.mean(classes[oof.argmax(axis=1)] == y))
+    return FittedContext(model, oof, reliability)
 
 
 def fuse_items(

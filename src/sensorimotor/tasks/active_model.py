@@ -1,0 +1,560 @@
+"""A trained model that answers a query live: what ``sensorimotor explore`` runs.
+
+:class:`ActiveModel` is what the ``active`` experiment trains in each fold, trained once on a
+whole dataset: per (behaviour, modality) context a logistic regression on the context's
+fixed-length features (:func:`sensorimotor.tasks.recognition.stream_features`), its
+reliability and out-of-fold outputs (folds inside the training data, as the query's
+protocol makes them), and per behaviour its cost. From those come the policies'
+:class:`~sensorimotor.tasks.active.BehaviorModel` s, the class prior and the best fixed order.
+
+A model is saved as a directory with ``model.json`` (everything that is not an array) and
+``arrays.npz`` (arrays only, read with ``allow_pickle=False``): the scaler's and the linear
+model's coefficients, not a pickled estimator. Loading checks both against the schema and
+names the key that does not match.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sensorimotor.data.dataset import Dataset
+from sensorimotor.data.store import atomic_write_bytes
+from sensorimotor.errors import DataFormatError, SensorimotorError
+from sensorimotor.tasks.active import (
+    BehaviorModel,
+    Exploration,
+    StopRule,
+    behavior_logliks,
+    best_fixed_order,
+    common_items,
+    explore,
+    filled,
+    log_class_prior,
+    policy_chooser,
+    query_labels,
+    query_splitter,
+    read_costs_csv,
+    recorded_costs,
+    relabelled,
+    stacked,
+    weighted_loglik,
+)
+from sensorimotor.tasks.recognition import context_features, fit_context, stream_features
+
+MODEL_KIND = "sensorimotor.active-model"
+SCHEMA_VERSION = 1
+MODEL_FILE = "model.json"
+ARRAYS_FILE = "arrays.npz"
+
+
+@dataclass(frozen=True)
+class ContextModel:
+    """One context's standardised logistic regression, as arrays.
+
+    Attributes
+    ----------
+    behavior, modality : str
+    rate : float or None
+        The modality's sampling rate (which features its streams get).
+    reliability : float
+        Accuracy of its out-of-fold outputs in the training data (NaN: unknown, weight 1).
+    mean, scale : ndarray of shape (n_features,)
+        The scaler's.
+    coef : ndarray of shape (n_outputs, n_features)
+        ``n_outputs`` is 1 for two classes, else the number of classes the model saw.
+    intercept : ndarray of shape (n_outputs,)
+    columns : ndarray of int, shape (n_seen,)
+        The query class of each class the model saw (its ``classes_``), in its order.
+    """
+
+    behavior: str
+    modality: str
+    rate: float | None
+    reliability: float
+    mean: np.ndarray
+    scale: np.ndarray
+    coef: np.ndarray
+    intercept: np.ndarray
+    columns: np.ndarray
+
+    def proba(self, features: np.ndarray, n_classes: int) -> np.ndarray:
+        """Class probabilities of feature rows, shape (n_rows, n_classes) (zero for unseen classes).
+
+        Parameters
+        ----------
+        features : ndarray of shape (n_rows, n_features)
+        n_classes : int
+        """
+        X = np.atleast_2d(np.asarray(features, dtype=np.float64))
+        if X.shape[1] != self.mean.shape[0]:
+            raise SensorimotorError(
+                f"context {self.behavior}/{self.modality}: {X.shape[1]} features, and the model was trained on "
+                f"{self.mean.shape[0]}"
+            )
+        z = (X - self.mean) / self.scale
+        logits = z @ self.coef.T + self.intercept
+        if self.coef.shape[0] == 1:  # two classes: the logistic of the one decision value
+            p1 = 1.0 / (1.0 + np.exp(-logits[:, 0]))
+            seen = np.stack([1.0 - p1, p1], axis=1)
+        else:
+            e = np.exp(logits - logits.max(axis=1, keepdims=True))
+            seen = e / e.sum(axis=1, keepdims=True)
+        out = np.zeros((X.shape[0], n_classes))
+        out[:, self.columns] = seen
+        return out
+
+    @classmethod
+    def from_pipeline(
+        cls, pipeline: Any, behavior: str, modality: str, rate: float | None, reliability: float, classes: np.ndarray
+    ) -> ContextModel:
+        """The arrays of a fitted ``StandardScaler + LogisticRegression`` pipeline."""
+        scaler, linear = pipeline[0], pipeline[-1]
+        index = {c: i for i, c in enumerate(classes.tolist())}
+        return cls(
+            behavior,
+            modality,
+            rate,
+            float(reliability),
+            np.asarray(scaler.mean_, dtype=np.float64),
+            np.asarray(scaler.scale_, dtype=np.float64),
+            np.asarray(linear.coef_, dtype=np.float64),
+            np.asarray(linear.intercept_, dtype=np.float64),
+            np.array([index[c] for c in linear.classes_.tolist()], dtype=np.int64),
+        )
+
+
+@dataclass(frozen=True)
+class ActiveModel:
+    """Everything a policy needs to answer ``query`` live; build one with :meth:`fit` or :meth:`load`.
+
+    Attributes
+    ----------
+    query : str
+        ``object``, ``category``, ``property:NAME`` or ``word:WORD``
+        (:func:`~sensorimotor.tasks.active.query_labels`).
+    buckets : int
+        Classes of a numeric property.
+    classes : tuple of str
+        The query's answers.
+    answers : dict of str to str
+        Each training object's answer.
+    n_bins : int
+        Time bins of the stream features.
+    contexts : tuple of ContextModel
+    costs : dict of str to float
+        Each behaviour's cost, in the dataset's order.
+    cost_source : str
+    train_loglik : dict of str to ndarray of shape (n_train, n_classes)
+        Each behaviour's out-of-fold weighted log-probabilities of the training items.
+    train_codes : ndarray of int, shape (n_train,)
+    fixed_order : tuple of str
+        The ``best-fixed`` order, chosen on the training items.
+    training : dict
+        What it was trained on: the dataset's name, its trials, and (when simulated) how the
+        simulator made it (``generation``: preset, seed, number of objects).
+    """
+
+    query: str
+    buckets: int
+    classes: tuple[str, ...]
+    answers: dict[str, str]
+    n_bins: int
+    contexts: tuple[ContextModel, ...]
+    costs: dict[str, float]
+    cost_source: str
+    train_loglik: dict[str, np.ndarray]
+    train_codes: np.ndarray
+    fixed_order: tuple[str, ...]
+    training: dict[str, Any]
+
+    @property
+    def behaviors(self) -> list[str]:
+        return list(self.costs)
+
+    @property
+    def log_prior(self) -> np.ndarray:
+        """Log of the training classes' frequencies (each count plus one), shape (n_classes,)."""
+        return log_class_prior(self.train_codes, len(self.classes))
+
+    def behavior_models(self) -> dict[str, BehaviorModel]:
+        """What the policies know of each behaviour (cost, out-of-fold outputs)."""
+        return {b: BehaviorModel(self.costs[b], self.train_loglik[b], self.train_codes) for b in self.behaviors}
+
+    @classmethod
+    def fit(
+        cls,
+        dataset: Dataset,
+        *,
+        query: str = "object",
+        buckets: int = 3,
+        behaviors: Sequence[str] | None = None,
+        modalities: Sequence[str] | None = None,
+        n_bins: int = 10,
+        C: float = 1.0,
+        n_folds: int = 5,
+        costs: str | os.PathLike[str] | None = None,
+        seed: int = 0,
+    ) -> ActiveModel:
+        """Train on every interaction of ``dataset``.
+
+        Parameters
+        ----------
+        dataset : Dataset
+        query : str
+            What to answer.
+        buckets : int
+            Classes of a numeric property query.
+        behaviors, modalities : sequence of str, optional
+            Subsets to use (default: all).
+        n_bins : int
+            Time bins of the stream features.
+        C : float
+            Inverse regularisation of the logistic regressions.
+        n_folds : int
+            Object folds (queries but ``object``) of the out-of-fold outputs.
+        costs : path, optional
+            A ``behavior,cost`` CSV (default: mean recorded durations, else one each).
+        seed : int
+            Seed of the classifiers.
+        """
+        labels = query_labels(dataset, query, buckets=buckets)
+        classes = np.array(sorted(set(labels.values())), dtype=object)
+        if classes.shape[0] < 2:
+            raise SensorimotorError(f"query {query!r}: every object has the answer {classes.tolist()}")
+        _check_folds(dataset, labels, query)
+        target = "object" if query == "object" else "category"
+        splitter = query_splitter(labels, query, n_folds=n_folds)
+        keep_b, keep_m = set(behaviors or dataset.behaviors), set(modalities or dataset.modalities)
+        ctxs = [(b, m) for b, m in dataset.contexts() if b in keep_b and m in keep_m]
+        if not ctxs:
+            raise SensorimotorError("no (behaviour, modality) context is selected")
+        fitted, parts = [], []
+        for b, m in ctxs:
+            data = filled(relabelled(context_features(dataset, b, m, n_bins=n_bins), labels))
+            res = fit_context(data, target=target, classes=classes, classifier="logreg", classifier_params={"C": C},
+                              seed=seed, splitter=splitter)  # fmt: skip
+            rate = dataset.modality_specs[m].rate
+            fitted.append(ContextModel.from_pipeline(res.model, b, m, rate, res.reliability, classes))
+            parts.append((b, res.reliability, data.objects, data.trials, res.oof_proba))
+        names = list(dict.fromkeys(b for b, _ in ctxs))
+        train = behavior_logliks(parts, names)
+        items = common_items(train)
+        if not items:
+            raise SensorimotorError(
+                f"query {query!r}: no training item has out-of-fold outputs of every selected behaviour; select "
+                "behaviours recorded on the same trials (--behaviors)"
+            )
+        code = {c: i for i, c in enumerate(classes.tolist())}
+        codes = np.array([code[labels[o]] for o, _ in items], dtype=np.int64)
+        cost, source = _costs(dataset, names, costs)
+        loglik = {b: stacked(train[b], items) for b in names}
+        order = best_fixed_order(loglik, codes, log_class_prior(codes, len(classes)), cost)
+        generation = dataset.info.extra.get("generation")
+        training = {
+            "dataset": dataset.info.name,
+            "trials": sorted({r.trial for r in dataset.records}),
+            "generation": dict(generation) if isinstance(generation, Mapping) else None,
+        }
+        return cls(query, buckets, tuple(str(c) for c in classes), {o: str(a) for o, a in labels.items()}, n_bins,
+                   tuple(fitted), cost, source, loglik, codes, order, training)  # fmt: skip
+
+    # -- live use --------------------------------------------------------------------------
+    def loglik(self, behavior: str, streams: Mapping[str, np.ndarray]) -> np.ndarray:
+        """One interaction's weighted log-probabilities, summed over its modalities, shape (n_classes,).
+
+        Parameters
+        ----------
+        behavior : str
+        streams : mapping of str to ndarray of shape (n_samples, n_channels)
+            The interaction's streams by modality (those the model has no context for are ignored).
+        """
+        total = np.zeros(len(self.classes))
+        used = [c for c in self.contexts if c.behavior == behavior and c.modality in streams]
+        if not used:
+            known = sorted({f"{c.behavior}/{c.modality}" for c in self.contexts})
+            given = ", ".join(f"{behavior}/{m}" for m in streams) or "nothing"
+            raise SensorimotorError(f"no trained context for {given}; the model knows {', '.join(known)}")
+        for c in used:
+            x = stream_features(np.asarray(streams[c.modality]), c.rate, n_bins=self.n_bins)
+            total += weighted_loglik(c.proba(x[None, :], len(self.classes))[0], c.reliability)
+        return total
+
+    # -- persistence -----------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write ``model.json`` and ``arrays.npz`` into directory ``path`` (each atomically)."""
+        out = Path(path)
+        arrays: dict[str, np.ndarray] = {"train_codes": self.train_codes}
+        ctx_meta = []
+        for c in self.contexts:
+            for key in ("mean", "scale", "coef", "intercept", "columns"):
+                arrays[f"ctx/{c.behavior}/{c.modality}/{key}"] = getattr(c, key)
+            ctx_meta.append({"behavior": c.behavior, "modality": c.modality, "rate": c.rate,
+                             "reliability": None if not np.isfinite(c.reliability) else c.reliability})  # fmt: skip
+        for b, v in self.train_loglik.items():
+            arrays[f"oof/{b}"] = v
+        meta = {
+            "kind": MODEL_KIND,
+            "schema_version": SCHEMA_VERSION,
+            "query": self.query,
+            "buckets": self.buckets,
+            "classes": list(self.classes),
+            "answers": self.answers,
+            "n_bins": self.n_bins,
+            "classifier": "logreg",
+            "contexts": ctx_meta,
+            "costs": self.costs,
+            "cost_source": self.cost_source,
+            "fixed_order": list(self.fixed_order),
+            "training": self.training,
+        }
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **arrays)
+        atomic_write_bytes(out / ARRAYS_FILE, buf.getvalue())
+        atomic_write_bytes(out / MODEL_FILE, (json.dumps(meta, indent=2) + "\n").encode())
+        return out
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> ActiveModel:
+        """Read a model written by :meth:`save`; a file that does not match the schema is refused."""
+        root = Path(path)
+        mfile, afile = root / MODEL_FILE, root / ARRAYS_FILE
+        meta = _read_json(mfile, afile)
+        _field(mfile, meta, "kind", str, equals=MODEL_KIND)
+        _field(mfile, meta, "schema_version", int, equals=SCHEMA_VERSION)
+        classes = tuple(str(c) for c in _field(mfile, meta, "classes", list))
+        costs = {str(b): float(v) for b, v in _field(mfile, meta, "costs", dict).items()}
+        arrays = _read_arrays(afile)
+        n = len(classes)
+        contexts = tuple(_load_context(mfile, afile, c, arrays, n) for c in _field(mfile, meta, "contexts", list))
+        codes = _array(afile, arrays, "train_codes", ndim=1)
+        if codes.size and (codes.min() < 0 or codes.max() >= n):
+            raise DataFormatError(afile, "train_codes", f"class codes in [0, {n})")
+        loglik = {b: _array(afile, arrays, f"oof/{b}", shape=(codes.shape[0], n)) for b in costs}
+        return cls(
+            str(_field(mfile, meta, "query", str)),
+            int(_field(mfile, meta, "buckets", int)),
+            classes,
+            {str(o): str(a) for o, a in _field(mfile, meta, "answers", dict).items()},
+            int(_field(mfile, meta, "n_bins", int)),
+            contexts,
+            costs,
+            str(_field(mfile, meta, "cost_source", str)),
+            loglik,
+            codes.astype(np.int64),
+            tuple(str(b) for b in _field(mfile, meta, "fixed_order", list)),
+            dict(_field(mfile, meta, "training", dict)),
+        )
+
+
+def _check_folds(dataset: Dataset, labels: Mapping[str, str], query: str) -> None:
+    """The folds inside the training data need two trials per object, or two objects per answer."""
+    if query == "object":
+        trials = {r.trial for r in dataset.records}
+        if len(trials) < 2:
+            raise SensorimotorError(
+                f"query 'object': the folds inside the training data need at least two trials per object, and "
+                f"{dataset.info.name!r} has {len(trials)}"
+            )
+        return
+    answers = list(labels.values())
+    fewest = min(set(answers), key=answers.count)
+    if answers.count(fewest) < 2:
+        raise SensorimotorError(
+            f"query {query!r}: the folds inside the training data need at least two objects with each answer, and "
+            f"{fewest!r} has {answers.count(fewest)}"
+        )
+
+
+def _costs(
+    dataset: Dataset, behaviors: Sequence[str], path: str | os.PathLike[str] | None
+) -> tuple[dict[str, float], str]:
+    if path:
+        return read_costs_csv(path, behaviors), "costs CSV"
+    recorded = recorded_costs(dataset.records, behaviors)
+    if recorded is None:
+        return dict.fromkeys(behaviors, 1.0), "one per behaviour (no recorded durations)"
+    return recorded, "mean recorded duration in the training items (s)"
+
+
+def _read_json(mfile: Path, afile: Path) -> Any:
+    for f in (mfile, afile):
+        if not f.is_file():
+            raise DataFormatError(f, None, "a file of a model written by `sensorimotor model fit-active`")
+    try:
+        meta = json.loads(mfile.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise DataFormatError(mfile, None, f"JSON ({e})") from None
+    if not isinstance(meta, dict):
+        raise DataFormatError(mfile, None, "a JSON object")
+    return meta
+
+
+def _field(file: Path, obj: Mapping[str, Any], key: str, typ: type, *, equals: Any = None) -> Any:
+    if key not in obj:
+        raise DataFormatError(file, key, "a value (the key is missing)")
+    value = obj[key]
+    if not isinstance(value, typ) or (typ is int and isinstance(value, bool)):
+        raise DataFormatError(file, key, f"a {typ.__name__}, got {type(value).__name__}")
+    if equals is not None and value != equals:
+        raise DataFormatError(file, key, f"{equals!r}, got {value!r}")
+    return value
+
+
+def _read_arrays(afile: Path) -> dict[str, np.ndarray]:
+    try:
+        with np.load(afile, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except (ValueError, OSError, EOFError) as e:
+        raise DataFormatError(afile, None, f"an .npz of plain arrays ({e})") from None
+
+
+def _array(
+    afile: Path,
+    arrays: Mapping[str, np.ndarray],
+    key: str,
+    *,
+    ndim: int | None = None,
+    shape: tuple[int, ...] | None = None,
+) -> np.ndarray:
+    if key not in arrays:
+        raise DataFormatError(afile, key, "an array (it is missing)")
+    a = arrays[key]
+    if a.dtype.kind not in "fiu":
+        raise DataFormatError(afile, key, f"a numeric array, got dtype {a.dtype}")
+    if ndim is not None and a.ndim != ndim:
+        raise DataFormatError(afile, key, f"{ndim} dimensions, got shape {a.shape}")
+    if shape is not None and a.shape != shape:
+        raise DataFormatError(afile, key, f"shape {shape}, got {a.shape}")
+    return a
+
+
+def _load_context(
+    mfile: Path, afile: Path, meta: Any, arrays: Mapping[str, np.ndarray], n_classes: int
+) -> ContextModel:
+    if not isinstance(meta, dict):
+        raise DataFormatError(mfile, "contexts", "a list of objects")
+    b = str(_field(mfile, meta, "behavior", str))
+    m = str(_field(mfile, meta, "modality", str))
+    rate, rel = meta.get("rate"), meta.get("reliability")
+    key = f"ctx/{b}/{m}"
+    mean = _array(afile, arrays, f"{key}/mean", ndim=1).astype(np.float64)
+    d = mean.shape[0]
+    scale = _array(afile, arrays, f"{key}/scale", shape=(d,)).astype(np.float64)
+    coef = _array(afile, arrays, f"{key}/coef", ndim=2).astype(np.float64)
+    intercept = _array(afile, arrays, f"{key}/intercept", shape=(coef.shape[0],)).astype(np.float64)
+    columns = _array(afile, arrays, f"{key}/columns", ndim=1).astype(np.int64)
+    outputs = 1 if columns.shape[0] == 2 else columns.shape[0]
+    if coef.shape != (outputs, d) or columns.min(initial=0) < 0 or columns.max(initial=0) >= n_classes:
+        raise DataFormatError(afile, f"{key}/coef", f"shape ({outputs}, {d}) and class columns in [0, {n_classes})")
+    return ContextModel(b, m, None if rate is None else float(rate), float("nan") if rel is None else float(rel),
+                        mean, scale, coef, intercept, columns)  # fmt: skip
+
+
+# -- closed loop with the simulated robot ----------------------------------------------------
+def live_simulator(model: ActiveModel, scene: str, *, seed: int) -> Any:
+    """The simulated robot of preset ``scene``, with the objects the model was trained on.
+
+    The catalogue is the one of the simulation the model was trained on (its seed and size);
+    ``seed`` seeds the live interactions. Refused when the model was not trained on data
+    that preset simulated.
+    """
+    from sensorimotor.sim.generate import LiveSimulator
+
+    generation = model.training.get("generation") or {}
+    made_by = generation.get("preset")
+    if made_by != scene:
+        dataset = model.training.get("dataset")
+        what = f"data simulated by preset {made_by!r}" if made_by else f"{dataset!r}, not simulated"
+        raise SensorimotorError(
+            f"--scene {scene}: the model was trained on {what}; explore needs a model trained on a dataset the "
+            f"preset {scene!r} simulated (sensorimotor simulate {scene} --out DIR, then model fit-active --data DIR)"
+        )
+    return LiveSimulator(
+        scene,
+        seed=seed,
+        catalogue_seed=int(generation["seed"]),
+        n_objects=int(generation["n_objects"]),
+        config_overrides=generation.get("config_overrides") or {},
+    )
+
+
+def first_unseen_trial(model: ActiveModel, seed: int) -> int:
+    """The first trial whose live interactions the model never saw.
+
+    With the training simulation's seed, the trials after the stored ones; with another
+    seed every interaction is new, and trial 1 is.
+    """
+    generation = model.training.get("generation") or {}
+    if int(generation.get("seed", seed)) != int(seed):
+        return 1
+    return max([0, *map(int, model.training.get("trials") or [])]) + 1
+
+
+def explore_object(
+    model: ActiveModel,
+    perform: Any,
+    *,
+    policy: str,
+    rule: StopRule | None,
+    seed: int,
+    on_step: Any = None,
+) -> Exploration:
+    """Run one policy live: ``perform(behaviour) -> {modality: samples}`` is called only when it asks.
+
+    Parameters
+    ----------
+    model : ActiveModel
+    perform : callable
+        ``behaviour -> mapping of modality to ndarray of shape (n_samples, n_channels)``.
+    policy : str
+        One of :data:`~sensorimotor.tasks.active.POLICIES`.
+    rule : StopRule or None
+        None: every behaviour.
+    seed : int
+        Seeds the ``random`` order.
+    on_step : callable, optional
+        Called with each :class:`~sensorimotor.tasks.active.Step` as it is done.
+    """
+    models = model.behavior_models()
+    choose = policy_chooser(policy, models, fixed_order=model.fixed_order, seed=seed)
+    return explore(choose, lambda b: model.loglik(b, perform(b)), models, model.log_prior, rule, on_step=on_step)
+
+
+def session_log(
+    model: ActiveModel, exploration: Exploration, *, header: Mapping[str, Any], truth: str | None
+) -> list[dict[str, Any]]:
+    """The session as JSON Lines records: a header, one record per step, the decision.
+
+    Parameters
+    ----------
+    model : ActiveModel
+    exploration : Exploration
+    header : mapping
+        What the session was (scene, object, trial, policy, stopping rule, seeds).
+    truth : str or None
+        The object's true answer, when known.
+    """
+
+    def belief(p: np.ndarray) -> dict[str, float]:
+        return {c: float(v) for c, v in zip(model.classes, p, strict=True)}
+
+    records: list[dict[str, Any]] = [{"record": "session", "query": model.query, **header, "truth": truth,
+                                      "prior": belief(exploration.prior)}]  # fmt: skip
+    for i, s in enumerate(exploration.steps, start=1):
+        top = int(np.argmax(s.posterior))
+        records.append({"record": "step", "step": i, "behavior": s.behavior, "cost": s.cost, "spent": s.spent,
+                        "expected_gain_per_cost": s.gain_per_cost, "posterior": belief(s.posterior),
+                        "top": model.classes[top], "confidence": float(s.posterior[top])})  # fmt: skip
+    answer = model.classes[exploration.answer]
+    spent = exploration.steps[-1].spent if exploration.steps else 0.0
+    records.append({"record": "decision", "answer": answer, "correct": None if truth is None else answer == truth,
+                    "stopped": exploration.stopped, "behaviors": len(exploration.steps), "spent": spent})  # fmt: skip
+    return records
