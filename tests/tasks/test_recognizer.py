@@ -6,7 +6,8 @@ import pytest
 
 from sensorimotor.data.synthetic import make_synthetic_recordings
 from sensorimotor.errors import DataFormatError, SensorimotorError
-from sensorimotor.tasks.recognizer import ARRAYS_FILE, MODEL_FILE, InteractiveRecognizer
+from sensorimotor.models.saved import ARRAYS_FILE, MODEL_FILE
+from sensorimotor.tasks.recognizer import InteractiveRecognizer
 
 
 @pytest.fixture(scope="module")

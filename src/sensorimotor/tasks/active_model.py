@@ -15,8 +15,6 @@ names the key that does not match.
 
 from __future__ import annotations
 
-import io
-import json
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -26,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.store import atomic_write_bytes
 from sensorimotor.errors import DataFormatError, SensorimotorError
+from sensorimotor.models.saved import SavedArrays, expect_field, read_model_json, write_model_dir
 from sensorimotor.tasks.active import (
     BehaviorModel,
     Exploration,
@@ -51,8 +49,6 @@ from sensorimotor.tasks.recognition import context_features, fit_context, stream
 
 MODEL_KIND = "sensorimotor.active-model"
 SCHEMA_VERSION = 1
-MODEL_FILE = "model.json"
-ARRAYS_FILE = "arrays.npz"
 
 
 @dataclass(frozen=True)
@@ -315,42 +311,38 @@ class ActiveModel:
             "fixed_order": list(self.fixed_order),
             "training": self.training,
         }
-        buf = io.BytesIO()
-        np.savez_compressed(buf, **arrays)
-        atomic_write_bytes(out / ARRAYS_FILE, buf.getvalue())
-        atomic_write_bytes(out / MODEL_FILE, (json.dumps(meta, indent=2) + "\n").encode())
-        return out
+        return write_model_dir(out, meta, arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> ActiveModel:
         """Read a model written by :meth:`save`; a file that does not match the schema is refused."""
-        root = Path(path)
-        mfile, afile = root / MODEL_FILE, root / ARRAYS_FILE
-        meta = _read_json(mfile, afile)
-        _field(mfile, meta, "kind", str, equals=MODEL_KIND)
-        _field(mfile, meta, "schema_version", int, equals=SCHEMA_VERSION)
-        classes = tuple(str(c) for c in _field(mfile, meta, "classes", list))
-        costs = {str(b): float(v) for b, v in _field(mfile, meta, "costs", dict).items()}
-        arrays = _read_arrays(afile)
+        mfile, afile, meta = read_model_json(Path(path), "a model written by `sensorimotor model fit-active`")
+        if not isinstance(meta, dict):
+            raise DataFormatError(mfile, None, "a JSON object")
+        expect_field(mfile, meta, "kind", str, equals=MODEL_KIND)
+        expect_field(mfile, meta, "schema_version", int, equals=SCHEMA_VERSION)
+        classes = tuple(str(c) for c in expect_field(mfile, meta, "classes", list))
+        costs = {str(b): float(v) for b, v in expect_field(mfile, meta, "costs", dict).items()}
+        arrays = SavedArrays.read(afile)
         n = len(classes)
-        contexts = tuple(_load_context(mfile, afile, c, arrays, n) for c in _field(mfile, meta, "contexts", list))
-        codes = _array(afile, arrays, "train_codes", ndim=1)
+        contexts = tuple(_load_context(mfile, afile, c, arrays, n) for c in expect_field(mfile, meta, "contexts", list))
+        codes = arrays.get("train_codes", 1)
         if codes.size and (codes.min() < 0 or codes.max() >= n):
             raise DataFormatError(afile, "train_codes", f"class codes in [0, {n})")
-        loglik = {b: _array(afile, arrays, f"oof/{b}", shape=(codes.shape[0], n)) for b in costs}
+        loglik = {b: arrays.get(f"oof/{b}", shape=(codes.shape[0], n)) for b in costs}
         return cls(
-            str(_field(mfile, meta, "query", str)),
-            int(_field(mfile, meta, "buckets", int)),
+            str(expect_field(mfile, meta, "query", str)),
+            int(expect_field(mfile, meta, "buckets", int)),
             classes,
-            {str(o): str(a) for o, a in _field(mfile, meta, "answers", dict).items()},
-            int(_field(mfile, meta, "n_bins", int)),
+            {str(o): str(a) for o, a in expect_field(mfile, meta, "answers", dict).items()},
+            int(expect_field(mfile, meta, "n_bins", int)),
             contexts,
             costs,
-            str(_field(mfile, meta, "cost_source", str)),
+            str(expect_field(mfile, meta, "cost_source", str)),
             loglik,
             codes.astype(np.int64),
-            tuple(str(b) for b in _field(mfile, meta, "fixed_order", list)),
-            dict(_field(mfile, meta, "training", dict)),
+            tuple(str(b) for b in expect_field(mfile, meta, "fixed_order", list)),
+            dict(expect_field(mfile, meta, "training", dict)),
         )
 
 
@@ -384,73 +376,19 @@ def _costs(
     return recorded, "mean recorded duration in the training items (s)"
 
 
-def _read_json(mfile: Path, afile: Path) -> Any:
-    for f in (mfile, afile):
-        if not f.is_file():
-            raise DataFormatError(f, None, "a file of a model written by `sensorimotor model fit-active`")
-    try:
-        meta = json.loads(mfile.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise DataFormatError(mfile, None, f"JSON ({e})") from None
-    if not isinstance(meta, dict):
-        raise DataFormatError(mfile, None, "a JSON object")
-    return meta
-
-
-def _field(file: Path, obj: Mapping[str, Any], key: str, typ: type, *, equals: Any = None) -> Any:
-    if key not in obj:
-        raise DataFormatError(file, key, "a value (the key is missing)")
-    value = obj[key]
-    if not isinstance(value, typ) or (typ is int and isinstance(value, bool)):
-        raise DataFormatError(file, key, f"a {typ.__name__}, got {type(value).__name__}")
-    if equals is not None and value != equals:
-        raise DataFormatError(file, key, f"{equals!r}, got {value!r}")
-    return value
-
-
-def _read_arrays(afile: Path) -> dict[str, np.ndarray]:
-    try:
-        with np.load(afile, allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
-    except (ValueError, OSError, EOFError) as e:
-        raise DataFormatError(afile, None, f"an .npz of plain arrays ({e})") from None
-
-
-def _array(
-    afile: Path,
-    arrays: Mapping[str, np.ndarray],
-    key: str,
-    *,
-    ndim: int | None = None,
-    shape: tuple[int, ...] | None = None,
-) -> np.ndarray:
-    if key not in arrays:
-        raise DataFormatError(afile, key, "an array (it is missing)")
-    a = arrays[key]
-    if a.dtype.kind not in "fiu":
-        raise DataFormatError(afile, key, f"a numeric array, got dtype {a.dtype}")
-    if ndim is not None and a.ndim != ndim:
-        raise DataFormatError(afile, key, f"{ndim} dimensions, got shape {a.shape}")
-    if shape is not None and a.shape != shape:
-        raise DataFormatError(afile, key, f"shape {shape}, got {a.shape}")
-    return a
-
-
-def _load_context(
-    mfile: Path, afile: Path, meta: Any, arrays: Mapping[str, np.ndarray], n_classes: int
-) -> ContextModel:
+def _load_context(mfile: Path, afile: Path, meta: Any, arrays: SavedArrays, n_classes: int) -> ContextModel:
     if not isinstance(meta, dict):
         raise DataFormatError(mfile, "contexts", "a list of objects")
-    b = str(_field(mfile, meta, "behavior", str))
-    m = str(_field(mfile, meta, "modality", str))
+    b = str(expect_field(mfile, meta, "behavior", str))
+    m = str(expect_field(mfile, meta, "modality", str))
     rate, rel = meta.get("rate"), meta.get("reliability")
     key = f"ctx/{b}/{m}"
-    mean = _array(afile, arrays, f"{key}/mean", ndim=1).astype(np.float64)
+    mean = arrays.get(f"{key}/mean", 1).astype(np.float64)
     d = mean.shape[0]
-    scale = _array(afile, arrays, f"{key}/scale", shape=(d,)).astype(np.float64)
-    coef = _array(afile, arrays, f"{key}/coef", ndim=2).astype(np.float64)
-    intercept = _array(afile, arrays, f"{key}/intercept", shape=(coef.shape[0],)).astype(np.float64)
-    columns = _array(afile, arrays, f"{key}/columns", ndim=1).astype(np.int64)
+    scale = arrays.get(f"{key}/scale", shape=(d,)).astype(np.float64)
+    coef = arrays.get(f"{key}/coef", 2).astype(np.float64)
+    intercept = arrays.get(f"{key}/intercept", shape=(coef.shape[0],)).astype(np.float64)
+    columns = arrays.get(f"{key}/columns", 1).astype(np.int64)
     outputs = 1 if columns.shape[0] == 2 else columns.shape[0]
     if coef.shape != (outputs, d) or columns.min(initial=0) < 0 or columns.max(initial=0) >= n_classes:
         raise DataFormatError(afile, f"{key}/coef", f"shape ({outputs}, {d}) and class columns in [0, {n_classes})")

@@ -14,8 +14,6 @@ against the schema and names the key that does not match.
 
 from __future__ import annotations
 
-import io
-import json
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict
@@ -26,18 +24,21 @@ import numpy as np
 
 from sensorimotor.align import alignment_distances, default_gap
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.store import atomic_write_bytes
 from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError, check_positive_integer
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.models.alignment_knn import nearest_codes, neighbour_shares, vote
+from sensorimotor.models.saved import (
+    SavedArrays,
+    expect_field,
+    read_model_json,
+    write_model_dir,
+)
 from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.interactive import SequenceOptions, modality_vectors, stream_vectors, tokenize
 from sensorimotor.tasks.online import choose_next, normalise
 
 MODEL_KIND = "sensorimotor.interactive-recognizer"
 SCHEMA_VERSION = 1
-MODEL_FILE = "model.json"
-ARRAYS_FILE = "arrays.npz"
 
 
 class InteractiveRecognizer:
@@ -213,31 +214,25 @@ class InteractiveRecognizer:
             "oof_behaviors": list(self.oof),
             "options": asdict(self.options),
         }
-        buf = io.BytesIO()
-        np.savez_compressed(buf, **arrays)
-        atomic_write_bytes(out / ARRAYS_FILE, buf.getvalue())
-        atomic_write_bytes(out / MODEL_FILE, (json.dumps(meta, indent=2) + "\n").encode())
-        return out
+        return write_model_dir(out, meta, arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> InteractiveRecognizer:
         """Read a model written by :meth:`save`; a file that does not match the schema is refused."""
-        root = Path(path)
-        mfile, afile = root / MODEL_FILE, root / ARRAYS_FILE
-        meta = _read_model_json(mfile, afile)
-        _expect(mfile, meta, "kind", str, equals=MODEL_KIND)
-        _expect(mfile, meta, "schema_version", int, equals=SCHEMA_VERSION)
-        classes = _expect(mfile, meta, "classes", list)
-        k = _expect(mfile, meta, "k", int)
-        mods = _expect(mfile, meta, "modalities", dict)
-        ctx_meta = _expect(mfile, meta, "contexts", list)
-        oof_b = _expect(mfile, meta, "oof_behaviors", list)
-        opts = _expect(mfile, meta, "options", dict)
+        mfile, afile, meta = read_model_json(Path(path), "a saved interactive recogniser")
+        expect_field(mfile, meta, "kind", str, equals=MODEL_KIND)
+        expect_field(mfile, meta, "schema_version", int, equals=SCHEMA_VERSION)
+        classes = expect_field(mfile, meta, "classes", list)
+        k = expect_field(mfile, meta, "k", int)
+        mods = expect_field(mfile, meta, "modalities", dict)
+        ctx_meta = expect_field(mfile, meta, "contexts", list)
+        oof_b = expect_field(mfile, meta, "oof_behaviors", list)
+        opts = expect_field(mfile, meta, "options", dict)
         try:
             options = SequenceOptions(**opts)
         except TypeError as e:
             raise DataFormatError(mfile, "options", f"the fields of SequenceOptions ({e})") from None
-        arrays = _SavedArrays.read(afile)
+        arrays = SavedArrays.read(afile)
         n_classes = len(classes)
         soms, rates, gaps = _load_soms(mfile, mods, arrays)
         contexts = _load_contexts(mfile, ctx_meta, arrays, soms, n_classes)
@@ -254,46 +249,8 @@ class InteractiveRecognizer:
         )
 
 
-def _read_model_json(mfile: Path, afile: Path) -> Any:
-    """The parsed ``model.json``, once both files of a saved model are known to exist."""
-    for f in (mfile, afile):
-        if not f.is_file():
-            raise DataFormatError(f, None, f"a saved interactive recogniser ({MODEL_FILE} and {ARRAYS_FILE})")
-    try:
-        return json.loads(mfile.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise DataFormatError(mfile, None, f"JSON ({e})") from None
-
-
-class _SavedArrays:
-    """The arrays of ``arrays.npz``, looked up by the keys that ``model.json`` implies."""
-
-    def __init__(self, file: Path, arrays: dict[str, np.ndarray]) -> None:
-        self.file = file
-        self.arrays = arrays
-
-    @classmethod
-    def read(cls, file: Path) -> _SavedArrays:
-        """Read every array of ``file``; pickled objects are refused."""
-        try:
-            with np.load(file, allow_pickle=False) as z:
-                arrays = {key: z[key] for key in z.files}
-        except (ValueError, OSError) as e:
-            raise DataFormatError(file, None, f"a NumPy .npz archive of plain arrays ({e})") from None
-        return cls(file, arrays)
-
-    def get(self, key: str, ndim: int) -> np.ndarray:
-        """The array ``key``, which must exist (model.json lists it) and have ``ndim`` dimensions."""
-        if key not in self.arrays:
-            raise DataFormatError(self.file, key, "this array (listed by model.json)")
-        a = self.arrays[key]
-        if a.ndim != ndim:
-            raise DataFormatError(self.file, key, f"a {ndim}-D array, found shape {a.shape}")
-        return a
-
-
 def _load_soms(
-    mfile: Path, mods: dict[str, Any], arrays: _SavedArrays
+    mfile: Path, mods: dict[str, Any], arrays: SavedArrays
 ) -> tuple[dict[str, SOMQuantizer], dict[str, Any], dict[str, float]]:
     """Each modality's SOM, sample rate and gap cost, from ``model.json["modalities"]`` and its arrays."""
     soms, rates, gaps = {}, {}, {}
@@ -304,14 +261,14 @@ def _load_soms(
         except (ValueError, KeyError, TypeError) as e:
             raise DataFormatError(arrays.file, f"som/{m}", f"a SOM matching model.json ({e})") from None
         rates[m] = info.get("rate")
-        gaps[m] = float(_expect(mfile, info, "gap", float | int))
+        gaps[m] = float(expect_field(mfile, info, "gap", float | int))
     return soms, rates, gaps
 
 
 def _load_contexts(
     mfile: Path,
     ctx_meta: list[Any],
-    arrays: _SavedArrays,
+    arrays: SavedArrays,
     soms: Mapping[str, SOMQuantizer],
     n_classes: int,
 ) -> dict[tuple[str, str], dict[str, Any]]:
@@ -319,8 +276,8 @@ def _load_contexts(
     afile = arrays.file
     contexts = {}
     for i, c in enumerate(ctx_meta):
-        b = _expect(mfile, c, "behavior", str, where=f"contexts[{i}]")
-        m = _expect(mfile, c, "modality", str, where=f"contexts[{i}]")
+        b = expect_field(mfile, c, "behavior", str, where=f"contexts[{i}]")
+        m = expect_field(mfile, c, "modality", str, where=f"contexts[{i}]")
         if m not in soms:
             raise DataFormatError(mfile, f"contexts[{i}].modality", f"one of {sorted(soms)}, found {m!r}")
         flat = arrays.get(f"ctx/{b}/{m}/tokens", 1).astype(np.int64)
@@ -338,7 +295,7 @@ def _load_contexts(
     return contexts
 
 
-def _load_oof(oof_b: list[Any], arrays: _SavedArrays, n_classes: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def _load_oof(oof_b: list[Any], arrays: SavedArrays, n_classes: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Each behaviour's out-of-fold contributions (n, n_classes) and object codes (n,)."""
     oof = {}
     for b in oof_b:
@@ -363,18 +320,6 @@ def _check_fit_options(
                 raise InvalidOptionError(name, v, known)
     for name, value in counts.items():
         check_positive_integer(name, value)
-
-
-def _expect(file: Path, obj: Mapping[str, Any], key: str, typ: Any, *, equals: Any = None, where: str = "") -> Any:
-    name = f"{where}.{key}" if where else key
-    if not isinstance(obj, Mapping) or key not in obj:
-        raise DataFormatError(file, name, "this field")
-    v = obj[key]
-    if not isinstance(v, typ) or (isinstance(v, bool) and typ is int):
-        raise DataFormatError(file, name, f"a value of type {getattr(typ, '__name__', typ)}, found {v!r}")
-    if equals is not None and v != equals:
-        raise DataFormatError(file, name, f"{equals!r}, found {v!r}")
-    return v
 
 
 class RecognitionSession:
