@@ -686,6 +686,7 @@ def _cmd_model_fit_active(args: argparse.Namespace) -> int:
         modalities=args.modalities.split(",") if args.modalities else None,
         costs=args.costs,
         seed=args.seed,
+        progress=not args.quiet,
     )
     out = model.save(args.out)
     costs = ", ".join(f"{b} {c:.2f}" for b, c in model.costs.items())

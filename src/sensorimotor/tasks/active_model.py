@@ -22,10 +22,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import DataFormatError, SensorimotorError
 from sensorimotor.models.saved import SavedArrays, expect_field, read_model_json, write_model_dir
+from sensorimotor.progress import progress as progress_bar
 from sensorimotor.tasks.active import (
     BehaviorModel,
     Exploration,
@@ -198,6 +200,7 @@ class ActiveModel:
         n_folds: int = 5,
         costs: str | os.PathLike[str] | None = None,
         seed: int = 0,
+        progress: bool = False,
     ) -> ActiveModel:
         """Train on every interaction of ``dataset``.
 
@@ -220,6 +223,8 @@ class ActiveModel:
             A ``behavior,cost`` CSV (default: mean recorded durations, else one each).
         seed : int
             Seed of the classifiers.
+        progress : bool
+            Show a progress bar over the contexts.
         """
         labels = query_labels(dataset, query, buckets=buckets)
         classes = np.array(sorted(set(labels.values())), dtype=object)
@@ -233,10 +238,13 @@ class ActiveModel:
         if not ctxs:
             raise SensorimotorError("no (behaviour, modality) context is selected")
         fitted, parts = [], []
-        for b, m in ctxs:
+        for b, m in progress_bar(ctxs, total=len(ctxs), desc="fitting contexts", enabled=progress):
             data = filled(relabelled(context_features(dataset, b, m, n_bins=n_bins), labels))
-            res = fit_context(data, target=target, classes=classes, classifier="logreg", classifier_params={"C": C},
-                              seed=seed, splitter=splitter)  # fmt: skip
+            # One BLAS thread: the matrices are small, and threads cost more than they give
+            # (3x slower on 2 busy cores, measured); the experiment's workers do the same.
+            with threadpool_limits(1):
+                res = fit_context(data, target=target, classes=classes, classifier="logreg",
+                                  classifier_params={"C": C}, seed=seed, splitter=splitter)  # fmt: skip
             rate = dataset.modality_specs[m].rate
             fitted.append(ContextModel.from_pipeline(res.model, b, m, rate, res.reliability, classes))
             parts.append((b, res.reliability, data.objects, data.trials, res.oof_proba))
