@@ -41,6 +41,9 @@ def test_the_error_names_the_extra_and_is_both_ours_and_an_import_error() -> Non
     # A package that is there but fails to import says why.
     broken = missing_extra("torch", ImportError("libcudnn.so.9: cannot open shared object file", name="torch._C"))
     assert str(broken).startswith("torch is installed but cannot be imported") and "libcudnn.so.9" in str(broken)
+    # An extra of two packages names the one that is missing.
+    sk = missing_extra("peers", ModuleNotFoundError("No module named 'sktime'", name="sktime"))
+    assert str(sk).startswith("sktime is not installed") and "sensorimotor[peers]" in str(sk)
     with pytest.raises(MissingExtraError, match=r"sensorimotor\[peers\]"):
         require_hidden = missing_extra("peers")
         raise require_hidden

@@ -29,12 +29,19 @@ class Extra:
         The module imported to use it.
     used_by : str
         What needs it, for the error message and the README.
+    also : tuple of (str, str)
+        Further (distribution, module) pairs it installs.
     """
 
     name: str
     package: str
     module: str
     used_by: str
+    also: tuple[tuple[str, str], ...] = ()
+
+    def package_of(self, module: str | None) -> str | None:
+        """The distribution of the extra whose top-level module is ``module`` (a failed import's name), if any."""
+        return next((pkg for pkg, mod in ((self.package, self.module), *self.also) if mod == module), None)
 
 
 #: Every extra but ``all``, ``bench`` and ``test`` (which only collect others).
@@ -43,7 +50,13 @@ EXTRAS = MappingProxyType(
         e.name: e
         for e in (
             Extra("torch", "torch", "torch", "the encoder-decoder networks of tatiya2019"),
-            Extra("peers", "tslearn", "tslearn", "the DTW k-NN peer of sinapov2011 (peers=[\"dtw-knn\"])"),
+            Extra(
+                "peers",
+                "tslearn",
+                "tslearn",
+                "today's peers: DTW k-NN (tslearn) and MiniRocket (sktime) in sinapov2011 and koonce",
+                also=(("sktime", "sktime"),),
+            ),
             Extra("ros", "rosbags", "rosbags", "the rosbag2 importer"),
             Extra("dask", "distributed", "distributed", "the Dask scheduler (--scheduler local:N or tcp://HOST:PORT)"),
         )
@@ -65,8 +78,9 @@ def missing_extra(name: str, exc: ImportError | None = None) -> MissingExtraErro
     """
     extra = EXTRAS[name]
     part = f"an optional part of sensorimotor, for {extra.used_by}"
-    if exc is None or exc.name == extra.module:
-        message = f"{extra.package} is not installed ({part}): pip install 'sensorimotor[{extra.name}]'"
+    missing = extra.package if exc is None else extra.package_of(exc.name)
+    if missing is not None:
+        message = f"{missing} is not installed ({part}): pip install 'sensorimotor[{extra.name}]'"
     else:
         # The package is there, but one of its own imports failed: say which.
         message = (

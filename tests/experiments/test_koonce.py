@@ -75,6 +75,35 @@ def test_runs_every_figure_and_writes_the_report(dataset_dir: Path, tmp_path: Pa
     assert again.metrics["streaming_delay_s"] == m["streaming_delay_s"]
 
 
+def test_peers_join_the_detectors_and_leave_every_other_metric_alone(dataset_dir: Path, tmp_path: Path) -> None:
+    pytest.importorskip("torch")
+    base = run_experiment("koonce", dataset_dir, tmp_path / "base", quick=True, scheduler="serial", overrides=TINY)
+    peers = {"peers": ["cnn1d"], "peer_length": 32, "cnn_epochs": 3}
+    res = run_experiment(
+        "koonce", dataset_dir, tmp_path / "peers", quick=True, scheduler="serial", overrides={**TINY, **peers}
+    )
+    m = res.metrics
+    assert set(m["peers"]) == {"raw/cnn1d"} and set(m["detector_seconds"]) == {
+        "correlation/logistic",
+        "isomap/logistic",
+        "raw/cnn1d",
+    }
+    assert all(t["cv_seconds"] > 0 and t["unit_seconds"] >= t["cv_seconds"] for t in m["detector_seconds"].values())
+    cnn, head = m["peers"]["raw/cnn1d"], m["detector"]["correlation/logistic"]
+    # The same segments, and one AUC per fold of the detectors' folds.
+    assert (cnn["model"], cnn["features"], len(cnn["fold_auc"])) == ("cnn1d", "raw", 3)
+    assert (cnn["n_fit"], cnn["n_no_fit"]) == (head["n_fit"], head["n_no_fit"])
+    assert 0.0 <= cnn["auc"] <= 1.0 and set(cnn["by_block"]) == {"circle", "cross", "hexagon"}
+    # Everything else is what a run without peers gives (times aside); without peers, no new keys.
+    assert "peers" not in base.metrics and "detector_seconds" not in base.metrics
+    timing = {"unit_seconds", "peers", "detector_seconds"}
+    assert {k: v for k, v in m.items() if k not in timing} == {k: v for k, v in base.metrics.items() if k not in timing}
+    assert any("Peers (cnn1d)" in d for d in res.deviations)
+    text = write_report(tmp_path / "peers").read_text()
+    assert "Today&#x27;s peers" in text or "Today's peers" in text
+    assert "Today" not in write_report(tmp_path / "base").read_text()
+
+
 def test_refuses_data_without_entry_times_and_bad_options(dataset_dir: Path, tmp_path: Path) -> None:
     plain = save_dataset(make_synthetic_dataset(n_categories=2, objects_per_category=2, seed=0), tmp_path / "plain")
     with pytest.raises(DataRequirementError, match="context explore/torque is not in the dataset"):
@@ -91,12 +120,30 @@ def test_refuses_data_without_entry_times_and_bad_options(dataset_dir: Path, tmp
         )
 
 
+def test_a_missing_peer_package_is_named_before_any_work(
+    dataset_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import importlib.util
+
+    from sensorimotor.optional import MissingExtraError
+
+    with pytest.raises(InvalidOptionError, match="rocket"):
+        run_experiment("koonce", dataset_dir, tmp_path / "f", quick=True, overrides={"peers": ["rocket"]})
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "sktime" else real(name, *a))
+    with pytest.raises(MissingExtraError, match=r"sensorimotor\[peers\]"):
+        run_experiment("koonce", dataset_dir, tmp_path / "g", quick=True, overrides={"peers": ["minirocket"]})
+    assert not (tmp_path / "g").exists()
+
+
 def test_the_typed_configuration_keeps_the_options() -> None:
     from sensorimotor.experiments.koonce import KoonceConfig, KoonceExperiment, _fold_seed
 
     exp = KoonceExperiment()
     full, quick = exp.default_config(quick=False), exp.default_config(quick=True)
-    assert len(full) == 21 and (full["n_folds"], full["stream_windows"], full["stream_hop"]) == (5, [10.0, 5.0], 0.5)
+    assert len(full) == 25 and (full["n_folds"], full["stream_windows"], full["stream_hop"]) == (5, [10.0, 5.0], 0.5)
+    # Today's peers are off unless asked for, so a default run's metrics are the ones it had.
+    assert (full["peers"], full["peer_length"], full["minirocket_kernels"], full["cnn_epochs"]) == ([], 256, 10_000, 60)
     changed = {k: v for k, v in quick.items() if full[k] != v}
     assert changed == {
         "detector_models": ["logistic"],

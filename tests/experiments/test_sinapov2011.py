@@ -10,6 +10,7 @@ from sensorimotor.errors import SensorimotorError
 from sensorimotor.experiments import get_experiment
 from sensorimotor.experiments.base import Unit
 from sensorimotor.experiments.runner import CHECKPOINT_DIR, run_experiment
+from sensorimotor.optional import MissingExtraError
 from sensorimotor.report import write_report
 
 SMALL = {"som_rows": 3, "som_cols": 3, "som_epochs": 2, "object_counts": [2, 4], "n_subsets": 2, "max_objects": None}
@@ -60,6 +61,43 @@ def test_same_seed_same_results_and_peers(dataset_dir: Path, tmp_path: Path) -> 
     assert "Peers on the same folds" in write_report(tmp_path / "a").read_text()
 
 
+@pytest.mark.skipif(
+    importlib.util.find_spec("sktime") is None or importlib.util.find_spec("torch") is None,
+    reason="the peers (sktime) and torch extras",
+)
+def test_time_series_peers_run_on_the_same_folds_with_their_wall_times(dataset_dir: Path, tmp_path: Path) -> None:
+    cfg = dict(
+        SMALL,
+        peers=["minirocket", "cnn1d"],
+        behaviors=["drop"],
+        object_counts=[4],
+        peer_length=24,
+        minirocket_kernels=168,
+        cnn_epochs=3,
+    )
+    a = run_experiment("sinapov2011", dataset_dir, tmp_path / "a", scheduler="serial", overrides=cfg, seed=5)
+    b = run_experiment("sinapov2011", dataset_dir, tmp_path / "b", scheduler="serial", overrides=cfg, seed=5)
+    assert a.metrics["peers"] == b.metrics["peers"]  # a seed fixes the transform and the networks
+    assert set(a.metrics["peers"]) == {"ours", "minirocket", "cnn1d"}
+    for p in ("minirocket", "cnn1d"):
+        row = a.metrics["peers"][p]["drop"]
+        assert set(row) == {"audio", "proprioception", "combined"}
+        assert len(row["combined"]["values"]) == 4  # the same trial folds as ours
+    assert set(a.metrics["peer_seconds"]) == {"ours", "minirocket", "cnn1d"}
+    assert all(s > 0 for s in a.metrics["peer_seconds"].values())
+    devs = " ".join(a.deviations)
+    assert "resampled to 24 samples" in devs and "2 inner trial folds" in devs
+    html = write_report(tmp_path / "a").read_text()
+    assert "MiniRocket + ridge (sktime)" in html and "wall time (s)" in html
+
+
+def test_no_peers_leave_no_peer_timings(dataset_dir: Path, tmp_path: Path) -> None:
+    cfg = dict(SMALL, behaviors=["drop"], object_counts=[4])
+    res = run_experiment("sinapov2011", dataset_dir, tmp_path / "a", scheduler="serial", overrides=cfg)
+    assert res.metrics["peers"] == {} and "peer_seconds" not in res.metrics
+    assert not any("peer" in d for d in res.deviations)
+
+
 def test_bad_configuration_is_refused(dataset_dir: Path, tmp_path: Path) -> None:
     with pytest.raises(SensorimotorError, match="peers"):
         run_experiment(
@@ -69,6 +107,26 @@ def test_bad_configuration_is_refused(dataset_dir: Path, tmp_path: Path) -> None
         run_experiment(
             "sinapov2011", dataset_dir, tmp_path / "y", scheduler="serial", overrides=dict(SMALL, object_counts=[50])
         )
+
+
+def test_a_missing_sktime_is_refused_before_any_work(
+    dataset_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import importlib
+
+    real = importlib.import_module
+
+    def without_sktime(name: str, *args: object) -> object:
+        if name.startswith("sktime"):
+            raise ModuleNotFoundError(f"No module named {name!r}", name="sktime")
+        return real(name, *args)
+
+    monkeypatch.setattr(importlib, "import_module", without_sktime)
+    with pytest.raises(MissingExtraError, match="peers"):
+        run_experiment(
+            "sinapov2011", dataset_dir, tmp_path / "x", scheduler="serial", overrides=dict(SMALL, peers=["minirocket"])
+        )
+    assert not (tmp_path / "x").exists()
 
 
 @pytest.mark.realdata

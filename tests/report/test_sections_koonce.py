@@ -143,6 +143,38 @@ def test_streaming_table_and_paragraph() -> None:
     assert p.startswith("Headline (5 s window, threshold 0.5): median delay 1.2 s") and "0.67 of the entries" in p
 
 
+PEERS = {
+    "raw/minirocket": {
+        "auc": 0.95,
+        "accuracy": 0.9,
+        "balanced_accuracy": 0.85,
+        "fold_auc": [0.9, 1.0],
+        "by_block": {"circle": _block(0.97), "cross": _block(None)},
+    }
+}
+SECONDS = {
+    "correlation/logistic": {"cv_seconds": 0.25, "unit_seconds": 1.5},
+    "raw/minirocket": {"cv_seconds": 12.34, "unit_seconds": 14.0},
+}
+
+
+def test_peers_table_beside_the_detectors_only_with_peers() -> None:
+    assert ko.peers_table(_run()) is None and ko.peers_paragraphs(_run()) == []
+    run = _run(peers=PEERS, detector_seconds=SECONDS)
+    t = ko.peers_table(run)
+    assert t is not None and t.caption.startswith("Today's peers: fit detection, 3-fold")
+    assert t.header[1:4] == ["accuracy", "balanced accuracy", "ROC AUC"] and "CV wall time (s)" in t.header
+    assert [list(r) for r in t.rows] == [
+        ["correlation/logistic", "0.800", "0.700", "0.900", "", "0.2", "1.5"],
+        ["raw/minirocket", "0.900", "0.850", "0.950", "circle 0.97 / cross n/a", "12.3", "14.0"],
+    ]
+    (p,) = ko.peers_paragraphs(run)
+    assert "same 3 trial-held-out folds" in p and "256 samples" in p
+    # A run checkpointed before the times were kept: n/a, not an error.
+    (row,) = [r for r in ko.peers_table(_run(peers=PEERS)).rows if r[0] == "raw/minirocket"]
+    assert list(row[-2:]) == ["n/a", "n/a"]
+
+
 def test_figures_present_only_with_their_data() -> None:
     assert ko.embedding_figure(_run()) is None
     pred = {"x": [0.0, 1.0, 2.0], "y": [0.0, 1.0, 0.5], "z": [1.0, 0.0, 0.5], "label": [0, 1, 0]}
@@ -165,3 +197,6 @@ def test_sections_in_page_order() -> None:
         "Beyond the paper: a streaming fit detector",
     ]
     assert [f.name for f in secs[1].figures] == ["residual_variance"]
+    with_peers = ko.koonce_sections(_run(stream_traces=[], mean_matrices=None, peers=PEERS))
+    assert [s.title for s in with_peers][3] == "Today's peers: time-series classifiers on the raw torques"
+    assert len(with_peers) == 5 and with_peers[3].tables[0].rows[-1][0] == "raw/minirocket"

@@ -162,6 +162,22 @@ def test_peers_table_names_the_best_method() -> None:
     ]
 
 
+def test_peers_summary_puts_mean_accuracy_beside_wall_time() -> None:
+    assert s11.peers_summary_table(_run()) is None
+    peers = {
+        "ours": {"lift": {"audio": _s(0.5), "combined": _s(0.9)}, "drop": {"audio": _s(0.7), "combined": _s(0.8)}},
+        "minirocket": {"lift": {"audio": _s(0.6), "combined": _s(1.0)}, "drop": {"audio": _s(0.4)}},
+    }
+    t = s11.peers_summary_table(_run(peers=peers, peer_seconds={"ours": 12.34, "minirocket": 5.0}))
+    assert t is not None and t.header == ["method", "audio", "combined", "wall time (s)"]
+    assert [list(r) for r in t.rows] == [
+        ["ours (SOM + Needleman-Wunsch k-NN)", "60.0", "85.0", "12.3"],
+        ["MiniRocket + ridge (sktime)", "50.0", "—", "5.0"],  # a mean over some behaviours would mislead
+    ]
+    old_run = s11.peers_summary_table(_run(peers=peers))  # a run from before the timings were kept
+    assert old_run is not None and [r[-1] for r in old_run.rows] == ["—", "—"]
+
+
 def test_sections_leave_out_peers_when_there_are_none() -> None:
     titles = [s.title for s in s11.sinapov2011_sections(_run())]
     assert titles[0] == "Table I: one behaviour" and "Peers on the same folds" not in titles and len(titles) == 6

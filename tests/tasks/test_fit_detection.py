@@ -22,9 +22,11 @@ from sensorimotor.tasks.fit_detection import (
     isomap_embedding,
     label_segments,
     make_synthetic_trials,
+    resample_segments,
     residual_variance,
     score_alarms,
     trial_fold_indices,
+    trial_folds,
 )
 
 # A separated fit cluster leaves the k-NN graph in pieces, which Isomap bridges (and says so).
@@ -95,8 +97,6 @@ def test_detector_separates_fits_and_is_seeded(trials: list) -> None:
 
 
 def test_folds_keep_trials_whole(trials: list) -> None:
-    from sensorimotor.tasks.fit_detection import trial_folds
-
     segs = build_segments(trials)
     fold = trial_folds(segs, 3, seed=0)
     for t in np.unique(segs.trial):
@@ -143,3 +143,84 @@ def test_streaming_detects_entries_after_they_happen(trials: list) -> None:
     assert high.false_alarms <= low.false_alarms and high.non_fit_minutes == low.non_fit_minutes > 0
     assert low.median_delay < 12.0 and low.false_alarms_per_min < 1.0
     assert len(traces["trial"]) == len(trials) and StreamingResult.from_json(low.to_json()) == low
+
+
+def test_resample_segments_by_bin_means_or_interpolation() -> None:
+    stream = np.column_stack([np.arange(16.0), -np.arange(16.0)])
+    bounds = np.array([[0, 8], [4, 12]])
+    # 8 samples into 4 bins of 2: each bin's mean.
+    out = resample_segments(stream, bounds, 4)
+    assert out.shape == (2, 2, 4)
+    np.testing.assert_allclose(out[0, 0], [0.5, 2.5, 4.5, 6.5])
+    np.testing.assert_allclose(out[1, 1], [-4.5, -6.5, -8.5, -10.5])
+    # Shorter than the length: linear interpolation, end samples kept.
+    up = resample_segments(stream, np.array([[2, 5]]), 5)
+    np.testing.assert_allclose(up[0, 0], [2.0, 2.5, 3.0, 3.5, 4.0])
+    assert resample_segments(stream, np.empty((0, 2), dtype=np.int64), 4).shape == (0, 2, 4)
+    with pytest.raises(SensorimotorError, match="at least 2"):
+        resample_segments(stream, bounds, 1)
+
+
+def test_build_segments_keeps_the_raw_windows_of_the_same_segments(trials: list) -> None:
+    plain = build_segments(trials)
+    raw = build_segments(trials, raw_length=50)
+    assert plain.windows is None and raw.windows is not None and raw.windows.shape == (len(plain), 7, 50)
+    np.testing.assert_array_equal(raw.labels, plain.labels)
+    np.testing.assert_array_equal(raw.matrices, plain.matrices)
+    # Trial 2 (circle in the cross hole) never enters: its first segment is its first 10 s, 500
+    # samples into 50 bins of 10.
+    assert trials[2].entry_time is None
+    first = trials[2].stream[:500].reshape(50, 10, 7).mean(axis=1).T
+    np.testing.assert_allclose(raw.windows[np.flatnonzero(raw.trial == 2)[0]], first)
+    assert raw.subset(raw.labels == FIT).windows.shape[0] == int((raw.labels == FIT).sum())
+
+
+def _peer_cv(segs, model: str, seed: int = 1):  # type: ignore[no-untyped-def]
+    from threadpoolctl import threadpool_limits
+
+    # One thread, as every experiment unit runs: two torch threads on a shared 2-core machine crawl.
+    with threadpool_limits(1):
+        return cross_validate_detector(
+            segs, model=model, features="raw", n_folds=3, seed=seed, peer_options={"num_kernels": 84, "epochs": 3}
+        )
+
+
+def test_minirocket_detector_learns_and_is_seeded(trials: list) -> None:
+    pytest.importorskip("sktime")
+    segs = build_segments(trials, raw_length=64)
+    res, scores = _peer_cv(segs, "minirocket")
+    assert (res.model, res.features) == ("minirocket", "raw")
+    assert res.auc > 0.95 and res.accuracy > 0.9 and set(res.by_block) == {"circle", "cross", "hexagon"}
+    assert np.all((scores >= 0) & (scores <= 1))
+    np.testing.assert_array_equal(_peer_cv(segs, "minirocket")[1], scores)
+
+
+@pytest.mark.parametrize("model", ["minirocket", "cnn1d"])
+def test_peers_are_scored_on_the_detectors_folds(model: str) -> None:
+    pytest.importorskip("sktime" if model == "minirocket" else "torch")
+    from sklearn.metrics import roc_auc_score
+
+    # A weak coupling: per-fold AUCs differ, so other folds would give other fold AUCs.
+    segs = build_segments(make_synthetic_trials(2, rate=50.0, duration=40.0, coupling=0.5, seed=0), raw_length=32)
+    res, scores = _peer_cv(segs, model)
+    y = segs.labels
+
+    def per_fold(fold: np.ndarray) -> list[float]:
+        return [float(roc_auc_score(y[fold == k], scores[fold == k])) for k in range(3)]
+
+    assert per_fold(trial_folds(segs, 3, seed=1)) == pytest.approx(res.fold_auc)
+    assert per_fold(trial_folds(segs, 3, seed=2)) != pytest.approx(res.fold_auc)
+    logistic, _ = cross_validate_detector(segs, model="logistic", n_folds=3, seed=1)
+    assert (res.n_fit, res.n_no_fit) == (logistic.n_fit, logistic.n_no_fit)
+    np.testing.assert_array_equal(_peer_cv(segs, model)[1], scores)
+
+
+def test_peer_options_that_disagree(trials: list) -> None:
+    segs = build_segments(trials)
+    with pytest.raises(SensorimotorError, match="raw_length"):
+        cross_validate_detector(segs, model="minirocket", features="raw")
+    raw = build_segments(trials, raw_length=16)
+    with pytest.raises(InvalidOptionError, match="minirocket"):
+        cross_validate_detector(raw, model="logistic", features="raw")
+    with pytest.raises(InvalidOptionError, match="logistic"):
+        cross_validate_detector(raw, model="cnn1d", features="correlation")

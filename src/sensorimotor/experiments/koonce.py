@@ -25,15 +25,21 @@ Past the paper:
   alarm after ``stream_consecutive`` scores above a threshold; delay from the true entry to
   the first alarm after it and false alarms per minute of non-fit exploration
   (``streaming``; headline ``streaming_delay_s``, ``false_alarms_per_min``);
-* a new shape: trained on two block shapes, tested on the third (``held_out_shape_auc``).
+* a new shape: trained on two block shapes, tested on the third (``held_out_shape_auc``);
+* today's peers (``peers``, off by default): MiniRocket with a ridge classifier and a small
+  1-D CNN on each segment's raw torques resampled to ``peer_length`` samples, on the same
+  folds and segments as the detectors (``peers``: the same records as ``detector``), with
+  every detector's and peer's wall time (``detector_seconds``); both keys only with peers.
 
 Units: ``embedding`` (distances, Isomap, clustering), one ``detector-<features>-<model>`` per
-detector, one ``streaming-w<window>`` per window and ``held-out-shape``; each computes the
-segments from the dataset (cheap) so units are independent.
+detector (``detector-raw-<peer>`` per peer), one ``streaming-w<window>`` per window and
+``held-out-shape``; each computes the segments from the dataset (cheap) so units are
+independent.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import itertools
 import math
 import time
@@ -50,6 +56,7 @@ from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import integer, names, number, number_list, one_of, text
 from sensorimotor.experiments.requirements import Condition, ContextsHold, InteractionMetadata, Requirement
 from sensorimotor.features.correlation import frobenius_distances
+from sensorimotor.optional import missing_extra, require
 from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.fit_detection import (
     CLUSTERING_METHODS,
@@ -57,6 +64,9 @@ from sensorimotor.tasks.fit_detection import (
     DETECTOR_MODELS,
     FIT,
     LABEL_RULES,
+    PEER_MODELS,
+    RAW_FEATURES,
+    RAW_LENGTH,
     DetectorResult,
     StreamingResult,
     build_segments,
@@ -129,6 +139,13 @@ class KoonceConfig(ExperimentConfig):
     held_out_model: str = option(
         "logistic", "new shape: the model trained on two block shapes, tested on the third", one_of(DETECTOR_MODELS)
     )
+    # Issue 19's peers: what a researcher would try today, on the same folds (off: nothing changes).
+    peers: list[str] = option(
+        [], "peers on each segment's raw torques, the detectors' folds: minirocket, cnn1d (torch)", names(PEER_MODELS)
+    )
+    peer_length: int = option(RAW_LENGTH, "peers: samples each segment is resampled to (bin means)", integer(2))
+    minirocket_kernels: int = option(10_000, "peers: MiniRocket's kernels (features; 84 per dilation)", integer(84))
+    cnn_epochs: int = option(60, "peers: training epochs of the 1-D CNN", integer(1))
 
 
 @register
@@ -221,6 +238,11 @@ class KoonceExperiment(Experiment):
             raise InvalidOptionError("headline_model", config.headline_model, config.detector_models)
         if config.headline_features not in config.detector_features:
             raise InvalidOptionError("headline_features", config.headline_features, config.detector_features)
+        # A peer's package is checked before any work, not in the first fold.
+        if "minirocket" in config.peers and importlib.util.find_spec("sktime") is None:
+            raise missing_extra("peers")  # MiniRocket's transform is sktime's (models.timeseries)
+        if "cnn1d" in config.peers:
+            require("torch")
         if float(config.stream_threshold) not in [float(t) for t in config.stream_thresholds]:
             raise SensorimotorError(
                 f"stream_threshold={config.stream_threshold} must be one of stream_thresholds "
@@ -232,6 +254,8 @@ class KoonceExperiment(Experiment):
         for f in config.detector_features:
             for m in config.detector_models:
                 out.append(Unit(f"detector-{f}-{m}", {"features": f, "model": m}))
+        for p in config.peers:
+            out.append(Unit(f"detector-{RAW_FEATURES}-{p}", {"features": RAW_FEATURES, "model": p}))
         for w in config.stream_windows:
             out.append(Unit(f"streaming-w{float(w):g}", {"window": float(w)}))
         out.append(Unit("held-out-shape"))
@@ -241,12 +265,15 @@ class KoonceExperiment(Experiment):
     def _trials(self, dataset: Dataset, config: KoonceConfig) -> list[Any]:
         return load_trials(dataset, behavior=config.behavior, modality=config.modality)
 
-    def _segments(self, trials: list[Any], config: KoonceConfig, length: float | None = None) -> Any:
+    def _segments(
+        self, trials: list[Any], config: KoonceConfig, length: float | None = None, *, raw: bool = False
+    ) -> Any:
         return build_segments(
             trials,
             length=float(config.segment_length if length is None else length),
             overlap=float(config.overlap),
             rule=config.label_rule,
+            raw_length=int(config.peer_length) if raw else None,
         )
 
     def run_unit(
@@ -257,17 +284,7 @@ class KoonceExperiment(Experiment):
         if unit.key == "embedding":
             out = self._embedding_unit(trials, config, seed)
         elif unit.key.startswith("detector-"):
-            segs = self._segments(trials, config)
-            result, scores = cross_validate_detector(
-                segs,
-                model=str(unit.params["model"]),
-                features=str(unit.params["features"]),
-                n_folds=config.n_folds,
-                seed=_fold_seed(config),
-                n_components=config.isomap_dimensions,
-                n_neighbors=config.n_neighbors,
-            )
-            out = UnitOutput(values={"result": result.to_json()}, arrays={"scores": scores})
+            out = self._detector_unit(trials, config, str(unit.params["features"]), str(unit.params["model"]))
         elif unit.key.startswith("streaming-"):
             out = self._streaming_unit(trials, config, float(unit.params["window"]))
         elif unit.key == "held-out-shape":
@@ -276,6 +293,23 @@ class KoonceExperiment(Experiment):
         else:
             raise SensorimotorError(f"unknown unit {unit.key!r}")
         return UnitOutput(values={**out.values, "seconds": time.perf_counter() - t0}, arrays=out.arrays)
+
+    def _detector_unit(self, trials: list[Any], config: KoonceConfig, features: str, model: str) -> UnitOutput:
+        """One detector's trial-held-out CV; ``cv_seconds`` times the folds alone (fits and scores)."""
+        segs = self._segments(trials, config, raw=features == RAW_FEATURES)
+        t0 = time.perf_counter()
+        result, scores = cross_validate_detector(
+            segs,
+            model=model,
+            features=features,
+            n_folds=config.n_folds,
+            seed=_fold_seed(config),
+            n_components=config.isomap_dimensions,
+            n_neighbors=config.n_neighbors,
+            peer_options={"num_kernels": int(config.minirocket_kernels), "epochs": int(config.cnn_epochs)},
+        )
+        cv_seconds = time.perf_counter() - t0
+        return UnitOutput(values={"result": result.to_json(), "cv_seconds": cv_seconds}, arrays={"scores": scores})
 
     def _embedding_unit(self, trials: list[Any], config: KoonceConfig, seed: int) -> UnitOutput:
         segs = self._segments(trials, config)
@@ -408,6 +442,15 @@ class KoonceExperiment(Experiment):
             "held_out_shape_auc": {b: float(v["auc"]) for b, v in held.items()},
             "unit_seconds": {k: float(o.values["seconds"]) for k, o in outputs.items()},
         }
+        if config.peers:
+            # Only with peers: a run without them keeps exactly the metrics (and keys) it had.
+            metrics["detector_seconds"] = _detector_seconds(config, outputs)
+            metrics["peers"] = {
+                f"{RAW_FEATURES}/{p}": DetectorResult.from_json(
+                    outputs[f"detector-{RAW_FEATURES}-{p}"].values["result"]
+                ).to_json()
+                for p in config.peers
+            }
         metrics["shape_checks"] = _shape_checks(metrics)
 
         emb = emb_out.arrays["embedding"]
@@ -458,7 +501,32 @@ class KoonceExperiment(Experiment):
             f"Trial-held-out CV: {config.n_folds} folds of whole trials (stratified by fit), the same folds for "
             "every detector and the streaming evaluation.",
         ]
+        if config.peers:
+            out.append(
+                f"Peers ({', '.join(config.peers)}) are additions from issue 19, not the paper's: each segment's raw "
+                f"torques resampled to {config.peer_length} samples (bin means), on the detectors' folds; MiniRocket "
+                f"with {config.minirocket_kernels} kernels, the 1-D CNN trained for {config.cnn_epochs} epochs on CPU."
+            )
         return out
+
+
+def _detector_seconds(config: KoonceConfig, outputs: Mapping[str, UnitOutput]) -> dict[str, dict[str, float]]:
+    """Every detector's and peer's wall time: ``cv_seconds`` (the folds' fits and scores) and ``unit_seconds``.
+
+    ``unit_seconds`` adds loading the trials and cutting the segments (with their correlation
+    matrices, and the peers' resampled torques). A unit checkpointed before ``cv_seconds``
+    was recorded gives NaN there.
+    """
+    keys = [(f, m) for f in config.detector_features for m in config.detector_models]
+    keys += [(RAW_FEATURES, p) for p in config.peers]
+    out = {}
+    for f, m in keys:
+        values = outputs[f"detector-{f}-{m}"].values
+        out[f"{f}/{m}"] = {
+            "cv_seconds": float(values.get("cv_seconds", math.nan)),
+            "unit_seconds": float(values["seconds"]),
+        }
+    return out
 
 
 def _separation(emb: np.ndarray, labels: np.ndarray, trial: np.ndarray, k: int = 10) -> dict[str, float]:

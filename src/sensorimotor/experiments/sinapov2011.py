@@ -26,6 +26,7 @@ aggregates their outputs.
 
 from __future__ import annotations
 
+import importlib
 import itertools
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -51,7 +52,8 @@ from sensorimotor.experiments.requirements import (
 )
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.models.alignment_knn import neighbour_shares
-from sensorimotor.optional import require
+from sensorimotor.optional import missing_extra, require
+from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.interactive import (
     ContextScores,
     FoldNeighbours,
@@ -67,7 +69,13 @@ from sensorimotor.tasks.interactive import (
     tokenize,
 )
 from sensorimotor.tasks.online import evaluate_orders
-from sensorimotor.tasks.peers import PEERS, dtw_distances, summary_features, svm_fold_probabilities
+from sensorimotor.tasks.peers import (
+    PEERS,
+    dtw_distances,
+    fold_probabilities,
+    summary_features,
+    svm_fold_probabilities,
+)
 
 #: Table I of the paper (percent): behaviour -> (audio, proprioception, combined).
 PAPER_TABLE1 = {
@@ -150,7 +158,24 @@ class Sinapov2011Config(ExperimentConfig):
         None, "Table I folds: None = one per trial (fold k = trial k); an int groups trials", integer(2, none=True)
     )
     peers: list[str] = option(
-        [], "peers run on the same folds (tasks.peers.PEERS): dtw-knn, svm-summary", names(sorted(PEERS))
+        [],
+        "peers run on the same folds (tasks.peers.PEERS): dtw-knn, svm-summary, minirocket, cnn1d",
+        names(sorted(PEERS)),
+    )
+    peer_length: int | None = option(
+        128,
+        "minirocket and cnn1d peers: samples every vector sequence is resampled to, by linear interpolation "
+        "(None: the median length of the context's sequences)",
+        integer(1, none=True),
+    )
+    minirocket_kernels: int = option(
+        10_000, "minirocket peer: features of the transform (the paper's 10,000)", integer(84)
+    )
+    cnn_epochs: int = option(60, "cnn1d peer: training epochs of each network", integer(1), quick=20)
+    cnn_inner_folds: int | None = option(
+        2,
+        "cnn1d peer: inner trial folds for its reliabilities (None: leave-one-trial-out, a network per training trial)",
+        integer(2, none=True),
     )
     max_objects: int | None = option(
         None, "keep the first objects only (a method-preserving size cut)", integer(2, none=True), quick=12
@@ -487,7 +512,9 @@ def _peer_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
             parts = [scores[(b, m)] for m in ms if (b, m) in scores]
             if parts:
                 rows[b][cond] = run.fold_accuracies(parts)
-    return UnitOutput({"rows": rows})
+    # The peer's wall time over every context (a checkpoint from before timings were kept: NaN).
+    seconds = sum(float(run.arr[m].get(f"{b}.{peer}.seconds", np.nan)) for b, m in run.ctxs)
+    return UnitOutput({"rows": rows, "seconds": seconds})
 
 
 def _predictions_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
@@ -729,8 +756,16 @@ class Sinapov2011Experiment(Experiment):
         return None
 
     def check_config(self, dataset: Dataset, config: Sinapov2011Config) -> None:
+        # Each peer's extra before any work, not at the first fold.
         if "dtw-knn" in config.peers:
-            require("peers")  # before any work, not at the first fold
+            require("peers")
+        if "minirocket" in config.peers:
+            try:
+                importlib.import_module("sktime.transformations.rocket")
+            except ImportError as exc:
+                raise missing_extra("peers", exc) from None
+        if "cnn1d" in config.peers:
+            require("torch")
 
     def _object_counts(self, data: Dataset, config: Sinapov2011Config) -> list[int]:
         """Subset sizes that fit the data (larger ones are dropped, so one config serves every dataset)."""
@@ -899,23 +934,74 @@ class Sinapov2011Experiment(Experiment):
     def _peer_arrays(
         self, config: Sinapov2011Config, b: str, ctx: TokenContext, vecs: list[np.ndarray], n_classes: int, seed: int
     ) -> dict[str, np.ndarray]:
-        """The peers' neighbours (DTW k-NN) or probabilities (SVM) for context ``b``, on the Table I folds."""
+        """The peers' neighbours (DTW k-NN) or probabilities (the others) for context ``b``, on the Table I folds.
+
+        Each peer's wall time on the context is ``{b}.{peer}.seconds`` (its work from the vector
+        sequences on; making the sequences is shared with ours and not counted).
+        """
         arrays: dict[str, np.ndarray] = {}
         n10 = None if config.folds is None else int(config.folds)
-        if "dtw-knn" in config.peers:
-            nb = fold_neighbours(dtw_distances(vecs), ctx.codes, ctx.trials, n_folds=n10, k=int(config.k))
-            arrays[f"{b}.dtw-knn.folds"] = nb.folds
-            arrays[f"{b}.dtw-knn.test"] = nb.test
-            arrays[f"{b}.dtw-knn.inner"] = nb.inner
-        if "svm-summary" in config.peers:
-            X = np.stack([summary_features(v) for v in vecs])
-            proba, folds, rel = svm_fold_probabilities(
-                X, ctx.codes, ctx.trials, n_folds=n10, n_classes=n_classes, seed=seed
-            )
-            arrays[f"{b}.svm-summary.proba"] = proba
-            arrays[f"{b}.svm-summary.folds"] = folds
-            arrays[f"{b}.svm-summary.rel"] = rel
+        for peer in config.peers:
+            t0 = time.perf_counter()
+            if peer == "dtw-knn":
+                nb = fold_neighbours(dtw_distances(vecs), ctx.codes, ctx.trials, n_folds=n10, k=int(config.k))
+                arrays |= {f"{b}.{peer}.folds": nb.folds, f"{b}.{peer}.test": nb.test, f"{b}.{peer}.inner": nb.inner}
+            else:
+                proba, folds, rel = self._peer_probabilities(config, peer, b, ctx, vecs, n_classes, seed)
+                arrays |= {f"{b}.{peer}.proba": proba, f"{b}.{peer}.folds": folds, f"{b}.{peer}.rel": rel}
+            arrays[f"{b}.{peer}.seconds"] = np.array(time.perf_counter() - t0)
         return arrays
+
+    def _peer_probabilities(
+        self,
+        config: Sinapov2011Config,
+        peer: str,
+        b: str,
+        ctx: TokenContext,
+        vecs: list[np.ndarray],
+        n_classes: int,
+        seed: int,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A probability peer's Table I fold probabilities, folds and reliabilities for context ``b``."""
+        n10 = None if config.folds is None else int(config.folds)
+        if peer == "svm-summary":
+            X = np.stack([summary_features(v) for v in vecs])
+            return svm_fold_probabilities(X, ctx.codes, ctx.trials, n_folds=n10, n_classes=n_classes, seed=seed)
+        from sensorimotor.models.timeseries import (  # here: sktime and torch load only for these peers
+            CNN1DClassifier,
+            MiniRocketTransformer,
+            RidgeSoftmaxClassifier,
+            to_fixed_length,
+        )
+
+        length = config.peer_length or int(np.median([v.shape[0] for v in vecs]))
+        X = to_fixed_length(vecs, int(length))
+        peer_seed = derive_seed(seed, peer, b)  # one per context: the unit's seed is shared by its behaviours
+        if peer == "minirocket":
+            # The transform uses no labels: one per outer fold (fitted on its training rows) feeds the
+            # outer ridge and the inner leave-one-trial-out ones, instead of one per inner fold.
+            kernels = int(config.minirocket_kernels)
+            return fold_probabilities(
+                X,
+                ctx.codes,
+                ctx.trials,
+                make_classifier=lambda _codes: RidgeSoftmaxClassifier(),
+                make_transformer=lambda: MiniRocketTransformer(num_kernels=kernels, random_state=peer_seed),
+                n_folds=n10,
+                n_classes=n_classes,
+            )
+        if peer == "cnn1d":
+            epochs = int(config.cnn_epochs)
+            return fold_probabilities(
+                X,
+                ctx.codes,
+                ctx.trials,
+                make_classifier=lambda _codes: CNN1DClassifier(epochs=epochs, random_state=peer_seed),
+                n_folds=n10,
+                n_classes=n_classes,
+                inner_folds=config.cnn_inner_folds,
+            )
+        raise SensorimotorError(f"peer {peer!r} gives no probabilities")  # PEERS and this method disagree
 
     # -- summary ---------------------------------------------------------------------------
 
@@ -936,11 +1022,16 @@ class Sinapov2011Experiment(Experiment):
             if u.params["kind"] == "online" and outputs[u.key].values
         ]
         peers: dict[str, Any] = {}
+        peer_seconds: dict[str, float] = {}
         if config.peers:
             peers["ours"] = {b: dict(table1[b]) for b in behaviors}
+            # Ours: its SOMs and alignments (making the vector sequences is shared and not counted).
+            units = {m: outputs[f"modality-{m}"].values for m in mods}
+            peer_seconds["ours"] = float(sum(u["seconds_som"] + u["seconds_align"] for u in units.values()))
             for p in config.peers:
-                rows = outputs[f"peers-{p}"].values["rows"]
-                peers[p] = {b: {cond: Spread.of(acc) for cond, acc in row.items()} for b, row in rows.items()}
+                found = outputs[f"peers-{p}"].values
+                peers[p] = {b: {cond: Spread.of(acc) for cond, acc in row.items()} for b, row in found["rows"].items()}
+                peer_seconds[p] = float(found.get("seconds", float("nan")))
         metrics = {
             "n_objects": n_classes,
             "chance": 1.0 / n_classes,
@@ -964,6 +1055,8 @@ class Sinapov2011Experiment(Experiment):
             "modality_units": {m: dict(outputs[f"modality-{m}"].values) for m in mods},
             "peers": peers,
         }
+        if config.peers:  # only then: a run without peers keeps its metrics as they were
+            metrics["peer_seconds"] = peer_seconds
         return Summary(metrics=metrics, predictions=_prediction_columns(outputs["predictions"], classes))
 
     def reference(self, config: Sinapov2011Config) -> dict[str, Any]:
@@ -989,6 +1082,36 @@ class Sinapov2011Experiment(Experiment):
             out.append("Substitution costs from SOM prototype distances, not grid distances (the paper's choice).")
         if config.max_objects:
             out.append(f"Only the first {config.max_objects} objects (quick run).")
+        return out + self._peer_deviations(config)
+
+    def _peer_deviations(self, config: Sinapov2011Config) -> list[str]:
+        """How the time-series peers were run (beside the paper, which has none)."""
+        out = []
+        if {"minirocket", "cnn1d"} & set(config.peers):
+            length = (
+                "the median length of its context's sequences"
+                if config.peer_length is None
+                else f"{config.peer_length} samples"
+            )
+            out.append(
+                f"minirocket and cnn1d peers: every vector sequence resampled to {length} (linear interpolation)."
+            )
+        if "minirocket" in config.peers:
+            out.append(
+                "minirocket peer: the transform (it uses no labels) is fitted once per Table I fold on its training "
+                "rows and feeds that fold's ridge classifier and its inner leave-one-trial-out ones; probabilities are "
+                "the softmax of the ridge scores."
+            )
+        if "cnn1d" in config.peers:
+            inner = (
+                "leave-one-trial-out"
+                if config.cnn_inner_folds is None
+                else f"{config.cnn_inner_folds} inner trial folds"
+            )
+            out.append(
+                f"cnn1d peer: {config.cnn_epochs} epochs per network; reliabilities from {inner} inside each "
+                "training fold (cheaper than the other peers' leave-one-trial-out: a network per inner fold)."
+            )
         return out
 
 

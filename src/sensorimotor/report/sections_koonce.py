@@ -203,6 +203,58 @@ def held_out_shape_table(run: ReportInput) -> Table:
     )
 
 
+def peers_paragraphs(run: ReportInput) -> list[str]:
+    """What today's peers see and how they are timed (none without peers)."""
+    if not run.metrics.get("peers"):
+        return []
+    cfg = run.config
+    return [
+        "Issue 19's peers, the time-series classifiers a researcher would try today, beside the detectors on the "
+        f"same segments and the same {cfg['n_folds']} trial-held-out folds: MiniRocket "
+        f"({cfg.get('minirocket_kernels', 10_000)} kernels) with a ridge classifier, and a small 1-D CNN "
+        f"({cfg.get('cnn_epochs', 60)} epochs, CPU). They see each segment's raw joint torques resampled to "
+        f"{cfg.get('peer_length', 256)} samples (bin means), not its correlation matrix. Wall times: the folds' fits "
+        "and scores (CV), and the whole unit (loading the trials, cutting the segments and their features, the CV)."
+    ]
+
+
+def peers_table(run: ReportInput) -> Table | None:
+    """Today's peers beside every detector: accuracy, AUC and wall time side by side (none without peers)."""
+    m = run.metrics
+    peers = m.get("peers") or {}
+    if not peers:
+        return None
+    seconds = m.get("detector_seconds") or {}
+    rows = []
+    for key, r in [*m["detector"].items(), *peers.items()]:
+        t = seconds.get(key, {})
+        rows.append(
+            [
+                key,
+                fixed(r["accuracy"]),
+                fixed(r["balanced_accuracy"]),
+                fixed(r["auc"]),
+                " / ".join(f"{b} {fixed(v['auc'], 2)}" for b, v in (r.get("by_block") or {}).items()),
+                fixed(t.get("cv_seconds"), 1),
+                fixed(t.get("unit_seconds"), 1),
+            ]
+        )
+    return Table(
+        f"Today's peers: fit detection, {run.config['n_folds']}-fold trial-held-out CV on the same folds "
+        "(features/model; accuracy at P = 0.5, SVM at 0)",
+        [
+            "detector",
+            "accuracy",
+            "balanced accuracy",
+            "ROC AUC",
+            "ROC AUC per block",
+            "CV wall time (s)",
+            "unit wall time (s)",
+        ],
+        rows,
+    )
+
+
 def streaming_paragraphs(run: ReportInput) -> list[str]:
     """The streaming detector's headline numbers."""
     m, cfg = run.metrics, run.config
@@ -279,6 +331,12 @@ SECTIONS = (
         "Beyond the paper: a fit detector, clustering and a new shape",
         paragraphs=[detector_paragraphs],
         tables=[detector_table, detector_by_block_table, clustering_table, held_out_shape_table],
+    ),
+    SectionSpec(
+        "Today's peers: time-series classifiers on the raw torques",
+        paragraphs=[peers_paragraphs],
+        tables=[peers_table],
+        optional=True,
     ),
     SectionSpec(
         "Beyond the paper: a streaming fit detector",

@@ -17,6 +17,8 @@ PEER_NAMES = {
     "ours": "ours (SOM + Needleman-Wunsch k-NN)",
     "dtw-knn": "DTW k-NN (tslearn)",
     "svm-summary": "SVM on summary features",
+    "minirocket": "MiniRocket + ridge (sktime)",
+    "cnn1d": "1-D CNN (PyTorch)",
 }
 
 
@@ -316,6 +318,37 @@ def peers_table(run: ReportInput) -> Table | None:
     )
 
 
+def peers_summary_table(run: ReportInput) -> Table | None:
+    """Each method's accuracy averaged over the behaviours, per condition, beside its wall time (none without peers).
+
+    The wall time is each peer's work on every context from the vector sequences on, ours its
+    SOMs and alignments (``peer_seconds``); runs from before it was recorded show none.
+    """
+    peers = run.metrics.get("peers") or {}
+    if not peers:
+        return None
+    seconds = run.metrics.get("peer_seconds") or {}
+    conds = _conditions(run.metrics)
+    behaviors = _behaviors(run.metrics)
+    rows = []
+    for meth in peers:
+        cells = []
+        for c in conds:
+            means = [percent(peers[meth].get(b, {}).get(c))[0] for b in behaviors]
+            finite = [m for m in means if np.isfinite(m)]
+            # Only when every behaviour has the condition: a mean over some would not compare.
+            cells.append(f"{np.mean(finite):.1f}" if finite and len(finite) == len(means) else MISSING)
+        sec = seconds.get(meth)
+        rows.append(
+            [PEER_NAMES.get(meth, meth), *cells, MISSING if sec is None or not np.isfinite(sec) else f"{sec:.1f}"]
+        )
+    return Table(
+        "Mean Table I accuracy (%) over the behaviours and wall time (s, summed over contexts)",
+        ["method", *conds, "wall time (s)"],
+        rows,
+    )
+
+
 SECTIONS = (
     SectionSpec(
         "Table I: one behaviour",
@@ -337,9 +370,11 @@ SECTIONS = (
         "Peers on the same folds",
         paragraphs=[
             "The same folds, the same reliability-weighted fusion of modalities, and for the k-NN peers "
-            "the same k and inner cross-validation; numbers as measured, whichever wins."
+            "the same k and inner cross-validation; numbers as measured, whichever wins. Wall time is each "
+            "method's work from the vector sequences on, summed over the contexts: for ours its SOMs and "
+            "alignments, for a peer its whole cross-validation, inner folds included."
         ],
-        tables=[peers_table],
+        tables=[peers_summary_table, peers_table],
         optional=True,
     ),
 )

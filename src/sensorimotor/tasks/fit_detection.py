@@ -48,6 +48,15 @@ DETECTOR_MODELS = ("logistic", "svm", "knn")
 DETECTOR_FEATURES = ("correlation", "isomap")
 #: Clustering methods (:func:`cluster_segments`).
 CLUSTERING_METHODS = ("kmeans-isomap", "agglomerative")
+#: Today's time-series classifiers beside the paper's features (:func:`make_peer_detector`): they
+#: see each segment's raw joint torques (``features="raw"``), not its correlation matrix.
+PEER_MODELS = ("minirocket", "cnn1d")
+#: What the peers see: the segment's torques resampled to a fixed length.
+RAW_FEATURES = "raw"
+#: Samples each segment's torques are resampled to for the peers: a 10 s segment at 500 Hz
+#: (the shape-sorter preset) is 5000 samples, too long for a CNN to train in minutes on 2 cores;
+#: 256 bins of ~39 ms keep the contact transients' envelope (25.6 Hz).
+RAW_LENGTH = 256
 
 
 @dataclass(frozen=True)
@@ -169,6 +178,9 @@ class SegmentSet:
         Segment start, s from the trial's start.
     n_mixed : int
         Segments containing an entry that were left out (``rule="exclude"``).
+    windows : ndarray of shape (n, c, raw_length), or None
+        Each segment's torques resampled to a fixed length (:func:`build_segments`'s
+        ``raw_length``; None when not asked for): what the peers see.
     """
 
     matrices: np.ndarray
@@ -179,6 +191,7 @@ class SegmentSet:
     holes: np.ndarray
     starts: np.ndarray
     n_mixed: int = 0
+    windows: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.labels.shape[0])
@@ -199,11 +212,57 @@ class SegmentSet:
             self.holes[m],
             self.starts[m],
             0,
+            None if self.windows is None else self.windows[m],
         )
 
 
+def resample_segments(stream: np.ndarray, bounds: np.ndarray, length: int = RAW_LENGTH) -> np.ndarray:
+    """Each segment of a stream resampled to ``length`` samples.
+
+    A segment at least ``length`` samples long is cut into ``length`` bins of (nearly) equal
+    width and each bin's mean kept: point-sampling 5000 samples down to 256 would alias the
+    sensor noise and keep or drop an isolated spike by chance. A shorter segment is
+    interpolated linearly (:func:`~sensorimotor.models.timeseries.to_fixed_length`).
+
+    Parameters
+    ----------
+    stream : ndarray of shape (n_timepoints, n_channels)
+    bounds : ndarray of int, shape (n_segments, 2)
+        ``[start, stop)`` samples, all segments of one length
+        (:func:`~sensorimotor.features.correlation.segment_bounds`).
+    length : int
+        Samples per resampled segment, at least 2.
+
+    Returns
+    -------
+    ndarray of shape (n_segments, n_channels, length)
+    """
+    x = np.asarray(stream, dtype=np.float64)
+    b = np.asarray(bounds, dtype=np.int64).reshape(-1, 2)
+    if int(length) < 2:
+        raise SensorimotorError(f"length must be at least 2 samples, got {length}")
+    if b.shape[0] == 0:
+        return np.empty((0, x.shape[1], int(length)))
+    n = int(b[0, 1] - b[0, 0])
+    if n < int(length):
+        from sensorimotor.models.timeseries import to_fixed_length
+
+        return to_fixed_length([x[s:e] for s, e in b.tolist()], int(length))
+    # Bin sums as differences of one running sum: every segment of the trial from one pass.
+    csum = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0)])
+    edges = np.round(np.linspace(0, n, int(length) + 1)).astype(np.int64)
+    idx = b[:, :1] + edges[None, :]
+    means = (csum[idx[:, 1:]] - csum[idx[:, :-1]]) / np.diff(edges)[None, :, None]
+    return np.ascontiguousarray(np.swapaxes(means, 1, 2))
+
+
 def build_segments(
-    trials: Sequence[Trial], *, length: float = 10.0, overlap: float = 0.5, rule: str = "exclude"
+    trials: Sequence[Trial],
+    *,
+    length: float = 10.0,
+    overlap: float = 0.5,
+    rule: str = "exclude",
+    raw_length: int | None = None,
 ) -> SegmentSet:
     """Cut every trial into segments, compute their correlation matrices and label them.
 
@@ -214,12 +273,15 @@ def build_segments(
         Segment length (s) and overlap fraction.
     rule : {"exclude", "majority"}
         See :func:`label_segments`.
+    raw_length : int, optional
+        Also keep each segment's torques resampled to this many samples
+        (:func:`resample_segments`; ``SegmentSet.windows``), for the peers.
 
     Returns
     -------
     SegmentSet
     """
-    mats, labels, tidx, starts = [], [], [], []
+    mats, labels, tidx, starts, windows = [], [], [], [], []
     n_mixed = 0
     for i, t in enumerate(trials):
         bounds, m = stream_correlations(t.stream, rate=t.rate, length=length, overlap=overlap)
@@ -230,6 +292,8 @@ def build_segments(
         labels.append(lab[keep])
         tidx.append(np.full(int(keep.sum()), i, dtype=np.int64))
         starts.append(bounds[keep, 0] / t.rate)
+        if raw_length is not None:
+            windows.append(resample_segments(t.stream, bounds[keep], raw_length))
     if not trials or not sum(len(x) for x in labels):
         raise SensorimotorError(f"no segment of {length} s in {len(trials)} trial(s)")
     trial = np.concatenate(tidx)
@@ -243,6 +307,7 @@ def build_segments(
         holes=np.array([trials[i].hole for i in trial], dtype=object),
         starts=np.concatenate(starts),
         n_mixed=n_mixed,
+        windows=np.concatenate(windows) if windows else None,
     )
 
 
@@ -336,6 +401,36 @@ def make_detector(model: str, *, seed: int = 0) -> Any:
     raise InvalidOptionError("model", model, DETECTOR_MODELS)
 
 
+def make_peer_detector(model: str, *, seed: int = 0, num_kernels: int = 10_000, epochs: int = 60) -> Any:
+    """An unfitted peer: a time-series classifier of segments' raw torques.
+
+    It takes X of shape (n, n_channels, n_timepoints) (``SegmentSet.windows``) and scores by
+    ``predict_proba`` (P(fit), threshold 0.5 as for the logistic detector).
+
+    Parameters
+    ----------
+    model : {"minirocket", "cnn1d"}
+        ``minirocket``: the MiniRocket transform, standardised, and a ridge classifier
+        (:class:`~sensorimotor.models.timeseries.MiniRocketClassifier`); ``cnn1d``: a small
+        1-D CNN (:class:`~sensorimotor.models.timeseries.CNN1DClassifier`; the ``torch`` extra).
+    seed : int
+        The model's random state.
+    num_kernels : int
+        MiniRocket's kernels (features).
+    epochs : int
+        The CNN's training epochs.
+    """
+    if model == "minirocket":
+        from sensorimotor.models.timeseries import MiniRocketClassifier
+
+        return MiniRocketClassifier(num_kernels=int(num_kernels), random_state=seed)
+    if model == "cnn1d":
+        from sensorimotor.models.timeseries import CNN1DClassifier
+
+        return CNN1DClassifier(epochs=int(epochs), random_state=seed)
+    raise InvalidOptionError("model", model, PEER_MODELS)
+
+
 def detector_scores(model: Any, X: np.ndarray) -> np.ndarray:
     """Fit scores (higher: more likely a fit) of a fitted detector: P(fit) or the decision value."""
     if hasattr(model, "predict_proba") and not _is_svm(model):
@@ -391,7 +486,24 @@ def _fold_features(
     if features == "isomap":
         iso = IsomapFeatures(n_components, n_neighbors).fit(segs.matrices[train])
         return iso.transform(segs.matrices[train]), iso.transform(segs.matrices[test])
+    if features == RAW_FEATURES and segs.windows is not None:
+        return segs.windows[train], segs.windows[test]
     raise InvalidOptionError("features", features, DETECTOR_FEATURES)
+
+
+def _check_detector(segs: SegmentSet, model: str, features: str) -> None:
+    """A detector's model and features agree: the peers see the raw torques, the others the correlations."""
+    if features == RAW_FEATURES:
+        if model not in PEER_MODELS:
+            raise InvalidOptionError("model", model, PEER_MODELS)
+        if segs.windows is None:
+            raise SensorimotorError(
+                "features='raw' needs the segments' resampled torques: build_segments(..., raw_length=N)"
+            )
+    elif features not in DETECTOR_FEATURES:
+        raise InvalidOptionError("features", features, (*DETECTOR_FEATURES, RAW_FEATURES))
+    elif model not in DETECTOR_MODELS:
+        raise InvalidOptionError("model", model, DETECTOR_MODELS)
 
 
 def trial_folds(segs: SegmentSet, n_folds: int, *, seed: int) -> np.ndarray:
@@ -475,19 +587,25 @@ def cross_validate_detector(
     seed: int = 0,
     n_components: int = 3,
     n_neighbors: int = 10,
+    peer_options: Mapping[str, int] | None = None,
 ) -> tuple[DetectorResult, np.ndarray]:
     """Trial-held-out cross-validation of a fit detector.
 
     Parameters
     ----------
     segs : SegmentSet
-    model : {"logistic", "svm", "knn"}
-    features : {"correlation", "isomap"}
+    model : {"logistic", "svm", "knn", "minirocket", "cnn1d"}
+        The last two (:data:`PEER_MODELS`) only with ``features="raw"``.
+    features : {"correlation", "isomap", "raw"}
         With ``isomap``, each fold embeds its training segments (``n_components``
-        dimensions, ``n_neighbors``) and places the test segments out of sample.
+        dimensions, ``n_neighbors``) and places the test segments out of sample; ``raw``:
+        the segments' resampled torques (``segs.windows``), for a peer.
     n_folds : int
     seed : int
-        Seeds the folds and the model.
+        Seeds the folds and the model. The folds depend on the segments' labels and trials
+        only, so every detector of the same segments and seed has the same folds.
+    peer_options : mapping, optional
+        A peer's ``num_kernels`` and ``epochs`` (:func:`make_peer_detector`).
 
     Returns
     -------
@@ -495,8 +613,7 @@ def cross_validate_detector(
     scores : ndarray of shape (n_segments,)
         Out-of-fold fit scores.
     """
-    if features not in DETECTOR_FEATURES:
-        raise InvalidOptionError("features", features, DETECTOR_FEATURES)
+    _check_detector(segs, model, features)
     fold = trial_folds(segs, n_folds, seed=seed)
     scores = np.empty(len(segs))
     y = segs.labels
@@ -505,7 +622,10 @@ def cross_validate_detector(
     for k in range(n_folds):
         train, test = np.flatnonzero(fold != k), np.flatnonzero(fold == k)
         Xtr, Xte = _fold_features(segs, train, test, features, n_components=n_components, n_neighbors=n_neighbors)
-        clf = make_detector(model, seed=seed).fit(Xtr, y[train])
+        if features == RAW_FEATURES:
+            clf = make_peer_detector(model, seed=seed, **dict(peer_options or {})).fit(Xtr, y[train])
+        else:
+            clf = make_detector(model, seed=seed).fit(Xtr, y[train])
         threshold = decision_threshold(clf)
         scores[test] = detector_scores(clf, Xte)
         fold_auc.append(_auc(y[test], scores[test]))
@@ -877,6 +997,9 @@ __all__ = [
     "LABEL_RULES",
     "MIXED",
     "NO_FIT",
+    "PEER_MODELS",
+    "RAW_FEATURES",
+    "RAW_LENGTH",
     "DetectorResult",
     "IsomapFeatures",
     "SegmentSet",
@@ -893,7 +1016,9 @@ __all__ = [
     "label_segments",
     "load_trials",
     "make_detector",
+    "make_peer_detector",
     "make_synthetic_trials",
+    "resample_segments",
     "residual_variance",
     "score_alarms",
     "stream_scores",
