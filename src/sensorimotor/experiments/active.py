@@ -50,6 +50,7 @@ from sensorimotor.tasks.active import (
     StopRule,
     accuracy_by_cost,
     accuracy_within_budgets,
+    behavior_costs,
     behavior_logliks,
     best_fixed_order,
     common_items,
@@ -58,8 +59,6 @@ from sensorimotor.tasks.active import (
     log_class_prior,
     query_labels,
     query_splitter,
-    read_costs_csv,
-    recorded_costs,
     relabelled,
     stacked,
 )
@@ -316,16 +315,6 @@ class ActiveExperiment(Experiment):
             },
         )
 
-    def _costs(self, dataset: Dataset, config: ActiveConfig, behaviors: Sequence[str], train: set[str]) -> tuple[
-        dict[str, float], str
-    ]:
-        if config.costs:
-            return read_costs_csv(config.costs, behaviors), "costs CSV"
-        recorded = recorded_costs((r for r in dataset.records if r.object in train), behaviors)
-        if recorded is None:
-            return dict.fromkeys(behaviors, 1.0), "one per behaviour (no recorded durations)"
-        return recorded, "mean recorded duration in the training items (s)"
-
     def _policy_unit(
         self, dataset: Dataset, config: ActiveConfig, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
     ) -> UnitOutput:
@@ -344,13 +333,17 @@ class ActiveExperiment(Experiment):
             )
         truth = np.array([code[labels[o]] for o, _ in test_items], dtype=np.int64)
         train_codes = np.array([code[labels[o]] for o, _ in train_items], dtype=np.int64)
-        costs, cost_source = self._costs(dataset, config, behaviors, {o for o, _ in train_items})
+        train_objects = {o for o, _ in train_items}
+        costs, cost_source = behavior_costs(
+            (r for r in dataset.records if r.object in train_objects), behaviors, config.costs
+        )
         models = {b: BehaviorModel(costs[b], stacked(train[b], train_items), train_codes) for b in behaviors}
         log_prior = log_class_prior(train_codes, len(classes))
         order = best_fixed_order({b: m.train_loglik for b, m in models.items()}, train_codes, log_prior, costs)
         rule = StopRule(config.confidence, config.min_gain_per_cost, config.budget or float("inf"))
+        test_logliks = {b: stacked(test[b], test_items) for b in behaviors}
         runs = evaluate_policies(
-            {b: stacked(test[b], test_items) for b in behaviors},
+            test_logliks,
             truth,
             models,
             log_prior,
@@ -361,7 +354,7 @@ class ActiveExperiment(Experiment):
         )
         budgets = np.linspace(0.0, float(sum(costs.values())), GRID_POINTS)
         within = accuracy_within_budgets(
-            {b: stacked(test[b], test_items) for b in behaviors}, truth, models, log_prior, rule, budgets,
+            test_logliks, truth, models, log_prior, rule, budgets,
             fixed_order=order, seed=derive_seed(seed, "random-orders"), random_repeats=config.random_repeats,
         )  # fmt: skip
         arrays: dict[str, np.ndarray] = {"budgets": budgets}

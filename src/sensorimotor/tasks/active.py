@@ -57,6 +57,7 @@ __all__ = [
     "StopRule",
     "accuracy_by_cost",
     "accuracy_within_budgets",
+    "behavior_costs",
     "behavior_logliks",
     "best_fixed_order",
     "common_items",
@@ -777,6 +778,18 @@ def recorded_costs(records: Iterable[InteractionRecord], behaviors: Sequence[str
     if any(count[b] == 0 for b in behaviors):
         return None
     return {b: total[b] / count[b] for b in behaviors}
+
+
+def behavior_costs(
+    records: Iterable[InteractionRecord], behaviors: Sequence[str], csv: str | Path | None = None
+) -> tuple[dict[str, float], str]:
+    """Each behaviour's cost and where it comes from: ``csv``, else the records' mean durations, else 1 each."""
+    if csv:
+        return read_costs_csv(csv, behaviors), "costs CSV"
+    recorded = recorded_costs(records, behaviors)
+    if recorded is None:
+        return dict.fromkeys(behaviors, 1.0), "one per behaviour (no recorded durations)"
+    return recorded, "mean recorded duration in the training items (s)"
 
 
 def read_costs_csv(path: str | Path, behaviors: Sequence[str]) -> dict[str, float]:

@@ -32,6 +32,7 @@ from sensorimotor.tasks.active import (
     BehaviorModel,
     Exploration,
     StopRule,
+    behavior_costs,
     behavior_logliks,
     best_fixed_order,
     common_items,
@@ -41,8 +42,6 @@ from sensorimotor.tasks.active import (
     policy_chooser,
     query_labels,
     query_splitter,
-    read_costs_csv,
-    recorded_costs,
     relabelled,
     stacked,
     weighted_loglik,
@@ -258,7 +257,7 @@ class ActiveModel:
             )
         code = {c: i for i, c in enumerate(classes.tolist())}
         codes = np.array([code[labels[o]] for o, _ in items], dtype=np.int64)
-        cost, source = _costs(dataset, names, costs)
+        cost, source = behavior_costs(dataset.records, names, costs)
         loglik = {b: stacked(train[b], items) for b in names}
         order = best_fixed_order(loglik, codes, log_class_prior(codes, len(classes)), cost)
         generation = dataset.info.extra.get("generation")
@@ -371,17 +370,6 @@ def _check_folds(dataset: Dataset, labels: Mapping[str, str], query: str) -> Non
             f"query {query!r}: the folds inside the training data need at least two objects with each answer, and "
             f"{fewest!r} has {answers.count(fewest)}"
         )
-
-
-def _costs(
-    dataset: Dataset, behaviors: Sequence[str], path: str | os.PathLike[str] | None
-) -> tuple[dict[str, float], str]:
-    if path:
-        return read_costs_csv(path, behaviors), "costs CSV"
-    recorded = recorded_costs(dataset.records, behaviors)
-    if recorded is None:
-        return dict.fromkeys(behaviors, 1.0), "one per behaviour (no recorded durations)"
-    return recorded, "mean recorded duration in the training items (s)"
 
 
 def _load_context(mfile: Path, afile: Path, meta: Any, arrays: SavedArrays, n_classes: int) -> ContextModel:
