@@ -332,7 +332,7 @@ def test_experiments_json_describes_every_option(capsys: pytest.CaptureFixture[s
         "help": "keep only the first N selected behaviours (None: all)",
         "quick": 3,
     }
-    assert rows["C"]["type"] == "float" and "quick" not in rows["C"]
+    assert rows["C"]["type"] == "float | str" and rows["C"]["default"] == "auto" and "quick" not in rows["C"]
 
 
 def test_experiments_text_keeps_one_line_each_and_hints_at_json(capsys: pytest.CaptureFixture[str]) -> None:

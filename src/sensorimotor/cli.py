@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import re
 import sys
 import tempfile
@@ -626,10 +627,11 @@ def _cmd_model_fit(args: argparse.Namespace) -> int:
         dataset,
         behaviors=args.behaviors.split(",") if args.behaviors else None,
         modalities=args.modalities.split(",") if args.modalities else None,
+        k=_auto_or_count("--k", args.k),
         seed=args.seed,
     )
     out = model.save(args.out)
-    weights = ", ".join(f"{b}/{m} {ctx['weight']:.2f}" for (b, m), ctx in model.contexts.items())
+    weights = ", ".join(f"{b}/{m} {ctx['weight']:.2f} (k={ctx['k']})" for (b, m), ctx in model.contexts.items())
     print(f"trained on {len(dataset)} interactions of {len(model.classes)} objects; reliability weights: {weights}")
     print(f"wrote {out}")
     return EXIT_OK
@@ -684,8 +686,11 @@ def _cmd_model_fit_active(args: argparse.Namespace) -> int:
         buckets=args.buckets,
         behaviors=args.behaviors.split(",") if args.behaviors else None,
         modalities=args.modalities.split(",") if args.modalities else None,
+        C=_auto_or_positive("--C", args.C),
+        calibration=args.calibration,
         costs=args.costs,
         seed=args.seed,
+        features=args.features,
         progress=not args.quiet,
     )
     out = model.save(args.out)
@@ -694,6 +699,28 @@ def _cmd_model_fit_active(args: argparse.Namespace) -> int:
     print(f"costs ({model.cost_source}): {costs}; best fixed order: {', '.join(model.fixed_order)}")
     print(f"wrote {out}")
     return EXIT_OK
+
+
+def _auto_or_positive(flag: str, value: str) -> float | str:
+    """``auto``, or a positive number, from a flag's text."""
+    if value == "auto":
+        return value
+    try:
+        number = float(value)
+    except ValueError:
+        number = float("nan")
+    if not (math.isfinite(number) and number > 0):
+        raise SensorimotorError(f"{flag} {value}: expected auto or a positive number")
+    return number
+
+
+def _auto_or_count(flag: str, value: str) -> int | str:
+    """``auto``, or an integer >= 1, from a flag's text."""
+    if value == "auto":
+        return value
+    if not re.fullmatch(r"[0-9]+", value) or int(value) < 1:
+        raise SensorimotorError(f"{flag} {value}: expected auto or an integer >= 1")
+    return int(value)
 
 
 def _stop_rule(args: argparse.Namespace) -> Any:
@@ -781,6 +808,92 @@ def _cmd_explore(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# -- benchmark ----------------------------------------------------------------------------------
+def _cmd_benchmark(args: argparse.Namespace) -> int:
+    import time
+
+    from sensorimotor.experiments.benchmark_suite import default_suite, given_datasets, run_benchmark
+    from sensorimotor.experiments.runner import RESULTS_FILE, prepare_out_dir
+    from sensorimotor.report import write_report
+    from sensorimotor.report.benchmark_page import leaderboard_text, write_benchmark_report
+    from sensorimotor.tasks.benchmark import METHODS
+
+    if args.list_methods:
+        for name, method in METHODS.items():
+            missing = method.unavailable()
+            print(f"{name:<18} {method.summary}" + (f"\n{'':<18} not available here: {missing}" if missing else ""))
+        return EXIT_OK
+    if not args.out:
+        raise SensorimotorError("--out: required (the directory of the benchmark's results and report)")
+    check_workers(args.workers)
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
+    for m in methods or []:
+        METHODS.lookup(m)  # an unknown name: one line listing the methods, before any work
+    overrides = _parse_set(args.set or [])
+    prepare_out_dir(args.out, keep=False)  # before the data are made, which takes minutes
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr))
+    t0 = time.perf_counter()
+    if args.data:
+        datasets = given_datasets(args.data)
+    else:
+        say("benchmark data: the shared datasets' imports and the simulated presets (made once, then cached)")
+        datasets = default_suite(
+            args.cache, seed=args.seed, workers=args.workers or 2, progress=not args.quiet, say=say
+        )
+    data_seconds = time.perf_counter() - t0
+    result = run_benchmark(
+        datasets,
+        args.out,
+        methods=methods,
+        target=args.target,
+        quick=args.quick,
+        seed=args.seed,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        overrides=overrides,
+        fresh=args.fresh,
+        show_progress=not args.quiet,
+        say=say,
+        data_seconds=data_seconds,
+    )
+    out = Path(args.out)
+    for d in result.datasets:
+        if d.ran:
+            write_report(out / d.name)
+    page = write_benchmark_report(out)
+    print(leaderboard_text(result))
+    print(f"wrote {out / RESULTS_FILE}, {out / 'leaderboard.csv'} and {page} in {result.timing['wall_seconds']:.0f} s")
+    return EXIT_OK
+
+
+def _add_benchmark_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser(
+        "benchmark",
+        parents=[common_options()],
+        help="run methods x datasets on identical folds; leaderboard with confidence intervals and a Friedman test",
+    )
+    p.add_argument(
+        "--data",
+        action="extend",
+        nargs="+",
+        metavar="STORE",
+        help="dataset directories in the store format (default: the shared datasets and the simulated presets)",
+    )
+    p.add_argument("--methods", help="comma-separated methods (default: all; --list-methods lists them)")
+    p.add_argument("--target", choices=("object", "category"), default="object", help="what to recognise (object)")
+    p.add_argument("--out", help="output directory: OUT/<dataset>/ runs, results.json, leaderboard.csv, report.html")
+    p.add_argument("--quick", action="store_true", help="the reduced sizes (every method, smaller data and folds)")
+    p.add_argument("--seed", type=int, default=0, help="seed of every random choice and of the simulations (0)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local worker processes (default: up to 2)")
+    where.add_argument("--scheduler", help="serial, processes (default), local:N (Dask LocalCluster) or tcp://HOST:PORT")
+    p.add_argument("--cache", help="where the default suite's data are kept (default: user cache, $SENSORIMOTOR_CACHE)")
+    p.add_argument("--fresh", action="store_true", help="discard the checkpoints of earlier runs in OUT")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="a benchmark experiment option, every dataset")
+    p.add_argument("--list-methods", action="store_true", help="list the methods (and why any cannot run), then stop")
+    p.set_defaults(func=_cmd_benchmark)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sensorimotor",
@@ -823,6 +936,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_reproduce)
     _add_sim_parsers(sub)
+    _add_benchmark_parser(sub)
     p = sub.add_parser(
         "demo",
         parents=common,
@@ -845,6 +959,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="model directory to write (model.json, arrays.npz)")
     p.add_argument("--behaviors", help="comma-separated behaviours (default: all)")
     p.add_argument("--modalities", help="comma-separated stream modalities (default: all)")
+    p.add_argument(
+        "--k", default="auto", help="neighbours of the k-NN, or auto: chosen per context inside the training data"
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the SOMs (default 0)")
     p.add_argument(
         "--hold-out-trial", type=int, metavar="T", help="train without trial T (to test `model recognize --trial T`)"
@@ -871,6 +988,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--behaviors", help="comma-separated behaviours (default: all)")
     p.add_argument("--modalities", help="comma-separated modalities (default: all)")
     p.add_argument("--costs", help="a behavior,cost CSV (default: mean recorded durations)")
+    p.add_argument(
+        "--C", default="auto", help="inverse regularisation, or auto: chosen per context inside the training data"
+    )
+    p.add_argument(
+        "--calibration",
+        choices=("temperature", "none"),
+        default="temperature",
+        help="calibrate the belief by a temperature per number of behaviours (default temperature)",
+    )
+    p.add_argument(
+        "--features",
+        choices=("binned", "minirocket"),
+        default="binned",
+        help="features of stream contexts: binned, or minirocket (fitted on the training streams; the peers extra) "
+        "(default binned)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the classifiers (default 0)")
     p.set_defaults(func=_cmd_model_fit_active)
     p = sub.add_parser(

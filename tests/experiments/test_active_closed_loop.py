@@ -59,6 +59,22 @@ def test_active_in_closed_loop(simulated: Path, tmp_path: Path) -> None:
         assert all(spent <= budget + 1e-9 for budget, _, spent in curve)
 
 
+def test_active_in_closed_loop_with_minirocket(
+    simulated: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The live units return the live streams' series; each context unit fits its featurizer
+    # on the recorded training rows and transforms the live ones.
+    pytest.importorskip("sktime", reason="MiniRocket needs the peers extra (sktime)")
+    from sensorimotor.tasks import recognition
+
+    monkeypatch.setattr(recognition, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})  # fast, same path
+    r = run_experiment(
+        "active", simulated, tmp_path / "r", overrides={"scene": "sinapov2011", "random_repeats": 2,
+        "features": "minirocket", "behaviors": ["drop", "shake"]}, scheduler="serial", show_progress=False,
+    )  # fmt: skip
+    assert r.metrics["n_items"] == N_OBJECTS * 2 and set(r.metrics["accuracy_at_stop"]) == set(POLICIES)
+
+
 def test_closed_loop_needs_the_scenes_dataset(simulated: Path, tmp_path: Path) -> None:
     with pytest.raises(DataRequirementError, match="simulated by preset 'sinapov2011'"):
         run_experiment("active", simulated, tmp_path / "r", overrides={"scene": "demo"}, scheduler="serial",

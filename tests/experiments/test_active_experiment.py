@@ -118,7 +118,7 @@ def test_requirements(stored: Path, tmp_path: Path, overrides: dict[str, Any], m
 def test_report_sections(stored: Path, tmp_path: Path) -> None:
     m = _run(stored, tmp_path / "r", query="object")
     sections = active_sections(ReportInput(metrics=m, data={"name": "toy"}))
-    assert [s.title for s in sections] == ["Summary", "First behaviour"]
+    assert [s.title for s in sections] == ["Summary", "Calibration", "First behaviour"]
     table = sections[0].tables[0]
     assert [row[0] for row in table.rows] == list(POLICIES)
     assert [f.name for f in sections[0].figures] == ["accuracy_by_cost", "accuracy_within_budget"]
@@ -126,6 +126,22 @@ def test_report_sections(stored: Path, tmp_path: Path) -> None:
     # Told a budget, no policy spends more than it.
     for curve in m["accuracy_within_budget"].values():
         assert all(spent <= budget + 1e-9 for budget, _, spent in curve)
+    # The calibration section: each policy's ECE at its stop as results.json has it, and its diagram.
+    cal = sections[1]
+    assert [row[0] for row in cal.tables[0].rows] == list(POLICIES)
+    assert [row[3] for row in cal.tables[0].rows] == [f"{100 * m['ece_at_stop'][p]:.1f}" for p in POLICIES]
+    assert [f.name for f in cal.figures] == ["reliability_at_stop"] and cal.figures[0].png.startswith(b"\x89PNG")
+    assert len(m["temperatures"]) == 4 and m["temperatures"][0] == 1.0
+    assert set(m["selected_params"]) and all(set(v) == {"C"} for f in m["selected_params"].values() for v in f.values())
+
+
+def test_calibration_none_keeps_the_fused_belief(stored: Path, tmp_path: Path) -> None:
+    cal = _run(stored, tmp_path / "t", query="object", calibration="temperature", C=1.0)
+    raw = _run(stored, tmp_path / "n", query="object", calibration="none", C=1.0)
+    assert raw["temperatures"] == [1.0] * 4 and raw["selected_params"] == {} == cal["selected_params"]
+    # The same answers after every behaviour (calibration moves no arg-max), read at other stops.
+    assert cal["accuracy_by_cost"]["all"] == raw["accuracy_by_cost"]["all"]
+    assert set(cal["ece_at_stop"]) == set(raw["ece_at_stop"]) == set(POLICIES)
 
 
 def test_a_dataset_of_one_behaviour_is_refused(tmp_path: Path) -> None:

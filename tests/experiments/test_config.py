@@ -59,3 +59,21 @@ def test_describe_lists_every_option_with_type_default_and_help() -> None:
     assert rows["k"] == {"name": "k", "type": "int", "default": 3, "help": "neighbours per query", "quick": 1}
     assert rows["behaviors"]["type"] == "list[str] | None"
     assert "quick" not in rows["C"]
+
+
+def test_auto_or_a_number() -> None:
+    from sensorimotor.experiments.options import auto_or
+    from sensorimotor.experiments.recognition import RecognitionExperiment
+
+    check = auto_or(number(0, closed="neither"), "a number > 0")
+    check("C", "auto")
+    check("C", 2.5)
+    for bad in (0, -1.0, "fast", None, True):
+        with pytest.raises(SensorimotorError, match=r'C=.*: expected "auto" or a number > 0'):
+            check("C", bad)
+    exp = RecognitionExperiment()
+    assert exp.make_config({}).C == "auto" and exp.make_config({"C": 10}).C == 10
+    with pytest.raises(SensorimotorError, match=r'k=0: expected "auto" or an integer >= 1'):
+        exp.make_config({"k": 0})
+    with pytest.raises(SensorimotorError, match="calibration"):
+        exp.make_config({"calibration": "platt"})

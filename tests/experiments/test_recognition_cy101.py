@@ -17,7 +17,8 @@ def test_category_recognition_quick(shared_data: Path, tmp_path: Path) -> None:
     data = import_dataset("cy101-bins", shared_data / "cy101-tatiya-bins", tmp_path / "cy101")
     r = run_experiment("recognition", data, tmp_path / "out", quick=True, workers=2)
     m = r.metrics
-    assert r.timing.units == 3 * 4 * 5  # three behaviours x four modalities x five object folds
+    # Three behaviours x four modalities x five object folds, and each fold's calibration.
+    assert r.timing.units == 3 * 4 * 5 + 5
     assert m["n_classes"] == 20 and m["n_folds"] == 5
     for b, spread in m["accuracy_by_behavior"].items():
         singles = [v["mean"] for c, v in m["accuracy_by_context"].items() if c.startswith(f"{b}/")]
@@ -35,13 +36,15 @@ def test_the_typed_configuration_keeps_the_options() -> None:
     assert exp.default_config(quick=False) == {
         "target": "category",
         "classifier": "logreg",
-        "C": 1.0,
-        "k": 3,
-        "fusion": "weighted-product",
+        "C": "auto",
+        "k": "auto",
+        "calibration": "temperature",
+        "fusion": "stacked",
         "behaviors": None,
         "modalities": None,
         "max_behaviors": None,
         "stream_bins": 10,
+        "features": "binned",
     }
     assert exp.default_config(quick=True) == dict(exp.default_config(quick=False), max_behaviors=3)
     config = exp.make_config({"classifier": "knn", "k": 5}, quick=True, seed=2)

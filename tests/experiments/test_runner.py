@@ -46,7 +46,8 @@ def test_outputs_and_metrics(serial, dataset: Path) -> None:
     assert set(m) >= {"accuracy_by_context", "accuracy_by_behavior", "accuracy_all_behaviors", "accuracy_by_rule"}
     assert set(m["accuracy_by_behavior"]) == {"lift", "shake"}
     assert len(m["accuracy_all_behaviors"]["values"]) == 4  # one per trial fold
-    assert serial.timing.units == 4 * 4 and serial.timing.units_resumed == 0
+    # 4 contexts x 4 trial folds, and each fold's calibration unit.
+    assert serial.timing.units == 4 * 4 + 4 and serial.timing.units_resumed == 0
     assert serial.config["seed"] == 0 and serial.data["fingerprint"]
 
 
@@ -238,11 +239,11 @@ def test_every_option_has_a_check(name: str) -> None:
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        ({"C": -1}, "C=-1: expected a number > 0"),
-        ({"C": "abc"}, 'C="abc": expected a number > 0'),
-        ({"C": float("nan")}, "C=NaN: expected a number > 0"),
-        ({"classifier": "knn", "k": 0}, "k=0: expected an integer >= 1"),
-        ({"classifier": "knn", "k": True}, "k=true: expected an integer >= 1"),
+        ({"C": -1}, 'C=-1: expected "auto" or a number > 0'),
+        ({"C": "abc"}, 'C="abc": expected "auto" or a number > 0'),
+        ({"C": float("nan")}, 'C=NaN: expected "auto" or a number > 0'),
+        ({"classifier": "knn", "k": 0}, 'k=0: expected "auto" or an integer >= 1'),
+        ({"classifier": "knn", "k": True}, 'k=true: expected "auto" or an integer >= 1'),
         ({"classifier": "knn", "k": 100}, "k=100: expected at most 12, the fewest training rows"),
         ({"behaviors": 5}, 'behaviors=5: expected null or a non-empty list of names like ["a", "b"]'),
         ({"behaviors": "lift"}, 'behaviors="lift": expected null or a non-empty list of names'),

@@ -24,3 +24,18 @@ def test_probabilities(name: str) -> None:
 def test_unknown_name_lists_the_allowed() -> None:
     with pytest.raises(InvalidOptionError, match="logreg"):
         make_classifier("forest")
+
+
+def test_candidates_of_auto_hyperparameters() -> None:
+    import pytest
+
+    from sensorimotor.errors import InvalidOptionError
+    from sensorimotor.models.classifiers import SELECTION_GRIDS, candidate_params, tuned_params
+
+    assert tuned_params("logreg", {"C": "auto"}) == ["C"] and tuned_params("logreg", {"C": 2.0}) == []
+    grid = list(SELECTION_GRIDS["logreg"]["C"])
+    assert [c["C"] for c in candidate_params("logreg", {"C": "auto"}, n_rows=10)] == grid
+    assert [c["k"] for c in candidate_params("knn", {"k": "auto"}, n_rows=4)] == [1, 3]
+    assert candidate_params("svm", {"C": 3.0}, n_rows=10) == [{"C": 3.0}]
+    with pytest.raises(InvalidOptionError, match="classifier"):
+        tuned_params("forest", {})

@@ -90,3 +90,28 @@ def test_sections_in_page_order() -> None:
     secs = rec.recognition_sections(_run())
     assert [s.title for s in secs] == ["Summary", "Fusion rules", "Single contexts"]
     assert [f.name for s in secs for f in s.figures] == ["accuracy_by_behavior", "accuracy_by_context"]
+
+
+def test_calibration_and_selection_sections_of_a_real_run(tmp_path: Any) -> None:
+    from sensorimotor.data import save_dataset
+    from sensorimotor.data.synthetic import make_synthetic_dataset
+    from sensorimotor.evaluation.results import ExperimentResult
+    from sensorimotor.experiments.runner import run_experiment
+
+    save_dataset(make_synthetic_dataset(n_categories=2, objects_per_category=3, n_trials=4, seed=1), tmp_path / "ds")
+    run_experiment("recognition", tmp_path / "ds", tmp_path / "out", overrides={"target": "object"},
+                   scheduler="serial", show_progress=False)  # fmt: skip
+    result = ExperimentResult.load(tmp_path / "out" / "results.json")
+    run = ReportInput.of(result)
+    titles = [s.title for s in rec.recognition_sections(run)]
+    assert titles == ["Summary", "Fusion rules", "Calibration", "Single contexts"]
+    table = rec.calibration_table(run)
+    m = result.metrics
+    assert table is not None and [r[0] for r in table.rows] == list(m["calibration_by_rule"])
+    assert [r[2] for r in table.rows] == [f"{100 * c['ece']:.1f}" for c in m["calibration_by_rule"].values()]
+    fig = rec.calibration_figure(run)
+    assert fig is not None and fig.png.startswith(PNG)
+    chosen = rec.selection_table(run)
+    assert chosen is not None and {r[0] for r in chosen.rows} == set(m["selected_params"])
+    assert all("C=" in r[1] for r in chosen.rows)
+    assert rec.calibration_table(_run()) is None and rec.selection_table(_run()) is None

@@ -185,3 +185,37 @@ def test_policy_choosers() -> None:
     assert fixed(prior, untried) == "noise"
     with pytest.raises(InvalidOptionError, match="policy"):
         policy_chooser("psychic", models, fixed_order=untried, seed=0)
+
+
+def test_step_temperatures_calibrate_the_belief_without_changing_answers() -> None:
+    from sensorimotor.fusion.calibration import expected_calibration_error
+    from sensorimotor.tasks.active import BeliefCalibration, calibrated, step_temperatures
+
+    models, tests, truth, prior = _world()
+    train = {b: m.train_loglik * 8.0 for b, m in models.items()}  # far too sure
+    codes = next(iter(models.values())).train_codes
+    temps = step_temperatures(train, codes, prior, seed=0)
+    assert temps.shape == (4,) and temps[0] == 1.0 and temps[1] > 1.5 and (temps > 0.1).all()
+    assert np.array_equal(temps, step_temperatures(train, codes, prior, seed=0))
+    fitted = BeliefCalibration.fit(train, codes, prior, seed=0)
+    # Sharper outputs get a higher temperature; a behaviour that sees nothing is tempered hardest.
+    once = BeliefCalibration.fit({b: m.train_loglik for b, m in models.items()}, codes, prior, seed=0)
+    assert all(fitted.behavior[b] > once.behavior[b] for b in models)
+    assert fitted.behavior["noise"] > 3 * max(fitted.behavior["cheap"], fitted.behavior["pricey"])
+    sure = {b: BehaviorModel(m.cost, v, codes) for (b, m), v in zip(models.items(), fitted.scaled(train).values(),
+                                                                     strict=True)}  # fmt: skip
+    test3 = fitted.scaled({b: v * 8.0 for b, v in tests.items()})
+    temps = np.asarray(fitted.steps)
+    rule = StopRule(confidence=math.inf)
+    raw3 = {b: v * 8.0 for b, v in tests.items()}
+    raw = evaluate_policies(raw3, truth, {b: BehaviorModel(m.cost, train[b], codes) for b, m in models.items()},
+                            prior, rule, fixed_order=list(sure), seed=0, policies=["all"])["all"]  # fmt: skip
+    cal = evaluate_policies(test3, truth, sure, prior, rule, fixed_order=list(sure), seed=0, policies=["all"],
+                            temperatures=temps)["all"]  # fmt: skip
+    assert np.array_equal(raw.correct, cal.correct)
+    assert raw.confidence is not None and cal.confidence is not None
+    # Pooled over the steps after 1, 2 and 3 behaviours (40 test items each).
+    ece = [expected_calibration_error(r.confidence[:, 1:].ravel(), r.correct[:, 1:].ravel()) for r in (raw, cal)]
+    assert ece[1] < ece[0] and ece[1] < 0.1
+    lp = log_posterior(prior, [test3["cheap"][0]])
+    assert np.array_equal(calibrated(lp, None, 1), lp) and np.argmax(calibrated(lp, temps, 1)) == np.argmax(lp)

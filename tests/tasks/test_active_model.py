@@ -66,6 +66,9 @@ def test_fit(model: ActiveModel, dataset: Dataset) -> None:
     assert reliability["squeeze"] > 0.8 and reliability["wave"] < 0.5
     assert model.fixed_order[0] == "tap"  # telling and cheap
     assert model.training["trials"] == [1, 2, 3, 4] and model.training["generation"] is None
+    # C chosen per context inside the training data; the belief calibrated per number of behaviours.
+    assert all(c.C in (0.01, 0.1, 1.0, 10.0, 100.0) for c in model.contexts)
+    assert len(model.temperatures) == len(BEHAVIORS) + 1 and model.temperatures[0] == 1.0
 
 
 def test_context_model_is_the_fitted_pipeline() -> None:
@@ -92,7 +95,8 @@ def test_loglik_of_a_live_interaction(model: ActiveModel, dataset: Dataset) -> N
     ll = model.loglik("squeeze", streams)
     ctx = next(c for c in model.contexts if c.behavior == "squeeze")
     p = ctx.proba(stream_features(streams["torque"], 100.0, n_bins=model.n_bins)[None, :], 6)[0]
-    assert np.allclose(ll, ctx.reliability * np.log(np.clip(p, PROBABILITY_FLOOR, 1.0)))
+    scale = model.behavior_temperatures["squeeze"]  # the behaviour's own calibration
+    assert np.allclose(ll, ctx.reliability * np.log(np.clip(p, PROBABILITY_FLOOR, 1.0)) / scale)
     assert model.classes[int(np.argmax(ll))] == "o2"
     with pytest.raises(SensorimotorError, match="no trained context for squeeze/audio"):
         model.loglik("squeeze", {"audio": streams["torque"]})
@@ -103,6 +107,10 @@ def test_save_and_load_round_trip(model: ActiveModel, dataset: Dataset, tmp_path
     back = ActiveModel.load(tmp_path / "m")
     assert back.classes == model.classes and back.costs == model.costs and back.fixed_order == model.fixed_order
     assert back.answers == model.answers and back.query == model.query
+    assert back.behavior_temperatures == model.behavior_temperatures and set(model.behavior_temperatures) == set(
+        BEHAVIORS
+    )
+    assert back.temperatures == model.temperatures and [c.C for c in back.contexts] == [c.C for c in model.contexts]
     for b in model.behaviors:
         assert np.array_equal(back.train_loglik[b], model.train_loglik[b])
     streams = {m: s.samples for m, s in dataset.interaction(dataset.records[0].id).signals.items()}
@@ -123,6 +131,11 @@ def test_save_and_load_round_trip(model: ActiveModel, dataset: Dataset, tmp_path
         (lambda d: _drop_array(d, "ctx/tap/torque/coef"), "ctx/tap/torque/coef"),
         (lambda d: _drop_array(d, "oof/wave"), "oof/wave"),
         (lambda d: (d / "arrays.npz").write_bytes(pickle.dumps({"a": 1})), "arrays.npz"),
+        (lambda d: _edit_json(d, temperatures=[1.0, -2.0, 1.0, 1.0]), "temperatures"),
+        (lambda d: _edit_json(d, temperatures=[1.0, 2.0]), "temperatures"),
+        (lambda d: _edit_json(d, temperatures="hot"), "temperatures"),
+        (lambda d: _edit_json(d, behavior_temperatures={"tap": 1.0}), "behavior_temperatures"),
+        (lambda d: _edit_json(d, behavior_temperatures={"tap": 0, "squeeze": 1, "wave": 1}), "behavior_temperatures"),
     ],
 )
 def test_a_damaged_model_is_refused(model: ActiveModel, tmp_path: Path, damage: Any, match: str) -> None:

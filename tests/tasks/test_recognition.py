@@ -55,3 +55,42 @@ def test_streams_become_bin_features() -> None:
     ds = make_synthetic_dataset(features=False, n_channels=2, n_timepoints=30)
     data = context_features(ds, "lift", "torque", n_bins=5)
     assert data.X.shape == (len(data), 10)
+
+
+def test_auto_hyperparameters_are_chosen_inside_the_training_rows() -> None:
+    from sensorimotor.models.classifiers import SELECTION_GRIDS
+
+    ds, data = _data()
+    classes = np.array(sorted(ds.object_names), dtype=object)
+    kwargs = dict(target="object", fold=0, classes=classes, classifier="logreg", seed=0)
+    auto = run_context_fold(data, classifier_params={"C": "auto"}, **kwargs)
+    assert set(auto.selected) == {"C"} and auto.selected["C"] in SELECTION_GRIDS["logreg"]["C"]
+    # The chosen value refitted as a fixed one gives the same test predictions; a fixed value selects nothing.
+    fixed = run_context_fold(data, classifier_params={"C": auto.selected["C"]}, **kwargs)
+    assert fixed.selected == {}
+    np.testing.assert_allclose(fixed.proba, auto.proba)
+    # The choice uses the training rows only: scrambling the test rows changes nothing.
+    from dataclasses import replace
+
+    X = data.X.copy()
+    X[auto.test_rows] = -1e3
+    again = run_context_fold(replace(data, X=X), classifier_params={"C": "auto"}, **kwargs)
+    assert again.selected == auto.selected and again.reliability == auto.reliability
+
+
+def test_auto_k_never_exceeds_an_inner_fold_and_the_best_is_chosen() -> None:
+    from sensorimotor.tasks.recognition import _most_accurate
+
+    ds, data = _data()
+    classes = np.array(sorted(ds.object_names), dtype=object)
+    res = run_context_fold(data, target="object", fold=0, classes=classes, classifier="knn",
+                           classifier_params={"k": "auto"}, seed=0)  # fmt: skip
+    assert res.selected["k"] <= 18  # 9 objects x 2 trials in the smallest inner training fold
+    y = np.array(["a", "b", "a"], dtype=object)
+    good = np.array([[0.9, 0.1], [0.6, 0.4], [0.6, 0.4]])  # two of three right
+    sure = np.array([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0]])  # the same two, the wrong one certain
+    wrong = good[:, ::-1]
+    classes = np.array(["a", "b"], dtype=object)
+    assert _most_accurate([wrong, good], y, classes) == 1
+    assert _most_accurate([sure, good], y, classes) == 1  # a tie in accuracy: the lower log-loss
+    assert _most_accurate([good, good], y, classes) == 0  # then the first

@@ -129,3 +129,23 @@ def test_load_names_each_mismatch_of_model_and_arrays(model, tmp_path: Path) -> 
     (out / ARRAYS_FILE).write_bytes(b"not an npz archive")
     with pytest.raises(DataFormatError, match="npz archive"):
         InteractiveRecognizer.load(out)
+
+
+def test_k_is_chosen_per_context_by_the_training_folds(data, model, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    from sensorimotor.models.classifiers import SELECTION_GRIDS
+
+    assert all(ctx["k"] in SELECTION_GRIDS["knn"]["k"] for ctx in model.contexts.values())
+    fixed = InteractiveRecognizer.fit(data.select(trial=[1, 2, 3]), k=3, seed=0, som_shape=(3, 3), som_epochs=2)
+    assert all(ctx["k"] == 3 for ctx in fixed.contexts.values())
+    # The chosen k is the leave-one-trial-out accuracy's best: no fixed k of the grid has a higher weight.
+    for kk in SELECTION_GRIDS["knn"]["k"]:
+        other = InteractiveRecognizer.fit(data.select(trial=[1, 2, 3]), k=kk, seed=0, som_shape=(3, 3), som_epochs=2)
+        for key, ctx in model.contexts.items():
+            assert ctx["weight"] >= other.contexts[key]["weight"]
+    again = InteractiveRecognizer.load(model.save(tmp_path / "m"))
+    assert {key: c["k"] for key, c in again.contexts.items()} == {key: c["k"] for key, c in model.contexts.items()}
+    meta = json.loads((tmp_path / "m" / MODEL_FILE).read_text())
+    meta["contexts"][0]["k"] = 0
+    (tmp_path / "m" / MODEL_FILE).write_text(json.dumps(meta))
+    with pytest.raises(DataFormatError, match=r"contexts\[0\]\.k"):
+        InteractiveRecognizer.load(tmp_path / "m")

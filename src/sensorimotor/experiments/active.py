@@ -38,14 +38,21 @@ from sensorimotor.data.dataset import ContextData, Dataset
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
-from sensorimotor.experiments.options import integer, names, number, one_of, text
-from sensorimotor.experiments.recognition import cached_context_features
+from sensorimotor.experiments.options import auto_or, integer, names, number, one_of, text
+from sensorimotor.experiments.recognition import (
+    MINIROCKET_DEVIATION,
+    cached_context_features,
+    check_stream_features,
+    selected_params,
+)
 from sensorimotor.experiments.requirements import Condition, KnownNames, Requirement, SelectedContexts
+from sensorimotor.fusion.calibration import expected_calibration_error, reliability_record
 from sensorimotor.models.classifiers import CLASSIFIERS
 from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.active import (
     POLICIES,
     BehaviorModel,
+    BeliefCalibration,
     PolicyRuns,
     StopRule,
     accuracy_by_cost,
@@ -62,7 +69,15 @@ from sensorimotor.tasks.active import (
     relabelled,
     stacked,
 )
-from sensorimotor.tasks.recognition import LiveSplitter, Splitter, run_context_fold, stream_features
+from sensorimotor.tasks.recognition import (
+    STREAM_FEATURES,
+    LiveSplitter,
+    Splitter,
+    fold_features,
+    fold_rows,
+    run_context_fold,
+    stream_row,
+)
 
 #: Points of the ``accuracy_by_cost`` grid (budgets 0 .. the cost of every behaviour).
 GRID_POINTS = 21
@@ -84,11 +99,31 @@ class ActiveConfig(ExperimentConfig):
     classifier: str = option(
         "logreg", "per-context classifier (models.classifiers.CLASSIFIERS)", one_of(sorted(CLASSIFIERS))
     )
-    C: float = option(1.0, "inverse regularisation of svm and logreg", number(0, closed="neither"))
-    k: int = option(3, "neighbours of knn", integer(1))
+    C: float | str = option(
+        "auto",
+        'inverse regularisation of svm and logreg ("auto": chosen per context by the inner folds)',
+        auto_or(number(0, closed="neither"), "a number > 0"),
+    )
+    k: int | str = option(
+        "auto",
+        'neighbours of knn ("auto": chosen per context by the inner folds)',
+        auto_or(integer(1), "an integer >= 1"),
+    )
+    calibration: str = option(
+        "temperature",
+        '"temperature": the belief after n behaviours divided by a temperature fitted on the training items; '
+        '"none": as fused',
+        one_of(("temperature", "none")),
+    )
     behaviors: list[str] | None = option(None, "behaviours to explore with (None: all)", names(none=True, empty=False))
     modalities: list[str] | None = option(None, "modalities to use (None: all)", names(none=True, empty=False))
     stream_bins: int = option(10, "temporal bins for contexts that hold streams", integer(1))
+    features: str = option(
+        "binned",
+        'features of contexts that hold streams (feature-vector contexts keep theirs): "binned" (stream_bins), '
+        'or "minirocket", fitted per fold on its training rows (the peers extra)',
+        one_of(tuple(STREAM_FEATURES)),
+    )
     costs: str = option("", "CSV of behavior,cost (empty: mean recorded durations, else 1 each)", text())
     confidence: float = option(0.9, "stop once the top class has this probability", number(0, 1, closed="right"))
     min_gain_per_cost: float = option(
@@ -130,6 +165,9 @@ class ActiveExperiment(Experiment):
             Condition("behaviours", "at least two behaviours, tried on common trials", self._behavior_problem),
             Condition("scene", "closed loop: a dataset simulated by the preset --scene names", self._scene_problem),
         )
+
+    def check_config(self, dataset: Dataset, config: ActiveConfig) -> None:
+        check_stream_features(config.features)
 
     def _scene_problem(self, dataset: Dataset, config: ActiveConfig) -> str | None:
         if not config.scene:
@@ -216,7 +254,8 @@ class ActiveExperiment(Experiment):
         labels = query_labels(dataset, config.query, buckets=config.buckets)
         if kind == "labels":
             return relabelled(dataset.context(*context, kind="labels"), labels)
-        return filled(relabelled(cached_context_features(dataset, *context, config.stream_bins), labels))
+        return filled(relabelled(cached_context_features(dataset, *context, config.stream_bins, config.features),
+                                 labels))  # fmt: skip
 
     def _n_folds(self, dataset: Dataset, config: ActiveConfig, first: ContextData) -> int:
         if config.scene and config.query == "object":
@@ -252,7 +291,12 @@ class ActiveExperiment(Experiment):
         return self._policy_unit(dataset, config, unit, seed, inputs)
 
     def _live_unit(self, dataset: Dataset, config: ActiveConfig, behavior: str) -> UnitOutput:
-        """The robot performs ``behavior`` on every object as new trials; their features and durations."""
+        """The robot performs ``behavior`` on every object as new trials; their features and durations.
+
+        With ``features="minirocket"`` a modality of streams gets each trial's series (as the
+        recorded rows' panel holds them), which the context unit's featurizer, fitted on
+        recorded training rows, transforms.
+        """
         from sensorimotor.sim.generate import LiveSimulator
 
         generation = _generation(dataset)
@@ -270,8 +314,8 @@ class ActiveExperiment(Experiment):
             for trial in range(first, first + config.live_trials):
                 it = sim.perform(obj, behavior, trial)
                 for m in modalities:
-                    rows[m].append(stream_features(np.asarray(it.signals[m].samples), dataset.modality_specs[m].rate,
-                                                   n_bins=config.stream_bins))  # fmt: skip
+                    rows[m].append(stream_row(np.asarray(it.signals[m].samples), dataset.modality_specs[m].rate,
+                                              n_bins=config.stream_bins, features=config.features))  # fmt: skip
                 objects.append(obj)
                 trials.append(trial)
                 durations.append(float(it.end - it.start) if it.end is not None and it.start is not None else np.nan)
@@ -291,6 +335,10 @@ class ActiveExperiment(Experiment):
         if config.scene:
             live = inputs[f"live-{b}"]
             data = _with_live_rows(data, live, m, query_labels(dataset, config.query, buckets=config.buckets))
+        splitter = self._splitter(dataset, config)
+        # A MiniRocket panel is fitted on this fold's training rows (recorded ones, in closed loop).
+        train, _ = fold_rows(data, splitter, k)
+        data, _ = fold_features(data, rate=dataset.modality_specs[m].rate, train_rows=train, seed=seed)
         params = {"C": config.C} if config.classifier in ("svm", "logreg") else {"k": config.k}
         target = self._target(config)
         res = run_context_fold(
@@ -301,10 +349,10 @@ class ActiveExperiment(Experiment):
             classifier=config.classifier,
             classifier_params=params,
             seed=seed,
-            splitter=self._splitter(dataset, config),
+            splitter=splitter,
         )
         return UnitOutput(
-            values={"reliability": res.reliability, "behavior": b, "modality": m},
+            values={"reliability": res.reliability, "behavior": b, "modality": m, "selected": dict(res.selected)},
             arrays={
                 "test_objects": data.objects[res.test_rows].astype(str),
                 "test_trials": data.trials[res.test_rows],
@@ -337,11 +385,19 @@ class ActiveExperiment(Experiment):
         costs, cost_source = behavior_costs(
             (r for r in dataset.records if r.object in train_objects), behaviors, config.costs
         )
-        models = {b: BehaviorModel(costs[b], stacked(train[b], train_items), train_codes) for b in behaviors}
         log_prior = log_class_prior(train_codes, len(classes))
-        order = best_fixed_order({b: m.train_loglik for b, m in models.items()}, train_codes, log_prior, costs)
-        rule = StopRule(config.confidence, config.min_gain_per_cost, config.budget or float("inf"))
+        train_logliks = {b: stacked(train[b], train_items) for b in behaviors}
         test_logliks = {b: stacked(test[b], test_items) for b in behaviors}
+        temperatures = None
+        behavior_temps = dict.fromkeys(behaviors, 1.0)
+        if config.calibration == "temperature":
+            calibration = BeliefCalibration.fit(train_logliks, train_codes, log_prior,
+                                                seed=derive_seed(seed, "calibration"))  # fmt: skip
+            train_logliks, test_logliks = calibration.scaled(train_logliks), calibration.scaled(test_logliks)
+            temperatures, behavior_temps = np.asarray(calibration.steps), dict(calibration.behavior)
+        models = {b: BehaviorModel(costs[b], train_logliks[b], train_codes) for b in behaviors}
+        order = best_fixed_order(train_logliks, train_codes, log_prior, costs)
+        rule = StopRule(config.confidence, config.min_gain_per_cost, config.budget or float("inf"))
         runs = evaluate_policies(
             test_logliks,
             truth,
@@ -351,19 +407,30 @@ class ActiveExperiment(Experiment):
             fixed_order=order,
             seed=derive_seed(seed, "random-orders"),
             random_repeats=config.random_repeats,
+            temperatures=temperatures,
         )
         budgets = np.linspace(0.0, float(sum(costs.values())), GRID_POINTS)
         within = accuracy_within_budgets(
             test_logliks, truth, models, log_prior, rule, budgets,
             fixed_order=order, seed=derive_seed(seed, "random-orders"), random_repeats=config.random_repeats,
+            temperatures=temperatures,
         )  # fmt: skip
-        arrays: dict[str, np.ndarray] = {"budgets": budgets}
+        arrays: dict[str, np.ndarray] = {"budgets": budgets, "temperatures": np.ones(len(behaviors) + 1)
+                                         if temperatures is None else temperatures}  # fmt: skip
         for p, r in runs.items():
-            arrays |= {f"{p}/cost": r.cumulative_cost, f"{p}/correct": r.correct, f"{p}/stop": r.stop}
+            assert r.confidence is not None
+            arrays |= {f"{p}/cost": r.cumulative_cost, f"{p}/correct": r.correct, f"{p}/stop": r.stop,
+                       f"{p}/confidence": r.confidence}  # fmt: skip
             arrays[f"{p}/first"] = r.first.astype(str)
             arrays[f"{p}/within"], arrays[f"{p}/within_cost"] = within[p]
         return UnitOutput(
-            values={"costs": costs, "cost_source": cost_source, "best_fixed_order": list(order), "n_items": len(truth)},
+            values={
+                "costs": costs,
+                "cost_source": cost_source,
+                "best_fixed_order": list(order),
+                "n_items": len(truth),
+                "behavior_temperatures": behavior_temps,
+            },
             arrays=arrays,
         )
 
@@ -387,6 +454,15 @@ class ActiveExperiment(Experiment):
             "stop_rule": {"confidence": config.confidence, "min_gain_per_cost": config.min_gain_per_cost,
                           "budget": config.budget or None},
             "accuracy_at_stop": {p: r.accuracy_at_stop for p, r in runs.items()},
+            "calibration": config.calibration,
+            "ece_at_stop": {p: expected_calibration_error(r.confidence_at_stop, r.correct_at_stop)
+                            for p, r in runs.items()},
+            "calibration_at_stop": {p: reliability_record(r.confidence_at_stop, r.correct_at_stop)
+                                    for p, r in runs.items()},
+            "temperatures": np.mean([o.arrays["temperatures"] for o in folds], axis=0).tolist(),
+            "behavior_temperatures": {b: float(np.mean([o.values["behavior_temperatures"][b] for o in folds]))
+                                      for b in behaviors},
+            "selected_params": selected_params(outputs),
             "cost_to_decision": {p: r.cost_at_stop for p, r in runs.items()},
             "behaviors_to_decision": {p: float(r.stop.mean()) for p, r in runs.items()},
             "accuracy_by_cost": {p: [[float(b), float(a)] for b, a in zip(budgets, c, strict=True)]
@@ -416,8 +492,10 @@ class ActiveExperiment(Experiment):
             if config.scene
             else []
         )  # fmt: skip
+        features = [MINIROCKET_DEVIATION] if config.features == "minirocket" else []
         return [
             *loop,
+            *features,
             "No paper defines this experiment; its policies, costs and stopping rule follow the issue that asked "
             "for it, on the online recogniser's models (sinapov2011).",
             "best-fixed is built greedily (the behaviour that most raises training accuracy next), not by trying "
@@ -469,6 +547,7 @@ def _concatenated(folds: Sequence[UnitOutput], policy: str) -> PolicyRuns:
         np.concatenate([o.arrays[f"{policy}/correct"] for o in folds]),
         np.concatenate([o.arrays[f"{policy}/stop"] for o in folds]),
         np.concatenate([o.arrays[f"{policy}/first"] for o in folds]).astype(object),
+        np.concatenate([o.arrays[f"{policy}/confidence"] for o in folds]),
     )
 
 

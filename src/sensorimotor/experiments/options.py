@@ -111,6 +111,20 @@ def number(low: float | None = None, high: float | None = None, *, closed: str =
     return check
 
 
+def auto_or(inner: Check, what: str) -> Check:
+    """``"auto"`` (chosen inside the training folds), or a value ``inner`` accepts (``what`` it is)."""
+
+    def check(name: str, value: Any) -> None:
+        if value == "auto":
+            return
+        try:
+            inner(name, value)
+        except SensorimotorError:
+            raise bad_value(name, value, f'"auto" or {what}') from None
+
+    return check
+
+
 def flag() -> Check:
     """``true`` or ``false``."""
 

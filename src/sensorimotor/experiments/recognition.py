@@ -24,17 +24,28 @@ from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
-from sensorimotor.experiments.options import integer, names, number, one_of
+from sensorimotor.experiments.options import auto_or, integer, names, number, one_of
 from sensorimotor.experiments.requirements import Condition, KnownNames, Requirement, SelectedContexts
+from sensorimotor.fusion.calibration import (
+    apply_temperature,
+    expected_calibration_error,
+    fit_temperature,
+    reliability_record,
+)
 from sensorimotor.fusion.weighted import FUSION_RULES
 from sensorimotor.models.classifiers import CLASSIFIERS, make_classifier
+from sensorimotor.optional import missing_extra
 from sensorimotor.tasks.recognition import (
+    STREAM_FEATURES,
     accuracy,
     context_features,
+    fold_features,
+    fold_rows,
     fuse_items,
     protocol_splitter,
     run_context_fold,
     select_rows,
+    stacked_weights,
 )
 
 #: Sinapov et al. 2014 SVM baseline on CY101 category recognition, all modalities of a
@@ -52,24 +63,55 @@ SINAPOV2014_BY_BEHAVIOR = {
 }
 MOSAIC_ALL_BEHAVIORS = {"mean": 95.6, "std": 3.9}
 
+#: The fusion rules of ``recognition``: the reliability rules, and ``stacked`` (the weighted
+#: product with weights learnt on the training folds' out-of-fold outputs).
+RULES: dict[str, str] = dict(FUSION_RULES) | {
+    "stacked": "sum of log probabilities, weights learnt on the training folds' out-of-fold outputs (NLL, ridge)"
+}
 
-#: Per-process cache of context feature matrices: the folds of a context share its
-#: features, and computing spectrograms of every audio stream once per fold would
+
+#: Per-process cache of context feature matrices (or MiniRocket panels): the folds of a
+#: context share them, and computing spectrograms of every audio stream once per fold would
 #: dominate the run.
-_FEATURE_CACHE: OrderedDict[tuple[int, str, str, int], ContextData] = OrderedDict()
+_FEATURE_CACHE: OrderedDict[tuple[int, str, str, int, str], ContextData] = OrderedDict()
 _FEATURE_CACHE_SIZE = 8
 
 
-def cached_context_features(dataset: Dataset, behavior: str, modality: str, n_bins: int) -> ContextData:
-    key = (id(dataset), behavior, modality, n_bins)
+def cached_context_features(
+    dataset: Dataset, behavior: str, modality: str, n_bins: int, features: str = "binned"
+) -> ContextData:
+    """:func:`~sensorimotor.tasks.recognition.context_features`, computed once per context in a process.
+
+    With ``features="minirocket"`` a context of streams holds its panel, which
+    :func:`~sensorimotor.tasks.recognition.fold_features` fits on in each fold.
+    """
+    key = (id(dataset), behavior, modality, n_bins, features)
     if key in _FEATURE_CACHE:
         _FEATURE_CACHE.move_to_end(key)
         return _FEATURE_CACHE[key]
-    data = context_features(dataset, behavior, modality, n_bins=n_bins)
+    data = context_features(dataset, behavior, modality, n_bins=n_bins, features=features)
     _FEATURE_CACHE[key] = data
     while len(_FEATURE_CACHE) > _FEATURE_CACHE_SIZE:
         _FEATURE_CACHE.popitem(last=False)
     return data
+
+
+#: The deviation of ``features="minirocket"`` (docs/deviations.md), for ``recognition`` and ``active``.
+MINIROCKET_DEVIATION = (
+    "Contexts of streams use MiniRocket features (features=minirocket), an unsupervised transform fitted on each "
+    "outer fold's training rows; the inner folds (reliabilities, hyperparameters) reuse that fold's featurizer "
+    "(docs/deviations.md)."
+)
+
+
+def check_stream_features(features: str) -> None:
+    """``features="minirocket"`` needs sktime (the peers extra): a one-line error before any work."""
+    if features != "minirocket":
+        return
+    try:
+        import sktime  # noqa: F401 - the featurizer names a changed sktime itself, at its first transform
+    except ImportError as exc:
+        raise missing_extra("peers", exc) from None
 
 
 def _classes(dataset: Dataset, target: str) -> np.ndarray:
@@ -154,12 +196,27 @@ class RecognitionConfig(ExperimentConfig):
     classifier: str = option(
         "logreg", "per-context classifier (models.classifiers.CLASSIFIERS)", one_of(sorted(CLASSIFIERS))
     )
-    C: float = option(1.0, "inverse regularisation of svm and logreg", number(0, closed="neither"))
-    k: int = option(3, "neighbours of knn", integer(1))
+    C: float | str = option(
+        "auto",
+        'inverse regularisation of svm and logreg ("auto": chosen per context by the inner folds)',
+        auto_or(number(0, closed="neither"), "a number > 0"),
+    )
+    k: int | str = option(
+        "auto",
+        'neighbours of knn ("auto": chosen per context by the inner folds)',
+        auto_or(integer(1), "an integer >= 1"),
+    )
+    calibration: str = option(
+        "temperature",
+        '"temperature": each fused posterior divided by a temperature fitted on the training folds\' '
+        'out-of-fold fused scores; "none": as fused',
+        one_of(("temperature", "none")),
+    )
     fusion: str = option(
-        "weighted-product",
-        "fusion rule of accuracy_by_behavior and accuracy_all_behaviors (accuracy_by_rule has every rule)",
-        one_of(sorted(FUSION_RULES)),
+        "stacked",
+        "fusion rule of accuracy_by_behavior and accuracy_all_behaviors (accuracy_by_rule has every rule; "
+        "stacked: the weighted product with weights learnt on the training folds' out-of-fold outputs)",
+        one_of(sorted(RULES)),
     )
     behaviors: list[str] | None = option(None, "behaviours to use (None: all)", names(none=True, empty=False))
     modalities: list[str] | None = option(None, "modalities to use (None: all)", names(none=True, empty=False))
@@ -168,6 +225,12 @@ class RecognitionConfig(ExperimentConfig):
     )
     stream_bins: int = option(
         10, "temporal bins for contexts that hold streams rather than feature vectors", integer(1)
+    )
+    features: str = option(
+        "binned",
+        'features of contexts that hold streams (feature-vector contexts keep theirs): "binned" (stream_bins), '
+        'or "minirocket", fitted per fold on its training rows (the peers extra)',
+        one_of(tuple(STREAM_FEATURES)),
     )
 
 
@@ -197,6 +260,9 @@ class RecognitionExperiment(Experiment):
             ),
         )
 
+    def check_config(self, dataset: Dataset, config: RecognitionConfig) -> None:
+        check_stream_features(config.features)
+
     def _fold_problem(self, dataset: Dataset, config: RecognitionConfig) -> str | None:
         """Why some fold cannot be set up or fitted (one line), else None."""
         stats = TrainingStats.of(dataset, self._contexts(dataset, config), config.target)
@@ -224,7 +290,7 @@ class RecognitionExperiment(Experiment):
                 f"context {stats.fewest_classes_at}: a training fold holds a single {unit}; "
                 f"classifier={config.classifier!r} needs two; {fix}"
             )
-        if config.classifier == "knn" and config.k > stats.fewest_rows:
+        if config.classifier == "knn" and isinstance(config.k, int) and config.k > stats.fewest_rows:
             return (
                 f"k={config.k}: expected at most {stats.fewest_rows}, the fewest training rows of a fold "
                 f"(context {stats.fewest_rows_at}); --set k={max(stats.fewest_rows, 1)}"
@@ -254,13 +320,25 @@ class RecognitionExperiment(Experiment):
         for b, m in self._contexts(dataset, config):
             for k in range(self._n_folds(dataset, config, (b, m))):
                 out.append(Unit(f"fold{k}-{b}-{m}", {"fold": k, "behavior": b, "modality": m}))
+        if out:  # each fold's calibration and stacked weights, from its context units' training outputs
+            folds = sorted({int(u.params["fold"]) for u in out})
+            out += [
+                Unit(f"calibrate-fold{k}", {"calibrate": k}, needs=tuple(u.key for u in out if u.params["fold"] == k))
+                for k in folds
+            ]
         return out
 
     def run_unit(
         self, dataset: Dataset, config: RecognitionConfig, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
     ) -> UnitOutput:
+        if "calibrate" in unit.params:
+            return self._calibration_unit(dataset, config, inputs)
         b, m, k = unit.params["behavior"], unit.params["modality"], int(unit.params["fold"])
-        data = cached_context_features(dataset, b, m, config.stream_bins)
+        splitter = protocol_splitter(config.target)
+        data = cached_context_features(dataset, b, m, config.stream_bins, config.features)
+        # A MiniRocket panel is fitted on this fold's training rows, as run_context_fold splits them.
+        train, _ = fold_rows(data, splitter, k)
+        data, _ = fold_features(data, rate=dataset.modality_specs[m].rate, train_rows=train, seed=seed)
         classes = _classes(dataset, config.target)
         params = {"C": config.C} if config.classifier in ("svm", "logreg") else {"k": config.k}
         res = run_context_fold(
@@ -271,49 +349,100 @@ class RecognitionExperiment(Experiment):
             classifier=config.classifier,
             classifier_params=params,
             seed=seed,
+            splitter=splitter,
         )
         truth = data.labels(config.target)[res.test_rows]  # type: ignore[arg-type]
         return UnitOutput(
             values={
                 "accuracy": accuracy(truth, classes[res.proba.argmax(axis=1)]),
                 "reliability": res.reliability,
+                "selected": dict(res.selected),
+                "behavior": b,
+                "modality": m,
             },
             arrays={
                 "objects": data.objects[res.test_rows].astype(str),
                 "trials": data.trials[res.test_rows],
                 "truth": truth.astype(str),
                 "proba": res.proba,
+                "train_objects": data.objects[res.train_rows].astype(str),
+                "train_trials": data.trials[res.train_rows],
+                "train_proba": res.oof_proba,
             },
         )
 
-    def summarize(self, dataset: Dataset, config: RecognitionConfig, outputs: Mapping[str, UnitOutput]) -> Summary:
-        # Fusion here only combines the units' probabilities with their reliabilities (no fitting).
+    def _calibration_unit(
+        self, dataset: Dataset, config: RecognitionConfig, inputs: Mapping[str, UnitOutput]
+    ) -> UnitOutput:
+        """Per fusion rule and group, the temperature that calibrates the fold's fused training outputs.
+
+        The contexts' out-of-fold outputs of the fold's training items (each from a model that
+        did not see the item) are fused by every rule, as the test items will be, and a
+        temperature is fitted to them (:func:`~sensorimotor.fusion.calibration.fit_temperature`):
+        no test item takes part.
+        """
         classes = _classes(dataset, config.target)
-        units = self.units(dataset, config)
+        code = {c: i for i, c in enumerate(classes.tolist())}
+        answer = (
+            {o: o for o in dataset.object_names}
+            if config.target == "object"
+            else {o: info.category for o, info in dataset.objects.items()}
+        )
+        groups = _groups([(str(o.values["behavior"]), str(o.values["modality"])) for o in inputs.values()])
+        by_context = {(str(o.values["behavior"]), str(o.values["modality"])): o for o in inputs.values()}
+        temperatures: dict[str, dict[str, float]] = {rule: {} for rule in FUSION_RULES}
+        stacked: dict[str, dict[str, float]] = {}
+        for g, ctxs in groups.items():
+            kept = [(c, _training_part(by_context[c])) for c in ctxs]
+            kept = [(c, p) for c, p in kept if p[0]]
+            parts = [p for _, p in kept]
+            for rule in FUSION_RULES:
+                temperatures[rule][g] = 1.0
+                if parts:
+                    items, fused = fuse_items(parts, rule=rule, classes=classes)
+                    truth = np.array([code[answer[o]] for o, _ in items], dtype=np.int64)
+                    temperatures[rule][g] = fit_temperature(np.log(np.clip(fused, 1e-12, 1.0)), truth)
+            truth_of = {item: code[answer[item[0]]] for keys, _, _ in parts for item in keys}
+            weights = stacked_weights(parts, truth_of, n_classes=classes.shape[0],
+                                      temperature=temperatures["weighted-product"][g])  # fmt: skip
+            stacked[g] = {f"{b}/{m}": float(w) for ((b, m), _), w in zip(kept, weights, strict=True)}
+        return UnitOutput(values={"temperature": temperatures, "stacked": stacked})
+
+    def summarize(self, dataset: Dataset, config: RecognitionConfig, outputs: Mapping[str, UnitOutput]) -> Summary:
+        # Fusion here only combines the units' probabilities with their reliabilities and
+        # applies the calibration units' temperatures (no fitting).
+        classes = _classes(dataset, config.target)
+        units = [u for u in self.units(dataset, config) if "fold" in u.params]
         folds = sorted({int(u.params["fold"]) for u in units})
         contexts = self._contexts(dataset, config)
-        behaviors = list(dict.fromkeys(b for b, _ in contexts))
         by_unit = {(int(u.params["fold"]), u.params["behavior"], u.params["modality"]): outputs[u.key] for u in units}
-        groups: dict[str, list[tuple[str, str]]] = {b: [c for c in contexts if c[0] == b] for b in behaviors}
-        groups["all"] = contexts
-        truth_of = _truth_by_item(outputs)
+        groups = _groups(contexts)
+        truth_of = _truth_by_item({u.key: outputs[u.key] for u in units})
+        temperatures = {
+            k: outputs[f"calibrate-fold{k}"].values["temperature"] if config.calibration == "temperature" else {}
+            for k in folds
+        }
+        stacked = {k: outputs[f"calibrate-fold{k}"].values["stacked"] for k in folds}
 
         rows: dict[str, list[Any]] = {k: [] for k in PREDICTION_COLUMNS}
         by_rule: dict[str, dict[str, Any]] = {}
-        for rule in FUSION_RULES:
-            per_group = _fused_accuracies(
-                by_unit,
-                groups,
-                folds,
-                rule=rule,
-                classes=classes,
-                truth_of=truth_of,
-                rows=rows if rule == config.fusion else None,
-            )
+        calibration: dict[str, dict[str, Any]] = {}
+        for rule in RULES:
+            fused = _fused_folds(by_unit, groups, folds, rule=rule, classes=classes, truth_of=truth_of,
+                                 temperatures=temperatures, stacked=stacked)  # fmt: skip
+            if rule == config.fusion:
+                for (k, g), (items, truth, proba, _) in fused.items():
+                    predicted = classes[proba.argmax(axis=1)]
+                    for (o, t), y, p, conf in zip(items, truth, predicted, proba.max(axis=1), strict=True):
+                        _add_row(rows, (rule, g, k, o, t, y, p, float(conf)))
+            per_group: dict[str, list[float]] = {g: [] for g in groups}
+            for (_, g), (_, truth, proba, _) in fused.items():
+                per_group[g].append(accuracy(truth, classes[proba.argmax(axis=1)]))
             by_rule[rule] = {
                 "by_behavior": {g: Spread.of(v) for g, v in per_group.items() if g != "all"},
                 "all_behaviors": Spread.of(per_group["all"]),
             }
+            calibration[rule] = _calibration_metrics(fused, classes, folds, temperatures, rule)
         # Per-context rows too, so every prediction can be inspected.
         _add_context_rows(rows, by_unit, classes)
         primary = by_rule[config.fusion]
@@ -327,6 +456,10 @@ class RecognitionExperiment(Experiment):
             "accuracy_by_behavior": primary["by_behavior"],
             "accuracy_all_behaviors": primary["all_behaviors"],
             "accuracy_by_rule": by_rule,
+            "calibration": config.calibration,
+            "ece_all_behaviors": calibration[config.fusion]["ece"],
+            "calibration_by_rule": calibration,
+            "selected_params": selected_params({u.key: outputs[u.key] for u in units}),
         }
         return Summary(metrics=metrics, predictions={k: np.asarray(v, dtype=object) for k, v in rows.items()})
 
@@ -355,6 +488,8 @@ class RecognitionExperiment(Experiment):
                 f"Per-context classifier is {config.classifier} (the 2014 baseline used SVMs): "
                 "chosen because it fused better on the public features (docs/deviations.md)."
             )
+        if config.features == "minirocket":
+            out.append(MINIROCKET_DEVIATION)
         return out
 
 
@@ -384,7 +519,19 @@ def _truth_by_item(outputs: Mapping[str, UnitOutput]) -> dict[tuple[str, int], s
     return truth_of
 
 
-def _fused_accuracies(
+#: A fold's fused predictions of one group: (items, truth, calibrated probabilities, as fused).
+FusedFold = tuple[list[tuple[str, int]], list[str], np.ndarray, np.ndarray]
+
+
+def _groups(contexts: Sequence[tuple[str, str]]) -> dict[str, list[tuple[str, str]]]:
+    """The fusion groups: each behaviour's contexts, and ``"all"`` of them."""
+    behaviors = list(dict.fromkeys(b for b, _ in contexts))
+    groups: dict[str, list[tuple[str, str]]] = {b: [c for c in contexts if c[0] == b] for b in behaviors}
+    groups["all"] = list(contexts)
+    return groups
+
+
+def _fused_folds(
     by_unit: ByUnit,
     groups: Mapping[str, Sequence[tuple[str, str]]],
     folds: Sequence[int],
@@ -392,26 +539,81 @@ def _fused_accuracies(
     rule: str,
     classes: np.ndarray,
     truth_of: Mapping[tuple[str, int], str],
-    rows: dict[str, list[Any]] | None,
-) -> dict[str, list[float]]:
-    """Accuracy of ``rule``'s fusion of each group's contexts, one value per fold with a prediction.
+    temperatures: Mapping[int, Mapping[str, Mapping[str, float]]],
+    stacked: Mapping[int, Mapping[str, Mapping[str, float]]],
+) -> dict[tuple[int, str], FusedFold]:
+    """``rule``'s fusion of each group's contexts in each fold that has a prediction.
 
-    ``rows``, if given, collects every fused prediction.
+    A fold's calibration temperature of the rule and group (none: 1) divides the fused
+    log-probabilities; the arg-max, so the accuracy, is the uncalibrated one's. ``stacked``
+    is the weighted product with the fold's learnt weights (calibrated by their scale).
     """
-    per_group: dict[str, list[float]] = {g: [] for g in groups}
+    out: dict[tuple[int, str], FusedFold] = {}
     for k in folds:
         for g, ctxs in groups.items():
             parts = [_fusion_part(by_unit[(k, b, m)]) for b, m in ctxs if (k, b, m) in by_unit]
             if not parts:
                 continue
+            if rule == "stacked":
+                weights = stacked[k][g]
+                parts = [(keys, p, weights.get(f"{b}/{m}", 0.0)) for (keys, p, _), (b, m) in
+                         zip(parts, [c for c in ctxs if (k, *c) in by_unit], strict=True)]  # fmt: skip
+                items, fused = fuse_items(parts, rule="weighted-product", classes=classes)
+                out[(k, g)] = (items, [truth_of[i] for i in items], fused, fused)
+                continue
             items, fused = fuse_items(parts, rule=rule, classes=classes)
-            predicted = classes[fused.argmax(axis=1)]
-            truth = [truth_of[i] for i in items]
-            per_group[g].append(accuracy(truth, predicted))
-            if rows is not None:
-                for (o, t), y, p, conf in zip(items, truth, predicted, fused.max(axis=1), strict=True):
-                    _add_row(rows, (rule, g, k, o, t, y, p, float(conf)))
-    return per_group
+            temperature = float(temperatures.get(k, {}).get(rule, {}).get(g, 1.0))
+            calibrated = fused if temperature == 1.0 else apply_temperature(np.log(np.clip(fused, 1e-12, 1.0)),
+                                                                            temperature)  # fmt: skip
+            out[(k, g)] = (items, [truth_of[i] for i in items], calibrated, fused)
+    return out
+
+
+def _calibration_metrics(
+    fused: Mapping[tuple[int, str], FusedFold],
+    classes: np.ndarray,
+    folds: Sequence[int],
+    temperatures: Mapping[int, Mapping[str, Mapping[str, float]]],
+    rule: str,
+) -> dict[str, Any]:
+    """ECE and reliability bins of the all-contexts posterior, calibrated and as fused, over every test item."""
+    parts = [fused[(k, "all")] for k in folds if (k, "all") in fused]
+    truth = np.concatenate([np.asarray(t, dtype=object) for _, t, _, _ in parts])
+    out: dict[str, Any] = {}
+    for name, index in (("", 2), ("uncalibrated_", 3)):
+        proba = np.concatenate([p[index] for p in parts])
+        conf = proba.max(axis=1)
+        correct = classes[proba.argmax(axis=1)] == truth
+        out[f"{name}ece"] = expected_calibration_error(conf, correct)
+        out[f"{name}mean_confidence"] = float(conf.mean())
+        out[f"{name}bins"] = reliability_record(conf, correct)
+    out["accuracy"] = float(np.mean(classes[np.concatenate([p[2] for p in parts]).argmax(axis=1)] == truth))
+    out["temperature"] = Spread.of(float(temperatures[k].get(rule, {}).get("all", 1.0)) if temperatures.get(k)
+                                   else 1.0 for k in folds)  # fmt: skip
+    return out
+
+
+def selected_params(outputs: Mapping[str, UnitOutput]) -> dict[str, dict[str, dict[str, Any]]]:
+    """The hyperparameters chosen inside the training folds, by context and fold (empty: none was "auto").
+
+    ``outputs`` are context units keyed ``fold<k>-...`` whose values hold ``behavior``,
+    ``modality`` and ``selected`` (``recognition``'s and ``active``'s); other units are skipped.
+    """
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for key, o in sorted(outputs.items()):
+        if o.values.get("selected"):
+            fold = key.partition("-")[0]
+            out.setdefault(f"{o.values['behavior']}/{o.values['modality']}", {})[fold] = dict(o.values["selected"])
+    return out
+
+
+def _training_part(out: UnitOutput) -> tuple[list[tuple[str, int]], np.ndarray, float]:
+    """One context's out-of-fold training outputs (rows with outputs only), as :func:`fuse_items` takes them."""
+    proba = out.arrays["train_proba"]
+    keep = np.isfinite(proba).all(axis=1)
+    keys = [(str(o), int(t)) for o, t, k in zip(out.arrays["train_objects"], out.arrays["train_trials"], keep,
+                                                strict=True) if k]  # fmt: skip
+    return keys, proba[keep], float(out.values["reliability"])
 
 
 def _fusion_part(out: UnitOutput) -> tuple[list[tuple[str, int]], np.ndarray, float]:

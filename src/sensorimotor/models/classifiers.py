@@ -28,6 +28,59 @@ CLASSIFIERS: Mapping[str, str] = {
 }
 
 
+#: Marks a hyperparameter chosen inside the training folds (``C="auto"``, ``k="auto"``).
+AUTO = "auto"
+
+#: The values an inner cross-validation chooses among, per classifier and hyperparameter
+#: (``"auto"``). C spans four decades around scikit-learn's default of 1 (the published
+#: feature sets of the issue preferred 1 on one and 10 on the other); k the usual odd counts.
+SELECTION_GRIDS: Mapping[str, Mapping[str, tuple[float, ...] | tuple[int, ...]]] = {
+    "logreg": {"C": (0.01, 0.1, 1.0, 10.0, 100.0)},
+    "svm": {"C": (0.1, 1.0, 10.0, 100.0)},
+    "knn": {"k": (1, 3, 5, 9, 15)},
+}
+#: What ``"auto"`` falls back to where no inner folds can be made (one trial, one object).
+FALLBACK_PARAMS: Mapping[str, Mapping[str, float | int]] = {"logreg": {"C": 1.0}, "svm": {"C": 1.0}, "knn": {"k": 3}}
+
+
+def tuned_params(name: str, params: Mapping[str, Any]) -> list[str]:
+    """The hyperparameters of ``params`` that ``name`` uses and that are ``"auto"``.
+
+    Parameters
+    ----------
+    name : {"svm", "knn", "logreg"}
+    params : mapping
+        The hyperparameters as given (``{"C": "auto"}``).
+    """
+    if name not in SELECTION_GRIDS:
+        raise InvalidOptionError("classifier", name, sorted(CLASSIFIERS))
+    return [k for k in SELECTION_GRIDS[name] if params.get(k) == AUTO]
+
+
+def candidate_params(name: str, params: Mapping[str, Any], *, n_rows: int) -> list[dict[str, Any]]:
+    """Every setting an inner cross-validation tries: ``params`` with each ``"auto"`` on its grid.
+
+    Parameters
+    ----------
+    name : {"svm", "knn", "logreg"}
+    params : mapping
+        Fixed values and ``"auto"`` s.
+    n_rows : int
+        The fewest training rows of an inner fold: k-NN's k above it is left out.
+
+    Returns
+    -------
+    list of dict
+        The settings in grid order (increasing C or k); one setting when nothing is ``"auto"``.
+    """
+    tuned = tuned_params(name, params)
+    settings: list[dict[str, Any]] = [dict(params)]
+    for key in tuned:
+        grid = [v for v in SELECTION_GRIDS[name][key] if key != "k" or int(v) <= n_rows] or [1]
+        settings = [s | {key: v} for s in settings for v in grid]
+    return settings
+
+
 def make_classifier(
     name: str,
     *,

@@ -401,3 +401,91 @@ def exploration_figure(records: Sequence[Mapping[str, Any]], *, classes_shown: i
     ax.set_title(f"{head.get('object', '')}: {decision['answer']} ({verdict}); {why}", fontsize=10, pad=28)
     ax.legend(fontsize=8, loc="center right")
     return figure_png(fig)
+
+
+def reliability_diagram(curves: Mapping[str, Mapping[str, Sequence[Any]]], *, title: str = "") -> bytes:
+    """Accuracy against confidence per equal-width bin, one line per curve, with the diagonal.
+
+    Parameters
+    ----------
+    curves : mapping of str to mapping
+        Per label, the bins as results store them: ``confidence`` and ``accuracy`` (None in
+        an empty bin) and ``count``. A marker's area grows with its bin's rows.
+    title : str
+    """
+    fig, ax = plt.subplots(figsize=(4.6, 4.2))
+    ax.plot([0, 1], [0, 1], color="gray", lw=1, ls="--", label="calibrated")
+    for label, bins in curves.items():
+        triples = zip(bins["confidence"], bins["accuracy"], bins["count"], strict=True)
+        pts = [(float(c), float(a), int(n)) for c, a, n in triples if c is not None and a is not None]
+        if not pts:
+            continue
+        conf, acc, n = (np.array(v) for v in zip(*pts, strict=True))
+        size = 12 + 80 * n / max(int(n.max()), 1)
+        line = ax.plot(conf, acc, lw=1.2, label=str(label))[0]
+        ax.scatter(conf, acc, s=size, color=line.get_color(), alpha=0.6)
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("confidence of the answer")
+    ax.set_ylabel("fraction right")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    return figure_png(fig)
+
+
+def critical_difference_diagram(
+    methods: Sequence[str],
+    mean_ranks: Sequence[float],
+    critical_difference: float,
+    groups: Sequence[Sequence[int]],
+    *,
+    title: str = "",
+) -> bytes:
+    """Demšar's critical-difference diagram: mean ranks on an axis, bars joining methods not told apart.
+
+    Parameters
+    ----------
+    methods : sequence of str
+    mean_ranks : sequence of float
+        Each method's mean rank (1 = best), in the order of ``methods``.
+    critical_difference : float
+        Nemenyi's critical difference, drawn as a scale bar above the axis.
+    groups : sequence of sequence of int
+        Indices of methods not significantly different (each drawn as a thick bar).
+    title : str
+    """
+    ranks = np.asarray(mean_ranks, dtype=float)
+    k = len(methods)
+    order = np.argsort(ranks, kind="stable")
+    left = list(order[: (k + 1) // 2])  # the better half, labelled on the left
+    right = list(order[(k + 1) // 2 :])[::-1]
+    rows = max(len(left), len(right))
+    height = 1.6 + 0.28 * rows + 0.18 * len(groups)
+    fig, ax = plt.subplots(figsize=(7.0, height))
+    lo, hi = 1, max(k, 2)
+    ax.set_xlim(lo - 0.5 - 0.25 * k, hi + 0.5 + 0.25 * k)
+    ax.set_ylim(-(rows + 1.2) * 0.28 - 0.18 * len(groups), 0.75)
+    ax.axis("off")
+    ax.hlines(0, lo, hi, color="black", lw=1)
+    for r in range(lo, hi + 1):
+        ax.vlines(r, 0, 0.08, color="black", lw=1)
+        ax.text(r, 0.13, str(r), ha="center", va="bottom", fontsize=8)
+    if np.isfinite(critical_difference) and critical_difference > 0:
+        ax.hlines(0.5, lo, lo + critical_difference, color="#b0362e", lw=2)
+        ax.text(lo + critical_difference / 2, 0.55, f"CD = {critical_difference:.2f}", ha="center", va="bottom",
+                fontsize=8, color="#b0362e")  # fmt: skip
+    bar_y = [-0.12 - 0.18 * g for g in range(len(groups))]
+    for y, group in zip(bar_y, groups, strict=True):
+        members = ranks[list(group)]
+        ax.hlines(y, members.min() - 0.03, members.max() + 0.03, color="#3b6ea8", lw=4, alpha=0.8)
+    base = (bar_y[-1] if bar_y else 0.0) - 0.25
+    for side, idx in (("left", left), ("right", right)):
+        for row, i in enumerate(idx):
+            y = base - 0.28 * row
+            x_text = lo - 0.3 if side == "left" else hi + 0.3
+            ax.plot([ranks[i], ranks[i], x_text], [0, y, y], color="#555555", lw=0.8)
+            ax.text(x_text + (-0.05 if side == "left" else 0.05), y, f"{methods[i]} ({ranks[i]:.2f})",
+                    ha="right" if side == "left" else "left", va="center", fontsize=8)  # fmt: skip
+    ax.set_title(title, fontsize=9)
+    return figure_png(fig)

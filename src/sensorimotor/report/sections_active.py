@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sensorimotor.report.figures import lines
+from sensorimotor.report.figures import lines, reliability_diagram
 from sensorimotor.report.formatting import MISSING
 from sensorimotor.report.registry import register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
@@ -104,12 +104,66 @@ def within_budget_figure(run: ReportInput) -> Figure | None:
     )
 
 
+def calibration_paragraphs(run: ReportInput) -> list[str] | None:
+    """How the belief the policies and the stopping rule read was calibrated."""
+    m = run.metrics
+    if "ece_at_stop" not in m:
+        return None
+    if m.get("calibration") != "temperature":
+        return ["The belief is the reliability-weighted product as fused (calibration none)."]
+    temps = ", ".join(f"{t:.2f}" for t in m["temperatures"][1:])
+    return [
+        "The belief is calibrated inside each fold's training part: each behaviour's log-probabilities are divided "
+        "by its own temperature, and the belief after n behaviours by a temperature for n, both fitted on the "
+        "training items' out-of-fold outputs (the temperatures for n at random orders of the behaviours). The "
+        "policies choose, and the rule stops, on the calibrated belief.",
+        f"Mean temperatures after 1, 2, ... behaviours: {temps}.",
+    ]
+
+
+def calibration_table(run: ReportInput) -> Table | None:
+    """Per policy: accuracy, mean confidence and ECE of its answers at the stop."""
+    m = run.metrics
+    if "ece_at_stop" not in m:
+        return None
+    rows = []
+    for p, ece in m["ece_at_stop"].items():
+        bins = m["calibration_at_stop"][p]
+        n = sum(bins["count"])
+        conf = sum(c * k for c, k in zip(bins["confidence"], bins["count"], strict=True) if c is not None) / max(n, 1)
+        rows.append([p, f"{100 * m['accuracy_at_stop'][p]:.1f}", f"{100 * conf:.1f}", f"{100 * ece:.1f}"])
+    return Table(
+        "Calibration of each policy's answer at its stop (%): the expected calibration error over 15 bins",
+        ["policy", "accuracy", "mean confidence", "ECE"],
+        rows,
+    )
+
+
+def calibration_figure(run: ReportInput) -> Figure | None:
+    """Reliability diagram of each policy's answers at its stop."""
+    m = run.metrics
+    if "calibration_at_stop" not in m:
+        return None
+    return Figure(
+        "reliability_at_stop",
+        "Reliability diagram: fraction right against the confidence of each policy's answer at its stop",
+        reliability_diagram(m["calibration_at_stop"], title=f"query {m['query']}"),
+    )
+
+
 SECTIONS = (
     SectionSpec(
         "Summary",
         paragraphs=[summary_paragraphs],
         tables=[policy_table],
         figures=[cost_figure, within_budget_figure],
+    ),
+    SectionSpec(
+        "Calibration",
+        paragraphs=[calibration_paragraphs],
+        tables=[calibration_table],
+        figures=[calibration_figure],
+        optional=True,
     ),
     SectionSpec("First behaviour", tables=[first_behavior_table]),
 )

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from sensorimotor.report.figures import bars_with_reference, heatmap
+from sensorimotor.report.figures import bars_with_reference, heatmap, reliability_diagram
 from sensorimotor.report.formatting import MISSING, percent, plus_minus
 from sensorimotor.report.registry import register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
@@ -43,7 +43,11 @@ def summary_paragraphs(run: ReportInput) -> list[str]:
         f"{cfg['target'].capitalize()} recognition on {run.data.get('name')}: {m['n_classes']} classes "
         f"(chance {100 * m['chance']:.1f}%), {protocol}, {m['n_folds']} folds. "
         f"Per-context classifier: {cfg['classifier']}; reported fusion rule: {cfg['fusion']} "
-        "(reliability weights from cross-validation inside the training folds only).",
+        + (
+            "(the weighted product, its weights learnt on out-of-fold outputs inside the training folds only)."
+            if cfg["fusion"] == "stacked"
+            else "(reliability weights from cross-validation inside the training folds only)."
+        ),
         f"All behaviours fused: {plus_minus(m['accuracy_all_behaviors'])}%"
         + (f" (MOSAIC: {all_ref['mean']} ± {all_ref['std']}%)." if all_ref else "."),
     ]
@@ -146,10 +150,93 @@ def context_figure(run: ReportInput) -> Figure:
     )
 
 
+def calibration_paragraphs(run: ReportInput) -> list[str] | None:
+    """How the posteriors were calibrated, and the reported rule's ECE."""
+    m, cfg = run.metrics, run.config
+    cal = (m.get("calibration_by_rule") or {}).get(cfg.get("fusion", ""))
+    if cal is None:
+        return None
+    how = (
+        "Each fold's fused posterior is divided by a temperature fitted on the out-of-fold fused outputs of its "
+        "training items (no test item takes part); the answers, so the accuracies, are unchanged. "
+        if cfg.get("calibration") == "temperature"
+        else "The posteriors are reported as fused (calibration none). "
+    )
+    return [
+        how + "The expected calibration error (ECE) is the rows-weighted mean gap between the confidence of the "
+        "answer and how often it is right, over 15 equal-width bins, on every test item of every fold.",
+        f"{cfg['fusion']}, all behaviours: ECE {100 * cal['ece']:.1f}% "
+        f"(as fused: {100 * cal['uncalibrated_ece']:.1f}%), mean confidence "
+        f"{100 * cal['mean_confidence']:.1f}% for {100 * cal['accuracy']:.1f}% right.",
+    ]
+
+
+def calibration_table(run: ReportInput) -> Table | None:
+    """Per fusion rule: accuracy, ECE calibrated and as fused, mean confidence, temperature."""
+    if not run.metrics.get("calibration_by_rule"):
+        return None
+    rows = []
+    for rule, cal in (run.metrics.get("calibration_by_rule") or {}).items():
+        temperature = cal["temperature"]["mean"] if rule != "stacked" else None
+        rows.append([
+            rule,
+            f"{100 * cal['accuracy']:.1f}",
+            f"{100 * cal['ece']:.1f}",
+            f"{100 * cal['uncalibrated_ece']:.1f}",
+            f"{100 * cal['mean_confidence']:.1f}",
+            MISSING if temperature is None else f"{temperature:.3g}",
+        ])  # fmt: skip
+    return Table(
+        "Calibration of the all-behaviours posterior per fusion rule (%; stacked: its learnt weights set the scale)",
+        ["rule", "accuracy", "ECE", "ECE as fused", "mean confidence", "temperature (mean over folds)"],
+        rows,
+    )
+
+
+def calibration_figure(run: ReportInput) -> Figure | None:
+    """Reliability diagram of every fusion rule's all-behaviours posterior."""
+    by_rule = run.metrics.get("calibration_by_rule") or {}
+    if not by_rule:
+        return None
+    return Figure(
+        "reliability_by_rule",
+        "Reliability diagram: fraction right against the confidence of the answer (all behaviours fused)",
+        reliability_diagram({r: c["bins"] for r, c in by_rule.items()}, title="calibrated posteriors"),
+    )
+
+
+def selection_table(run: ReportInput) -> Table | None:
+    """The hyperparameters chosen inside the training folds, per context: each value and how many folds chose it."""
+    chosen = run.metrics.get("selected_params") or {}
+    if not chosen:
+        return None
+    rows = []
+    for context, folds in chosen.items():
+        counts: dict[str, int] = {}
+        for params in folds.values():
+            for name, value in params.items():
+                key = f"{name}={value:g}" if isinstance(value, int | float) else f"{name}={value}"
+                counts[key] = counts.get(key, 0) + 1
+        rows.append([context, ", ".join(f"{k} ({n}x)" for k, n in sorted(counts.items()))])
+    return Table(
+        "Hyperparameters chosen per context by the folds inside each training part (value, and how many folds "
+        "chose it)",
+        ["context", "chosen"],
+        rows,
+    )
+
+
 SECTIONS = (
     SectionSpec("Summary", paragraphs=[summary_paragraphs], tables=[accuracy_table], figures=[accuracy_figure]),
     SectionSpec("Fusion rules", tables=[fusion_rule_table]),
-    SectionSpec("Single contexts", tables=[context_table], figures=[context_figure]),
+    SectionSpec(
+        "Calibration",
+        paragraphs=[calibration_paragraphs],
+        tables=[calibration_table],
+        figures=[calibration_figure],
+        optional=True,
+    ),
+    SectionSpec("Single contexts", tables=[context_table, selection_table], figures=[context_figure]),
 )
 
 

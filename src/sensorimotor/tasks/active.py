@@ -43,6 +43,7 @@ from sensorimotor.data.importers._text import iter_csv_rows, parse_float
 from sensorimotor.data.records import Quantity
 from sensorimotor.data.splits import ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError
+from sensorimotor.fusion.calibration import fit_temperature
 from sensorimotor.seeding import generator
 from sensorimotor.tasks.online import confusion, entropy
 
@@ -50,6 +51,7 @@ __all__ = [
     "BUCKET_NAMES",
     "POLICIES",
     "BehaviorModel",
+    "BeliefCalibration",
     "Exploration",
     "PolicyRuns",
     "Session",
@@ -59,7 +61,9 @@ __all__ = [
     "accuracy_within_budgets",
     "behavior_costs",
     "behavior_logliks",
+    "behavior_temperatures",
     "best_fixed_order",
+    "calibrated",
     "common_items",
     "evaluate_policies",
     "expected_gain",
@@ -75,6 +79,7 @@ __all__ = [
     "relabelled",
     "run_session",
     "stacked",
+    "step_temperatures",
     "weighted_loglik",
 ]
 
@@ -167,6 +172,126 @@ def log_posterior(log_prior: np.ndarray, logliks: Sequence[np.ndarray]) -> np.nd
     return np.log(np.clip(_softmax(total), 1e-300, None))
 
 
+def calibrated(log_post: np.ndarray, temperatures: Sequence[float] | None, n_done: int) -> np.ndarray:
+    """The belief's calibrated log-probabilities after ``n_done`` behaviours: ``log softmax(log_post / T[n_done])``.
+
+    Parameters
+    ----------
+    log_post : ndarray of shape (n_classes,)
+        The belief as fused (:func:`log_posterior`).
+    temperatures : sequence of float or None
+        ``T[n]`` for 0, 1, ... behaviours done (:func:`step_temperatures`); None: as fused.
+    n_done : int
+    """
+    if temperatures is None:
+        return log_post
+    t = float(temperatures[min(n_done, len(temperatures) - 1)])
+    return log_post if t == 1.0 else np.log(np.clip(_softmax(log_post / t), 1e-300, None))
+
+
+def behavior_temperatures(train_logliks: Mapping[str, np.ndarray], train_codes: np.ndarray) -> dict[str, float]:
+    """Each behaviour's own temperature: what calibrates its out-of-fold outputs alone.
+
+    Behaviours differ in how far their reliability-weighted log-probabilities can be
+    trusted (one is sharp and right, another sharp and often wrong); a temperature per
+    behaviour puts their contributions to the belief on one footing before
+    :func:`step_temperatures` calibrates their sum. Dividing a behaviour's log-probabilities
+    by its temperature is a re-weighting of its contexts, so the belief stays a weighted
+    product.
+
+    Parameters
+    ----------
+    train_logliks : mapping of str to ndarray of shape (n_train, n_classes)
+        Each behaviour's out-of-fold weighted log-probabilities of the training items.
+    train_codes : ndarray of int, shape (n_train,)
+
+    Returns
+    -------
+    dict of str to float
+    """
+    return {b: fit_temperature(np.asarray(v, dtype=np.float64), train_codes) for b, v in train_logliks.items()}
+
+
+def step_temperatures(
+    train_logliks: Mapping[str, np.ndarray],
+    train_codes: np.ndarray,
+    log_prior: np.ndarray,
+    *,
+    seed: int,
+    orders: int = 8,
+) -> np.ndarray:
+    """The temperature that calibrates the belief after each number of behaviours, fitted on training items.
+
+    A belief that multiplies the reliability-weighted probabilities of several behaviours is
+    not calibrated, and errs differently early and late: one behaviour's models may be too
+    sure, and the product of nine too unsure when each spreads its mass over many classes.
+    For each count ``n`` of behaviours done, the training items' out-of-fold beliefs after the
+    first ``n`` behaviours of ``orders`` random orders per item are pooled, and ``T[n]`` is
+    the temperature that minimises their negative log-likelihood
+    (:func:`~sensorimotor.fusion.calibration.fit_temperature`). Only training items take part.
+
+    Parameters
+    ----------
+    train_logliks : mapping of str to ndarray of shape (n_train, n_classes)
+        Each behaviour's out-of-fold weighted log-probabilities of the same training items.
+    train_codes : ndarray of int, shape (n_train,)
+    log_prior : ndarray of shape (n_classes,)
+    seed : int
+        Seeds the random orders (``generator(seed, "calibration-orders")``).
+    orders : int
+        Random orders per item.
+
+    Returns
+    -------
+    ndarray of shape (n_behaviors + 1,)
+        ``T[0]`` is 1 (the prior is the training frequencies).
+    """
+    behaviors = list(train_logliks)
+    n_items = train_codes.shape[0]
+    stacked_ll = np.stack([np.asarray(train_logliks[b], dtype=np.float64) for b in behaviors])  # (B, n, K)
+    rng = generator(seed, "calibration-orders")
+    perms = np.stack([rng.permutation(len(behaviors)) for _ in range(orders * n_items)])  # (R n, B)
+    items = np.tile(np.arange(n_items), orders)
+    codes = train_codes[items]
+    total = np.broadcast_to(np.asarray(log_prior, dtype=np.float64), (items.shape[0], log_prior.shape[0])).copy()
+    out = [1.0]
+    for n in range(len(behaviors)):
+        total += stacked_ll[perms[:, n], items]
+        out.append(fit_temperature(total, codes))
+    return np.asarray(out)
+
+
+@dataclass(frozen=True)
+class BeliefCalibration:
+    """How the belief is calibrated: a temperature per behaviour, then one per count of behaviours done.
+
+    Attributes
+    ----------
+    behavior : dict of str to float
+        Each behaviour's log-probabilities are divided by its temperature
+        (:func:`behavior_temperatures`) before they enter the belief.
+    steps : tuple of float
+        The belief after n behaviours is divided by ``steps[n]`` (:func:`step_temperatures`).
+    """
+
+    behavior: Mapping[str, float]
+    steps: tuple[float, ...]
+
+    @classmethod
+    def fit(
+        cls, train_logliks: Mapping[str, np.ndarray], train_codes: np.ndarray, log_prior: np.ndarray, *, seed: int
+    ) -> BeliefCalibration:
+        """Both temperatures from the training items' out-of-fold outputs (no test item takes part)."""
+        behavior = behavior_temperatures(train_logliks, train_codes)
+        scaled = {b: np.asarray(v) / behavior[b] for b, v in train_logliks.items()}
+        steps = step_temperatures(scaled, train_codes, log_prior, seed=seed)
+        return cls(behavior, tuple(float(t) for t in steps))
+
+    def scaled(self, logliks: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Each behaviour's log-probabilities divided by its temperature."""
+        return {b: np.asarray(v) / float(self.behavior[b]) for b, v in logliks.items()}
+
+
 def expected_gain(log_post: np.ndarray, model: BehaviorModel) -> float:
     """Expected information gain (bits) of performing the behaviour of ``model`` now.
 
@@ -252,6 +377,7 @@ def run_session(
     models: Mapping[str, BehaviorModel],
     log_prior: np.ndarray,
     rule: StopRule | None,
+    temperatures: Sequence[float] | None = None,
 ) -> Session:
     """Play one policy on one item until every behaviour is done, noting where ``rule`` stops.
 
@@ -266,11 +392,15 @@ def run_session(
     log_prior : ndarray of shape (n_classes,)
     rule : StopRule or None
         None: the policy performs every behaviour (``all``).
+    temperatures : sequence of float, optional
+        The belief's calibration after 0, 1, ... behaviours (:func:`step_temperatures`): the
+        policy, the rule and the recorded confidence read the calibrated belief.
     """
     behaviors = [b for b in models if b in item_logliks]
     log_post = log_posterior(log_prior, [])
+    belief = calibrated(log_post, temperatures, 0)
     order: list[str] = []
-    costs, preds, conf, gains = [0.0], [int(np.argmax(log_post))], [float(np.exp(log_post.max()))], []
+    costs, preds, conf, gains = [0.0], [int(np.argmax(log_post))], [float(np.exp(belief.max()))], []
     stop: int | None = None
     while len(order) < len(behaviors):
         untried = [b for b in behaviors if b not in order]
@@ -279,16 +409,17 @@ def run_session(
             if not fits:
                 stop = len(order)
             untried = fits or untried
-        b = choose(log_post, untried)
-        gpc = expected_gain(log_post, models[b]) / models[b].cost
+        b = choose(belief, untried)
+        gpc = expected_gain(belief, models[b]) / models[b].cost
         if stop is None and rule is not None and rule.stops(conf[-1], len(order), gpc, costs[-1], models[b].cost):
             stop = len(order)
         order.append(b)
         gains.append(gpc)
         log_post = log_posterior(log_post, [item_logliks[b]])
+        belief = calibrated(log_post, temperatures, len(order))
         costs.append(costs[-1] + models[b].cost)
         preds.append(int(np.argmax(log_post)))
-        conf.append(float(np.exp(log_post.max())))
+        conf.append(float(np.exp(belief.max())))
     return Session(
         tuple(order),
         np.asarray(costs),
@@ -352,6 +483,7 @@ def explore(
     rule: StopRule | None,
     *,
     on_step: Callable[[Step], None] | None = None,
+    temperatures: Sequence[float] | None = None,
 ) -> Exploration:
     """Explore live: ask ``choose`` for a behaviour, ``observe`` it, update, until ``rule`` stops.
 
@@ -371,9 +503,13 @@ def explore(
         None: every behaviour.
     on_step : callable, optional
         Called with each step as soon as it is done (progress, a log).
+    temperatures : sequence of float, optional
+        The belief's calibration after 0, 1, ... behaviours (:func:`step_temperatures`); the
+        policy, the rule and each step's posterior are the calibrated belief.
     """
     log_post = log_posterior(log_prior, [])
-    prior = np.exp(log_post)
+    belief = calibrated(log_post, temperatures, 0)
+    prior = np.exp(belief)
     steps: list[Step] = []
     stopped = "exhausted"
     spent = 0.0
@@ -382,16 +518,17 @@ def explore(
         if not untried:
             stopped = "budget"
             break
-        b = choose(log_post, untried)
+        b = choose(belief, untried)
         cost = models[b].cost
-        gpc = expected_gain(log_post, models[b]) / cost
-        why = None if rule is None else rule.reason(float(np.exp(log_post.max())), len(steps), gpc, spent, cost)
+        gpc = expected_gain(belief, models[b]) / cost
+        why = None if rule is None else rule.reason(float(np.exp(belief.max())), len(steps), gpc, spent, cost)
         if why is not None:
             stopped = why
             break
         log_post = log_posterior(log_post, [observe(b)])
         spent += cost
-        steps.append(Step(b, cost, spent, gpc, np.exp(log_post)))
+        belief = calibrated(log_post, temperatures, len(steps) + 1)
+        steps.append(Step(b, cost, spent, gpc, np.exp(belief)))
         if on_step is not None:
             on_step(steps[-1])
     return Exploration(tuple(steps), prior, int(np.argmax(log_post)), stopped)
@@ -458,12 +595,27 @@ class PolicyRuns:
     stop : ndarray of int, shape (n_sessions,)
     first : ndarray of str, shape (n_sessions,)
         The behaviour performed first.
+    confidence : ndarray of shape (n_sessions, n_behaviors + 1), optional
+        The (calibrated) probability of the top class after 0, 1, ... behaviours.
     """
 
     cumulative_cost: np.ndarray
     correct: np.ndarray
     stop: np.ndarray
     first: np.ndarray
+    confidence: np.ndarray | None = None
+
+    @property
+    def confidence_at_stop(self) -> np.ndarray:
+        """Each session's confidence in its answer at the stop, shape (n_sessions,)."""
+        if self.confidence is None:
+            raise SensorimotorError("these policy runs recorded no confidence")
+        return self.confidence[np.arange(self.stop.shape[0]), self.stop]
+
+    @property
+    def correct_at_stop(self) -> np.ndarray:
+        """Whether each session's answer at the stop is right, shape (n_sessions,)."""
+        return self.correct[np.arange(self.stop.shape[0]), self.stop]
 
     @property
     def accuracy_at_stop(self) -> float:
@@ -482,6 +634,7 @@ def _collect(sessions: Sequence[Session], truth: Sequence[int]) -> PolicyRuns:
         np.stack([s.predictions == t for s, t in zip(sessions, truth, strict=True)]),
         np.asarray([s.stop for s in sessions], dtype=np.int64),
         np.asarray([s.order[0] if s.order else "" for s in sessions], dtype=object),
+        np.stack([s.confidence for s in sessions]),
     )
 
 
@@ -497,6 +650,7 @@ def evaluate_policies(
     random_repeats: int = 10,
     policies: Sequence[str] = POLICIES,
     all_rule: StopRule | None = None,
+    temperatures: Sequence[float] | None = None,
 ) -> dict[str, PolicyRuns]:
     """Every policy on every test item.
 
@@ -520,6 +674,8 @@ def evaluate_policies(
         Which of :data:`POLICIES` to run.
     all_rule : StopRule or None
         The rule of ``all`` (None: it performs every behaviour).
+    temperatures : sequence of float, optional
+        The belief's calibration by behaviours done (:func:`step_temperatures`).
     """
     unknown = [p for p in policies if p not in POLICIES]
     if unknown:
@@ -536,13 +692,14 @@ def evaluate_policies(
             for i, item in enumerate(items):
                 for r in range(random_repeats):
                     order = _random_order(behaviors, seed, i, r)
-                    sessions.append(run_session(_in_order(order), item, models, log_prior, rule))
+                    sessions.append(run_session(_in_order(order), item, models, log_prior, rule, temperatures))
                     truths.append(int(truth[i]))
             out[p] = _collect(sessions, truths)
             continue
         stop_rule = all_rule if p == "all" else rule
         choose = policy_chooser(p, models, fixed_order=fixed_order, seed=seed)
-        out[p] = _collect([run_session(choose, item, models, log_prior, stop_rule) for item in items], truth)
+        out[p] = _collect([run_session(choose, item, models, log_prior, stop_rule, temperatures) for item in items],
+                          truth)  # fmt: skip
     return out
 
 
@@ -557,6 +714,7 @@ def accuracy_within_budgets(
     fixed_order: Sequence[str],
     seed: int,
     random_repeats: int = 10,
+    temperatures: Sequence[float] | None = None,
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Each policy told its budget: whether its answer is right when it stops, and what it spent.
 
@@ -589,7 +747,7 @@ def accuracy_within_budgets(
             told = replace(rule, confidence=math.inf, min_gain_per_cost=0.0) if p == "all" else rule
             told = replace(told, budget=float(budget))
             for s, (choose, i) in enumerate(plays[p]):
-                e = explore(choose, items[i].__getitem__, models, log_prior, told)
+                e = explore(choose, items[i].__getitem__, models, log_prior, told, temperatures=temperatures)
                 correct[j, s] = e.answer == truth[i]
                 spent[j, s] = e.steps[-1].spent if e.steps else 0.0
         out[p] = (correct, spent)

@@ -2,22 +2,24 @@
 
 :class:`ActiveModel` is what the ``active`` experiment trains in each fold, trained once on a
 whole dataset: per (behaviour, modality) context a logistic regression on the context's
-fixed-length features (:func:`sensorimotor.tasks.recognition.stream_features`), its
+fixed-length features (:func:`sensorimotor.tasks.recognition.stream_features`, or MiniRocket's
+with ``features="minirocket"``: a featurizer fitted on the training streams), its
 reliability and out-of-fold outputs (folds inside the training data, as the query's
 protocol makes them), and per behaviour its cost. From those come the policies'
 :class:`~sensorimotor.tasks.active.BehaviorModel` s, the class prior and the best fixed order.
 
 A model is saved as a directory with ``model.json`` (everything that is not an array) and
 ``arrays.npz`` (arrays only, read with ``allow_pickle=False``): the scaler's and the linear
-model's coefficients, not a pickled estimator. Loading checks both against the schema and
-names the key that does not match.
+model's coefficients and a featurizer's MiniRocket parameters, not a pickled estimator.
+Loading checks both against the schema and names the key that does not match.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -25,11 +27,14 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.errors import DataFormatError, SensorimotorError
+from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError
 from sensorimotor.models.saved import SavedArrays, expect_field, read_model_json, write_model_dir
+from sensorimotor.models.stream_featurizer import MiniRocketFeaturizer
 from sensorimotor.progress import progress as progress_bar
+from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.active import (
     BehaviorModel,
+    BeliefCalibration,
     Exploration,
     StopRule,
     behavior_costs,
@@ -46,7 +51,13 @@ from sensorimotor.tasks.active import (
     stacked,
     weighted_loglik,
 )
-from sensorimotor.tasks.recognition import context_features, fit_context, stream_features
+from sensorimotor.tasks.recognition import (
+    STREAM_FEATURES,
+    context_features,
+    fit_context,
+    fold_features,
+    stream_features,
+)
 
 MODEL_KIND = "sensorimotor.active-model"
 SCHEMA_VERSION = 1
@@ -70,6 +81,13 @@ class ContextModel:
     intercept : ndarray of shape (n_outputs,)
     columns : ndarray of int, shape (n_seen,)
         The query class of each class the model saw (its ``classes_``), in its order.
+    C : float or None
+        The logistic regression's inverse regularisation (chosen by the folds inside the
+        training data when fitted with ``C="auto"``); None in a model saved without it.
+    featurizer : MiniRocketFeaturizer or None
+        The fitted MiniRocket featurizer of the context's streams (``features="minirocket"``);
+        None: the binned features of :func:`~sensorimotor.tasks.recognition.stream_features`
+        (or the context's own feature vectors).
     """
 
     behavior: str
@@ -81,6 +99,14 @@ class ContextModel:
     coef: np.ndarray
     intercept: np.ndarray
     columns: np.ndarray
+    C: float | None = None
+    featurizer: MiniRocketFeaturizer | None = None
+
+    def features(self, samples: np.ndarray, n_bins: int) -> np.ndarray:
+        """One stream's feature row, shape (n_features,): its featurizer's, or the binned features."""
+        if self.featurizer is not None:
+            return self.featurizer.transform([np.asarray(samples)])[0]
+        return stream_features(np.asarray(samples), self.rate, n_bins=n_bins)
 
     def proba(self, features: np.ndarray, n_classes: int) -> np.ndarray:
         """Class probabilities of feature rows, shape (n_rows, n_classes) (zero for unseen classes).
@@ -110,9 +136,16 @@ class ContextModel:
 
     @classmethod
     def from_pipeline(
-        cls, pipeline: Any, behavior: str, modality: str, rate: float | None, reliability: float, classes: np.ndarray
+        cls,
+        pipeline: Any,
+        behavior: str,
+        modality: str,
+        rate: float | None,
+        reliability: float,
+        classes: np.ndarray,
+        featurizer: MiniRocketFeaturizer | None = None,
     ) -> ContextModel:
-        """The arrays of a fitted ``StandardScaler + LogisticRegression`` pipeline."""
+        """The arrays of a fitted ``StandardScaler + LogisticRegression`` pipeline (and the featurizer before it)."""
         scaler, linear = pipeline[0], pipeline[-1]
         index = {c: i for i, c in enumerate(classes.tolist())}
         return cls(
@@ -125,6 +158,8 @@ class ContextModel:
             np.asarray(linear.coef_, dtype=np.float64),
             np.asarray(linear.intercept_, dtype=np.float64),
             np.array([index[c] for c in linear.classes_.tolist()], dtype=np.int64),
+            float(linear.C),
+            featurizer,
         )
 
 
@@ -157,6 +192,16 @@ class ActiveModel:
     training : dict
         What it was trained on: the dataset's name, its trials, and (when simulated) how the
         simulator made it (``generation``: preset, seed, number of objects).
+    temperatures : tuple of float
+        The belief's calibration after 0, 1, ... behaviours
+        (:func:`~sensorimotor.tasks.active.step_temperatures`, fitted on the training items'
+        out-of-fold outputs); empty: uncalibrated.
+    behavior_temperatures : dict of str to float
+        Each behaviour's own temperature (:func:`~sensorimotor.tasks.active.behavior_temperatures`):
+        its log-probabilities are divided by it, in training as live; empty: none.
+    features : str
+        How contexts of streams were featurised (:data:`~sensorimotor.tasks.recognition.STREAM_FEATURES`):
+        ``"binned"``, or ``"minirocket"`` (each such context has its featurizer).
     """
 
     query: str
@@ -171,6 +216,9 @@ class ActiveModel:
     train_codes: np.ndarray
     fixed_order: tuple[str, ...]
     training: dict[str, Any]
+    temperatures: tuple[float, ...] = ()
+    behavior_temperatures: dict[str, float] = field(default_factory=dict)
+    features: str = "binned"
 
     @property
     def behaviors(self) -> list[str]:
@@ -183,7 +231,9 @@ class ActiveModel:
 
     def behavior_models(self) -> dict[str, BehaviorModel]:
         """What the policies know of each behaviour (cost, out-of-fold outputs)."""
-        return {b: BehaviorModel(self.costs[b], self.train_loglik[b], self.train_codes) for b in self.behaviors}
+        scale = self.behavior_temperatures
+        return {b: BehaviorModel(self.costs[b], self.train_loglik[b] / scale.get(b, 1.0), self.train_codes)
+                for b in self.behaviors}  # fmt: skip
 
     @classmethod
     def fit(
@@ -195,10 +245,12 @@ class ActiveModel:
         behaviors: Sequence[str] | None = None,
         modalities: Sequence[str] | None = None,
         n_bins: int = 10,
-        C: float = 1.0,
+        C: float | str = "auto",
+        calibration: str = "temperature",
         n_folds: int = 5,
         costs: str | os.PathLike[str] | None = None,
         seed: int = 0,
+        features: str = "binned",
         progress: bool = False,
     ) -> ActiveModel:
         """Train on every interaction of ``dataset``.
@@ -214,17 +266,29 @@ class ActiveModel:
             Subsets to use (default: all).
         n_bins : int
             Time bins of the stream features.
-        C : float
-            Inverse regularisation of the logistic regressions.
+        C : float or "auto"
+            Inverse regularisation of the logistic regressions; ``"auto"``: chosen per context
+            by the folds inside the training data (the same folds as the reliabilities').
+        calibration : {"temperature", "none"}
+            ``"temperature"``: the belief after each number of behaviours is calibrated by a
+            temperature fitted on the training items' out-of-fold outputs.
         n_folds : int
             Object folds (queries but ``object``) of the out-of-fold outputs.
         costs : path, optional
             A ``behavior,cost`` CSV (default: mean recorded durations, else one each).
         seed : int
-            Seed of the classifiers.
+            Seed of the classifiers (and of the MiniRocket featurizers).
+        features : {"binned", "minirocket"}
+            Features of the contexts of streams: binned (``n_bins``), or MiniRocket's, fitted on
+            every training interaction (no labels) and shared by the folds inside them (the
+            ``peers`` extra); contexts of feature vectors keep theirs.
         progress : bool
             Show a progress bar over the contexts.
         """
+        if calibration not in ("temperature", "none"):
+            raise InvalidOptionError("calibration", calibration, ("temperature", "none"))
+        if features not in STREAM_FEATURES:
+            raise InvalidOptionError("features", features, tuple(STREAM_FEATURES))
         labels = query_labels(dataset, query, buckets=buckets)
         classes = np.array(sorted(set(labels.values())), dtype=object)
         if classes.shape[0] < 2:
@@ -238,14 +302,16 @@ class ActiveModel:
             raise SensorimotorError("no (behaviour, modality) context is selected")
         fitted, parts = [], []
         for b, m in progress_bar(ctxs, total=len(ctxs), desc="fitting contexts", enabled=progress):
-            data = filled(relabelled(context_features(dataset, b, m, n_bins=n_bins), labels))
+            data = filled(relabelled(context_features(dataset, b, m, n_bins=n_bins, features=features), labels))
+            rate = dataset.modality_specs[m].rate
+            # MiniRocket: fitted on every training row, as an outer fold's featurizer is.
+            data, featurizer = fold_features(data, rate=rate, train_rows=np.arange(len(data)), seed=seed)
             # One BLAS thread: the matrices are small, and threads cost more than they give
             # (3x slower on 2 busy cores, measured); the experiment's workers do the same.
             with threadpool_limits(1):
                 res = fit_context(data, target=target, classes=classes, classifier="logreg",
                                   classifier_params={"C": C}, seed=seed, splitter=splitter)  # fmt: skip
-            rate = dataset.modality_specs[m].rate
-            fitted.append(ContextModel.from_pipeline(res.model, b, m, rate, res.reliability, classes))
+            fitted.append(ContextModel.from_pipeline(res.model, b, m, rate, res.reliability, classes, featurizer))
             parts.append((b, res.reliability, data.objects, data.trials, res.oof_proba))
         names = list(dict.fromkeys(b for b, _ in ctxs))
         train = behavior_logliks(parts, names)
@@ -259,7 +325,13 @@ class ActiveModel:
         codes = np.array([code[labels[o]] for o, _ in items], dtype=np.int64)
         cost, source = behavior_costs(dataset.records, names, costs)
         loglik = {b: stacked(train[b], items) for b in names}
-        order = best_fixed_order(loglik, codes, log_class_prior(codes, len(classes)), cost)
+        log_prior = log_class_prior(codes, len(classes))
+        order = best_fixed_order(loglik, codes, log_prior, cost)
+        temperatures: tuple[float, ...] = ()
+        behavior_temps: dict[str, float] = {}
+        if calibration == "temperature":
+            fitted_calibration = BeliefCalibration.fit(loglik, codes, log_prior, seed=derive_seed(seed, "calibration"))
+            temperatures, behavior_temps = fitted_calibration.steps, dict(fitted_calibration.behavior)
         generation = dataset.info.extra.get("generation")
         training = {
             "dataset": dataset.info.name,
@@ -267,7 +339,8 @@ class ActiveModel:
             "generation": dict(generation) if isinstance(generation, Mapping) else None,
         }
         return cls(query, buckets, tuple(str(c) for c in classes), {o: str(a) for o, a in labels.items()}, n_bins,
-                   tuple(fitted), cost, source, loglik, codes, order, training)  # fmt: skip
+                   tuple(fitted), cost, source, loglik, codes, order, training, temperatures,
+                   behavior_temps, features)  # fmt: skip
 
     # -- live use --------------------------------------------------------------------------
     def loglik(self, behavior: str, streams: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -286,9 +359,9 @@ class ActiveModel:
             given = ", ".join(f"{behavior}/{m}" for m in streams) or "nothing"
             raise SensorimotorError(f"no trained context for {given}; the model knows {', '.join(known)}")
         for c in used:
-            x = stream_features(np.asarray(streams[c.modality]), c.rate, n_bins=self.n_bins)
+            x = c.features(streams[c.modality], self.n_bins)
             total += weighted_loglik(c.proba(x[None, :], len(self.classes))[0], c.reliability)
-        return total
+        return total / self.behavior_temperatures.get(behavior, 1.0)
 
     # -- persistence -----------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -300,7 +373,12 @@ class ActiveModel:
             for key in ("mean", "scale", "coef", "intercept", "columns"):
                 arrays[f"ctx/{c.behavior}/{c.modality}/{key}"] = getattr(c, key)
             ctx_meta.append({"behavior": c.behavior, "modality": c.modality, "rate": c.rate,
-                             "reliability": None if not np.isfinite(c.reliability) else c.reliability})  # fmt: skip
+                             "reliability": None if not np.isfinite(c.reliability) else c.reliability,
+                             "C": c.C})  # fmt: skip
+            if c.featurizer is not None:
+                state, state_arrays = c.featurizer.to_state()
+                ctx_meta[-1]["featurizer"] = state
+                arrays |= {f"ctx/{c.behavior}/{c.modality}/featurizer/{k}": a for k, a in state_arrays.items()}
         for b, v in self.train_loglik.items():
             arrays[f"oof/{b}"] = v
         meta = {
@@ -317,6 +395,9 @@ class ActiveModel:
             "cost_source": self.cost_source,
             "fixed_order": list(self.fixed_order),
             "training": self.training,
+            "temperatures": list(self.temperatures),
+            "behavior_temperatures": self.behavior_temperatures,
+            "features": self.features,
         }
         return write_model_dir(out, meta, arrays)
 
@@ -350,7 +431,74 @@ class ActiveModel:
             codes.astype(np.int64),
             tuple(str(b) for b in expect_field(mfile, meta, "fixed_order", list)),
             dict(expect_field(mfile, meta, "training", dict)),
+            _temperatures(mfile, meta, len(costs)),
+            _behavior_temperatures(mfile, meta, costs),
+            _features(mfile, meta),
         )
+
+
+def _positive(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+
+
+def _behavior_temperatures(mfile: Path, meta: Mapping[str, Any], costs: Mapping[str, float]) -> dict[str, float]:
+    """Each behaviour's saved temperature: none (a model saved before them), or one positive number each."""
+    if "behavior_temperatures" not in meta:
+        return {}
+    values = expect_field(mfile, meta, "behavior_temperatures", dict)
+    if values and (set(values) != set(costs) or not all(_positive(v) for v in values.values())):
+        raise DataFormatError(mfile, "behavior_temperatures", f"a positive number for each of {sorted(costs)}")
+    return {str(b): float(v) for b, v in values.items()}
+
+
+def _temperatures(mfile: Path, meta: Mapping[str, Any], n_behaviors: int) -> tuple[float, ...]:
+    """The saved calibration: none (a model saved before it), or one positive number per count of behaviours."""
+    if "temperatures" not in meta:
+        return ()
+    values = expect_field(mfile, meta, "temperatures", list)
+    if not all(_positive(v) for v in values) or len(values) not in (0, n_behaviors + 1):
+        raise DataFormatError(mfile, "temperatures", f"an empty list or {n_behaviors + 1} positive numbers")
+    return tuple(float(v) for v in values)
+
+
+def _features(mfile: Path, meta: Mapping[str, Any]) -> str:
+    """How the streams were featurised: ``"binned"`` in a model saved before MiniRocket, else the saved name."""
+    if "features" not in meta:
+        return "binned"
+    value = expect_field(mfile, meta, "features", str)
+    if value not in STREAM_FEATURES:
+        raise DataFormatError(mfile, "features", f"one of {', '.join(STREAM_FEATURES)}, found {value!r}")
+    return str(value)
+
+
+def _load_featurizer(
+    mfile: Path, afile: Path, meta: Mapping[str, Any], arrays: SavedArrays, context: tuple[str, str, float | None, int]
+) -> MiniRocketFeaturizer | None:
+    """A context's saved featurizer (none: a model saved without one), checked against its state and the context.
+
+    Its metadata is the context entry's ``featurizer`` in ``model.json``, its arrays
+    ``ctx/<b>/<m>/featurizer/<key>`` in ``arrays.npz``; a damaged one is a one-line error
+    naming the file and the key.
+    """
+    b, m, rate, n_features = context
+    if "featurizer" not in meta:
+        return None
+    where, prefix = f"contexts ({b}/{m}).featurizer", f"ctx/{b}/{m}/featurizer/"
+    state = {k.removeprefix(prefix): a for k, a in arrays.arrays.items() if k.startswith(prefix)}
+    try:
+        featurizer = MiniRocketFeaturizer.from_state(meta["featurizer"], state)
+    except DataFormatError as exc:  # name the file and key as saved: meta.K in model.json, arrays.K in arrays.npz
+        part, _, key = (exc.where or "").partition(".")
+        if part == "arrays":
+            raise DataFormatError(afile, f"{prefix}{key}" if key else prefix.rstrip("/"), exc.expected) from None
+        raise DataFormatError(mfile, f"{where}.{key}" if key else where, exc.expected) from None
+    if featurizer.rate != rate:
+        raise DataFormatError(mfile, f"{where}.rate", f"the context's rate ({rate}), found {featurizer.rate}")
+    if featurizer.n_features_out_ != n_features:
+        raise DataFormatError(
+            mfile, f"{where}.n_features", f"the context's {n_features} features, found {featurizer.n_features_out_}"
+        )
+    return featurizer
 
 
 def _check_folds(dataset: Dataset, labels: Mapping[str, str], query: str) -> None:
@@ -388,8 +536,13 @@ def _load_context(mfile: Path, afile: Path, meta: Any, arrays: SavedArrays, n_cl
     outputs = 1 if columns.shape[0] == 2 else columns.shape[0]
     if coef.shape != (outputs, d) or columns.min(initial=0) < 0 or columns.max(initial=0) >= n_classes:
         raise DataFormatError(afile, f"{key}/coef", f"shape ({outputs}, {d}) and class columns in [0, {n_classes})")
-    return ContextModel(b, m, None if rate is None else float(rate), float("nan") if rel is None else float(rel),
-                        mean, scale, coef, intercept, columns)  # fmt: skip
+    C = meta.get("C")
+    if C is not None and not _positive(C):
+        raise DataFormatError(mfile, f"contexts ({b}/{m}): C", "null or a positive number")
+    rate = None if rate is None else float(rate)
+    featurizer = _load_featurizer(mfile, afile, meta, arrays, (b, m, rate, d))
+    return ContextModel(b, m, rate, float("nan") if rel is None else float(rel),
+                        mean, scale, coef, intercept, columns, None if C is None else float(C), featurizer)  # fmt: skip
 
 
 # -- closed loop with the simulated robot ----------------------------------------------------
@@ -459,7 +612,8 @@ def explore_object(
     """
     models = model.behavior_models()
     choose = policy_chooser(policy, models, fixed_order=model.fixed_order, seed=seed)
-    return explore(choose, lambda b: model.loglik(b, perform(b)), models, model.log_prior, rule, on_step=on_step)
+    return explore(choose, lambda b: model.loglik(b, perform(b)), models, model.log_prior, rule, on_step=on_step,
+                   temperatures=model.temperatures or None)  # fmt: skip
 
 
 def session_log(

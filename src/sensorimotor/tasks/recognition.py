@@ -8,7 +8,7 @@ fused. Reliability weights come from cross-validation inside the training rows o
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -18,8 +18,11 @@ from sensorimotor.data.splits import ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.features.spectral import binned_log_spectrogram
 from sensorimotor.features.temporal import temporal_bin_means
+from sensorimotor.fusion.calibration import fit_stacked_weights
 from sensorimotor.fusion.weighted import split_rule
-from sensorimotor.models.classifiers import make_classifier
+from sensorimotor.models.classifiers import FALLBACK_PARAMS, candidate_params, make_classifier, tuned_params
+from sensorimotor.models.stream_featurizer import MiniRocketFeaturizer, stream_panel
+from sensorimotor.seeding import derive_seed
 
 
 @dataclass(frozen=True)
@@ -66,19 +69,111 @@ def protocol_splitter(target: str) -> Splitter:
     raise InvalidOptionError("target", target, ("object", "category"))
 
 
-def context_features(dataset: Dataset, behavior: str, modality: str, *, n_bins: int = 10) -> ContextData:
+#: How a context of streams becomes features (the ``features`` option); a context of feature
+#: vectors keeps its own either way.
+STREAM_FEATURES = {
+    "binned": "binned log spectrogram (audio) or per-channel binned means (slower streams), fixed",
+    "minirocket": "MiniRocket PPV features and channel means of the stream's series, fitted per outer fold "
+    "on its training rows (models.stream_featurizer; the peers extra)",
+}
+
+#: The series MiniRocket convolves (models.stream_featurizer.stream_panel) and its featurizer's
+#: settings: the featurizer's defaults, named once so the panel and the featurizer agree.
+MINIROCKET_SERIES: Mapping[str, int] = {"length": 128, "n_bands": 16}
+MINIROCKET_PARAMS: Mapping[str, int] = {"num_kernels": 2_016, "level_bins": 1}
+
+
+def context_features(
+    dataset: Dataset, behavior: str, modality: str, *, n_bins: int = 10, features: str = "binned"
+) -> ContextData:
     """A context with a feature matrix: its own features, or fixed-length features of its streams.
 
-    Streams at audio rates (>= 4 kHz) become a binned log spectrogram (``n_bins`` time x
-    10 frequency bins, like CY101's audio features); slower streams become the mean of
-    each channel in ``n_bins`` time bins (like CY101's haptic features).
+    ``features="binned"``: streams at audio rates (>= 4 kHz) become a binned log spectrogram
+    (``n_bins`` time x 10 frequency bins, like CY101's audio features); slower streams become
+    the mean of each channel in ``n_bins`` time bins (like CY101's haptic features).
+    ``features="minirocket"``: a context of streams gets, in place of features, its unfitted
+    MiniRocket panel ``X`` of shape ``(n, n_channels', length)``
+    (:func:`~sensorimotor.models.stream_featurizer.stream_panel`), which :func:`fold_features`
+    turns into features in each fold; a context of feature vectors keeps its 2-D ``X``.
     """
+    if features not in STREAM_FEATURES:
+        raise InvalidOptionError("features", features, tuple(STREAM_FEATURES))
     spec = dataset.modality_specs[modality]
     if spec.has_features:
         return dataset.context(behavior, modality, kind="features")
     data = dataset.context(behavior, modality, kind="streams")
-    X = np.stack([stream_features(s, spec.rate, n_bins=n_bins) for s in data.streams or []])
+    streams = data.streams or []
+    if features == "minirocket":
+        X = stream_panel(streams, spec.rate, **MINIROCKET_SERIES)
+    else:
+        X = np.stack([stream_features(s, spec.rate, n_bins=n_bins) for s in streams])
     return ContextData(data.behavior, data.modality, data.ids, data.objects, data.categories, data.trials, X=X)
+
+
+def stream_row(samples: np.ndarray, rate: float | None, *, n_bins: int = 10, features: str = "binned") -> np.ndarray:
+    """One stream as one row of :func:`context_features`'s ``X`` (a stream performed live, say).
+
+    Returns
+    -------
+    ndarray of shape (n_features,) (``"binned"``) or (n_channels', length) (``"minirocket"``: its series)
+    """
+    if features == "minirocket":
+        return stream_panel([np.asarray(samples)], rate, **MINIROCKET_SERIES)[0]
+    if features != "binned":
+        raise InvalidOptionError("features", features, tuple(STREAM_FEATURES))
+    return stream_features(samples, rate, n_bins=n_bins)
+
+
+def make_featurizer(rate: float | None, seed: int) -> MiniRocketFeaturizer:
+    """The MiniRocket featurizer of a modality of this ``rate``, seeded from ``seed`` (a unit's or a model's)."""
+    return MiniRocketFeaturizer(
+        rate=rate, random_state=derive_seed(seed, "minirocket"), **MINIROCKET_SERIES, **MINIROCKET_PARAMS
+    )
+
+
+def fold_features(
+    data: ContextData, *, rate: float | None, train_rows: np.ndarray, seed: int
+) -> tuple[ContextData, MiniRocketFeaturizer | None]:
+    """The context with one fold's features: a panel's featurizer fitted on ``train_rows`` only.
+
+    A context of :func:`context_features` with ``features="minirocket"`` holds a panel (3-D
+    ``X``): a :func:`make_featurizer` is fitted on the panel's ``train_rows`` (no labels, no
+    other row), and transforms every row. Any other context (2-D ``X``) is returned as it is,
+    with no featurizer. The models fitted inside the fold (its inner folds included) share
+    these features: the transform is unsupervised, fitted on the outer training part.
+
+    Parameters
+    ----------
+    data : ContextData
+    rate : float or None
+        The modality's sampling rate (audio at 4 kHz or more).
+    train_rows : ndarray of int
+        The fold's training rows (indices into ``data``'s rows).
+    seed : int
+        The unit's seed; the featurizer's is derived from it.
+
+    Returns
+    -------
+    data : ContextData
+        With ``X`` of shape (n, n_features).
+    featurizer : MiniRocketFeaturizer or None
+        The fitted featurizer (None: the context needed none).
+    """
+    if data.X is None or data.X.ndim != 3:
+        return data, None
+    rows = np.asarray(train_rows, dtype=np.int64)
+    if rows.size == 0:
+        raise SensorimotorError(f"context {data.behavior}/{data.modality}: no training row to fit MiniRocket on")
+    featurizer = make_featurizer(rate, seed).fit_panel(data.X[rows])
+    return replace(data, X=featurizer.transform_panel(data.X)), featurizer
+
+
+def fold_rows(data: ContextData, splitter: Splitter, fold: int) -> tuple[np.ndarray, np.ndarray]:
+    """The training and test rows of ``splitter``'s fold ``fold`` of the context."""
+    folds = list(splitter.split_context(data))
+    if not 0 <= fold < len(folds):
+        raise SensorimotorError(f"fold {fold} does not exist: the protocol gives {len(folds)} folds")
+    return folds[fold]
 
 
 def stream_features(samples: np.ndarray, rate: float | None, *, n_bins: int = 10) -> np.ndarray:
@@ -135,6 +230,7 @@ class ContextFold:
     train_rows: np.ndarray
     oof_proba: np.ndarray  # (n_train, n_classes), NaN when no inner CV was possible
     reliability: float  # inner-CV accuracy (NaN when no inner CV was possible)
+    selected: Mapping[str, Any] = field(default_factory=dict)  # the "auto" hyperparameters' chosen values
 
 
 def run_context_fold(
@@ -144,7 +240,7 @@ def run_context_fold(
     fold: int,
     classes: np.ndarray,
     classifier: str,
-    classifier_params: Mapping[str, float | int],
+    classifier_params: Mapping[str, Any],
     seed: int,
     splitter: Splitter | None = None,
 ) -> ContextFold:
@@ -157,11 +253,12 @@ def run_context_fold(
     """
     if data.X is None:
         raise SensorimotorError(f"context {data.behavior}/{data.modality} has no feature matrix")
+    if data.X.ndim != 2:
+        raise SensorimotorError(
+            f"context {data.behavior}/{data.modality} holds a MiniRocket panel: make its features first (fold_features)"
+        )
     splitter = splitter or protocol_splitter(target)
-    folds = list(splitter.split_context(data))
-    if not 0 <= fold < len(folds):
-        raise SensorimotorError(f"fold {fold} does not exist: the protocol gives {len(folds)} folds")
-    train, test = folds[fold]
+    train, test = fold_rows(data, splitter, fold)
     fitted = fit_context(
         select_rows(data, train),
         target=target,
@@ -172,7 +269,7 @@ def run_context_fold(
         splitter=splitter,
     )
     proba = _aligned_proba(fitted.model, data.X[test], classes)
-    return ContextFold(test, proba, train, fitted.oof_proba, fitted.reliability)
+    return ContextFold(test, proba, train, fitted.oof_proba, fitted.reliability, fitted.selected)
 
 
 @dataclass(frozen=True)
@@ -182,6 +279,7 @@ class FittedContext:
     model: Any  # the fitted pipeline (models.classifiers.make_classifier)
     oof_proba: np.ndarray  # (n_rows, n_classes), NaN when no inner CV was possible
     reliability: float  # accuracy of those outputs (NaN when no inner CV was possible)
+    selected: Mapping[str, Any] = field(default_factory=dict)  # the "auto" hyperparameters' chosen values
 
 
 def fit_context(
@@ -190,33 +288,88 @@ def fit_context(
     target: str,
     classes: np.ndarray,
     classifier: str,
-    classifier_params: Mapping[str, float | int],
+    classifier_params: Mapping[str, Any],
     seed: int,
     splitter: Splitter,
 ) -> FittedContext:
     """Fit ``classifier`` on every row of ``data``, and estimate its reliability by ``splitter``'s folds in them.
 
     The out-of-fold outputs are each row's probabilities from a model that did not see it
-    (nor, for object folds, its object); their accuracy is the context's reliability.
+    (nor, for object folds, its object); their accuracy is the context's reliability. A
+    hyperparameter given as ``"auto"`` (``{"C": "auto"}``) is chosen by the same folds: each
+    value of its grid (:data:`~sensorimotor.models.classifiers.SELECTION_GRIDS`) gives
+    out-of-fold outputs, the most accurate wins (ties: the lower log-loss, then the first),
+    and its outputs are the reliability's, so selection costs no split of its own. Without
+    two inner folds an ``"auto"`` takes its fallback value
+    (:data:`~sensorimotor.models.classifiers.FALLBACK_PARAMS`).
     """
     assert data.X is not None
     y = data.labels(target)  # type: ignore[arg-type]
-    model = make_classifier(classifier, random_state=seed, **classifier_params)  # type: ignore[arg-type]
-    model.fit(data.X, y)
-    oof = np.full((data.X.shape[0], classes.shape[0]), np.nan)
-    reliability = float("nan")
+    tuned = tuned_params(classifier, classifier_params)
     try:
         # A fixed number of folds may leave some empty inside the smaller training part.
         inner_folds = [(a, b) for a, b in splitter.split_context(data) if a.size and b.size]
     except SensorimotorError:
         inner_folds = []
+    oof = np.full((data.X.shape[0], classes.shape[0]), np.nan)
+    reliability = float("nan")
+    chosen = dict(classifier_params) | {k: FALLBACK_PARAMS[classifier][k] for k in tuned}
     if len(inner_folds) >= 2:
-        for itrain, itest in inner_folds:
-            m = make_classifier(classifier, random_state=seed, **classifier_params)  # type: ignore[arg-type]
-            m.fit(data.X[itrain], y[itrain])
-            oof[itest] = _aligned_proba(m, data.X[itest], classes)
+        fewest = min(int(a.size) for a, _ in inner_folds)
+        candidates = candidate_params(classifier, classifier_params, n_rows=fewest)
+        oofs = _inner_outputs(data.X, y, inner_folds, classes, classifier, candidates, seed)
+        best = _most_accurate(oofs, y, classes)
+        chosen, oof = candidates[best], oofs[best]
         reliability = float(np.mean(classes[oof.argmax(axis=1)] == y))
-    return FittedContext(model, oof, reliability)
+    model = make_classifier(classifier, random_state=seed, **chosen)
+    model.fit(data.X, y)
+    return FittedContext(model, oof, reliability, {k: chosen[k] for k in tuned})
+
+
+def _inner_outputs(
+    X: np.ndarray,
+    y: np.ndarray,
+    folds: Sequence[tuple[np.ndarray, np.ndarray]],
+    classes: np.ndarray,
+    classifier: str,
+    candidates: Sequence[Mapping[str, Any]],
+    seed: int,
+) -> list[np.ndarray]:
+    """Each candidate setting's out-of-fold probabilities over ``folds``, each of shape (n_rows, n_classes).
+
+    The logistic regression's settings differ only in C and come in increasing C: each inner
+    fold walks that regularisation path warm-started from the previous solution (lbfgs), which
+    costs about one cold fit instead of one per C. One setting is fitted cold, as always.
+    """
+    out = [np.full((X.shape[0], classes.shape[0]), np.nan) for _ in candidates]
+    path = classifier == "logreg" and len(candidates) > 1
+    for itrain, itest in folds:
+        model = None
+        for j, params in enumerate(candidates):
+            if model is None or not path:
+                model = make_classifier(classifier, random_state=seed, **params)
+                if path:
+                    model[-1].set_params(warm_start=True)
+            else:
+                model[-1].set_params(C=params["C"])
+            model.fit(X[itrain], y[itrain])
+            out[j][itest] = _aligned_proba(model, X[itest], classes)
+    return out
+
+
+def _most_accurate(oofs: Sequence[np.ndarray], y: np.ndarray, classes: np.ndarray) -> int:
+    """The index of the most accurate out-of-fold outputs (ties: the lowest log-loss, then the first)."""
+    if len(oofs) == 1:
+        return 0
+    code = {c: i for i, c in enumerate(classes.tolist())}
+    truth = np.array([code[v] for v in y.tolist()], dtype=np.int64)
+    rows = np.arange(truth.shape[0])
+    scores = []
+    for p in oofs:
+        acc = float(np.mean(p.argmax(axis=1) == truth))
+        nll = float(-np.mean(np.log(np.clip(p[rows, truth], 1e-12, 1.0))))
+        scores.append((-acc, nll))
+    return min(range(len(oofs)), key=lambda j: (scores[j], j))
 
 
 def fuse_items(
@@ -263,6 +416,49 @@ def fuse_items(
         fused = np.exp(score)
         fused /= fused.sum(axis=1, keepdims=True)
     return list(index), fused
+
+
+def stacked_weights(
+    parts: Sequence[tuple[Sequence[tuple[str, int]], np.ndarray, float]],
+    truth: Mapping[tuple[str, int], int],
+    *,
+    n_classes: int,
+    temperature: float = 1.0,
+) -> np.ndarray:
+    """The ``stacked`` fusion's weight of each context, learnt on its out-of-fold training outputs.
+
+    The weighted product ``softmax(sum_c w_c log p_c)`` whose non-negative weights best
+    predict the training items (:func:`~sensorimotor.fusion.calibration.fit_stacked_weights`),
+    shrunk towards the reliability weights (NaN: 1) divided by ``temperature`` (the
+    calibrated weighted product). Fuse test items with these weights by :func:`fuse_items`'s
+    ``weighted-product`` rule.
+
+    Parameters
+    ----------
+    parts : sequence of (item keys, probabilities, reliability)
+        Each context's out-of-fold outputs of the training items (as :func:`fuse_items`).
+    truth : mapping of (object, trial) to int
+        The class code of every item of ``parts``.
+    n_classes : int
+    temperature : float
+        The weighted product's calibration temperature on the same items.
+
+    Returns
+    -------
+    ndarray of shape (n_contexts,)
+    """
+    if not parts:
+        return np.zeros(0)
+    index: dict[tuple[str, int], int] = {}
+    for keys, _, _ in parts:
+        for key in keys:
+            index.setdefault(key, len(index))
+    L = np.zeros((len(parts), len(index), n_classes))
+    for c, (keys, proba, _) in enumerate(parts):
+        L[c, [index[key] for key in keys]] = np.log(np.clip(proba, 1e-6, 1.0))
+    codes = np.array([truth[item] for item in index], dtype=np.int64)
+    start = np.array([w if np.isfinite(w) else 1.0 for _, _, w in parts]) / temperature
+    return fit_stacked_weights(L, codes, start=start)
 
 
 def accuracy(truth: Iterable[object], predicted: Iterable[object]) -> float:

@@ -27,6 +27,7 @@ from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError, check_positive_integer
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.models.alignment_knn import nearest_codes, neighbour_shares, vote
+from sensorimotor.models.classifiers import AUTO, FALLBACK_PARAMS, SELECTION_GRIDS
 from sensorimotor.models.saved import (
     SavedArrays,
     expect_field,
@@ -83,7 +84,7 @@ class InteractiveRecognizer:
         *,
         behaviors: Sequence[str] | None = None,
         modalities: Sequence[str] | None = None,
-        k: int = 3,
+        k: int | str = "auto",
         som_shape: tuple[int, int] = (6, 6),
         som_epochs: int = 5,
         options: SequenceOptions | None = None,
@@ -98,8 +99,11 @@ class InteractiveRecognizer:
             Stream modalities of the behaviours to learn.
         behaviors, modalities : sequence of str, optional
             Subsets to use (default: all stream modalities and their behaviours).
-        k : int
-            Neighbours of the k-NN.
+        k : int or "auto"
+            Neighbours of the k-NN; ``"auto"``: chosen per context by the leave-one-trial-out
+            folds inside the training data that also give its reliability (the most accurate
+            of :data:`~sensorimotor.models.classifiers.SELECTION_GRIDS` ``["knn"]``, ties to the
+            smaller k); the model's ``k`` is then the fallback's.
         som_shape : (int, int)
             SOM grid.
         som_epochs : int
@@ -112,7 +116,9 @@ class InteractiveRecognizer:
             Alignment kernel precision.
         """
         options = options or SequenceOptions()
-        counts = {"k": k, "som_epochs": som_epochs, "som_rows": som_shape[0], "som_cols": som_shape[1]}
+        auto = k == AUTO
+        k_fixed = int(FALLBACK_PARAMS["knn"]["k"]) if auto else k
+        counts = {"k": k_fixed, "som_epochs": som_epochs, "som_rows": som_shape[0], "som_cols": som_shape[1]}
         _check_fit_options(dataset, behaviors, modalities, counts)
         mods = list(modalities or [m for m, s in dataset.modality_specs.items() if not s.has_features])
         behs = list(behaviors or dataset.behaviors)
@@ -135,12 +141,15 @@ class InteractiveRecognizer:
             for b, ctx in tokenize(by_b, som, classes).items():
                 D = alignment_distances(ctx.tokens, costs=costs, gap=gaps[m], precision=precision)
                 trials = np.asarray(ctx.trials)
-                nb = nearest_codes(D, ctx.codes, k, mask=trials[:, None] != trials[None, :])
+                grid = [int(v) for v in SELECTION_GRIDS["knn"]["k"]] if auto else [int(k_fixed)]
+                nb_all = nearest_codes(D, ctx.codes, max(grid), mask=trials[:, None] != trials[None, :])
+                valid = nb_all[:, 0] >= 0
+                # A stable sort: the first k of the nearest max(k) are the k nearest.
+                scored = [(_vote_accuracy(nb_all[:, :kk], ctx.codes, valid, n_classes), kk) for kk in grid]
+                weight, k_ctx = max(scored, key=lambda s: (s[0], -s[1]))
+                nb = nb_all[:, :k_ctx]
                 shares = neighbour_shares(nb, n_classes)
-                valid = nb[:, 0] >= 0
-                predicted = vote(nb, n_classes)
-                weight = float(np.mean(predicted[valid] == ctx.codes[valid])) if valid.any() else 1.0
-                contexts[(b, m)] = {"tokens": ctx.tokens, "codes": ctx.codes, "weight": weight}
+                contexts[(b, m)] = {"tokens": ctx.tokens, "codes": ctx.codes, "weight": weight, "k": k_ctx}
                 per_item = contrib.setdefault(b, {})
                 for r in np.flatnonzero(valid):
                     key = (int(ctx.codes[r]), int(trials[r]))
@@ -152,7 +161,8 @@ class InteractiveRecognizer:
             keys = sorted(per_item)
             oof[b] = (np.stack([per_item[kk] for kk in keys]), np.array([kk[0] for kk in keys], dtype=np.int64))
         rates = {m: dataset.modality_specs[m].rate for m in soms}
-        return cls(classes=classes, soms=soms, rates=rates, contexts=contexts, oof=oof, k=k, gap=gaps, options=options)
+        return cls(classes=classes, soms=soms, rates=rates, contexts=contexts, oof=oof, k=int(k_fixed), gap=gaps,
+                   options=options)  # fmt: skip
 
     # -- online use ------------------------------------------------------------------------
 
@@ -167,7 +177,7 @@ class InteractiveRecognizer:
             vecs = stream_vectors(stream, rate=self.rates[m], options=self.options)
             tokens = np.asarray(self.soms[m].transform(vecs), dtype=np.int64)
             D = alignment_distances([tokens], ctx["tokens"], costs=self.soms[m].node_distances(), gap=self.gap[m])
-            nb = nearest_codes(D, ctx["codes"], self.k)
+            nb = nearest_codes(D, ctx["codes"], int(ctx.get("k", self.k)))
             total += ctx["weight"] * neighbour_shares(nb, len(self.classes))[0]
             used += 1
         if not used:
@@ -200,7 +210,8 @@ class InteractiveRecognizer:
             )
             arrays[f"ctx/{b}/{m}/lengths"] = lengths
             arrays[f"ctx/{b}/{m}/codes"] = np.asarray(ctx["codes"], dtype=np.int64)
-            ctx_meta.append({"behavior": b, "modality": m, "weight": float(ctx["weight"])})
+            k = int(ctx.get("k", self.k))
+            ctx_meta.append({"behavior": b, "modality": m, "weight": float(ctx["weight"]), "k": k})
         for b, (c, y) in self.oof.items():
             arrays[f"oof/{b}/contributions"] = c
             arrays[f"oof/{b}/codes"] = y
@@ -291,8 +302,21 @@ def _load_contexts(
         if codes.size and (codes.min() < 0 or codes.max() >= n_classes):
             raise DataFormatError(afile, f"ctx/{b}/{m}/codes", f"object codes in [0, {n_classes})")
         tokens = np.split(flat, np.cumsum(lengths)[:-1]) if lengths.size else []
+        k = c.get("k")  # a model saved before per-context k uses the model's
+        if k is not None and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
+            raise DataFormatError(mfile, f"contexts[{i}].k", f"null or an integer >= 1, found {k!r}")
         contexts[(b, m)] = {"tokens": tokens, "codes": codes, "weight": float(c.get("weight", 1.0))}
+        if k is not None:
+            contexts[(b, m)]["k"] = k
     return contexts
+
+
+def _vote_accuracy(neighbours: np.ndarray, codes: np.ndarray, valid: np.ndarray, n_classes: int) -> float:
+    """Accuracy of the k-NN vote of ``neighbours`` over the rows that have one (1.0 when none has)."""
+    if not valid.any():
+        return 1.0
+    predicted = vote(neighbours, n_classes)
+    return float(np.mean(predicted[valid] == codes[valid]))
 
 
 def _load_oof(oof_b: list[Any], arrays: SavedArrays, n_classes: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
