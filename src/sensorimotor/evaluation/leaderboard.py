@@ -31,6 +31,7 @@ import numpy as np
 
 from sensorimotor.errors import DataFormatError
 from sensorimotor.evaluation.compare import FriedmanTest, MeanCI, friedman_nemenyi, mean_ci, ranks
+from sensorimotor.evaluation.results import write_json
 
 __all__ = [
     "BenchmarkResult",
@@ -298,11 +299,7 @@ class BenchmarkResult:
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write as JSON atomically (temporary file, then rename)."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
-        return path
+        return write_json(path, self.to_json())
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> BenchmarkResult:

@@ -15,6 +15,15 @@ import numpy as np
 from sensorimotor.errors import DataFormatError
 
 
+def write_json(path: str | os.PathLike[str], obj: Any) -> Path:
+    """Write ``obj`` as indented JSON (no NaN) atomically: a temporary file beside ``path``, then rename."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(obj, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+    return path
+
+
 @dataclass(frozen=True)
 class Spread:
     """A metric over folds or repetitions: mean, standard deviation and every value."""
@@ -124,11 +133,7 @@ class ExperimentResult:
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write as JSON atomically (temporary file, then rename)."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
-        return path
+        return write_json(path, self.to_json())
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> ExperimentResult:

@@ -38,11 +38,13 @@ from sensorimotor.data.dataset import ContextData, Dataset
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
-from sensorimotor.experiments.options import auto_or, integer, names, number, one_of, text
+from sensorimotor.experiments.options import integer, names, number, one_of, text
 from sensorimotor.experiments.recognition import (
     MINIROCKET_DEVIATION,
+    c_option,
     cached_context_features,
     check_stream_features,
+    k_option,
     selected_params,
 )
 from sensorimotor.experiments.requirements import Condition, KnownNames, Requirement, SelectedContexts
@@ -99,16 +101,8 @@ class ActiveConfig(ExperimentConfig):
     classifier: str = option(
         "logreg", "per-context classifier (models.classifiers.CLASSIFIERS)", one_of(sorted(CLASSIFIERS))
     )
-    C: float | str = option(
-        "auto",
-        'inverse regularisation of svm and logreg ("auto": chosen per context by the inner folds)',
-        auto_or(number(0, closed="neither"), "a number > 0"),
-    )
-    k: int | str = option(
-        "auto",
-        'neighbours of knn ("auto": chosen per context by the inner folds)',
-        auto_or(integer(1), "an integer >= 1"),
-    )
+    C: float | str = c_option()
+    k: int | str = k_option()
     calibration: str = option(
         "temperature",
         '"temperature": the belief after n behaviours divided by a temperature fitted on the training items; '

@@ -186,6 +186,24 @@ class TrainingStats:
         return stats
 
 
+def c_option() -> Any:
+    """The ``C`` option of the generic tools (``recognition``, ``active``): ``"auto"`` or a number > 0."""
+    return option(
+        "auto",
+        'inverse regularisation of svm and logreg ("auto": chosen per context by the inner folds)',
+        auto_or(number(0, closed="neither"), "a number > 0"),
+    )
+
+
+def k_option() -> Any:
+    """The ``k`` option of the generic tools: ``"auto"`` or an integer >= 1."""
+    return option(
+        "auto",
+        'neighbours of knn ("auto": chosen per context by the inner folds)',
+        auto_or(integer(1), "an integer >= 1"),
+    )
+
+
 @dataclass(frozen=True)
 class RecognitionConfig(ExperimentConfig):
     """Options of :class:`RecognitionExperiment`."""
@@ -196,16 +214,8 @@ class RecognitionConfig(ExperimentConfig):
     classifier: str = option(
         "logreg", "per-context classifier (models.classifiers.CLASSIFIERS)", one_of(sorted(CLASSIFIERS))
     )
-    C: float | str = option(
-        "auto",
-        'inverse regularisation of svm and logreg ("auto": chosen per context by the inner folds)',
-        auto_or(number(0, closed="neither"), "a number > 0"),
-    )
-    k: int | str = option(
-        "auto",
-        'neighbours of knn ("auto": chosen per context by the inner folds)',
-        auto_or(integer(1), "an integer >= 1"),
-    )
+    C: float | str = c_option()
+    k: int | str = k_option()
     calibration: str = option(
         "temperature",
         '"temperature": each fused posterior divided by a temperature fitted on the training folds\' '
