@@ -10,7 +10,6 @@ images no wider than the page. Each dataset's own run report is linked.
 
 from __future__ import annotations
 
-import base64
 import html
 import json
 import math
@@ -26,7 +25,7 @@ from sensorimotor.evaluation.leaderboard import BenchmarkResult, Cell, Compariso
 from sensorimotor.experiments.runner import RESULTS_FILE
 from sensorimotor.report.figures import critical_difference_diagram, heatmap
 from sensorimotor.report.formatting import MISSING, format_cell
-from sensorimotor.report.html import FIGURES_DIR, REPORT_FILE
+from sensorimotor.report.html import FIGURES_DIR, REPORT_FILE, section_parts
 from sensorimotor.report.types import Figure, Section, Table
 
 _STYLE = """
@@ -303,16 +302,7 @@ def render_benchmark_html(result: BenchmarkResult, sections: Sequence[Section], 
     ]
     rows = "".join(f"<tr><td>{_e(k)}</td><td style='text-align:left'>{_e(v)}</td></tr>" for k, v in meta)
     parts.append(f"<div class='scroll'><table class='meta'>{rows}</table></div>")
-    for s in sections:
-        parts.append(f"<h2>{_e(s.title)}</h2>")
-        parts += [f"<p>{_e(p)}</p>" for p in s.paragraphs]
-        parts += [_render_table(t) for t in s.tables]
-        for f in s.figures:
-            data = base64.b64encode(f.png).decode("ascii")
-            parts.append(
-                f"<figure><img alt='{_e(f.caption)}' src='data:image/png;base64,{data}'>"
-                f"<figcaption>{_e(f.caption)}</figcaption></figure>"
-            )
+    parts += section_parts(sections, _render_table)
     if links:
         items = "".join(f"<li><a href='{_e(n)}/{REPORT_FILE}'>{_e(n)}</a></li>" for n in links)
         parts.append(f"<h2>Each dataset's run report</h2><ul>{items}</ul>")

@@ -11,7 +11,7 @@ import base64
 import html
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +51,22 @@ code,pre{background:#f4f4f4;padding:2px 4px}
 """
 
 
+def section_parts(sections: Sequence[Section], render_table: Callable[[Table], str] = _render_table) -> list[str]:
+    """Each section as HTML pieces: its heading, paragraphs, tables (by ``render_table``) and embedded figures."""
+    parts: list[str] = []
+    for s in sections:
+        parts.append(f"<h2>{_e(s.title)}</h2>")
+        parts += [f"<p>{_e(p)}</p>" for p in s.paragraphs]
+        parts += [render_table(t) for t in s.tables]
+        for f in s.figures:
+            data = base64.b64encode(f.png).decode("ascii")
+            parts.append(
+                f"<figure><img alt='{_e(f.caption)}' src='data:image/png;base64,{data}'>"
+                f"<figcaption>{_e(f.caption)}</figcaption></figure>"
+            )
+    return parts
+
+
 def render_html(result: ExperimentResult, sections: Sequence[Section]) -> str:
     """The report page as a string (figures embedded)."""
     parts = [
@@ -72,16 +88,7 @@ def render_html(result: ExperimentResult, sections: Sequence[Section]) -> str:
     parts.append(
         "<table class='meta'>" + "".join(f"<tr><td>{_e(k)}</td><td>{_e(v)}</td></tr>" for k, v in meta) + "</table>"
     )
-    for s in sections:
-        parts.append(f"<h2>{_e(s.title)}</h2>")
-        parts += [f"<p>{_e(p)}</p>" for p in s.paragraphs]
-        parts += [_render_table(t) for t in s.tables]
-        for f in s.figures:
-            data = base64.b64encode(f.png).decode("ascii")
-            parts.append(
-                f"<figure><img alt='{_e(f.caption)}' src='data:image/png;base64,{data}'>"
-                f"<figcaption>{_e(f.caption)}</figcaption></figure>"
-            )
+    parts += section_parts(sections)
     parts.append("<h2>Deviations from the paper</h2>")
     if result.deviations:
         parts.append("<ul>" + "".join(f"<li>{_e(d)}</li>" for d in result.deviations) + "</ul>")
