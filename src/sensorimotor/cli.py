@@ -730,12 +730,13 @@ def _stop_rule(args: argparse.Namespace) -> Any:
     checks = (
         ("--confidence", args.confidence, 0 < args.confidence <= 1, "a number in (0, 1]"),
         ("--min-gain-per-cost", args.min_gain_per_cost, args.min_gain_per_cost >= 0, "a number >= 0"),
+        ("--min-accuracy-gain", args.min_accuracy_gain, 0 <= args.min_accuracy_gain <= 1, "a number in [0, 1]"),
         ("--budget", args.budget, args.budget >= 0, "a number >= 0 (0: no budget)"),
     )
     for flag, value, ok, expected in checks:
         if not ok:
             raise SensorimotorError(f"{flag} {value}: expected {expected}")
-    return StopRule(args.confidence, args.min_gain_per_cost, args.budget or float("inf"))
+    return StopRule(args.confidence, args.min_gain_per_cost, args.budget or float("inf"), args.min_accuracy_gain)
 
 
 def _cmd_explore(args: argparse.Namespace) -> int:
@@ -791,7 +792,8 @@ def _cmd_explore(args: argparse.Namespace) -> int:
         header = {"model": str(args.model), "scene": args.scene, "object": obj, "trial": trial, "seed": args.seed,
                   "policy": args.policy, "cost_unit": "s" if "duration" in model.cost_source else "cost",
                   "stop_rule": None if rule is None else {"confidence": rule.confidence,
-                  "min_gain_per_cost": rule.min_gain_per_cost, "budget": args.budget or None}}  # fmt: skip
+                  "min_gain_per_cost": rule.min_gain_per_cost, "min_accuracy_gain": rule.min_accuracy_gain,
+                  "budget": args.budget or None}}  # fmt: skip
         records = session_log(model, result, header=header, truth=truth)
         decision = records[-1]
         correct += bool(decision["correct"])
@@ -1021,6 +1023,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "random, best-fixed or all")  # fmt: skip
     p.add_argument("--confidence", type=float, default=0.9, help="stop at this belief in the top answer (0.9)")
     p.add_argument("--min-gain-per-cost", type=float, default=0.0, help="stop below this expected gain per cost")
+    # The default is tasks.active.ACCURACY_GAIN_STOP (a test holds them equal; that module is slow to import).
+    p.add_argument("--min-accuracy-gain", type=float, default=0.02,
+                   help="stop when no untried behaviour is expected to raise the chance of a right answer by this "
+                   "much per mean behaviour's cost (0.02: two points; 0: never)")  # fmt: skip
     p.add_argument("--budget", type=float, default=0.0, help="stop before exceeding this cost (0: none)")
     p.add_argument("--out", default="runs/explore", help="where the session logs and figures go (runs/explore)")
     p.set_defaults(func=_cmd_explore)

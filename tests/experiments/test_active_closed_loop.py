@@ -11,7 +11,7 @@ import pytest
 
 from sensorimotor.cli import main
 from sensorimotor.data import open_dataset
-from sensorimotor.errors import DataRequirementError
+from sensorimotor.errors import DataRequirementError, SensorimotorError
 from sensorimotor.experiments.runner import run_experiment
 from sensorimotor.sim.generate import LiveSimulator, generate_dataset
 from sensorimotor.tasks.active import POLICIES
@@ -106,3 +106,17 @@ def test_fit_active_and_explore_from_the_cli(
     assert "in the model's training data" in capsys.readouterr().err
     assert main(["explore", "--model", str(model), "--scene", "ordering32", "--out", str(out)]) != 0
     assert "explore needs a model trained" in capsys.readouterr().err
+
+
+def test_explore_and_reproduce_active_share_the_accuracy_gain_stop() -> None:
+    from sensorimotor.cli import _stop_rule, build_parser
+    from sensorimotor.experiments import get_experiment
+    from sensorimotor.tasks.active import ACCURACY_GAIN_STOP
+
+    args = build_parser().parse_args(["explore", "--model", "m", "--scene", "sinapov2011"])
+    assert args.min_accuracy_gain == ACCURACY_GAIN_STOP
+    assert get_experiment("active").make_config({}, quick=False, seed=0).min_accuracy_gain == ACCURACY_GAIN_STOP
+    assert _stop_rule(args).min_accuracy_gain == ACCURACY_GAIN_STOP
+    bad = build_parser().parse_args(["explore", "--model", "m", "--scene", "s", "--min-accuracy-gain", "2"])
+    with pytest.raises(SensorimotorError, match="--min-accuracy-gain 2.0: expected a number in"):
+        _stop_rule(bad)

@@ -12,9 +12,11 @@ from sensorimotor.tasks.active import (
     BehaviorModel,
     StopRule,
     accuracy_by_cost,
+    accuracy_gain_per_cost,
     accuracy_within_budgets,
     best_fixed_order,
     evaluate_policies,
+    expected_accuracy_gain,
     expected_gain,
     explore,
     log_posterior,
@@ -84,6 +86,48 @@ def test_the_stop_rule() -> None:
     gain = run_session(lambda lp, u: u[-1], item, models, prior, StopRule(confidence=2.0, min_gain_per_cost=0.05))
     assert gain.order[0] == "noise" and gain.stop == 0
     assert StopRule().stops(0.95, 0, 1.0, 0.0, 1.0) is False  # no decision before any behaviour
+
+
+def test_expected_accuracy_gain_is_the_value_of_the_outcome() -> None:
+    # A behaviour that names the class exactly lifts a uniform belief over K classes from 1/K to 1.
+    exact = BehaviorModel(1.0, np.log(np.eye(K) * (1 - 1e-9) + 1e-9 / K), np.arange(K), confusion=np.eye(K))
+    uniform = np.log(np.full(K, 1.0 / K))
+    assert expected_accuracy_gain(uniform, exact) == pytest.approx(1 - 1 / K)
+    # One that answers alike whatever the class can change no answer.
+    blind = BehaviorModel(1.0, np.zeros((K, K)), np.arange(K), confusion=np.full((K, K), 1.0 / K))
+    assert expected_accuracy_gain(uniform, blind) == 0.0
+    # A belief sure of one class cannot be flipped by a weak behaviour: the outcome is worth nothing.
+    weak = BehaviorModel(1.0, np.zeros((K, K)), np.arange(K), confusion=0.7 * np.full((K, K), 1 / K) + 0.3 * np.eye(K))
+    sure = np.log(np.array([0.97, 0.01, 0.01, 0.01]))
+    assert expected_accuracy_gain(sure, weak) == pytest.approx(0.0, abs=1e-12)
+    assert expected_accuracy_gain(uniform, weak) > 0.2
+    # Per mean behaviour's cost: the same gain at twice the mean cost counts half, whatever the unit.
+    models = {"exact": exact, "pricey": BehaviorModel(3.0, exact.train_loglik, exact.train_codes, confusion=np.eye(K))}
+    assert accuracy_gain_per_cost(uniform, ["pricey"], models) == pytest.approx((1 - 1 / K) * 2.0 / 3.0)
+    scaled = {b: BehaviorModel(60 * m.cost, m.train_loglik, m.train_codes, confusion=m.confusion)
+              for b, m in models.items()}  # fmt: skip
+    minutes = accuracy_gain_per_cost(uniform, ["pricey"], scaled)
+    assert minutes == pytest.approx(accuracy_gain_per_cost(uniform, ["pricey"], models))
+    assert accuracy_gain_per_cost(uniform, [], models) == 0.0
+
+
+def test_the_accuracy_gain_rule_stops_when_nothing_left_is_worth_its_cost() -> None:
+    models, tests, truth, prior = _world()
+    rule = StopRule(confidence=2.0, min_accuracy_gain=0.05)
+    assert rule.reason(0.5, 1, 1.0, 0.0, 1.0, accuracy_gain=0.01) == "accuracy-gain"
+    assert rule.reason(0.5, 0, 1.0, 0.0, 1.0, accuracy_gain=0.01) is None  # never before the first behaviour
+    assert rule.reason(0.5, 1, 1.0, 0.0, 1.0) is None  # not computed: no stop
+    never = evaluate_policies(tests, truth, models, prior, StopRule(confidence=2.0), fixed_order=list(models), seed=0)
+    runs = evaluate_policies(tests, truth, models, prior, rule, fixed_order=list(models), seed=0)
+    for p in ("info-gain-per-cost", "greedy-entropy"):
+        # It stops some sessions early (the noise behaviour is never worth it) and never before one behaviour.
+        assert (runs[p].stop >= 1).all() and (runs[p].stop < 3).any()
+        assert runs[p].cost_at_stop < never[p].cost_at_stop
+    # Live, the same rule stops with its reason and performs nothing after it.
+    item = {b: v[0] for b, v in tests.items()}
+    e = explore(policy_chooser("info-gain-per-cost", models, fixed_order=list(models), seed=0), item.__getitem__,
+                models, prior, StopRule(confidence=2.0, min_accuracy_gain=0.9))  # fmt: skip
+    assert e.stopped == "accuracy-gain" and len(e.steps) == 1
 
 
 def test_random_orders_are_seeded() -> None:

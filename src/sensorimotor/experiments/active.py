@@ -52,6 +52,7 @@ from sensorimotor.fusion.calibration import expected_calibration_error, reliabil
 from sensorimotor.models.classifiers import CLASSIFIERS
 from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.active import (
+    ACCURACY_GAIN_STOP,
     POLICIES,
     BehaviorModel,
     BeliefCalibration,
@@ -124,6 +125,12 @@ class ActiveConfig(ExperimentConfig):
         0.0, "stop when the next behaviour's expected gain (bits) per cost is below this", number(0)
     )
     budget: float = option(0.0, "stop before exceeding this cost (0: no budget)", number(0))
+    min_accuracy_gain: float = option(
+        ACCURACY_GAIN_STOP,
+        "stop when no untried behaviour is expected to raise the chance of a right answer by this much per mean "
+        "behaviour's cost (0.01 is one point; 0: never)",
+        number(0, 1),
+    )
     random_repeats: int = option(10, "random orders per test item", integer(1), quick=3)
     n_folds: int = option(
         5, "object folds (at most the largest answer's objects) of queries but object (a fold per trial)", integer(2)
@@ -391,7 +398,8 @@ class ActiveExperiment(Experiment):
             temperatures, behavior_temps = np.asarray(calibration.steps), dict(calibration.behavior)
         models = {b: BehaviorModel(costs[b], train_logliks[b], train_codes) for b in behaviors}
         order = best_fixed_order(train_logliks, train_codes, log_prior, costs)
-        rule = StopRule(config.confidence, config.min_gain_per_cost, config.budget or float("inf"))
+        rule = StopRule(config.confidence, config.min_gain_per_cost, config.budget or float("inf"),
+                        config.min_accuracy_gain)  # fmt: skip
         runs = evaluate_policies(
             test_logliks,
             truth,
@@ -446,7 +454,7 @@ class ActiveExperiment(Experiment):
             "costs": _mean_costs(folds, behaviors),
             "cost_source": str(folds[0].values["cost_source"]),
             "stop_rule": {"confidence": config.confidence, "min_gain_per_cost": config.min_gain_per_cost,
-                          "budget": config.budget or None},
+                          "min_accuracy_gain": config.min_accuracy_gain, "budget": config.budget or None},
             "accuracy_at_stop": {p: r.accuracy_at_stop for p, r in runs.items()},
             "calibration": config.calibration,
             "ece_at_stop": {p: expected_calibration_error(r.confidence_at_stop, r.correct_at_stop)

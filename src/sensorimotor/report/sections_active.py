@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 from sensorimotor.report.figures import lines, reliability_diagram
 from sensorimotor.report.formatting import MISSING
 from sensorimotor.report.registry import register_report
@@ -31,9 +34,18 @@ def summary_paragraphs(run: ReportInput) -> list[str]:
         f"{100 * m['chance']:.1f}%), {m['n_items']} held-out items in {m['n_folds']} folds, each explored with "
         f"{len(m['behaviors'])} behaviours.{mode}",
         f"Costs ({m['cost_source']}): {costs}. A policy stops once its top answer reaches "
-        f"{100 * rule['confidence']:.0f}% or the next behaviour's expected gain per cost is below "
-        f"{rule['min_gain_per_cost']:g} bits{budget}; 'all' performs every behaviour.",
+        f"{100 * rule['confidence']:.0f}%, the next behaviour's expected gain per cost is below "
+        f"{rule['min_gain_per_cost']:g} bits{_accuracy_gain_clause(rule)}{budget}; 'all' performs every behaviour.",
     ]
+
+
+def _accuracy_gain_clause(rule: Mapping[str, Any]) -> str:
+    """The accuracy-gain stop in words ('' when off, or in a run from before it existed)."""
+    gain = rule.get("min_accuracy_gain") or 0.0
+    if gain <= 0:
+        return ""
+    return (f", or no behaviour left is expected to raise the chance of a right answer by {100 * gain:g} points "
+            "per mean behaviour's cost")  # fmt: skip
 
 
 def policy_table(run: ReportInput) -> Table:

@@ -48,6 +48,7 @@ from sensorimotor.seeding import generator
 from sensorimotor.tasks.online import confusion, entropy
 
 __all__ = [
+    "ACCURACY_GAIN_STOP",
     "BUCKET_NAMES",
     "POLICIES",
     "BehaviorModel",
@@ -58,6 +59,7 @@ __all__ = [
     "Step",
     "StopRule",
     "accuracy_by_cost",
+    "accuracy_gain_per_cost",
     "accuracy_within_budgets",
     "behavior_costs",
     "behavior_logliks",
@@ -66,6 +68,7 @@ __all__ = [
     "calibrated",
     "common_items",
     "evaluate_policies",
+    "expected_accuracy_gain",
     "expected_gain",
     "explore",
     "filled",
@@ -85,6 +88,9 @@ __all__ = [
 
 #: Policy names, in the order reports list them.
 POLICIES = ("info-gain-per-cost", "greedy-entropy", "random", "best-fixed", "all")
+#: The tools' default :attr:`StopRule.min_accuracy_gain`: stop when no behaviour left is
+#: expected to add two points of accuracy per mean behaviour's cost.
+ACCURACY_GAIN_STOP = 0.02
 #: Floor of a probability before its logarithm (a model's zero is not certainty).
 PROBABILITY_FLOOR = 1e-6
 
@@ -103,22 +109,50 @@ class StopRule:
         below this; 0 never stops for it.
     budget : float
         Stop when the next behaviour would take the spent cost past this; ``inf`` for none.
+    min_accuracy_gain : float
+        Stop (after at least one behaviour) when no untried behaviour is expected to raise the
+        belief's chance of being right by this much per mean behaviour's cost
+        (:func:`accuracy_gain_per_cost`: 0.01 is one point for a behaviour of average cost,
+        half a point for one of half that); 0 never stops for it.
     """
 
     confidence: float = 0.9
     min_gain_per_cost: float = 0.0
     budget: float = math.inf
+    min_accuracy_gain: float = 0.0
 
-    def stops(self, confidence: float, n_done: int, gain_per_cost: float, spent: float, cost: float) -> bool:
+    def stops(
+        self,
+        confidence: float,
+        n_done: int,
+        gain_per_cost: float,
+        spent: float,
+        cost: float,
+        accuracy_gain: float = math.inf,
+    ) -> bool:
         """Whether to stop before performing a behaviour of ``cost`` with that expected gain."""
-        return self.reason(confidence, n_done, gain_per_cost, spent, cost) is not None
+        return self.reason(confidence, n_done, gain_per_cost, spent, cost, accuracy_gain) is not None
 
-    def reason(self, confidence: float, n_done: int, gain_per_cost: float, spent: float, cost: float) -> str | None:
-        """Why to stop before performing a behaviour of ``cost`` (``confidence``, ``gain`` or ``budget``), or None."""
+    def reason(
+        self,
+        confidence: float,
+        n_done: int,
+        gain_per_cost: float,
+        spent: float,
+        cost: float,
+        accuracy_gain: float = math.inf,
+    ) -> str | None:
+        """Why to stop before performing a behaviour of ``cost``, or None.
+
+        ``confidence``, ``gain``, ``accuracy-gain`` or ``budget``; ``accuracy_gain`` is the best
+        untried behaviour's :func:`accuracy_gain_per_cost` (``inf``: not computed).
+        """
         if n_done > 0 and confidence >= self.confidence:
             return "confidence"
         if gain_per_cost < self.min_gain_per_cost:
             return "gain"
+        if n_done > 0 and accuracy_gain < self.min_accuracy_gain:
+            return "accuracy-gain"
         return "budget" if spent + cost > self.budget else None
 
 
@@ -308,6 +342,40 @@ def expected_gain(log_post: np.ndarray, model: BehaviorModel) -> float:
     return max(0.0, float(entropy(post @ model.confusion)) - float(post @ model.row_entropy))
 
 
+def expected_accuracy_gain(log_post: np.ndarray, model: BehaviorModel) -> float:
+    """Expected rise of the chance that the belief's top class is right, from performing ``model``'s behaviour now.
+
+    ``sum_y' max_y P(y) C[y, y'] - max_y P(y)``: the chance of a right answer after the
+    outcome ``y'`` (modelled by the behaviour's confusion matrix, as in
+    :func:`expected_gain`), less the chance now. It is the value of the behaviour's outcome
+    under a 0-1 loss, so it is zero when no outcome could change the answer.
+    """
+    post = np.exp(log_post)
+    assert model.confusion is not None
+    return max(0.0, float((post[:, None] * model.confusion).max(axis=0).sum()) - float(post.max()))
+
+
+def accuracy_gain_per_cost(log_post: np.ndarray, untried: Sequence[str], models: Mapping[str, BehaviorModel]) -> float:
+    """The best untried behaviour's expected accuracy gain per mean behaviour's cost (0 when none is left).
+
+    ``max_b expected_accuracy_gain(b) * mean_cost / cost_b`` over ``untried``, with the mean
+    over every behaviour of ``models``: a gain weighed against what it costs, in a unit that
+    does not depend on the costs' unit (:attr:`StopRule.min_accuracy_gain`).
+    """
+    if not untried:
+        return 0.0
+    mean_cost = float(np.mean([m.cost for m in models.values()]))
+    return max(expected_accuracy_gain(log_post, models[b]) * mean_cost / models[b].cost for b in untried)
+
+
+def _accuracy_gain(log_post: np.ndarray, untried: Sequence[str], models: Mapping[str, BehaviorModel],
+                   rule: StopRule | None) -> float:  # fmt: skip
+    """:func:`accuracy_gain_per_cost` where ``rule`` reads it, else ``inf`` (not computed)."""
+    if rule is None or rule.min_accuracy_gain <= 0:
+        return math.inf
+    return accuracy_gain_per_cost(log_post, untried, models)
+
+
 @dataclass(frozen=True)
 class Session:
     """One policy's exploration of one item.
@@ -411,8 +479,10 @@ def run_session(
             untried = fits or untried
         b = choose(belief, untried)
         gpc = expected_gain(belief, models[b]) / models[b].cost
-        if stop is None and rule is not None and rule.stops(conf[-1], len(order), gpc, costs[-1], models[b].cost):
-            stop = len(order)
+        if stop is None and rule is not None:
+            worth = _accuracy_gain(belief, untried, models, rule) if order else math.inf
+            if rule.stops(conf[-1], len(order), gpc, costs[-1], models[b].cost, worth):
+                stop = len(order)
         order.append(b)
         gains.append(gpc)
         log_post = log_posterior(log_post, [item_logliks[b]])
@@ -465,7 +535,7 @@ class Exploration:
     answer : int
         The belief's top class at the end.
     stopped : str
-        ``confidence``, ``gain``, ``budget`` (:meth:`StopRule.reason`) or ``exhausted``
+        ``confidence``, ``gain``, ``accuracy-gain``, ``budget`` (:meth:`StopRule.reason`) or ``exhausted``
         (every behaviour done).
     """
 
@@ -521,7 +591,8 @@ def explore(
         b = choose(belief, untried)
         cost = models[b].cost
         gpc = expected_gain(belief, models[b]) / cost
-        why = None if rule is None else rule.reason(float(np.exp(belief.max())), len(steps), gpc, spent, cost)
+        worth = _accuracy_gain(belief, untried, models, rule) if steps else math.inf
+        why = None if rule is None else rule.reason(float(np.exp(belief.max())), len(steps), gpc, spent, cost, worth)
         if why is not None:
             stopped = why
             break
@@ -743,8 +814,9 @@ def accuracy_within_budgets(
     for p in POLICIES:
         correct = np.zeros((budgets.shape[0], len(plays[p])), dtype=bool)
         spent = np.zeros((budgets.shape[0], len(plays[p])))
+        unstopped = replace(rule, confidence=math.inf, min_gain_per_cost=0.0, min_accuracy_gain=0.0)
         for j, budget in enumerate(budgets):
-            told = replace(rule, confidence=math.inf, min_gain_per_cost=0.0) if p == "all" else rule
+            told = unstopped if p == "all" else rule
             told = replace(told, budget=float(budget))
             for s, (choose, i) in enumerate(plays[p]):
                 e = explore(choose, items[i].__getitem__, models, log_prior, told, temperatures=temperatures)
