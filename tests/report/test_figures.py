@@ -5,7 +5,7 @@ import io
 import numpy as np
 from PIL import Image
 
-from sensorimotor.report.figures import HEATMAP_ANNOTATE_MAX, exploration_figure, heatmap
+from sensorimotor.report.figures import HEATMAP_ANNOTATE_MAX, color_limits, exploration_figure, heatmap
 
 
 def _size(png: bytes) -> tuple[int, int]:
@@ -19,6 +19,14 @@ def test_heatmap_of_many_classes_stops_growing() -> None:
     w_small, _ = _size(heatmap(small, small, rng.random((5, 5))))
     w_big, h_big = _size(heatmap(big, big, rng.random((len(big), len(big)))))
     assert w_small < w_big <= 16 * 110 + 100 and h_big <= 14 * 110 + 100
+
+
+def test_a_heatmap_of_percentages_never_scales_past_100() -> None:
+    # Every pair at 100%: matplotlib alone would draw a colour bar from 90 to 110.
+    assert color_limits(np.full((3, 3), 100.0), vmax=100.0) == (99.0, 100.0)
+    assert color_limits(np.array([[50.0, np.nan], [80.0, 100.0]]), vmax=100.0) == (50.0, 100.0)
+    assert color_limits(np.array([[2.0, 5.0]])) == (2.0, 5.0)
+    assert color_limits(np.full((2, 2), np.nan)) == (0.0, 1.0)
 
 
 def test_exploration_figure_of_a_session_log() -> None:

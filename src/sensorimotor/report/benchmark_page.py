@@ -25,23 +25,11 @@ from sensorimotor.evaluation.leaderboard import BenchmarkResult, Cell, Compariso
 from sensorimotor.experiments.runner import RESULTS_FILE
 from sensorimotor.report.figures import critical_difference_diagram, heatmap
 from sensorimotor.report.formatting import MISSING, format_cell
-from sensorimotor.report.html import FIGURES_DIR, REPORT_FILE, section_parts
+from sensorimotor.report.html import FIGURES_DIR, REPORT_FILE, page_head, scrolling, section_parts, table_html
 from sensorimotor.report.types import Figure, Section, Table
 
-_STYLE = """
-body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}
-.scroll{overflow-x:auto;-webkit-overflow-scrolling:touch;max-width:100%;margin:1em 0}
-table{border-collapse:collapse;font-size:0.9em}
-th,td{border:1px solid #ccc;padding:3px 8px;text-align:right;white-space:nowrap}
-th:first-child,td:first-child{text-align:left;position:sticky;left:0;background:#fff}
-caption{text-align:left;font-weight:600;margin-bottom:4px;white-space:normal}
-figure{margin:1em 0}
-img{max-width:100%;height:auto}
-figcaption{font-size:0.85em;color:#555}
-code,pre{background:#f4f4f4;padding:2px 4px;white-space:pre-wrap;overflow-wrap:anywhere}
-td.reason{text-align:left;white-space:normal;min-width:16em}
-@media (max-width:480px){body{margin:1em auto;padding:0 0.5em}table{font-size:0.8em}}
-"""
+#: What the benchmark page adds to the reports' style: a reason column that wraps.
+_EXTRA_STYLE = "td.reason{text-align:left;white-space:normal;min-width:16em}"
 
 
 def _e(value: object) -> str:
@@ -276,20 +264,12 @@ def _render_table(t: Table) -> str:
         + "</tr>"
         for r in t.rows
     )
-    return (
-        f"<div class='scroll'><table><caption>{_e(t.caption)}</caption><thead><tr>{head}</tr></thead>"
-        f"<tbody>{body}</tbody></table></div>"
-    )
+    return table_html(t.caption, head, body)
 
 
 def render_benchmark_html(result: BenchmarkResult, sections: Sequence[Section], links: Sequence[str] = ()) -> str:
     """The page as a string (figures embedded); ``links``: datasets whose run report is ``<name>/report.html``."""
-    parts = [
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-        "<meta name='viewport' content='width=device-width, initial-scale=1'>",
-        f"<title>benchmark — sensorimotor report</title><style>{_STYLE}</style></head><body>",
-        "<h1>benchmark</h1>",
-    ]
+    parts = [page_head("benchmark", _EXTRA_STYLE), "<h1>benchmark</h1>"]
     timing = result.timing
     meta = [
         ("sensorimotor", result.version),
@@ -300,8 +280,8 @@ def render_benchmark_html(result: BenchmarkResult, sections: Sequence[Section], 
         ),
         ("methods", ", ".join(m.name for m in result.methods)),
     ]
-    rows = "".join(f"<tr><td>{_e(k)}</td><td style='text-align:left'>{_e(v)}</td></tr>" for k, v in meta)
-    parts.append(f"<div class='scroll'><table class='meta'>{rows}</table></div>")
+    rows = "".join(f"<tr><td>{_e(k)}</td><td>{_e(v)}</td></tr>" for k, v in meta)
+    parts.append(scrolling(f"<table class='meta'>{rows}</table>"))
     parts += section_parts(sections, _render_table)
     if links:
         items = "".join(f"<li><a href='{_e(n)}/{REPORT_FILE}'>{_e(n)}</a></li>" for n in links)

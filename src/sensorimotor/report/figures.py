@@ -63,6 +63,20 @@ def bars_with_reference(
 HEATMAP_ANNOTATE_MAX = 30
 
 
+def color_limits(values: np.ndarray, *, vmax: float | None = None) -> tuple[float, float]:
+    """The colour scale of :func:`heatmap`: the finite values' range, capped at ``vmax``, at least one unit wide.
+
+    Returns
+    -------
+    (low, high) : tuple of float
+    """
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    hi = vmax if vmax is not None else (float(finite.max()) if finite.size else 1.0)
+    lo = min(float(finite.min()), hi) if finite.size else hi - 1.0
+    return (hi - 1.0 if lo >= hi else lo), hi
+
+
 def heatmap(
     rows: Sequence[str],
     cols: Sequence[str],
@@ -71,23 +85,27 @@ def heatmap(
     title: str = "",
     fmt: str = "{:.0f}",
     cmap: str = "viridis",
+    vmax: float | None = None,
 ) -> bytes:
     """A labelled matrix of values (NaN cells blank), each cell annotated.
 
     Past :data:`HEATMAP_ANNOTATE_MAX` rows or columns (a 100-object pair table), the figure
-    stops growing, the cells are not annotated and the tick labels shrink.
+    stops growing, the cells are not annotated and the tick labels shrink. ``vmax`` caps the
+    colour scale (100 for a percentage); where every value is the same the scale spans one
+    unit below it, not matplotlib's ±10% (a colour bar of accuracies to 110%).
     """
     values = np.asarray(values, dtype=float)
+    finite = values[np.isfinite(values)]
+    lo, hi = color_limits(values, vmax=vmax)
     big = max(len(rows), len(cols)) > HEATMAP_ANNOTATE_MAX
     width, height = 1.0 * len(cols) + 2.5, 0.45 * len(rows) + 1.5
     if big:
         width, height = min(width, 16.0), min(height, 14.0)
     fig, ax = plt.subplots(figsize=(width, height))
-    im = ax.imshow(values, cmap=cmap, aspect="auto")
+    im = ax.imshow(values, cmap=cmap, aspect="auto", vmin=lo, vmax=hi)
     tick = {"fontsize": 5} if big else {}
     ax.set_xticks(range(len(cols)), cols, rotation=90 if big else 30, ha="center" if big else "right", **tick)
     ax.set_yticks(range(len(rows)), rows, **tick)
-    finite = values[np.isfinite(values)]
     mid = (finite.max() + finite.min()) / 2 if finite.size else 0
     for i in range(len(rows)) if not big else ():
         for j in range(len(cols)):

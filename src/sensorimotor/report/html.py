@@ -21,7 +21,7 @@ from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import ExperimentResult
 from sensorimotor.experiments.runner import PREDICTIONS_FILE, RESULTS_FILE
 from sensorimotor.report.formatting import format_cell
-from sensorimotor.report.registry import generic_sections, get_report_builder, section_builder
+from sensorimotor.report.registry import generic_sections, get_report_builder, headline_tables, section_builder
 from sensorimotor.report.types import Figure, ReportInput, Section, Table
 
 REPORT_FILE = "report.html"
@@ -35,20 +35,46 @@ def _e(value: Any) -> str:
 def _render_table(t: Table) -> str:
     head = "".join(f"<th>{_e(h)}</th>" for h in t.header)
     body = "".join("<tr>" + "".join(f"<td>{_e(format_cell(c))}</td>" for c in r) + "</tr>" for r in t.rows)
-    return f"<table><caption>{_e(t.caption)}</caption><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    return table_html(t.caption, head, body)
 
 
-_STYLE = """
-body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
-table{border-collapse:collapse;margin:1em 0;font-size:0.9em}
-th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}
-th:first-child,td:first-child{text-align:left}
-caption{text-align:left;font-weight:600;margin-bottom:4px}
+#: The pages' style: wide tables scroll inside their own box (their first column stays in view),
+#: images shrink to the column, and a phone's narrow screen gets smaller margins and type.
+STYLE = """
+body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}
+.scroll{overflow-x:auto;-webkit-overflow-scrolling:touch;max-width:100%;margin:1em 0}
+table{border-collapse:collapse;font-size:0.9em}
+th,td{border:1px solid #ccc;padding:3px 8px;text-align:right;white-space:nowrap}
+th:first-child,td:first-child{text-align:left;position:sticky;left:0;background:#fff}
+caption{text-align:left;font-weight:600;margin-bottom:4px;white-space:normal}
 figure{margin:1em 0}
+img{max-width:100%;height:auto}
 figcaption{font-size:0.85em;color:#555}
-code,pre{background:#f4f4f4;padding:2px 4px}
-.meta td{text-align:left}
+code,pre{background:#f4f4f4;padding:2px 4px;white-space:pre-wrap;overflow-wrap:anywhere}
+.meta td{text-align:left;white-space:normal}
+@media (max-width:480px){body{margin:1em auto;padding:0 0.5em}table{font-size:0.8em}}
 """
+
+
+def page_head(title: str, extra_style: str = "") -> str:
+    """A page's opening up to ``<body>``: the charset, a viewport for phones, the title and :data:`STYLE`."""
+    return (
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+        f"<title>{_e(title)} — sensorimotor report</title><style>{STYLE}{extra_style}</style></head><body>"
+    )
+
+
+def scrolling(table: str) -> str:
+    """A table's HTML inside a box that scrolls sideways when the table is wider than the screen."""
+    return f"<div class='scroll'>{table}</div>"
+
+
+def table_html(caption: str, head: str, body: str) -> str:
+    """A captioned table of header cells ``head`` and rows ``body`` (both HTML), in a :func:`scrolling` box."""
+    return scrolling(
+        f"<table><caption>{_e(caption)}</caption><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    )
 
 
 def section_parts(sections: Sequence[Section], render_table: Callable[[Table], str] = _render_table) -> list[str]:
@@ -69,11 +95,7 @@ def section_parts(sections: Sequence[Section], render_table: Callable[[Table], s
 
 def render_html(result: ExperimentResult, sections: Sequence[Section]) -> str:
     """The report page as a string (figures embedded)."""
-    parts = [
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-        f"<title>{_e(result.experiment)} — sensorimotor report</title><style>{_STYLE}</style></head><body>",
-        f"<h1>{_e(result.experiment)}</h1>",
-    ]
+    parts = [page_head(result.experiment), f"<h1>{_e(result.experiment)}</h1>"]
     meta = [
         ("dataset", result.data.get("name", "")),
         ("data fingerprint", result.data.get("fingerprint", "")[:16]),
@@ -85,9 +107,8 @@ def render_html(result: ExperimentResult, sections: Sequence[Section]) -> str:
             f"{result.timing.units_resumed} resumed)",
         ),
     ]
-    parts.append(
-        "<table class='meta'>" + "".join(f"<tr><td>{_e(k)}</td><td>{_e(v)}</td></tr>" for k, v in meta) + "</table>"
-    )
+    rows = "".join(f"<tr><td>{_e(k)}</td><td>{_e(v)}</td></tr>" for k, v in meta)
+    parts.append(scrolling(f"<table class='meta'>{rows}</table>"))
     parts += section_parts(sections)
     parts.append("<h2>Deviations from the paper</h2>")
     if result.deviations:
@@ -127,7 +148,9 @@ def write_report(out: str | os.PathLike[str]) -> Path:
     builder = get_report_builder(result.experiment)
     pred_path = out_dir / PREDICTIONS_FILE
     predictions = pq.read_table(pred_path).to_pydict() if pred_path.is_file() else None
-    secs = builder(ReportInput.of(result, predictions))
+    run = ReportInput.of(result, predictions)
+    headline = headline_tables(result.experiment, run)
+    secs = ([Section("Headline", tables=headline)] if headline else []) + builder(run)
     fig_dir = out_dir / FIGURES_DIR
     fig_dir.mkdir(exist_ok=True)
     for s in secs:
@@ -145,11 +168,15 @@ def write_report(out: str | os.PathLike[str]) -> Path:
 __all__ = [
     "FIGURES_DIR",
     "REPORT_FILE",
+    "STYLE",
     "Figure",
     "Section",
     "Table",
     "generic_sections",
+    "page_head",
     "render_html",
+    "scrolling",
     "section_builder",
+    "table_html",
     "write_report",
 ]

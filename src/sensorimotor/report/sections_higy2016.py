@@ -9,7 +9,7 @@ import numpy as np
 
 from sensorimotor.report.figures import bars_with_reference, heatmap, lines
 from sensorimotor.report.formatting import percent, plus_minus, yes_no
-from sensorimotor.report.registry import register_report
+from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 
 #: Session counts at which the paper reports 100% for all procedures together (Fig. 9).
@@ -108,7 +108,7 @@ def pair_figure(run: ReportInput) -> Figure:
         "pair_best_accuracy",
         f"Fig. 4: best accuracy over the contexts of {run.metrics['procedure']} of a binary RLS for each object "
         "pair (%)",
-        heatmap(objects, objects, grid, title="best pair accuracy (%)"),
+        heatmap(objects, objects, grid, title="best pair accuracy (%)", vmax=100.0),
     )
 
 
@@ -255,5 +255,12 @@ def higy2016_sections(run: ReportInput) -> list[Section]:
     """The report of a ``higy2016`` run."""
     return build_sections(SECTIONS, run)
 
+
+def headline(run: ReportInput) -> list[Table]:
+    """Fig. 6: accuracy per combination strategy for the main procedure."""
+    return [strategy_table(run)]
+
+
+register_headline("higy2016", headline)
 
 register_report("higy2016", higy2016_sections)
