@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import os
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -24,3 +27,57 @@ def shared_data() -> Path:
     if path is None:
         pytest.skip("real datasets not found: set SENSORIMOTOR_SHARED_DATA or place them at ../shared/data")
     return path
+
+
+def _numbers(obj: object, out: list[float]) -> None:
+    """Every number in a JSON-like value (a spread's mean, std and values included)."""
+    if isinstance(obj, bool):
+        return
+    if isinstance(obj, int | float):
+        out.append(float(obj))
+    elif isinstance(obj, dict):
+        for v in obj.values():
+            _numbers(v, out)
+    elif isinstance(obj, list | tuple):
+        for v in obj:
+            _numbers(v, out)
+
+
+def check_headline(out_dir: Path, *, derived: Sequence[float] = ()) -> list[Any]:
+    """The headline of the run in ``out_dir``, each of its numbers checked against ``results.json``.
+
+    Every number printed in a headline cell must be, at the decimals it is printed with, a
+    number of the run's metrics, reference or configuration (as it is, or times 100: a
+    percentage), or one of ``derived`` (a mean the headline computes, given by the test). So
+    a metric renamed or read from the wrong key fails here rather than showing a stale value.
+    Returns the headline tables.
+    """
+    import re
+
+    from sensorimotor.evaluation.results import ExperimentResult
+    from sensorimotor.report.registry import headline_tables
+    from sensorimotor.report.types import ReportInput
+
+    result = ExperimentResult.load(out_dir / "results.json")
+    tables = headline_tables(result.experiment, ReportInput.of(result))
+    assert tables, f"{result.experiment} has no headline"
+    known: list[float] = [*derived]
+    _numbers([result.metrics, result.reference or {}, result.config], known)
+    candidates = [v for x in known if math.isfinite(x) for v in (x, 100 * x)]
+    for table in tables:
+        for row in table.rows:
+            for cell in row[1:]:
+                for token in re.findall(r"-?\d+\.\d+|-?\d+", str(cell)):
+                    digits = len(token.split(".")[1]) if "." in token else 0
+                    value = float(token)
+                    assert any(abs(round(c, digits) - value) <= 10**-digits / 2 + 1e-9 for c in candidates), (
+                        f"{result.experiment} headline {table.caption!r}: {token} in row {row[0]!r} is no number of "
+                        "results.json"
+                    )
+    return tables
+
+
+@pytest.fixture
+def headline_check() -> Callable[..., list[Any]]:
+    """:func:`check_headline`, for the tests of each experiment."""
+    return check_headline

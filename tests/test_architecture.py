@@ -20,7 +20,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "sensorimotor"
 PACKAGE = "sensorimotor"
 LAYERS = ["data", "features", "align", "models", "fusion", "tasks", "evaluation", "experiments", "report", "cli"]
 # Shared foundations every layer may use.
-BASE = {"errors", "progress", "optional", "processes", "registry", "seeding", "__init__"}
+BASE = {"errors", "progress", "optional", "processes", "registry", "seeding", "wording", "__init__"}
 
 #: Known upward imports in files this test does not fix, each with the reason it is tolerated for
 #: now: ``(importing module, imported module) -> reason``. Keep it empty; an entry is a debt that

@@ -118,7 +118,7 @@ def test_experiments_and_reproduce(stored: Path, tmp_path: Path, capsys: pytest.
         "3",
     ]
     assert main(argv) == 0
-    assert "accuracy_all_behaviors" in capsys.readouterr().out
+    assert "every behaviour fused" in capsys.readouterr().out
     results = json.loads((out / "results.json").read_text())
     assert results["config"]["seed"] == 3 and results["config"]["quick"] is True
     assert (out / "report.html").is_file() and (out / "predictions.parquet").is_file()
@@ -306,7 +306,29 @@ def test_a_truncated_checkpoint_is_one_warning_line_and_the_run_goes_on(
     captured = capsys.readouterr()
     assert captured.err.count("\n") == 1 and captured.err.startswith(f"warning: {victim}: unreadable checkpoint")
     units = len(list((out / "checkpoints").glob("*.npz")))
-    assert f"{units} units ({units - 1} resumed)" in captured.out and victim.is_file()
+    timing = json.loads((out / "results.json").read_text())["timing"]
+    assert (timing["units"], timing["units_resumed"]) == (units, units - 1) and victim.is_file()
+
+
+def test_reproduce_ends_with_the_headline_quiet_without_it_and_json_instead(
+    stored: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    argv = ["reproduce", "recognition", "--data", str(stored), "--out", str(out), "--quick", "--scheduler", "serial",
+            "--target", "object"]  # fmt: skip
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    metrics = json.loads((out / "results.json").read_text())["metrics"]
+    stacked = metrics["accuracy_by_rule"]["stacked"]["all_behaviors"]
+    row = next(line for line in printed.splitlines() if line.startswith("stacked (reported)"))
+    # The same numbers as results.json, in %: the reported rule's accuracy and its ECE.
+    assert f"{100 * stacked['mean']:.1f} ± {100 * stacked['std']:.1f}" in row
+    assert row.endswith(f"{100 * metrics['calibration_by_rule']['stacked']['ece']:.1f}")
+    assert "Object recognition, every behaviour fused" in printed and "units" in printed
+    assert main([*argv, "--quiet"]) == 0
+    assert capsys.readouterr().out.splitlines() == [f"wrote {out / 'results.json'} and {out / 'report.html'}"]
+    assert main([*argv, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == metrics
 
 
 def test_experiments_json_describes_every_option(capsys: pytest.CaptureFixture[str]) -> None:
@@ -386,3 +408,16 @@ def test_an_unknown_option_is_one_line_listing_the_valid_keys(
     valid = ", ".join(get_experiment(experiment).default_config(quick=False))
     assert err.startswith(f"error: {given}: {experiment} has no option ") and f"valid keys: {valid} " in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_fit_active_refuses_what_active_cannot_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from sensorimotor.data.synthetic import make_synthetic_dataset
+
+    one = save_dataset(make_synthetic_dataset(n_categories=2, behaviors=("lift",), seed=0), tmp_path / "one")
+    assert main(["data", "info", str(one)]) == 0
+    info = capsys.readouterr().out
+    assert main(["model", "fit-active", "--data", str(one), "--out", str(tmp_path / "m")]) == 2
+    err = _error_line(capsys)
+    # The same requirement, in the same words, as data info's verdict for active; nothing written.
+    assert "cannot run active: the dataset has one behaviour (lift)" in err and "one behaviour (lift)" in info
+    assert not (tmp_path / "m").exists()

@@ -76,6 +76,24 @@ def test_simulate_unknown_preset(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.parametrize(
+    ("extra", "expected"),
+    [
+        (["--objects", "0"], "error: --objects 0: expected an integer >= 1"),
+        (["--trials", "-2"], "error: --trials -2: expected an integer >= 1"),
+        (["--set", "foo=2"], "error: --set foo: preset demo has no option 'foo'; valid keys: control_rate, "),
+    ],
+)
+def test_simulate_checks_its_options_before_it_announces_a_plan(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], expected: str
+) -> None:
+    assert main(["simulate", "demo", "--out", str(tmp_path / "x"), *extra]) == 2
+    err = capsys.readouterr().err
+    # One line, worded as reproduce words it, and no "simulating ... interactions" before it.
+    assert err.count("\n") == 1 and err.startswith(expected) and "simulating" not in err
+    assert not (tmp_path / "x").exists()
+
+
 def test_simulate_passes_config_overrides(tmp_path: Path, fake_physics: None) -> None:
     out = tmp_path / "sim"
     assert main(["simulate", "demo", "--out", str(out), "--objects", "1", "--trials", "1", "--set", "audio=false"]) == 0

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 from sensorimotor import __version__
 from sensorimotor.errors import InvalidOptionError, SensorimotorError, SensorimotorWarning, SimulationError, one_line
 from sensorimotor.processes import EXIT_TERMINATED, TerminatedError, check_workers, sigterm_as_interrupt
+from sensorimotor.wording import plural
 
 if TYPE_CHECKING:
     from sensorimotor.experiments.base import Experiment
@@ -126,7 +127,7 @@ def _cmd_data_validate(args: argparse.Namespace) -> int:
             print(f"problem: {p}")
         for w in report.warnings:
             print(f"warning: {w}")
-        verdict = "valid" if report.ok else f"INVALID ({len(report.problems)} problems)"
+        verdict = "valid" if report.ok else f"INVALID ({plural(len(report.problems), 'problem')})"
         print(f"{report.path}: {verdict}; {report.interactions} interactions, {report.arrays_checked} arrays checked")
     return EXIT_OK if report.ok else EXIT_PROBLEMS
 
@@ -385,15 +386,28 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         raise _unknown_option(args, str(exc.value)) from None
     page = write_report(args.out)
     out = Path(args.out)
-    print(
-        f"{result.experiment}: {result.timing.units} units ({result.timing.units_resumed} resumed) "
-        f"in {result.timing.wall_seconds:.1f} s on {result.timing.backend}"
-    )
-    for key, value in result.metrics.items():
-        if isinstance(value, dict) and set(value) == {"mean", "std", "values"}:
-            print(f"  {key}: {value['mean']:.4f} ± {value['std']:.4f}")
+    if args.json:
+        print(json.dumps(result.metrics, indent=2))
+        return EXIT_OK
+    if not args.quiet:
+        _print_headline(result)
     print(f"wrote {out / RESULTS_FILE} and {page}")
     return EXIT_OK
+
+
+def _print_headline(result: Any) -> None:
+    """What the run took, then the experiment's headline tables (the ones that open its report)."""
+    from sensorimotor.report.formatting import text_table
+    from sensorimotor.report.registry import headline_tables
+    from sensorimotor.report.types import ReportInput
+
+    t = result.timing
+    resumed = f", {t.units_resumed} resumed from checkpoints" if t.units_resumed else ""
+    print(f"{result.experiment}: {t.units} units{resumed}; {t.wall_seconds:.1f} s on {t.backend}")
+    for table in headline_tables(result.experiment, ReportInput.of(result)):
+        print()
+        print(text_table(table.caption, table.header, table.rows))
+    print()
 
 
 # -- simulation and plots -------------------------------------------------------------
@@ -404,6 +418,19 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     check_workers(args.workers)
     overrides = _parse_set(args.set or [])
     preset = get_preset(args.preset)
+    # Every option checked before the plan is announced, each error worded as reproduce's.
+    for flag, value in (("--objects", args.objects), ("--trials", args.trials)):
+        if value is not None and value < 1:
+            raise SensorimotorError(f"{flag} {value}: expected an integer >= 1")
+    try:
+        generate.check_generation(args.preset, seed=args.seed, config_overrides=overrides)
+    except InvalidOptionError as exc:
+        if exc.name != "config":
+            raise
+        raise SensorimotorError(
+            f"--set {exc.value}: preset {preset.name} has no option {exc.value!r}; valid keys: "
+            f"{', '.join(generate.config_keys(args.preset))}"
+        ) from None
     n_objects = args.objects or preset.n_objects
     n_trials = args.trials or preset.n_trials
     if not args.quiet:
@@ -680,6 +707,7 @@ def _cmd_model_fit_active(args: argparse.Namespace) -> int:
 
     prepare_out_dir(args.out, keep=False)  # before the training, not after it
     dataset = open_dataset(args.data)
+    _require_active_data(dataset, args)
     model = ActiveModel.fit(
         dataset,
         query=args.query,
@@ -699,6 +727,21 @@ def _cmd_model_fit_active(args: argparse.Namespace) -> int:
     print(f"costs ({model.cost_source}): {costs}; best fixed order: {', '.join(model.fixed_order)}")
     print(f"wrote {out}")
     return EXIT_OK
+
+
+def _require_active_data(dataset: Any, args: argparse.Namespace) -> None:
+    """What ``reproduce active`` (and ``data info``) require of the data, for the model's query and selection."""
+    from sensorimotor.experiments import get_experiment
+    from sensorimotor.experiments.requirements import require_data
+
+    experiment = get_experiment("active")
+    chosen: dict[str, Any] = {"query": args.query, "buckets": args.buckets, "features": args.features}
+    if args.behaviors:
+        chosen["behaviors"] = args.behaviors.split(",")
+    if args.modalities:
+        chosen["modalities"] = args.modalities.split(",")
+    config = experiment.make_config(chosen, quick=False, seed=args.seed)
+    require_data(experiment, dataset, config)
 
 
 def _auto_or_positive(flag: str, value: str) -> float | str:
@@ -926,6 +969,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="serial, processes (default), local:N (Dask LocalCluster) or tcp://HOST:PORT")
     p.add_argument("--workers", type=int, help="local worker processes (default: up to 2)")
     p.add_argument("--fresh", action="store_true", help="discard checkpoints of an earlier run in --out")
+    p.add_argument("--json", action="store_true", help="print the run's metrics as JSON instead of its headline")
     p.add_argument("--target", choices=("object", "category"), help="(recognition) what to recognise")
     p.add_argument("--classifier", help="(recognition) svm, knn or logreg")
     p.add_argument("--fusion", help="(recognition) sum, weighted, product or weighted-product")

@@ -237,7 +237,7 @@ def test_data_info_shows_per_behaviour_dimensions(tmp_path: Path) -> None:
         s = summarize_dataset(ds)
         (audio,) = s.modality_details
         assert audio.dimension is None and audio.dimensions == {"crush": 24, "grasp": 9}
-        assert "audio: features, 24-D features in crush, 9-D in grasp; in 2 behaviors" in s.render()
+        assert "audio: features, 24-D features in crush, 9-D in grasp; in 2 behaviours" in s.render()
         assert s.to_json()["modality_details"][0]["dimensions"] == {"crush": 24, "grasp": 9}
     (one,) = summarize_dataset(_mixed().select(behavior="grasp")).modality_details
     assert (one.dimension, one.dimensions) == (9, {})

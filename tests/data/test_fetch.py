@@ -475,3 +475,16 @@ def test_fetch_icub_grasp_from_shared_mirror(
         assert calls == [("icub-grasp", cache)]
         pytest.skip("icub importer not written yet: files verified, import step mocked")
     assert len(open_dataset(dest)) > 0
+
+
+def test_no_network_says_what_to_do_offline(toy: dict[str, Path]) -> None:
+    import socket
+
+    with socket.socket() as s:  # a port nothing listens on: the connection is refused
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(SensorimotorError) as info:
+        download_dataset("toy", mirror=f"http://127.0.0.1:{port}", cache_dir=toy["cache"], timeout=2, retries=0)
+    msg = str(info.value)
+    assert "\n" not in msg and len(msg) < 300 and "cannot reach 127.0.0.1 (offline?)" in msg
+    assert "--mirror DIR" in msg and "sensorimotor data import" in msg

@@ -21,7 +21,12 @@ def test_summary_counts() -> None:
     assert s.trials_per_object_context == {"2": 6 * 2 * 2}
     assert not s.missing_contexts and not s.duplicate_trials and not s.nan_arrays
     json.dumps(out)
-    assert "6 in 2 categories" in s.render()
+    text = s.render()
+    assert "6 in 2 categories" in text
+    # Counts agree with their nouns: one channel, two behaviours, pairs by their trials.
+    assert "torque: stream, 3 channels; in 2 behaviours" in text or "torque: stream, 3 channels at" in text
+    assert "in 2 behaviours" in text and "behaviors)" not in text and "1 channels" not in text
+    assert "(object, context) pairs by their trials: 24 pairs with 2 trials" in text
 
 
 def test_summary_finds_duplicates_missing_and_nans(tmp_path) -> None:

@@ -118,5 +118,5 @@ def test_explore_and_reproduce_active_share_the_accuracy_gain_stop() -> None:
     assert get_experiment("active").make_config({}, quick=False, seed=0).min_accuracy_gain == ACCURACY_GAIN_STOP
     assert _stop_rule(args).min_accuracy_gain == ACCURACY_GAIN_STOP
     bad = build_parser().parse_args(["explore", "--model", "m", "--scene", "s", "--min-accuracy-gain", "2"])
-    with pytest.raises(SensorimotorError, match="--min-accuracy-gain 2.0: expected a number in"):
+    with pytest.raises(SensorimotorError, match=r"--min-accuracy-gain 2\.0: expected a number in"):
         _stop_rule(bad)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -55,8 +56,12 @@ def _run(stored: Path, out: Path, **overrides: Any) -> dict[str, Any]:
     return dict(r.metrics)
 
 
-def test_object_query_costs_and_policies(stored: Path, tmp_path: Path) -> None:
+def test_object_query_costs_and_policies(
+    stored: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+) -> None:
     m = _run(stored, tmp_path / "r", query="object", confidence=0.5)
+    (head,) = headline_check(tmp_path / "r")
+    assert [r[0] for r in head.rows] == list(POLICIES)
     assert set(m["accuracy_at_stop"]) == set(POLICIES) == set(m["cost_to_decision"]) == set(m["accuracy_by_cost"])
     assert m["cost_source"].startswith("mean recorded duration")
     assert m["costs"]["squeeze"] == pytest.approx(5.25, abs=0.3) and m["costs"]["tap"] == pytest.approx(1.05, abs=0.1)

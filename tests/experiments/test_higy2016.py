@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -53,9 +54,13 @@ def test_session_draws_and_summed_accuracy() -> None:
     assert summed_session_accuracy(scores, truth, singles) == 0.25
 
 
-def test_runs_every_figure_and_writes_the_report(dataset_dir: Path, tmp_path: Path) -> None:
+def test_runs_every_figure_and_writes_the_report(
+    dataset_dir: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+) -> None:
     res = run_experiment("higy2016", dataset_dir, tmp_path / "a", scheduler="serial", overrides=TINY, seed=1)
     m = res.metrics
+    (head,) = headline_check(tmp_path / "a")
+    assert [r[0] for r in head.rows] == list(m["accuracy_by_strategy"])
     assert m["n_objects"] == 4 and m["n_sessions"] == 28 and m["n_test"] == 12 and m["n_train"] == 16
     assert m["procedures"] == ["lift", "shake"]
     contexts = ["audio/features", "torque/snapshot", "torque/fourier"]

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -47,9 +49,13 @@ def dataset_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return save_dataset(ds, tmp_path_factory.mktemp("koonce") / "ds")
 
 
-def test_runs_every_figure_and_writes_the_report(dataset_dir: Path, tmp_path: Path) -> None:
+def test_runs_every_figure_and_writes_the_report(
+    dataset_dir: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+) -> None:
     res = run_experiment("koonce", dataset_dir, tmp_path / "a", quick=True, scheduler="serial", overrides=TINY)
     m = res.metrics
+    detector, residuals = headline_check(tmp_path / "a")
+    assert detector.rows[0] == ["ROC AUC", f"{m['detector_auc']:.3f}"] and len(residuals.rows) == 10
     assert m["n_trials"] == 18 and m["n_trials_with_entry"] == 6 and m["mismatched_entries"] == 0
     assert m["n_segments"] + m["n_mixed_dropped"] == 18 * 7 and m["n_fit"] > 0
     rv = [m["residual_variance"][str(d)] for d in range(1, 11)]

@@ -1,6 +1,8 @@
 import importlib.util
 import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -22,9 +24,14 @@ def dataset_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return save_dataset(d, tmp_path_factory.mktemp("rec") / "ds")
 
 
-def test_runs_every_protocol_and_reports(dataset_dir: Path, tmp_path: Path) -> None:
+def test_runs_every_protocol_and_reports(
+    dataset_dir: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+) -> None:
     res = run_experiment("sinapov2011", dataset_dir, tmp_path / "out", scheduler="serial", overrides=SMALL)
     m = res.metrics
+    (head,) = headline_check(tmp_path / "out")
+    assert [r[0] for r in head.rows][-3:] == [f"{n} behaviour{'s' if n > 1 else ''}, combined (Fig. 11)"
+                                              for n in (1, 2, 3)]  # fmt: skip
     t1 = m["table1"]
     assert set(t1) == {"lift", "drop", "push", "average"}
     assert set(t1["lift"]) == {"audio", "proprioception", "combined"}

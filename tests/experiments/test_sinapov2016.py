@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -100,9 +102,13 @@ def test_thresholds_convert_to_the_data_units() -> None:
     assert paper_threshold("weight", "mm") is None and paper_threshold("volume", "l") is None
 
 
-def test_runs_every_figure_resumes_and_writes_the_report(dataset_dir: Path, tmp_path: Path) -> None:
+def test_runs_every_figure_resumes_and_writes_the_report(
+    dataset_dir: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+) -> None:
     res = run_experiment("sinapov2016", dataset_dir, tmp_path / "a", scheduler="serial", overrides=TINY, seed=1)
     m = res.metrics
+    (head,) = headline_check(tmp_path / "a")
+    assert [r[0] for r in head.rows] == ["weight", "height"]
     # fingers only with grasp (the dataset has none), so lift/torque and press/audio are the contexts
     assert m["contexts"] == ["lift/torque", "press/audio"]
     assert m["concepts"] == ["weight", "height"] and m["thresholds"] == {"weight": 50.0, "height": 50.0}
@@ -139,6 +145,11 @@ def test_runs_every_figure_resumes_and_writes_the_report(dataset_dir: Path, tmp_
     html = write_report(tmp_path / "a").read_text()
     for text in ("Table 1", "Fig. 4", "Fig. 5", "Fig. 6", "96.67", "spectral"):
         assert text in html
+    # Words, not a Python dict: "weight 50 g, width 15 mm", and the thresholds set by hand the same way.
+    assert "thresholds are weight 50 g, width 15 mm, height 50 mm." in html and "{&#x27;" not in html
+    experiment = get_experiment("sinapov2016")
+    by_hand = experiment.make_config({"thresholds": {"weight": 50, "height": 40.5}}, quick=False, seed=0)
+    assert "Thresholds set by hand: weight 50, height 40.5." in experiment.deviations(by_hand)
     assert (tmp_path / "a" / "figures" / "threshold_sweep.png").is_file()
 
     # resumable and reproducible: a second run from the checkpoints gives the same metrics

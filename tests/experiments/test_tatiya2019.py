@@ -1,5 +1,7 @@
 import importlib.util
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -55,9 +57,16 @@ def test_pairs_and_folds(dataset_dir: Path) -> None:
 
 
 @needs_torch
-def test_runs_projections_and_shared_sweep(dataset_dir: Path, tmp_path: Path) -> None:
+def test_runs_projections_and_shared_sweep(
+    dataset_dir: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+) -> None:
     res = run_experiment("tatiya2019", dataset_dir, tmp_path / "a", scheduler="serial", overrides=TINY, seed=1)
     (p,) = res.metrics["projections"]
+    # The headline's per-method means over projections (one projection here: the values themselves).
+    means = [100 * np.mean([e[k]["mean"] for e in entries]) for entries in res.metrics["by_method"].values()
+             for k in ("accuracy_projected", "accuracy_delta")]  # fmt: skip
+    (head,) = headline_check(tmp_path / "a", derived=[*means, len(res.metrics["projections"])])
+    assert [r[0] for r in head.rows] == list(res.metrics["by_method"])
     assert (p["source"], p["target"]) == ("lift-audio", "shake-audio")
     for key in ("accuracy_truth", "accuracy_projected", "accuracy_delta", "rmse"):
         assert len(p[key]["values"]) == 2

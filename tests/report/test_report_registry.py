@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -57,3 +59,37 @@ def test_the_generic_fallback_is_explicit(tmp_path: Path, monkeypatch: pytest.Mo
 def test_generic_sections_flattens_nested_metrics() -> None:
     (sec,) = generic_sections(ReportInput({"a": {"b": 1.0, "c": [1, 2]}, "d": "x"}))
     assert [list(r) for r in sec.tables[0].rows] == [["a.b", "1.00"], ["a.c", "[1, 2]"], ["d", "x"]]
+
+
+def test_every_built_in_experiment_has_a_headline() -> None:
+    from sensorimotor.report.registry import HEADLINES
+
+    assert set(EXPERIMENTS) <= set(HEADLINES) | {"benchmark"}
+
+
+def test_a_headline_opens_the_report_and_its_numbers_are_checked(
+    tmp_path: Path, headline_check: Callable[..., list[Any]]
+) -> None:
+    from sensorimotor.report.formatting import plus_minus
+    from sensorimotor.report.registry import HEADLINES, register_headline
+    from sensorimotor.report.types import Table
+
+    def right(run: ReportInput) -> list[Table]:
+        return [Table("Accuracy (%)", ["", "accuracy"], [["all", plus_minus(run.metrics["accuracy"])]])]
+
+    def stale(run: ReportInput) -> list[Table]:  # a number results.json does not hold
+        return [Table("Accuracy (%)", ["", "accuracy"], [["all", "51.0 ± 25.0"]])]
+
+    out = _result_dir(tmp_path, "headline-probe")
+    register_report("headline-probe", generic_sections)
+    try:
+        register_headline("headline-probe", right)
+        assert headline_check(out)[0].rows == [["all", "50.0 ± 25.0"]]
+        page = write_report(out).read_text()
+        assert page.index("<h2>Headline</h2>") < page.index("<h2>Metrics</h2>") and "50.0 ± 25.0" in page
+        HEADLINES["headline-probe"] = stale
+        with pytest.raises(AssertionError, match=r"51\.0 in row 'all' is no number of results\.json"):
+            headline_check(out)
+    finally:
+        REPORT_BUILDERS.pop("headline-probe", None)
+        HEADLINES.pop("headline-probe", None)

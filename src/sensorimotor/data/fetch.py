@@ -447,6 +447,12 @@ def _download_http(
         raise SensorimotorError(f"{where}: download failed: {status}") from exc
     except requests.exceptions.Timeout as exc:
         raise SensorimotorError(f"{where}: download failed: no data for {timeout:g} s (timed out)") from exc
+    except requests.exceptions.ConnectionError as exc:
+        host = urllib.parse.urlsplit(where).hostname or where
+        raise SensorimotorError(
+            f"{path}: download failed: cannot reach {host} (offline?); fetch from a copy with --mirror DIR (laid out "
+            "like the shared data folder), or import files you have: `sensorimotor data import FORMAT SRC DEST`"
+        ) from exc
     except (requests.exceptions.RequestException, OSError) as exc:
         raise SensorimotorError(f"{where}: download failed: {one_line(exc)}") from exc
 

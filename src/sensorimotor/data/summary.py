@@ -8,6 +8,7 @@ from typing import Any
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.records import ModalitySpec
+from sensorimotor.wording import plural
 
 
 @dataclass(frozen=True)
@@ -71,20 +72,22 @@ class DatasetSummary:
         for m in self.modality_details:
             what = []
             if m.channels is not None:
-                what.append(f"{m.channels} channels at {m.rate:g} Hz" if m.rate else f"{m.channels} channels")
+                channels = plural(m.channels, "channel")
+                what.append(f"{channels} at {m.rate:g} Hz" if m.rate else channels)
             if m.dimension is not None:
                 what.append(f"{m.dimension}-D features")
             elif m.dimensions:
                 # One dimension per behaviour: "24-D features in crush, 9-D in grasp".
                 per = [f"{d}-D in {b}" for b, d in m.dimensions.items()]
                 what.append(", ".join([per[0].replace("-D", "-D features", 1), *per[1:]]))
-            lines.append(f"    {m.name}: {m.kind}, {'; '.join(what)}; in {len(m.behaviors)} behaviors")
+            lines.append(f"    {m.name}: {m.kind}, {'; '.join(what)}; in {plural(len(m.behaviors), 'behaviour')}")
         if self.properties:
             lines.append("  object properties: " + ", ".join(f"{k} [{v}]" for k, v in self.properties.items()))
-        dist = ", ".join(
-            f"{k}: {v}" for k, v in sorted(self.trials_per_object_context.items(), key=lambda kv: int(kv[0]))
+        dist = "; ".join(
+            f"{plural(int(v), 'pair')} with {plural(int(k), 'trial')}"
+            for k, v in sorted(self.trials_per_object_context.items(), key=lambda kv: int(kv[0]))
         )
-        lines.append(f"  trials per (object, context): {dist}  (trials -> pairs)")
+        lines.append(f"  (object, context) pairs by their trials: {dist}")
         if self.missing_contexts:
             lines.append(f"  missing contexts ({sum(map(len, self.missing_contexts.values()))} object-context pairs):")
             for ctx, objs in sorted(self.missing_contexts.items()):

@@ -160,7 +160,7 @@ class ActiveExperiment(Experiment):
             KnownNames("behaviors", "behavior"),
             KnownNames("modalities", "modality"),
             SelectedContexts(
-                self._contexts, options="behaviors/modalities", fix="--set behaviors=null modalities=null"
+                self._contexts, options="behaviors/modalities", fix="--set behaviors=null --set modalities=null"
             ),
             Condition("query", "a query with at least two answers among the objects", self._query_problem),
             Condition("behaviours", "at least two behaviours, tried on common trials", self._behavior_problem),

@@ -342,7 +342,7 @@ class BenchmarkExperiment(Experiment):
             SelectedContexts(
                 lambda ds, cfg: _contexts(_data(ds, cfg), cfg),
                 options="behaviors/modalities/max_behaviors",
-                fix="--set behaviors=null modalities=null to use every context",
+                fix="--set behaviors=null --set modalities=null to use every context",
             ),
             Condition("folds", "the protocol's folds: 2 trials per context, or 2 objects in a category", _fold_problem),
             Condition("methods", "at least one method that can run on the data (each says why not)", _methods_problem),

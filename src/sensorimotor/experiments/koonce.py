@@ -168,7 +168,7 @@ class KoonceExperiment(Experiment):
             ContextsHold(
                 lambda ds, c: [(c.behavior, c.modality)],
                 holding="streams",
-                fix="--set behavior=B modality=M to the exploration's joint torques",
+                fix="--set behavior=B --set modality=M, the exploration's joint torques",
             ),
             Condition("rate", "a sample rate of the torque modality", self._rate_problem),
             InteractionMetadata(

@@ -260,7 +260,7 @@ class RecognitionExperiment(Experiment):
             SelectedContexts(
                 self._contexts,
                 options="behaviors/modalities/max_behaviors",
-                fix="--set behaviors=null modalities=null to use every context",
+                fix="--set behaviors=null --set modalities=null to use every context",
             ),
             Condition(
                 "folds",

@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 from sensorimotor.data.dataset import Dataset, InteractionRecord
 from sensorimotor.errors import DataRequirementError, SensorimotorError
+from sensorimotor.wording import plural
 
 if TYPE_CHECKING:
     from sensorimotor.experiments.base import Experiment
@@ -117,14 +118,6 @@ def shown(names: Iterable[object], limit: int = _SHOWN) -> str:
     if len(items) <= limit:
         return ", ".join(items)
     return ", ".join(items[:limit]) + f" and {len(items) - limit} more"
-
-
-_PLURALS = {"category": "categories", "property": "properties", "modality": "modalities"}
-
-
-def plural(n: int, word: str) -> str:
-    """``1 object``, ``2 objects``, ``2 categories``."""
-    return f"{n} {word}" if n == 1 else f"{n} {_PLURALS.get(word, word + 's')}"
 
 
 def _values(value: object) -> list[str]:

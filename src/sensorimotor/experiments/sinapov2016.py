@@ -927,7 +927,7 @@ class Sinapov2016Experiment(Experiment):
         if config.pca_variance is not None:
             out.append(f"Features reduced by PCA to {config.pca_variance} of their variance (the authors' code).")
         if config.thresholds:
-            out.append(f"Thresholds set by hand: {config.thresholds}.")
+            out.append(f"Thresholds set by hand: {', '.join(f'{c} {v:g}' for c, v in config.thresholds.items())}.")
         if config.standardize:
             out.append("Feature dimensions z-scored over each context's trials before PCA (the paper: raw features).")
         return out

@@ -262,8 +262,8 @@ class Tatiya2019Experiment(Experiment):
                     f"n_held_out={c.n_held_out} source-only ones plus up to {max(c.shared_counts)} shared ones, "
                     "shared_counts"
                 ),
-                fix="--set n_held_out=N shared_counts='[...]' with N plus the largest shared count at most the "
-                "categories",
+                fix="--set n_held_out=N --set 'shared_counts=[...]', with N plus the largest shared count at most "
+                "the categories",
             ),
             Condition(
                 "source-only folds",

@@ -80,9 +80,11 @@ def read_model_json(root: Path, what: str) -> tuple[Path, Path, Any]:
     ``what`` names the model for the error when a file is missing ("a saved interactive recogniser").
     """
     mfile, afile = root / MODEL_FILE, root / ARRAYS_FILE
+    if not root.is_dir():
+        raise DataFormatError(root, None, f"model not found (expected {what}: {MODEL_FILE} and {ARRAYS_FILE})")
     for f in (mfile, afile):
         if not f.is_file():
-            raise DataFormatError(f, None, f"{what} ({MODEL_FILE} and {ARRAYS_FILE})")
+            raise DataFormatError(f, None, f"not found; expected {what} ({MODEL_FILE} and {ARRAYS_FILE})")
     try:
         return mfile, afile, json.loads(mfile.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as e:

@@ -8,7 +8,7 @@ A *spread* is the JSON form of :class:`~sensorimotor.evaluation.results.Spread`:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 #: What a value the run does not have is shown as.
@@ -69,9 +69,35 @@ def format_cell(value: Any) -> str:
     return str(value)
 
 
+def text_table(caption: str, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    """A table as aligned plain text for a terminal: its caption, then the header and rows in columns.
+
+    The first column is aligned left, the others right (numbers), as the page does.
+    """
+    n = len(header)
+    cells = [[str(h) for h in header]] + [[format_cell(c) for c in r][:n] + [""] * (n - len(r)) for r in rows]
+    widths = [max(len(r[j]) for r in cells) for j in range(n)]
+
+    def line(r: Sequence[str]) -> str:
+        return "  ".join(c.ljust(w) if j == 0 else c.rjust(w) for j, (c, w) in enumerate(zip(r, widths, strict=True)))
+
+    rule = "  ".join("-" * w for w in widths)
+    return "\n".join([caption, *(line(r).rstrip() for r in cells[:1]), rule, *(line(r).rstrip() for r in cells[1:])])
+
+
 def yes_no(flag: Any) -> str:
     """``"yes"`` or ``"no"``."""
     return "yes" if flag else "no"
 
 
-__all__ = ["MISSING", "fixed", "format_cell", "percent", "percent_cell", "plus_minus", "scaled", "yes_no"]
+__all__ = [
+    "MISSING",
+    "fixed",
+    "format_cell",
+    "percent",
+    "percent_cell",
+    "plus_minus",
+    "scaled",
+    "text_table",
+    "yes_no",
+]

@@ -18,9 +18,11 @@ from typing import Any
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.registry import Registry
 from sensorimotor.report.formatting import format_cell
-from sensorimotor.report.types import ReportBuilder, ReportInput, Section, Table
+from sensorimotor.report.types import HeadlineBuilder, ReportBuilder, ReportInput, Section, Table
 
 REPORT_BUILDERS: Registry[ReportBuilder] = Registry("report builder for experiment", "experiment")
+#: Each experiment's headline (:func:`register_headline`).
+HEADLINES: Registry[HeadlineBuilder] = Registry("headline for experiment", "experiment")
 
 
 def register_report(experiment: str, builder: ReportBuilder) -> ReportBuilder:
@@ -44,6 +46,22 @@ def register_report(experiment: str, builder: ReportBuilder) -> ReportBuilder:
         If another builder is already registered for ``experiment``.
     """
     return REPORT_BUILDERS.add(experiment, builder, again_ok=True)
+
+
+def register_headline(experiment: str, builder: HeadlineBuilder) -> HeadlineBuilder:
+    """Make ``builder`` the headline of ``experiment``: the tables that open its report and end ``reproduce``.
+
+    A headline is short (the paper's main table, or each method's answer), in % with units,
+    and made from ``results.json`` alone. An experiment without one ends ``reproduce`` with
+    the report's path only.
+    """
+    return HEADLINES.add(experiment, builder, again_ok=True)
+
+
+def headline_tables(experiment: str, run: ReportInput) -> list[Table]:
+    """The headline of ``experiment`` for ``run`` (empty when none is registered)."""
+    builder = HEADLINES.get(experiment)
+    return [] if builder is None else list(builder(run))
 
 
 def section_builder(experiment: str) -> Callable[[ReportBuilder], ReportBuilder]:
@@ -99,9 +117,12 @@ def generic_sections(run: ReportInput) -> list[Section]:
 
 
 __all__ = [
+    "HEADLINES",
     "REPORT_BUILDERS",
     "generic_sections",
     "get_report_builder",
+    "headline_tables",
+    "register_headline",
     "register_report",
     "section_builder",
 ]

@@ -7,7 +7,7 @@ from typing import Any
 
 from sensorimotor.report.figures import lines, reliability_diagram
 from sensorimotor.report.formatting import MISSING
-from sensorimotor.report.registry import register_report
+from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 
 
@@ -185,5 +185,12 @@ def active_sections(run: ReportInput) -> list[Section]:
     """The report of an ``active`` run."""
     return build_sections(SECTIONS, run)
 
+
+def headline(run: ReportInput) -> list[Table]:
+    """Each policy's accuracy and cost at its stop."""
+    return [policy_table(run)]
+
+
+register_headline("active", headline)
 
 register_report("active", active_sections)

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from sensorimotor.report.figures import embedding_3d, heatmap, lines, operating_curve, stream_traces
-from sensorimotor.report.formatting import fixed, yes_no
-from sensorimotor.report.registry import register_report
+from sensorimotor.report.formatting import fixed, scaled, yes_no
+from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 
 
@@ -351,6 +351,20 @@ def koonce_sections(run: ReportInput) -> list[Section]:
     """The report of a ``koonce`` run."""
     return build_sections(SECTIONS, run)
 
+
+def headline(run: ReportInput) -> list[Table]:
+    """The headline fit detector's scores, and Isomap's residual variance by dimension."""
+    m = run.metrics
+    detector = Table(
+        f"Fit detector {m['detector_headline']}, {run.config['n_folds']}-fold trial-held-out CV",
+        ["score", "value"],
+        [["ROC AUC", fixed(m["detector_auc"])], ["accuracy (%)", scaled(m["detector_accuracy"])],
+         ["balanced accuracy (%)", scaled(m["detector_balanced_accuracy"])]],
+    )  # fmt: skip
+    return [detector, residual_variance_table(run)]
+
+
+register_headline("koonce", headline)
 
 register_report("koonce", koonce_sections)
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from sensorimotor.report.figures import bars_with_reference, heatmap, reliability_diagram
 from sensorimotor.report.formatting import MISSING, percent, plus_minus
-from sensorimotor.report.registry import register_report
+from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 
 
@@ -244,5 +244,26 @@ def recognition_sections(run: ReportInput) -> list[Section]:
     """The report of a ``recognition`` run."""
     return build_sections(SECTIONS, run)
 
+
+def headline(run: ReportInput) -> list[Table]:
+    """Accuracy with every behaviour fused, per fusion rule (the reported one first), with its ECE."""
+    m = run.metrics
+    by_rule, cal = m["accuracy_by_rule"], m.get("calibration_by_rule") or {}
+    reported = str(run.config.get("fusion", ""))
+    rules = sorted(by_rule, key=lambda r: r != reported)
+    rows = [
+        [f"{r} (reported)" if r == reported else r, plus_minus(by_rule[r]["all_behaviors"]),
+         f"{100 * cal[r]['ece']:.1f}" if r in cal else MISSING]
+        for r in rules
+    ]  # fmt: skip
+    return [Table(
+        f"{m['target'].capitalize()} recognition, every behaviour fused: accuracy (%, mean ± std over "
+        f"{m['n_folds']} folds; chance {100 * m['chance']:.1f}%) and ECE (%) of the calibrated posterior",
+        ["fusion rule", "accuracy", "ECE"],
+        rows,
+    )]  # fmt: skip
+
+
+register_headline("recognition", headline)
 
 register_report("recognition", recognition_sections)

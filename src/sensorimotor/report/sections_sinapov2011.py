@@ -9,7 +9,7 @@ import numpy as np
 
 from sensorimotor.report.figures import bars_with_reference, lines, scatter_with_fit
 from sensorimotor.report.formatting import MISSING, percent, percent_cell, plus_minus
-from sensorimotor.report.registry import register_report
+from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 
 #: Names of the peer methods in the peers table.
@@ -384,5 +384,25 @@ def sinapov2011_sections(run: ReportInput) -> list[Section]:
     """The report of a ``sinapov2011`` run."""
     return build_sections(SECTIONS, run)
 
+
+def headline(run: ReportInput) -> list[Table]:
+    """Table I's average per condition with one behaviour, then accuracy with 1..N behaviours; ours and the paper's."""
+    m, ref = run.metrics, run.reference
+    paper_t1 = ref.get("table1", {}).get("average", {})
+    ref_n = _paper_by_n_behaviors(run)
+    rows = [[f"one behaviour, {c} (Table I average)", percent_cell(m["table1"]["average"].get(c)),
+             MISSING if paper_t1.get(c) is None else f"{paper_t1[c]:.1f}"] for c in _conditions(m)]  # fmt: skip
+    rows += [[f"{n} behaviour{'s' if int(n) > 1 else ''}, {_combined(m)} (Fig. 11)", plus_minus(v),
+              f"{ref_n[int(n)]:.1f}" if int(n) in ref_n else MISSING]
+             for n, v in m["accuracy_by_n_behaviors"].items()]  # fmt: skip
+    return [Table(
+        f"Object recognition accuracy (%; {m['n_objects']} objects, chance {100 * m['chance']:.1f}%), ours and the "
+        "paper's",
+        ["", "ours", "paper"],
+        rows,
+    )]  # fmt: skip
+
+
+register_headline("sinapov2011", headline)
 
 register_report("sinapov2011", sinapov2011_sections)

@@ -8,7 +8,7 @@ import numpy as np
 
 from sensorimotor.report.figures import bars_with_reference, lines
 from sensorimotor.report.formatting import plus_minus, scaled, yes_no
-from sensorimotor.report.registry import register_report
+from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 
 _CLF_LABEL = {"knn": "k-NN", "svm": "SVM", "tree": "Decision Tree"}
@@ -28,7 +28,8 @@ def intro_paragraphs(run: ReportInput) -> list[str]:
         f"similarities (k = {cfg['k']}, PCA to {cfg['pca_variance']} of the variance).",
         f"Per concept and run: {cfg['n_positive']} positive and {cfg['n_negative']} negative series of "
         f"{cfg['series_length']} objects, {cfg['n_folds']}-fold CV, {cfg['n_runs']} runs; thresholds (the data's "
-        f"units): {th_text}. The paper's thresholds are {ref.get('thresholds', {})}.",
+        f"units): {th_text}. The paper's thresholds are "
+        f"{', '.join(f'{c} {v}' for c, v in ref.get('thresholds', {}).items()) or 'not given'}.",
         "The paper's numbers are for its own robot and 32 objects; on other data only the shape compares.",
     ]
 
@@ -290,5 +291,12 @@ def sinapov2016_sections(run: ReportInput) -> list[Section]:
     """The report of a ``sinapov2016`` run."""
     return build_sections(SECTIONS, run)
 
+
+def headline(run: ReportInput) -> list[Table]:
+    """Table 1: order recognition accuracy per concept and classifier, ours and the paper's."""
+    return [order_recognition_table(run)]
+
+
+register_headline("sinapov2016", headline)
 
 register_report("sinapov2016", sinapov2016_sections)

@@ -9,7 +9,7 @@ import numpy as np
 
 from sensorimotor.report.figures import heatmap, lines, pca_scatter, scatter_with_fit
 from sensorimotor.report.formatting import MISSING, percent, plus_minus
-from sensorimotor.report.registry import register_report
+from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 
 #: How many of the smallest-delta projections Fig. 4 lists.
@@ -133,7 +133,8 @@ def methods_table(run: ReportInput) -> Table:
             [name, len(entries), f"{100 * np.mean(pr):.1f}", f"{100 * np.mean(d):.1f}", f"{100 * np.median(d):.1f}"]
         )
     return Table(
-        "Encoder-decoder vs kernel ridge, per classifier (means over projections)",
+        "Encoder-decoder vs kernel ridge, per classifier: accuracy (%) with projected features, and its delta (points) "
+        "from the target's real features; means over the projections",
         ["method", "projections", "projected accuracy", "mean delta", "median delta"],
         rows,
     )
@@ -356,5 +357,12 @@ def tatiya2019_sections(run: ReportInput) -> list[Section]:
     specs = SHARED_SWEEP_SECTIONS if run.metrics["mode"] == "shared-sweep" else PROJECTION_SECTIONS
     return build_sections(specs, run)
 
+
+def headline(run: ReportInput) -> list[Table]:
+    """Encoder-decoder vs kernel ridge: projected accuracy and accuracy delta, means over the projections."""
+    return [methods_table(run)]
+
+
+register_headline("tatiya2019", headline)
 
 register_report("tatiya2019", tatiya2019_sections)

@@ -76,6 +76,8 @@ class ReportInput:
 
 #: Makes the sections of one experiment's report.
 ReportBuilder = Callable[[ReportInput], list[Section]]
+#: Makes an experiment's headline: the short tables that open its report and end ``reproduce``.
+HeadlineBuilder = Callable[[ReportInput], Sequence[Table]]
 #: Paragraphs of a section: fixed text, or a function of the run (``None``: no paragraphs).
 ParagraphPiece = str | Callable[[ReportInput], Sequence[str] | None]
 #: One table of a section (``None``: the metrics lack it).
@@ -136,6 +138,7 @@ def build_sections(specs: Sequence[SectionSpec], run: ReportInput) -> list[Secti
 __all__ = [
     "Figure",
     "FigurePiece",
+    "HeadlineBuilder",
     "ParagraphPiece",
     "ReportBuilder",
     "ReportInput",

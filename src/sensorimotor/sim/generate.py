@@ -477,6 +477,48 @@ def _is_empty_dir(path: Path) -> bool:
     return path.is_dir() and not any(path.iterdir())
 
 
+def check_generation(
+    preset: str,
+    *,
+    n_objects: int | None = None,
+    n_trials: int | None = None,
+    workers: int = 1,
+    seed: int = 0,
+    commit_every: int = 10,
+    config_overrides: Mapping[str, Any] | None = None,
+) -> None:
+    """Check :func:`run_generation`'s options without simulating: a one-line error for the first bad one.
+
+    ``config_overrides`` are checked against the preset's scene configuration (every key one of
+    its fields, the values ones it accepts), which loads the scene's backend.
+
+    Raises
+    ------
+    SensorimotorError
+        A bad count or seed (named as the argument, ``n_objects=0``); an
+        :class:`~sensorimotor.errors.InvalidOptionError` named ``config`` for an unknown
+        override key.
+    """
+    spec = get_preset(preset)
+    for name, value in (("n_objects", n_objects), ("n_trials", n_trials)):
+        if value is not None:  # None: the preset's size
+            check_positive_integer(name, value)
+    check_positive_integer("workers", workers, "worker processes")
+    check_positive_integer("commit_every", commit_every)
+    _check_seed(seed)
+    if config_overrides:
+        _build_config(load_backend(spec.scene).config_type, spec, _json_normalised(config_overrides))
+
+
+def config_keys(preset: str) -> tuple[str, ...]:
+    """The keys ``simulate --set`` takes for ``preset``: its scene configuration's fields."""
+    make_config = load_backend(get_preset(preset).scene).config_type
+    try:
+        return tuple(inspect.signature(make_config).parameters)
+    except (TypeError, ValueError):
+        return ()
+
+
 def run_generation(
     preset: str,
     out: str | PathLike[str],
@@ -509,12 +551,8 @@ def run_generation(
     GenerationReport
     """
     spec = get_preset(preset)
-    for name, value in (("n_objects", n_objects), ("n_trials", n_trials)):
-        if value is not None:  # None: the preset's size
-            check_positive_integer(name, value)
-    check_positive_integer("workers", workers, "worker processes")
-    check_positive_integer("commit_every", commit_every)
-    _check_seed(seed)
+    check_generation(preset, n_objects=n_objects, n_trials=n_trials, workers=workers, seed=seed,
+                     commit_every=commit_every)  # fmt: skip
     seed = int(seed)
     n_objects = int(n_objects or spec.n_objects)
     n_trials = int(n_trials or spec.n_trials)
