@@ -81,6 +81,20 @@ def test_example_imports_offline(tmp_path: Path, capsys: pytest.CaptureFixture[s
         assert main(["data", "validate", str(tmp_path / fmt)]) == 0
 
 
+def test_example_without_dest_writes_under_data_in_the_current_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["data", "example", "--quiet"]) == 0
+    assert f"wrote {Path('data') / 'example-csv-wav'}: valid" in capsys.readouterr().out
+    assert main(["data", "validate", str(tmp_path / "data" / "example-csv-wav")]) == 0
+
+
+def test_the_gitignore_covers_the_folders_readme_writes_into() -> None:
+    ignored = (Path(__file__).resolve().parents[1] / ".gitignore").read_text().split()
+    assert "/runs/" in ignored and "/data/" in ignored
+
+
 @pytest.mark.realdata
 def test_import_cy101_bins_and_info(shared_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     dest = tmp_path / "cy101"

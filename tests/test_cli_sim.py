@@ -138,10 +138,16 @@ def test_plot_interaction_png_and_wav(stored: Path, tmp_path: Path, capsys: pyte
     assert f"wrote {png}" in capsys.readouterr().out
 
 
-def test_plot_interaction_default_name(stored: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_plot_interaction_default_name(
+    stored: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     monkeypatch.chdir(tmp_path)
     assert main(["plot", "interaction", str(stored), "cup_01/lift/1"]) == 0
     assert (tmp_path / "cup_01_lift_1.png").read_bytes().startswith(PNG_SIGNATURE)
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main(["plot", "interaction", "--help"])
+    assert "cup_01_drop_1.png" in " ".join(capsys.readouterr().out.split())  # the help names the rule, as above
 
 
 def test_plot_interaction_errors(stored: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

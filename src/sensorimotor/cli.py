@@ -12,7 +12,6 @@ import json
 import math
 import re
 import sys
-import tempfile
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -163,7 +162,7 @@ def _cmd_data_example(args: argparse.Namespace) -> int:
     from sensorimotor.data.store import open_dataset
     from sensorimotor.data.summary import summarize_dataset
 
-    dest = Path(args.dest) if args.dest else Path(tempfile.mkdtemp(prefix="sensorimotor-example-")) / args.format
+    dest = Path(args.dest) if args.dest else Path("data") / f"example-{args.format}"
     src = example_path(args.format)
     print(f"importing the bundled {args.format} example from {src}", file=sys.stderr)
     import_dataset(args.format, src, dest, overwrite=args.overwrite)
@@ -248,7 +247,7 @@ def _add_data_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[t
     p.set_defaults(func=_cmd_data_formats)
 
     p = dsub.add_parser("example", parents=common, help="import the bundled tiny example dataset (offline)")
-    p.add_argument("dest", metavar="DEST", nargs="?", help="where to write it (default: a temporary folder)")
+    p.add_argument("dest", metavar="DEST", nargs="?", help="where to write it (default: data/example-FORMAT)")
     p.add_argument("--format", choices=("features-csv", "csv-wav"), default="csv-wav")
     p.add_argument("--overwrite", action="store_true", help="replace DEST if it exists")
     p.set_defaults(func=_cmd_data_example)
@@ -525,7 +524,8 @@ def _add_sim_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[t
     p = psub.add_parser("interaction", parents=common, help="an interaction's streams and spectrogram as a PNG")
     p.add_argument("dataset", metavar="DATASET")
     p.add_argument("id", metavar="ID", help="the interaction id, e.g. cup_01/lift/1")
-    p.add_argument("--out", help="PNG file to write (default: ./<id>.png)")
+    p.add_argument("--out", help="PNG file to write (default: the interaction's id as a file name, / and other "
+                   "characters unsafe in one made _, with .png, in the current folder: cup_01_drop_1.png)")
     p.add_argument("--wav", metavar="PATH", help="also write the interaction's sound as a 16-bit WAV file")
     p.add_argument("--audio", default="audio", metavar="MODALITY", help="the sound stream for --wav (default audio)")
     p.set_defaults(func=_cmd_plot_interaction)
