@@ -11,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from sensorimotor.data.records import Interaction
 from sensorimotor.errors import SensorimotorError
@@ -54,7 +55,8 @@ def bars_with_reference(
     if ylim is not None:
         ax.set_ylim(*ylim)
     ax.set_title(title)
-    ax.legend(loc="lower right", fontsize=8)
+    # Below the axes, not over the bars.
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=3, fontsize=8, frameon=False)
     ax.grid(axis="y", alpha=0.3)
     return figure_png(fig)
 
@@ -135,22 +137,39 @@ def lines(
     chance: Sequence[float] | float | None = None,
     ylim: tuple[float, float] | None = (0, 100),
 ) -> bytes:
-    """Lines of mean ± std over ``x`` per series; reference points (x, y) as markers."""
+    """Lines of mean ± std over ``x`` per series; reference points (x, y) as markers.
+
+    Each series has its own marker and dash pattern, so series that coincide stay told apart
+    (identical policies); integer ``x`` (behaviours, objects) gets integer ticks only; a line
+    at the top of ``ylim`` (100%) is drawn over the frame, not hidden under it; a chance given
+    per point is marked at those points, not joined by a straight line between them.
+    """
     fig, ax = plt.subplots(figsize=(5.6, 3.6))
-    for label, (mean, std) in series.items():
-        ax.errorbar(x, mean, yerr=std, marker="o", ms=3, capsize=2, lw=1.3, label=label)
+    for i, (label, (mean, std)) in enumerate(series.items()):
+        ax.errorbar(x, mean, yerr=std, marker=_MARKERS[i % len(_MARKERS)], ms=4, capsize=2, lw=1.3,
+                    ls=_DASHES[i % len(_DASHES)], label=label, clip_on=False, zorder=3)  # fmt: skip
     for label, (rx, ry) in (reference or {}).items():
-        ax.plot(rx, ry, ls="none", marker="*", ms=11, color="#c8873a", label=label)
-    if chance is not None:
-        ax.plot(x, np.broadcast_to(chance, (len(x),)), color="gray", lw=1, ls="--", label="chance")
+        ax.plot(rx, ry, ls="none", marker="*", ms=11, color="#c8873a", label=label, clip_on=False, zorder=4)
+    if np.ndim(chance) == 0 and chance is not None:
+        ax.axhline(float(chance), color="gray", lw=1, ls="--", label="chance")  # type: ignore[arg-type]
+    elif chance is not None:
+        # Chance known at these points only: marked there, not joined by a line it does not follow.
+        ax.plot(x, chance, ls="none", marker="_", ms=12, mew=1.5, color="gray", label="chance")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
+    if len(x) and np.allclose(np.asarray(x, dtype=float), np.round(np.asarray(x, dtype=float))):
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     if ylim is not None:
         ax.set_ylim(*ylim)
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     return figure_png(fig)
+
+
+#: Markers and dash patterns of successive series (:func:`lines`), so coinciding ones differ.
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+_DASHES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)))
 
 
 def scatter_with_fit(
@@ -377,6 +396,16 @@ def operating_curve(streaming: Mapping[str, Sequence[Mapping[str, Any]]]) -> byt
     return figure_png(fig)
 
 
+#: Why an exploration stopped (:attr:`sensorimotor.tasks.active.Exploration.stopped`), in words.
+_STOP_WORDS = {
+    "confidence": "confident enough",
+    "gain": "too little expected gain",
+    "accuracy-gain": "no behaviour left worth its cost",
+    "budget": "budget spent",
+    "exhausted": "every behaviour done",
+}
+
+
 def exploration_figure(records: Sequence[Mapping[str, Any]], *, classes_shown: int = 4) -> bytes:
     """A live exploration (``explore``'s session log): the belief against the cost spent.
 
@@ -403,6 +432,10 @@ def exploration_figure(records: Sequence[Mapping[str, Any]], *, classes_shown: i
         style = {"linewidth": 2.5, "color": "black"} if c == truth else {"linewidth": 1.5}
         ax.step(spent, [b[c] for b in beliefs], where="post", marker="o", label=c + (" (truth)" if c == truth else ""),
                 **style)  # fmt: skip
+    rest = [c for c in final if c not in shown]
+    if rest:  # every answer is in the figure: those not drawn one by one, as their summed belief
+        ax.step(spent, [sum(b[c] for c in rest) for b in beliefs], where="post", color="grey", linewidth=1,
+                linestyle=":", label=f"the other {len(rest)} answers, summed")  # fmt: skip
     threshold = (head.get("stop_rule") or {}).get("confidence")
     if threshold is not None:
         ax.axhline(float(threshold), linestyle="--", color="grey", linewidth=1, label=f"confidence {threshold:g}")
@@ -414,8 +447,7 @@ def exploration_figure(records: Sequence[Mapping[str, Any]], *, classes_shown: i
     ax.set_ylim(0, 1.0)
     ax.set_xlim(left=0)
     verdict = {True: "correct", False: "wrong", None: "truth unknown"}[decision.get("correct")]
-    why = {"confidence": "confident enough", "gain": "too little expected gain", "budget": "budget spent",
-           "exhausted": "every behaviour done"}.get(str(decision["stopped"]), str(decision["stopped"]))  # fmt: skip
+    why = _STOP_WORDS.get(str(decision["stopped"]), str(decision["stopped"]))
     ax.set_title(f"{head.get('object', '')}: {decision['answer']} ({verdict}); {why}", fontsize=10, pad=28)
     ax.legend(fontsize=8, loc="center right")
     return figure_png(fig)

@@ -93,6 +93,17 @@ def section_parts(sections: Sequence[Section], render_table: Callable[[Table], s
     return parts
 
 
+def _wall_time(result: ExperimentResult) -> str:
+    """The run's wall time, and what it covers when units came from an earlier run's checkpoints."""
+    t = result.timing
+    where = f"{t.wall_seconds:.1f} s on {t.backend}"
+    if not t.units_resumed:
+        return f"{where} ({t.units} units)"
+    if t.units_resumed == t.units:
+        return f"{where}: every one of the {t.units} units was resumed from an earlier run's checkpoints"
+    return f"{where} for {t.units - t.units_resumed} of {t.units} units ({t.units_resumed} resumed from checkpoints)"
+
+
 def render_html(result: ExperimentResult, sections: Sequence[Section]) -> str:
     """The report page as a string (figures embedded)."""
     parts = [page_head(result.experiment), f"<h1>{_e(result.experiment)}</h1>"]
@@ -101,11 +112,7 @@ def render_html(result: ExperimentResult, sections: Sequence[Section]) -> str:
         ("data fingerprint", result.data.get("fingerprint", "")[:16]),
         ("sensorimotor", result.version),
         ("finished", result.timing.finished),
-        (
-            "wall time",
-            f"{result.timing.wall_seconds:.1f} s on {result.timing.backend} ({result.timing.units} units, "
-            f"{result.timing.units_resumed} resumed)",
-        ),
+        ("wall time", _wall_time(result)),
     ]
     rows = "".join(f"<tr><td>{_e(k)}</td><td>{_e(v)}</td></tr>" for k, v in meta)
     parts.append(scrolling(f"<table class='meta'>{rows}</table>"))

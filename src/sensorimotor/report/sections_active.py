@@ -66,8 +66,9 @@ def policy_table(run: ReportInput) -> Table:
         )
     unit = _unit(run)
     return Table(
-        f"Each policy at its stop: accuracy (%), mean cost ({unit}) and behaviours spent; budget ({unit}) at which "
-        f"it first reaches {100 * target:.1f}% (the all-behaviours accuracy less 2 points)",
+        f"Each policy at its stop: accuracy (%), mean cost ({unit}) and behaviours spent; the smallest budget "
+        f"({unit}) of the report's budget grid at which it reaches {100 * target:.1f}% (the all-behaviours accuracy "
+        "less 2 points; a grid point, so it can exceed the cost the policy spends to its stop)",
         ["policy", "accuracy", "cost", "behaviours", f"budget to {100 * target:.1f}%"],
         rows,
     )

@@ -80,19 +80,30 @@ def modality_figure(run: ReportInput) -> Figure:
     )
 
 
-def hard_pairs_table(run: ReportInput) -> Table:
-    """Figs. 4-5 as a table: the object pairs no context separates perfectly, hardest first."""
+def hard_pairs_paragraphs(run: ReportInput) -> list[str] | None:
+    """Where no pair is below 100%, say so (the table would be a header alone)."""
+    m = run.metrics
+    if any(r["best_accuracy"] < 1.0 - 1e-9 for r in m["pair_table"]):
+        return None
+    return [f"Every one of the {len(m['pair_table'])} object pairs is told apart 100% by some context."]
+
+
+def hard_pairs_table(run: ReportInput) -> Table | None:
+    """Figs. 4-5 as a table: the object pairs no context separates perfectly, hardest first (None: there are none)."""
     m = run.metrics
     hard = sorted(m["pair_table"], key=lambda r: r["best_accuracy"])
+    rows = [
+        [" vs ".join(r["pair"]), f"{100 * r['best_accuracy']:.1f}", ", ".join(r["best_modalities"])]
+        for r in hard
+        if r["best_accuracy"] < 1.0 - 1e-9
+    ]
+    if not rows:
+        return None
     return Table(
         "Figs. 4-5: object pairs below 100% with every context "
         f"(mean best pair accuracy {100 * m['pair_best_mean']:.1f}%)",
         ["pair", "best accuracy (%)", "best contexts"],
-        [
-            [" vs ".join(r["pair"]), f"{100 * r['best_accuracy']:.1f}", ", ".join(r["best_modalities"])]
-            for r in hard
-            if r["best_accuracy"] < 1.0 - 1e-9
-        ],
+        rows,
     )
 
 
@@ -240,7 +251,12 @@ def _single_contexts_title(run: ReportInput) -> str:
 SECTIONS = (
     SectionSpec("Summary", paragraphs=[intro_paragraphs], tables=[checks_table]),
     SectionSpec(_single_contexts_title, tables=[modality_table], figures=[modality_figure]),
-    SectionSpec("Object pairs", tables=[hard_pairs_table], figures=[pair_figure, pair_share_figure]),
+    SectionSpec(
+        "Object pairs",
+        paragraphs=[hard_pairs_paragraphs],
+        tables=[hard_pairs_table],
+        figures=[pair_figure, pair_share_figure],
+    ),
     SectionSpec(
         "Combination strategies", tables=[strategy_table, strategy_by_procedure_table], figures=[strategy_figure]
     ),
