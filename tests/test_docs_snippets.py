@@ -16,7 +16,7 @@ import pytest
 
 from conftest import REPO_ROOT, shared_data_dir
 
-PAGES = [REPO_ROOT / "README.md", *sorted((REPO_ROOT / "docs").glob("*.md"))]
+PAGES = [REPO_ROOT / "README.md", *sorted((REPO_ROOT / "docs").rglob("*.md"))]
 _BLOCK = re.compile(
     r"(?:^[ \t]*<!-- snippet: (?P<directive>.*?) -->\n)?"  # what the block needs, if anything
     r"^[ \t]*```python\n(?P<code>.*?)^[ \t]*```",
@@ -40,7 +40,8 @@ SNIPPETS = _snippets()
 
 
 def test_the_pages_have_python_examples() -> None:
-    assert any(where.startswith("README.md") for where, _, _ in SNIPPETS) and len(SNIPPETS) >= 4
+    pages = {where.split(":")[0] for where, _, _ in SNIPPETS}
+    assert {"docs/data.md", "docs/own-robot.md", "docs/own-data.md"} <= pages and len(SNIPPETS) >= 6
 
 
 @pytest.mark.parametrize(("where", "directive", "code"), SNIPPETS, ids=[w for w, _, _ in SNIPPETS])
