@@ -294,3 +294,11 @@ def test_a_run_killed_among_the_grounding_units_resumes_to_the_same_metrics(
     res = run_experiment("sinapov2016", dataset_dir, out, scheduler="serial", overrides=TINY, seed=4)
     assert res.timing.units_resumed == len(done) < res.timing.units
     assert stripped(res.metrics) == metrics
+
+
+def test_quick_searches_the_chain_form_less() -> None:
+    # The chain form is most of a run's time: --quick must reduce it, not only the repetitions.
+    experiment = get_experiment("sinapov2016")
+    quick, full = (experiment.make_config({}, quick=q, seed=0) for q in (True, False))
+    assert quick.chain_seed_pairs < full.chain_seed_pairs and quick.chain_reversal_passes < full.chain_reversal_passes
+    assert quick.n_runs < full.n_runs

@@ -172,10 +172,11 @@ class Sinapov2016Config(ExperimentConfig):
     )
     chain_cluster_cost: float = option(3.0, "chain form: log cost of each extra cluster", number(0))
     chain_tol: float = option(0.01, "chain form: stopping gain (nats)", number(0))
-    chain_seed_pairs: int = option(4, "chain form: random seed pairs per split", integer(1))
+    # --quick searches less (one seed pair, one reversal pass): the chain form is most of the run's time.
+    chain_seed_pairs: int = option(4, "chain form: random seed pairs per split", integer(1), quick=1)
     chain_reversal_passes: int = option(
         5, "chain form: block-reversal (2-opt) passes of the search (0: splits and single-object moves only)",
-        integer(0),
+        integer(0), quick=1,
     )  # fmt: skip
     concepts: list[str] | None = option(
         None, "concepts (None: weight, width, height where the dataset has them)", names(none=True, empty=False)
