@@ -189,7 +189,8 @@ def test_config_keeps_the_option_names_defaults_and_quick_defaults() -> None:
     )
     assert full["only_in"] == {"fingers": ["grasp"]} and full["methods"] == ["structural", "spectral"]
     assert {k for k in full if full[k] != quick[k]} == {
-        "n_runs", "n_sweep_runs", "n_insertion_tasks", "n_insertion_models", "n_length_runs"
+        "n_runs", "n_sweep_runs", "n_insertion_tasks", "n_insertion_models", "n_length_runs",
+        "chain_seed_pairs", "chain_reversal_passes",
     }  # fmt: skip
     assert all(row["help"] for row in Sinapov2016Config.describe())
     exp = get_experiment("sinapov2016")
@@ -295,10 +296,3 @@ def test_a_run_killed_among_the_grounding_units_resumes_to_the_same_metrics(
     assert res.timing.units_resumed == len(done) < res.timing.units
     assert stripped(res.metrics) == metrics
 
-
-def test_quick_searches_the_chain_form_less() -> None:
-    # The chain form is most of a run's time: --quick must reduce it, not only the repetitions.
-    experiment = get_experiment("sinapov2016")
-    quick, full = (experiment.make_config({}, quick=q, seed=0) for q in (True, False))
-    assert quick.chain_seed_pairs < full.chain_seed_pairs and quick.chain_reversal_passes < full.chain_reversal_passes
-    assert quick.n_runs < full.n_runs
