@@ -5,7 +5,14 @@ import io
 import numpy as np
 from PIL import Image
 
-from sensorimotor.report.figures import HEATMAP_ANNOTATE_MAX, color_limits, exploration_figure, heatmap
+from sensorimotor.report.figures import (
+    HEATMAP_ANNOTATE_MAX,
+    bars_with_reference,
+    color_limits,
+    exploration_figure,
+    heatmap,
+    lines,
+)
 
 
 def _size(png: bytes) -> tuple[int, int]:
@@ -41,3 +48,25 @@ def test_exploration_figure_of_a_session_log() -> None:
     ]  # fmt: skip
     png = exploration_figure(records, classes_shown=2)
     assert png.startswith(b"\x89PNG") and _size(png)[0] > 300
+
+
+def test_names_with_tex_in_them_are_drawn_as_written() -> None:
+    import matplotlib
+
+    money, tex = "mug_$5_or_$10", r"$\frac{a}{"
+    before = matplotlib.rcParams["text.parse_math"]
+    for png in (
+        bars_with_reference([money, tex], [50.0, 60.0], [1.0, 2.0], reference={money: 40.0}, title=money),
+        heatmap([money, tex], [money, tex], np.eye(2), title=tex),
+        lines([1, 2], {money: ([1.0, 2.0], None), tex: ([2.0, 3.0], [0.1, 0.1])}, xlabel=tex),
+    ):
+        assert png.startswith(b"\x89PNG")
+    belief = {money: 0.6, tex: 0.4}
+    records = [
+        {"record": "session", "query": "object", "object": money, "truth": money, "prior": {money: 0.5, tex: 0.5},
+         "stop_rule": {"confidence": 0.9}, "cost_unit": "s"},
+        {"record": "step", "step": 1, "behavior": "lift_$x$", "cost": 1.0, "spent": 1.0, "posterior": belief},
+        {"record": "decision", "answer": money, "correct": True, "stopped": "exhausted", "behaviors": 1, "spent": 1.0},
+    ]  # fmt: skip
+    assert exploration_figure(records).startswith(b"\x89PNG")
+    assert matplotlib.rcParams["text.parse_math"] == before  # a user's own matplotlib keeps its setting

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import functools
 import io
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, ParamSpec, TypeVar
 
 import matplotlib
 
@@ -16,6 +17,25 @@ from matplotlib.ticker import MaxNLocator
 from sensorimotor.data.records import Interaction
 from sensorimotor.errors import SensorimotorError
 
+P = ParamSpec("P")
+R = TypeVar("R")
+
+
+def plain_text(fn: Callable[P, R]) -> Callable[P, R]:
+    """Draw every text of the figure ``fn`` makes as it is written, never as mathtext.
+
+    Names come from users' data: an object called ``mug_$5_or_$10`` would otherwise be parsed
+    as TeX and stop the report with a ``ParseSyntaxException``. The setting holds only while
+    ``fn`` runs (a user's own matplotlib keeps its own).
+    """
+
+    @functools.wraps(fn)
+    def drawn(*args: P.args, **kwargs: P.kwargs) -> R:
+        with plt.rc_context({"text.parse_math": False}):
+            return fn(*args, **kwargs)
+
+    return drawn
+
 
 def figure_png(fig: plt.Figure) -> bytes:
     """The figure as PNG bytes (110 dpi, tight bounding box); the figure is closed."""
@@ -25,6 +45,7 @@ def figure_png(fig: plt.Figure) -> bytes:
     return buf.getvalue()
 
 
+@plain_text
 def bars_with_reference(
     labels: Sequence[str],
     ours: Sequence[float],
@@ -79,6 +100,7 @@ def color_limits(values: np.ndarray, *, vmax: float | None = None) -> tuple[floa
     return (hi - 1.0 if lo >= hi else lo), hi
 
 
+@plain_text
 def heatmap(
     rows: Sequence[str],
     cols: Sequence[str],
@@ -126,6 +148,7 @@ def heatmap(
     return figure_png(fig)
 
 
+@plain_text
 def lines(
     x: Sequence[float],
     series: Mapping[str, tuple[Sequence[float], Sequence[float] | None]],
@@ -172,6 +195,7 @@ _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 _DASHES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)))
 
 
+@plain_text
 def scatter_with_fit(
     groups: Mapping[str, tuple[Sequence[float], Sequence[float]]],
     *,
@@ -199,6 +223,7 @@ def scatter_with_fit(
     return figure_png(fig)
 
 
+@plain_text
 def pca_scatter(
     real: np.ndarray,
     real_labels: Sequence[str],
@@ -245,6 +270,7 @@ def _audio_scale(samples: np.ndarray) -> tuple[np.ndarray, str]:
     return samples.astype(np.float64), "amplitude"
 
 
+@plain_text
 def plot_interaction(interaction: Interaction, *, max_points: int = 20000) -> bytes:
     """Every stream of one interaction, like Figs. 4, 6 and 7 of Sinapov et al. (2011).
 
@@ -337,6 +363,7 @@ def plot_interaction(interaction: Interaction, *, max_points: int = 20000) -> by
     return figure_png(fig)
 
 
+@plain_text
 def embedding_3d(points: np.ndarray, labels: Sequence[int], *, title: str = "") -> bytes:
     """Fig. 6: the 3-D Isomap embedding, no-fit segments grey, fit segments red (drawn on top)."""
     pts = np.asarray(points, dtype=float)
@@ -362,6 +389,7 @@ def embedding_3d(points: np.ndarray, labels: Sequence[int], *, title: str = "") 
     return figure_png(fig)
 
 
+@plain_text
 def stream_traces(traces: Sequence[Mapping[str, Any]], *, threshold: float, title: str = "") -> bytes:
     """The streaming detector's score along a few held-out trials, the entry and the threshold."""
     n = max(len(traces), 1)
@@ -379,6 +407,7 @@ def stream_traces(traces: Sequence[Mapping[str, Any]], *, threshold: float, titl
     return figure_png(fig)
 
 
+@plain_text
 def operating_curve(streaming: Mapping[str, Sequence[Mapping[str, Any]]]) -> bytes:
     """False alarms per minute against the median delay, one point per threshold, one line per window."""
     fig, ax = plt.subplots(figsize=(5.6, 3.8))
@@ -406,6 +435,7 @@ _STOP_WORDS = {
 }
 
 
+@plain_text
 def exploration_figure(records: Sequence[Mapping[str, Any]], *, classes_shown: int = 4) -> bytes:
     """A live exploration (``explore``'s session log): the belief against the cost spent.
 
@@ -453,6 +483,7 @@ def exploration_figure(records: Sequence[Mapping[str, Any]], *, classes_shown: i
     return figure_png(fig)
 
 
+@plain_text
 def reliability_diagram(curves: Mapping[str, Mapping[str, Sequence[Any]]], *, title: str = "") -> bytes:
     """Accuracy against confidence per equal-width bin, one line per curve, with the diagonal.
 
@@ -484,6 +515,7 @@ def reliability_diagram(curves: Mapping[str, Mapping[str, Sequence[Any]]], *, ti
     return figure_png(fig)
 
 
+@plain_text
 def critical_difference_diagram(
     methods: Sequence[str],
     mean_ranks: Sequence[float],
