@@ -152,3 +152,31 @@ def test_unknown_chunks_are_skipped_quietly(tmp_path: Path) -> None:
         warnings.simplefilter("error")
         audio = read_wav(tmp_path / "x.wav")
     np.testing.assert_array_equal(audio.samples[:, 0], np.float32([1, 2, 3]) / 32768)
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.int16, np.int32, np.int64, np.float32, np.float64])
+@pytest.mark.parametrize("channels", [1, 3])
+def test_samples_are_read_from_the_bytes_not_through_numpy_fromfile(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, dtype: type, channels: int
+) -> None:
+    # numpy.fromfile on a file object turned a Ctrl-C into "TypeError: expected str, bytes or
+    # os.PathLike object, not BytesIO" (once in about 70 tries): the bytes in memory are decoded
+    # with numpy.frombuffer instead, to the same values as scipy's reader.
+    rng = np.random.default_rng(0)
+    info = np.iinfo(dtype) if np.dtype(dtype).kind in "iu" else None
+    values = (rng.integers(info.min, info.max, size=(50, channels), endpoint=True, dtype=dtype) if info
+              else rng.uniform(-1, 1, size=(50, channels)).astype(dtype))  # fmt: skip
+    path = tmp_path / "a.wav"
+    wavfile.write(path, RATE, values)
+    rate, expected = wavfile.read(path)
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("numpy.fromfile was called")
+
+    monkeypatch.setattr(np, "fromfile", refuse)
+    audio = read_wav(path)
+    assert audio.rate == rate and audio.samples.dtype == np.float32
+    reference = expected.reshape(50, channels)
+    scale = 1.0 if info is None else float(1 << (8 * np.dtype(dtype).itemsize - 1))
+    centred = reference.astype(np.float64) - (128 if dtype is np.uint8 else 0)
+    np.testing.assert_array_equal(audio.samples, (centred / scale).astype(np.float32))

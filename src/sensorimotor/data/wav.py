@@ -67,6 +67,8 @@ class _Header:
     bits: int
     data_frames: int  # as the data chunk's size says
     frames_present: int  # whole frames in the file after the data chunk's header
+    data_offset: int = 0  # where the data chunk's samples start
+    byte_order: str = "<"  # RIFF: little-endian; RIFX: big-endian
 
 
 def _read_header(raw: bytes) -> _Header | None:
@@ -94,7 +96,7 @@ def _read_header(raw: bytes) -> _Header | None:
                 if block_align < 1:
                     return None
                 present = (len(raw) - at - 8) // block_align
-                return _Header(tag, rate, block_align, bits, size // block_align, present)
+                return _Header(tag, rate, block_align, bits, size // block_align, present, at + 8, order)
             at += 8 + size + (size & 1)  # chunks are padded to an even size
     except struct.error:  # a chunk cut short: scipy reports it
         return None
@@ -115,6 +117,28 @@ def _check_header(path: Path, header: _Header) -> None:
         )
     if header.data_frames == 0:
         raise DataFormatError(path, "data", "expected at least one audio frame, found none")
+
+
+#: The sample types :func:`_samples` decodes itself: (format tag, bits) -> numpy type code.
+_PLAIN_TYPES = {(1, 8): "u1", (1, 16): "i2", (1, 32): "i4", (1, 64): "i8", (_FORMAT_FLOAT, 32): "f4",
+                (_FORMAT_FLOAT, 64): "f8"}  # fmt: skip
+
+
+def _samples(raw: bytes, header: _Header) -> tuple[int, np.ndarray] | None:
+    """``(rate, samples)`` straight from the bytes (``np.frombuffer``), or None for scipy to decode.
+
+    scipy's reader goes through ``numpy.fromfile`` on a file object, which a Ctrl-C at the
+    wrong moment turns into an unrelated ``TypeError``; reading the bytes already in memory
+    cannot be interrupted that way. Other sample types (24-bit, odd layouts) go to scipy.
+    """
+    code = _PLAIN_TYPES.get((header.format_tag, header.bits))
+    width = header.bits // 8
+    if code is None or header.block_align % width:
+        return None
+    channels = header.block_align // width
+    dtype = np.dtype(code).newbyteorder(header.byte_order) if width > 1 else np.dtype(code)
+    data = np.frombuffer(raw, dtype=dtype, count=header.data_frames * channels, offset=header.data_offset)
+    return header.rate, data.reshape(header.data_frames, channels).astype(dtype.newbyteorder("="))
 
 
 def _to_float32(data: np.ndarray) -> np.ndarray:
@@ -160,11 +184,12 @@ def read_wav(path: str | PathLike[str]) -> WavAudio:
     header = _read_header(raw)
     if header is not None:
         _check_header(path, header)
+    plain = None if header is None else _samples(raw, header)
     try:
         with warnings.catch_warnings():
             # Unknown chunks (metadata some tools add) are skipped, as they should be.
             warnings.simplefilter("ignore", wavfile.WavFileWarning)
-            rate, data = wavfile.read(io.BytesIO(raw))
+            rate, data = plain if plain is not None else wavfile.read(io.BytesIO(raw))
     except (ValueError, struct.error, EOFError) as exc:
         reason = " ".join(str(exc).split()) or "truncated header"
         raise DataFormatError(path, "header", f"expected a PCM or float WAV file ({reason})") from None
