@@ -435,3 +435,26 @@ def test_fit_active_refuses_what_active_cannot_run(tmp_path: Path, capsys: pytes
     # The same requirement, in the same words, as data info's verdict for active; nothing written.
     assert "cannot run active: the dataset has one behaviour (lift)" in err and "one behaviour (lift)" in info
     assert not (tmp_path / "m").exists()
+
+
+def test_names_reach_the_terminal_escaped(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import numpy as np
+
+    from sensorimotor.data import build_dataset
+
+    rng = np.random.default_rng(0)
+    evil = "cup\x1b]0;pwned\x07\x1b[2J\u2028x"  # retitles the window, clears the screen, breaks the line
+    build_dataset(
+        objects={evil: {"category": "c\x1b[31mred"}, "can": {"category": "can"}},
+        streams={"torque": {"rate": 100.0, "channels": ["j1"], "units": ["N*m"]}},
+        interactions=[{"object": o, "behavior": "lift", "streams": {"torque": rng.normal(size=(50, 1))}}
+                      for o in (evil, "can") for _ in range(3)],
+        out=tmp_path / "ds",
+    )  # fmt: skip
+    for extra in ([], ["--csv"]):
+        assert main(["data", "objects", str(tmp_path / "ds"), *extra]) == 0
+        out = capsys.readouterr().out
+        assert "\x1b" not in out and "\x07" not in out and "\u2028" not in out
+        assert "cup\\x1b]0;pwned\\x07\\x1b[2J\\u2028x" in out and "c\\x1b[31mred" in out
+    assert main(["data", "objects", str(tmp_path / "ds"), "--json"]) == 0
+    assert {r["name"] for r in json.loads(capsys.readouterr().out)} == {evil, "can"}  # JSON keeps them exact

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 from sensorimotor import __version__
 from sensorimotor.errors import InvalidOptionError, SensorimotorError, SensorimotorWarning, SimulationError, one_line
 from sensorimotor.processes import EXIT_TERMINATED, TerminatedError, check_workers, sigterm_as_interrupt
-from sensorimotor.wording import plural
+from sensorimotor.wording import plural, printable
 
 if TYPE_CHECKING:
     from sensorimotor.experiments.base import Experiment
@@ -693,10 +693,10 @@ def _cmd_model_recognize(args: argparse.Namespace) -> int:
         it = dataset.interaction(available[pick])
         session.observe(pick, {m: sig.samples for m, sig in it.signals.items()})
         step += 1
-        top = ", ".join(f"{o} {p:.2f}" for o, p in session.top(3))
-        print(f"{step}. {pick:<8} ({why})\n   posterior: {top}")
-    best = session.top(1)[0][0] if session.tried else "nothing tried"
-    print(f"recognised: {best} (truth: {args.object})")
+        top = ", ".join(f"{printable(o)} {p:.2f}" for o, p in session.top(3))
+        print(printable(f"{step}. {pick:<8} ({why})") + f"\n   posterior: {top}")
+    best = printable(session.top(1)[0][0]) if session.tried else "nothing tried"
+    print(f"recognised: {best} (truth: {printable(args.object)})")
     return EXIT_OK
 
 

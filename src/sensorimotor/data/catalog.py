@@ -17,6 +17,7 @@ from typing import Any
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.records import PropertyValue, Quantity
+from sensorimotor.wording import printable
 
 __all__ = ["ObjectRow", "contexts_of", "object_rows", "rows_to_csv", "rows_to_text"]
 
@@ -90,15 +91,16 @@ def object_rows(dataset: Dataset) -> list[ObjectRow]:
 
 def _header(dataset: Dataset) -> list[str]:
     props = [f"{p} [{s.unit}]" if s.unit else p for p, s in dataset.property_specs.items()]
-    return ["name", "category", *props, *(f"{b}/{m}" for b, m in contexts_of(dataset))]
+    return [printable(h) for h in ["name", "category", *props, *(f"{b}/{m}" for b, m in contexts_of(dataset))]]
 
 
 def _cells(row: ObjectRow, dataset: Dataset) -> list[str]:
+    """A row's cells as text and CSV show them: names with terminal controls escaped (``printable``)."""
     props = dict(row.properties)
     return [
-        row.name,
-        row.category,
-        *(_text_value(props.get(p)) for p in dataset.property_specs),
+        printable(row.name),
+        printable(row.category),
+        *(printable(_text_value(props.get(p))) for p in dataset.property_specs),
         *(str(n) for _, n in row.trials),
     ]
 
