@@ -458,3 +458,28 @@ def test_names_reach_the_terminal_escaped(tmp_path: Path, capsys: pytest.Capture
         assert "cup\\x1b]0;pwned\\x07\\x1b[2J\\u2028x" in out and "c\\x1b[31mred" in out
     assert main(["data", "objects", str(tmp_path / "ds"), "--json"]) == 0
     assert {r["name"] for r in json.loads(capsys.readouterr().out)} == {evil, "can"}  # JSON keeps them exact
+
+
+def test_a_context_recorded_on_one_object_is_a_requirement_not_a_crash(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import numpy as np
+
+    from sensorimotor.data import build_dataset
+
+    rng = np.random.default_rng(0)
+    objects = {f"o{i}": {"category": f"c{i % 2}"} for i in range(6)}
+    rows = [{"object": o, "behavior": b, "streams": {"torque": rng.normal(size=(50, 2))}}
+            for o in objects for b in ("lift", "shake") for _ in range(3)]  # fmt: skip
+    rows += [{"object": "o0", "behavior": "poke", "streams": {"torque": rng.normal(size=(50, 2))}}] * 3
+    data = tmp_path / "ds"
+    build_dataset(objects=objects, streams={"torque": {"rate": 100.0, "channels": ["a", "b"]}}, interactions=rows,
+                  out=data)  # fmt: skip
+    for argv in (["reproduce", "active", "--data", str(data), "--out", str(tmp_path / "run")],
+                 ["model", "fit-active", "--data", str(data), "--out", str(tmp_path / "model")]):  # fmt: skip
+        assert main(argv) == 2
+        assert "context poke/torque is recorded on o0 only" in _error_line(capsys)
+    assert not (tmp_path / "run").exists() and not (tmp_path / "model").exists()
+    # Leaving the context out, as the error says, runs.
+    assert main(["model", "fit-active", "--data", str(data), "--out", str(tmp_path / "m2"), "--behaviors", "lift,shake",
+                 "--quiet"]) == 0  # fmt: skip

@@ -164,6 +164,7 @@ class ActiveExperiment(Experiment):
             ),
             Condition("query", "a query with at least two answers among the objects", self._query_problem),
             Condition("behaviours", "at least two behaviours, tried on common trials", self._behavior_problem),
+            Condition("answers", "every context recorded on objects of two answers or more", self._context_problem),
             Condition("scene", "closed loop: a dataset simulated by the preset --scene names", self._scene_problem),
         )
 
@@ -228,6 +229,29 @@ class ActiveExperiment(Experiment):
                 "two; record (or import) more behaviours"
             )
         return f"only {behaviors} selected: choosing what to do next needs two behaviours (--set behaviors=...)"
+
+    def _context_problem(self, dataset: Dataset, config: ActiveConfig) -> str | None:
+        """A context whose objects all share one answer: its classifier has one class to learn (from the index)."""
+        try:
+            labels = query_labels(dataset, config.query, buckets=config.buckets)
+        except SensorimotorError:
+            return None  # the query's own problem says so
+        answers: dict[tuple[str, str], set[str]] = {c: set() for c in self._contexts(dataset, config)}
+        objects: dict[tuple[str, str], set[str]] = {c: set() for c in answers}
+        for r in dataset.records:
+            for m in r.modalities:
+                if (r.behavior, m) in answers and r.object in labels:
+                    answers[(r.behavior, m)].add(labels[r.object])
+                    objects[(r.behavior, m)].add(r.object)
+        for (b, m), seen in answers.items():
+            if len(seen) < 2:
+                where = ", ".join(sorted(objects[(b, m)])) or "no object"
+                return (
+                    f"context {b}/{m} is recorded on {where} only, so its classifier would learn "
+                    f"{len(seen)} answer of query={config.query!r}; leave it out (--set behaviors=... or "
+                    "--set modalities=...) or record it on more objects"
+                )
+        return None
 
     # -- the work -------------------------------------------------------------------------
     def _contexts(self, dataset: Dataset, config: ActiveConfig) -> list[tuple[str, str]]:
