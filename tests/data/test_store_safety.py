@@ -343,6 +343,17 @@ def test_dataset_fingerprint_covers_schema_and_manifests(tmp_path: Path) -> None
         dataset_fingerprint(a)
 
 
+def test_identical_data_written_apart_have_one_fingerprint(tmp_path: Path) -> None:
+    # Each writer draws its own Zarr group keys and numbers its own manifests: the fingerprint
+    # depends on the content only, so a run resumes against an identical regenerated dataset.
+    a = save_dataset(make_synthetic_dataset(seed=1), tmp_path / "a")
+    b = save_dataset(make_synthetic_dataset(seed=1), tmp_path / "b")
+    keys = {d: json.loads((d / SCHEMA_FILE).read_text())["files"] for d in (a, b)}
+    assert keys[a]["interactions_sha256"] != keys[b]["interactions_sha256"]  # the stored bytes differ
+    assert dataset_fingerprint(a) == dataset_fingerprint(b)
+    assert dataset_fingerprint(save_dataset(make_synthetic_dataset(seed=2), tmp_path / "c")) != dataset_fingerprint(a)
+
+
 # -- item 4: schema.json is protected ---------------------------------------------------------
 def _rewrite_schema(path: Path, schema: dict[str, object]) -> None:
     schema.pop("checksum", None)

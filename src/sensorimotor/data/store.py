@@ -1380,11 +1380,14 @@ def iter_array_entries(path: str | PathLike[str]) -> Iterator[tuple[str, dict[st
 
 
 def dataset_fingerprint(path: str | PathLike[str]) -> str:
-    """A SHA-256 that identifies the data a reader of the dataset at ``path`` sees.
+    """A SHA-256 of the data a reader of the dataset at ``path`` sees, and of nothing else.
 
-    It covers ``schema.json`` (info, behaviours, modality and property specs, the manifests'
-    sums) and both manifests, which hold every array's SHA-256. Readers verify each array
-    against those sums as they read it, so two runs with one fingerprint read the same data.
+    It covers the schema's content (info, behaviours, modality and property specs, counts)
+    and every manifest row: each object, and each interaction with its arrays' dtypes, shapes
+    and SHA-256 sums. Where the data are stored is left out (the manifests' file names, the
+    generation number, the random keys of the Zarr groups), so two bit-identical datasets,
+    written apart, have one fingerprint. Readers verify each array against its sum as they
+    read it, so two runs with one fingerprint read the same data.
 
     Raises
     ------
@@ -1396,8 +1399,8 @@ def dataset_fingerprint(path: str | PathLike[str]) -> str:
     root = Path(path)
     schema = read_schema(root)
     files = schema["files"]
-    h = hashlib.sha256(b"sensorimotor-dataset-fingerprint/1\n")
-    h.update(_canonical_json({k: v for k, v in schema.items() if k != "checksum"}))
+    h = hashlib.sha256(b"sensorimotor-dataset-fingerprint/2\n")
+    h.update(_canonical_json({k: v for k, v in schema.items() if k not in _STORAGE_SCHEMA_KEYS}))
     for key in ("objects", "interactions"):
         f = root / files[key]
         if not f.is_file():
@@ -1405,5 +1408,22 @@ def dataset_fingerprint(path: str | PathLike[str]) -> str:
         actual = file_sha256(f)
         if actual != files[f"{key}_sha256"]:
             raise ChecksumError(f, None, f"expected SHA-256 {files[key + '_sha256']} (from schema.json), got {actual}")
-        h.update(actual.encode())
+        rows = pq.read_table(f).to_pylist()
+        if key == "interactions":
+            rows = sorted((_content_row(r) for r in rows), key=lambda r: str(r["id"]))
+        else:
+            rows = sorted(rows, key=lambda r: str(r["name"]))
+        h.update(json.dumps(rows, sort_keys=True, separators=(",", ":"), ensure_ascii=False, default=str).encode())
     return h.hexdigest()
+
+
+#: Schema keys that say where the data are stored, not what they are (:func:`dataset_fingerprint`).
+_STORAGE_SCHEMA_KEYS = frozenset({"checksum", "files", "generation"})
+
+
+def _content_row(row: Mapping[str, Any]) -> dict[str, Any]:
+    """An interaction's manifest row without its storage key and array paths, arrays in a fixed order."""
+    arrays = [{k: v for k, v in a.items() if k != "path"} for a in row.get("arrays") or ()]
+    return {k: v for k, v in row.items() if k not in ("key", "arrays")} | {
+        "arrays": sorted(arrays, key=lambda a: (str(a.get("modality")), str(a.get("kind"))))
+    }
