@@ -483,3 +483,16 @@ def test_a_context_recorded_on_one_object_is_a_requirement_not_a_crash(
     # Leaving the context out, as the error says, runs.
     assert main(["model", "fit-active", "--data", str(data), "--out", str(tmp_path / "m2"), "--behaviors", "lift,shake",
                  "--quiet"]) == 0  # fmt: skip
+
+
+def test_an_ascii_terminal_gets_escapes_not_a_crash(stored: Path, tmp_path: Path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    env = os.environ | {"PYTHONIOENCODING": "ascii"}
+    argv = [sys.executable, "-m", "sensorimotor", "reproduce", "recognition", "--data", str(stored), "--out",
+            str(tmp_path / "run"), "--quick", "--scheduler", "serial", "--target", "object"]  # fmt: skip
+    done = subprocess.run(argv, capture_output=True, env=env, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr.decode(errors="replace")
+    assert b"\\xb1" in done.stdout and b"wrote " in done.stdout  # the headline's +-, escaped

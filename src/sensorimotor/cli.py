@@ -1098,7 +1098,21 @@ def _show_warning(message: Warning | str, category: type[Warning], *args: Any, *
         _default_showwarning(message, category, *args, **kwargs)
 
 
+def _writable_streams() -> None:
+    """Let stdout and stderr write any text in any encoding (``PYTHONIOENCODING=ascii``, a C locale).
+
+    A character the encoding lacks (``±`` in a headline, a name in another script) is written
+    as a backslash escape instead of stopping a finished run with ``UnicodeEncodeError``.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)  # a test's StringIO has none, and needs none
+        if reconfigure is not None:
+            with contextlib.suppress(ValueError, OSError):  # a closed stream: nothing to do
+                reconfigure(errors="backslashreplace")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    _writable_streams()
     parser = build_parser()
     args = parser.parse_args(argv)
     # --quiet / --debug may come before the command too (sensorimotor --quiet experiments).
