@@ -136,6 +136,13 @@ def test_save_and_load_round_trip(model: ActiveModel, dataset: Dataset, tmp_path
         (lambda d: _edit_json(d, temperatures="hot"), "temperatures"),
         (lambda d: _edit_json(d, behavior_temperatures={"tap": 1.0}), "behavior_temperatures"),
         (lambda d: _edit_json(d, behavior_temperatures={"tap": 0, "squeeze": 1, "wave": 1}), "behavior_temperatures"),
+        # Damaged numbers answered, wrongly, with rc 0 (and NaN in the session log): refused now.
+        (lambda d: _set_array(d, "ctx/tap/torque/coef", np.nan), r"ctx/tap/torque/coef: finite numbers, found"),
+        (lambda d: _set_array(d, "ctx/tap/torque/intercept", np.inf), "ctx/tap/torque/intercept: finite"),
+        (lambda d: _set_array(d, "ctx/tap/torque/mean", -np.inf), "ctx/tap/torque/mean: finite"),
+        (lambda d: _set_array(d, "ctx/tap/torque/scale", 0.0), "ctx/tap/torque/scale: positive scales"),
+        (lambda d: _edit_contexts(d, reliability=7.0), "reliability"),
+        (lambda d: _edit_contexts(d, rate=-5), "rate"),
     ],
 )
 def test_a_damaged_model_is_refused(model: ActiveModel, tmp_path: Path, damage: Any, match: str) -> None:
@@ -148,6 +155,19 @@ def test_a_damaged_model_is_refused(model: ActiveModel, tmp_path: Path, damage: 
 def _edit_json(d: Path, **changes: Any) -> None:
     meta = json.loads((d / "model.json").read_text())
     meta.update(changes)
+    (d / "model.json").write_text(json.dumps(meta))
+
+
+def _set_array(d: Path, key: str, value: float) -> None:
+    with np.load(d / "arrays.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays[key] = np.full_like(arrays[key], value, dtype=np.float64)
+    np.savez(d / "arrays.npz", **arrays)
+
+
+def _edit_contexts(d: Path, **changes: Any) -> None:
+    meta = json.loads((d / "model.json").read_text())
+    meta["contexts"][0].update(changes)
     (d / "model.json").write_text(json.dumps(meta))
 
 

@@ -70,6 +70,15 @@ def test_save_load_round_trip_and_schema_checks(data, model, tmp_path: Path) -> 
     (out / MODEL_FILE).write_text("{not json")
     with pytest.raises(DataFormatError, match="JSON"):
         InteractiveRecognizer.load(out)
+    # Numbers that would answer wrongly instead of failing: k = 0, a NaN or negative weight.
+    (out / MODEL_FILE).write_text(json.dumps(dict(meta, k=0)))
+    with pytest.raises(DataFormatError, match=r"k: an integer >= 1, found 0"):
+        InteractiveRecognizer.load(out)
+    for weight in ("NaN", "-1.0", '"heavy"'):
+        text = json.dumps(meta).replace('"weight": ', '"weight": ' + weight + ', "was": ', 1)
+        (out / MODEL_FILE).write_text(text)
+        with pytest.raises(DataFormatError, match=r"contexts\[0\]\.weight: a finite number >= 0"):
+            InteractiveRecognizer.load(out)
     (out / MODEL_FILE).write_text(json.dumps(meta))
     with np.load(out / ARRAYS_FILE, allow_pickle=False) as z:
         arrays = {k: z[k] for k in z.files}

@@ -121,8 +121,14 @@ class SavedArrays:
             raise DataFormatError(file, None, f"a NumPy .npz archive of plain arrays ({e})") from None
         return cls(file, arrays)
 
-    def get(self, key: str, ndim: int | None = None, *, shape: tuple[int, ...] | None = None) -> np.ndarray:
-        """The numeric array ``key``, which must exist and have ``ndim`` dimensions (or ``shape``)."""
+    def get(
+        self, key: str, ndim: int | None = None, *, shape: tuple[int, ...] | None = None, finite: bool = False
+    ) -> np.ndarray:
+        """The numeric array ``key``, which must exist and have ``ndim`` dimensions (or ``shape``).
+
+        ``finite``: every value must be a finite number (a model's coefficients: a NaN or inf
+        there would answer, wrongly, instead of failing).
+        """
         if key not in self.arrays:
             raise DataFormatError(self.file, key, "this array (listed by model.json)")
         a = self.arrays[key]
@@ -132,4 +138,7 @@ class SavedArrays:
             raise DataFormatError(self.file, key, f"a {ndim}-D array, found shape {a.shape}")
         if shape is not None and a.shape != shape:
             raise DataFormatError(self.file, key, f"shape {shape}, found {a.shape}")
+        if finite and a.dtype.kind == "f" and not np.isfinite(a).all():
+            bad = int(np.size(a) - np.isfinite(a).sum())
+            raise DataFormatError(self.file, key, f"finite numbers, found {bad} NaN or infinite of {a.size}")
         return a

@@ -527,11 +527,13 @@ def _load_context(mfile: Path, afile: Path, meta: Any, arrays: SavedArrays, n_cl
     m = str(expect_field(mfile, meta, "modality", str))
     rate, rel = meta.get("rate"), meta.get("reliability")
     key = f"ctx/{b}/{m}"
-    mean = arrays.get(f"{key}/mean", 1).astype(np.float64)
+    mean = arrays.get(f"{key}/mean", 1, finite=True).astype(np.float64)
     d = mean.shape[0]
-    scale = arrays.get(f"{key}/scale", shape=(d,)).astype(np.float64)
-    coef = arrays.get(f"{key}/coef", 2).astype(np.float64)
-    intercept = arrays.get(f"{key}/intercept", shape=(coef.shape[0],)).astype(np.float64)
+    scale = arrays.get(f"{key}/scale", shape=(d,), finite=True).astype(np.float64)
+    if (scale <= 0).any():
+        raise DataFormatError(afile, f"{key}/scale", "positive scales (a StandardScaler's)")
+    coef = arrays.get(f"{key}/coef", 2, finite=True).astype(np.float64)
+    intercept = arrays.get(f"{key}/intercept", shape=(coef.shape[0],), finite=True).astype(np.float64)
     columns = arrays.get(f"{key}/columns", 1).astype(np.int64)
     outputs = 1 if columns.shape[0] == 2 else columns.shape[0]
     if coef.shape != (outputs, d) or columns.min(initial=0) < 0 or columns.max(initial=0) >= n_classes:
@@ -539,6 +541,10 @@ def _load_context(mfile: Path, afile: Path, meta: Any, arrays: SavedArrays, n_cl
     C = meta.get("C")
     if C is not None and not _positive(C):
         raise DataFormatError(mfile, f"contexts ({b}/{m}): C", "null or a positive number")
+    if rate is not None and not _positive(rate):
+        raise DataFormatError(mfile, f"contexts ({b}/{m}): rate", f"null or a positive number, found {rate!r}")
+    if rel is not None and not (isinstance(rel, int | float) and not isinstance(rel, bool) and 0 <= rel <= 1):
+        raise DataFormatError(mfile, f"contexts ({b}/{m}): reliability", f"null or a number in [0, 1], found {rel!r}")
     rate = None if rate is None else float(rate)
     featurizer = _load_featurizer(mfile, afile, meta, arrays, (b, m, rate, d))
     return ContextModel(b, m, rate, float("nan") if rel is None else float(rel),

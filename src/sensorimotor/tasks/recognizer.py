@@ -14,6 +14,7 @@ against the schema and names the key that does not match.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict
@@ -235,6 +236,8 @@ class InteractiveRecognizer:
         expect_field(mfile, meta, "schema_version", int, equals=SCHEMA_VERSION)
         classes = expect_field(mfile, meta, "classes", list)
         k = expect_field(mfile, meta, "k", int)
+        if k < 1:
+            raise DataFormatError(mfile, "k", f"an integer >= 1, found {k}")
         mods = expect_field(mfile, meta, "modalities", dict)
         ctx_meta = expect_field(mfile, meta, "contexts", list)
         oof_b = expect_field(mfile, meta, "oof_behaviors", list)
@@ -305,7 +308,11 @@ def _load_contexts(
         k = c.get("k")  # a model saved before per-context k uses the model's
         if k is not None and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
             raise DataFormatError(mfile, f"contexts[{i}].k", f"null or an integer >= 1, found {k!r}")
-        contexts[(b, m)] = {"tokens": tokens, "codes": codes, "weight": float(c.get("weight", 1.0))}
+        weight = c.get("weight", 1.0)
+        number = isinstance(weight, int | float) and not isinstance(weight, bool)
+        if not (number and math.isfinite(weight) and weight >= 0):
+            raise DataFormatError(mfile, f"contexts[{i}].weight", f"a finite number >= 0, found {weight!r}")
+        contexts[(b, m)] = {"tokens": tokens, "codes": codes, "weight": float(weight)}
         if k is not None:
             contexts[(b, m)]["k"] = k
     return contexts
