@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import unicodedata
 
-_PLURALS = {"category": "categories", "property": "properties", "modality": "modalities"}
-
-
 def plural(n: int, word: str) -> str:
-    """``1 object``, ``2 objects``, ``2 categories``."""
-    return f"{n} {word}" if n == 1 else f"{n} {_PLURALS.get(word, word + 's')}"
+    """``1 object``, ``2 objects``, ``2 categories``, ``3 hidden entries``."""
+    if n == 1:
+        return f"{n} {word}"
+    many = word[:-1] + "ies" if word.endswith("y") and word[-2:-1] not in "aeiou" else word + "s"
+    return f"{n} {many}"
 
 
 #: Unicode categories a terminal may act on rather than show: controls (ESC, BEL, CR, ...),

@@ -657,3 +657,20 @@ def test_csv_wav_reads_float_wav(tmp_path: Path) -> None:
     ds = load_csv_wav(root)
     np.testing.assert_array_equal(ds.interaction("ball/tap/1").signals["mic"].samples[:, 0], [0.5, -0.25, 1.0])
     assert ds.modality_specs["mic"].description.startswith("WAV audio (32-bit float) as float32")
+
+
+def test_hidden_files_are_skipped_saying_so(tmp_path: Path) -> None:
+    import shutil
+    import warnings
+
+    from sensorimotor.errors import SensorimotorWarning
+
+    src = tmp_path / "src"
+    shutil.copytree(example_path("features-csv"), src)
+    (src / "..evil_audio.csv").write_text("object,trial,f1\\n")
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        ds = load_features_csv(src)
+    said = [str(w.message) for w in seen if issubclass(w.category, SensorimotorWarning)]
+    assert said == [f"{src}: skipped 1 hidden entry (a name starting with '.'): ..evil_audio.csv"]
+    assert len(ds) == len(load_features_csv(example_path("features-csv")))

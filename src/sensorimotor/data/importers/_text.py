@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sensorimotor.errors import DataFormatError
+from sensorimotor.errors import DataFormatError, SensorimotorWarning
 
 #: The largest trial number accepted: far above any real count of trials, far below int64
 #: (which the store writes), so that a typo such as ``1e20`` is caught where it is read.
@@ -204,3 +204,19 @@ def iter_csv_rows(path: Path, *, delimiter: str = ",", skip_blank: bool = True) 
         if skip_blank and not any(c.strip() for c in row):
             continue
         yield start, row
+
+
+def warn_hidden(folder: Path, names: Sequence[str]) -> None:
+    """Say, as one warning line, which hidden entries (names starting with ``.``) of ``folder`` an importer skips."""
+    if not names:
+        return
+    import warnings
+
+    from sensorimotor.wording import plural, printable
+
+    shown = ", ".join(printable(n) for n in names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+    warnings.warn(
+        f"{printable(str(folder))}: skipped {plural(len(names), 'hidden entry')} (a name starting with '.'): {shown}",
+        SensorimotorWarning,
+        stacklevel=3,
+    )

@@ -28,6 +28,7 @@ from sensorimotor.data.importers._text import (
     parse_floats,
     read_text,
     require_file,
+    warn_hidden,
 )
 from sensorimotor.data.records import (
     DatasetInfo,
@@ -293,10 +294,11 @@ def load_icub_grasp(src: str | PathLike[str], *, include_unreliable: bool = Fals
     known = RELIABLE_OBJECTS + UNRELIABLE_OBJECTS
     included = RELIABLE_OBJECTS + (UNRELIABLE_OBJECTS if include_unreliable else ())
     files: dict[tuple[str, int], Path] = {}
+    warn_hidden(folder, [p.name for p in sorted(folder.iterdir()) if p.name.startswith(".")])
     for path in sorted(folder.iterdir()):
         match = _FILE_RE.match(path.name)
         if path.name.startswith(".") or (path.is_dir() and match is None):
-            continue  # hidden entries and other folders are not grasps
+            continue  # hidden entries (said above) and other folders are not grasps
         if match is None:
             raise DataFormatError(path, None, "expected a grasp file named <object>_<trial>.txt")
         # A directory or a link loop named like a grasp is a grasp that cannot be read.

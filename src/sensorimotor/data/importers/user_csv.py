@@ -32,6 +32,7 @@ from sensorimotor.data.importers._text import (
     parse_float,
     parse_trial,
     require_file,
+    warn_hidden,
 )
 from sensorimotor.data.records import (
     DatasetInfo,
@@ -399,9 +400,13 @@ def load_features_csv(src: str | PathLike[str], *, allow_outside: bool = False) 
     objects = {o.name: o for o in objects_list}
     mapping = _context_map(root, allow_outside)
     files = dict.fromkeys(mapping)
+    hidden = []
     for p in sorted(root.glob("*.csv")):
-        if p.name not in (OBJECTS_FILE, CONTEXTS_FILE) and not p.name.startswith("."):
+        if p.name.startswith("."):
+            hidden.append(p.name)
+        elif p.name not in (OBJECTS_FILE, CONTEXTS_FILE):
             files.setdefault(p)
+    warn_hidden(root, hidden)
     if not files:
         raise DataFormatError(root, None, "expected at least one context file <behavior>_<modality>.csv")
 
