@@ -24,20 +24,26 @@ FORMAT_VERSION = 1
 #: Property types an object may carry.
 PropertyType = Literal["number", "string", "words"]
 
-_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
+#: A behaviour or modality key: it names files (``<behavior>_<modality>.csv`` in an export), so
+#: it is short enough for any file system (with what is added to it) and matched whole
+#: (``fullmatch``: ``$`` alone would let ``lift\n`` through).
+NAME_MAX = 100
+_NAME_RE = re.compile(rf"[A-Za-z0-9][A-Za-z0-9_.\-]{{0,{NAME_MAX - 1}}}")
 
 
 def check_name(kind: str, name: str) -> str:
     """Return ``name`` if it is a valid behaviour or modality key, else raise.
 
     Keys are used in file names, so they are limited to letters, digits, ``_``, ``.``
-    and ``-``, starting with a letter or digit.
+    and ``-``, starting with a letter or digit, at most :data:`NAME_MAX` characters.
     """
-    if not isinstance(name, str) or not _NAME_RE.match(name):
+    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
+        shown = repr(name) if not isinstance(name, str) or len(name) <= 60 else repr(name[:60]) + "..."
         raise DataFormatError(
             None,
-            f"{kind} {name!r}",
-            "expected a name of letters, digits, '_', '.' or '-' starting with a letter or digit",
+            f"{kind} {shown}",
+            f"expected a name of letters, digits, '_', '.' or '-' starting with a letter or digit, at most "
+            f"{NAME_MAX} characters",
         )
     return name
 

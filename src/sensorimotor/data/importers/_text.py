@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import errno
+import io
 import math
 import os
 import stat
@@ -99,11 +100,16 @@ def optional_file(path: Path) -> bool:
     return True
 
 
-def read_text(path: Path) -> str:
-    """A file's text as UTF-8 (with a clear error for binary or mis-encoded files)."""
+def read_text(path: Path, *, newline: str | None = None) -> str:
+    """A file's text as UTF-8 (with a clear error for binary or mis-encoded files).
+
+    ``newline`` as :func:`open`'s: None turns CR and CRLF into LF; ``""`` keeps them as they
+    are (a CSV reader, which must see a CR inside a quoted cell as it is).
+    """
     require_file(path)
     try:
-        return path.read_text(encoding="utf-8-sig")
+        with path.open(encoding="utf-8-sig", newline=newline) as f:
+            return f.read()
     except UnicodeDecodeError as exc:
         raise DataFormatError(path, f"byte {exc.start}", "expected UTF-8 text") from None
     except OSError as exc:  # removed or made unreadable since the check, or an I/O error
@@ -183,8 +189,10 @@ def parse_floats(
 
 def iter_csv_rows(path: Path, *, delimiter: str = ",", skip_blank: bool = True) -> Iterator[tuple[int, list[str]]]:
     """(1-based number of its first line, cells) for each row of a CSV file."""
-    text = read_text(path)
-    reader = csv.reader(text.splitlines(), delimiter=delimiter)
+    text = read_text(path, newline="")
+    # The csv module splits the rows itself: a quoted cell keeps its newline, and only CR and LF
+    # end a row (str.splitlines also breaks at U+2028, U+0085, \x0c, \x1e..., inside quotes too).
+    reader = csv.reader(io.StringIO(text, newline=""), delimiter=delimiter)
     while True:
         start = reader.line_num + 1
         try:
