@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import unicodedata
 
+
 def plural(n: int, word: str) -> str:
     """``1 object``, ``2 objects``, ``2 categories``, ``3 hidden entries``."""
     if n == 1:
