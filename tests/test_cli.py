@@ -157,6 +157,35 @@ def test_an_unexpected_error_is_one_line_and_debug_shows_the_traceback(
         main(["--debug", "experiments"])
 
 
+@pytest.mark.parametrize(
+    ("code", "path", "expected"),
+    [
+        ("ENOSPC", "/runs/x/results.json",
+         "error: /runs/x/results.json: no space left on the device (ENOSPC); free some space, or write elsewhere"),
+        ("EROFS", "/mnt/ro/model.json", "error: /mnt/ro/model.json: the file system is read-only (EROFS); write"),
+        ("EACCES", "/runs/a\nb", "error: '/runs/a\\nb': permission denied (EACCES)"),
+    ],
+)
+def test_a_full_or_read_only_disk_is_one_line_naming_the_path_and_the_cause(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], code: str, path: str, expected: str
+) -> None:
+    import errno
+    import os
+
+    from sensorimotor import cli
+
+    number = getattr(errno, code)
+
+    def full(args: object) -> int:
+        raise OSError(number, os.strerror(number), path)
+
+    monkeypatch.setattr(cli, "_cmd_experiments", full)
+    assert main(["experiments"]) == 1
+    err = capsys.readouterr().err
+    # Not the internal-error line ("rerun with --debug"): the disk is the user's to fix.
+    assert err.count("\n") == 1 and err.startswith(expected) and "--debug" not in err
+
+
 def test_quiet_and_debug_go_before_or_after_the_command(capsys: pytest.CaptureFixture[str]) -> None:
     for argv in (["--quiet", "experiments"], ["experiments", "--quiet"], ["--debug", "--quiet", "experiments"]):
         assert main(argv) == 0
@@ -496,3 +525,16 @@ def test_an_ascii_terminal_gets_escapes_not_a_crash(stored: Path, tmp_path: Path
     done = subprocess.run(argv, capture_output=True, env=env, timeout=300, check=False)
     assert done.returncode == 0, done.stderr.decode(errors="replace")
     assert b"\\xb1" in done.stdout and b"wrote " in done.stdout  # the headline's +-, escaped
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full on this system")
+def test_output_to_a_full_device_is_one_line() -> None:
+    import subprocess
+    import sys
+
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "sensorimotor", "experiments"], stdout=full,
+                              stderr=subprocess.PIPE, timeout=120, check=False)  # fmt: skip
+    err = done.stderr.decode()
+    assert done.returncode == 1 and err.count("\n") == 1, err
+    assert err.startswith("error: writing the output: no space left on the device (ENOSPC)")

@@ -18,7 +18,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sensorimotor import __version__
-from sensorimotor.errors import InvalidOptionError, SensorimotorError, SensorimotorWarning, SimulationError, one_line
+from sensorimotor.errors import (
+    InvalidOptionError,
+    SensorimotorError,
+    SensorimotorWarning,
+    SimulationError,
+    disk_error_line,
+    one_line,
+)
 from sensorimotor.processes import EXIT_TERMINATED, TerminatedError, check_workers, sigterm_as_interrupt
 from sensorimotor.wording import plural, printable
 
@@ -1145,7 +1152,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         # A dependency's or our own bug: still one line, the traceback only with --debug.
         if args.debug:
             raise
-        print(f"error: {one_line(exc)} (rerun with --debug for the traceback)", file=sys.stderr)
+        disk = disk_error_line(exc)  # a full or read-only disk is the user's to fix, not a bug
+        print(f"error: {disk}" if disk else f"error: {one_line(exc)} (rerun with --debug for the traceback)",
+              file=sys.stderr)  # fmt: skip
         return EXIT_PROBLEMS
 
 

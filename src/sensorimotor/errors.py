@@ -47,6 +47,37 @@ def one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: " + "; ".join(lines) if lines else type(exc).__name__
 
 
+#: What the disk said, for the errors a person can act on (``errno`` name -> words and a fix).
+_DISK_ERRORS = {
+    "ENOSPC": ("no space left on the device", "free some space, or write elsewhere (--out)"),
+    "EDQUOT": ("the disk quota is used up", "free some space, or write elsewhere (--out)"),
+    "EROFS": ("the file system is read-only", "write elsewhere (--out)"),
+    "EACCES": ("permission denied", "write elsewhere (--out), or change the folder's permissions"),
+    "EPERM": ("operation not permitted", "write elsewhere (--out), or change the folder's permissions"),
+}
+
+
+def disk_error_line(exc: BaseException) -> str | None:
+    """A full, read-only or forbidden disk as one line naming the path and the cause, else None.
+
+    ``[Errno 28] No space left on device: '/runs/x/results.json'`` becomes
+    ``/runs/x/results.json: no space left on the device (ENOSPC); free some space, or write
+    elsewhere (--out)``. Paths are shown escaped, so a newline in one cannot break the line.
+    """
+    import errno as errno_names
+
+    code = getattr(exc, "errno", None)
+    name = errno_names.errorcode.get(code) if isinstance(code, int) else None
+    if not isinstance(exc, OSError) or name not in _DISK_ERRORS:
+        return None
+    words, fix = _DISK_ERRORS[name]
+    if exc.filename is None:  # a stream: the terminal's output redirected to a full disk, say
+        return f"writing the output: {words} ({name}); free some space, or send the output elsewhere"
+    path = exc.filename
+    shown = path if isinstance(path, str) and path.isprintable() else repr(path)
+    return f"{shown}: {words} ({name}); {fix}"
+
+
 def check_positive_integer(name: str, value: object, what: str = "") -> None:
     """Raise a one-line :class:`SensorimotorError` unless ``value`` is an integer >= 1 (not a bool).
 
