@@ -371,3 +371,22 @@ def test_an_experiment_without_a_typed_config_is_refused() -> None:
     with pytest.raises(SensorimotorError, match="'untyped-demo' declares no Config"):
         register(Untyped)
     assert "untyped-demo" not in EXPERIMENTS
+
+
+def test_a_run_recorded_with_the_old_fingerprint_still_resumes(dataset: Path, tmp_path: Path) -> None:
+    import json
+
+    from sensorimotor.data.store import dataset_fingerprint, legacy_dataset_fingerprint
+    from sensorimotor.errors import SensorimotorError
+
+    out = tmp_path / "run"
+    first = run_experiment("recognition", dataset, out, scheduler="serial", overrides=OVERRIDES, show_progress=False)
+    run = json.loads((out / "run.json").read_text())
+    (out / "run.json").write_text(json.dumps(run | {"data_fingerprint": legacy_dataset_fingerprint(dataset)}))
+    again = run_experiment("recognition", dataset, out, scheduler="serial", overrides=OVERRIDES, show_progress=False)
+    assert again.timing.units_resumed == again.timing.units and again.metrics == first.metrics
+    assert json.loads((out / "run.json").read_text())["data_fingerprint"] == dataset_fingerprint(dataset)
+    # Any other old fingerprint is another dataset, refused as before.
+    (out / "run.json").write_text(json.dumps(run | {"data_fingerprint": "0" * 64}))
+    with pytest.raises(SensorimotorError, match="holds checkpoints of a run with another"):
+        run_experiment("recognition", dataset, out, scheduler="serial", overrides=OVERRIDES, show_progress=False)

@@ -1417,6 +1417,23 @@ def dataset_fingerprint(path: str | PathLike[str]) -> str:
     return h.hexdigest()
 
 
+def legacy_dataset_fingerprint(path: str | PathLike[str]) -> str:
+    """The fingerprint of sensorimotor before content-only fingerprints (of the files as stored).
+
+    Kept so that a run started before the change still resumes: the runner accepts a run
+    directory whose ``run.json`` holds this value for the same dataset (and then records
+    :func:`dataset_fingerprint` in its place).
+    """
+    root = Path(path)
+    schema = read_schema(root)
+    files = schema["files"]
+    h = hashlib.sha256(b"sensorimotor-dataset-fingerprint/1\n")
+    h.update(_canonical_json({k: v for k, v in schema.items() if k != "checksum"}))
+    for key in ("objects", "interactions"):
+        h.update(file_sha256(root / files[key]).encode())
+    return h.hexdigest()
+
+
 #: Schema keys that say where the data are stored, not what they are (:func:`dataset_fingerprint`).
 _STORAGE_SCHEMA_KEYS = frozenset({"checksum", "files", "generation"})
 

@@ -40,7 +40,7 @@ import pyarrow.parquet as pq
 
 from sensorimotor import __version__
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.store import dataset_fingerprint, open_dataset
+from sensorimotor.data.store import dataset_fingerprint, legacy_dataset_fingerprint, open_dataset
 from sensorimotor.errors import SensorimotorError, SensorimotorWarning, one_line
 from sensorimotor.evaluation.results import ExperimentResult, Timing
 from sensorimotor.experiments.base import Experiment, Unit, UnitOutput, get_experiment
@@ -195,7 +195,7 @@ def prepare_out_dir(path: str | os.PathLike[str], *, option: str = "--out", keep
     return out
 
 
-def _check_run_file(out: Path, identity: Mapping[str, Any], fresh: bool) -> None:
+def _check_run_file(out: Path, identity: Mapping[str, Any], fresh: bool, data: Path | None = None) -> None:
     prepare_out_dir(out)
     path = out / RUN_FILE
     if path.is_file() and not fresh:
@@ -203,18 +203,33 @@ def _check_run_file(out: Path, identity: Mapping[str, Any], fresh: bool) -> None
             previous = json.loads(path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError):
             previous = None
-        if previous != json.loads(json.dumps(identity)):
+        expected = json.loads(json.dumps(identity))
+        if previous == expected:
+            return
+        if not (data is not None and _same_run_before_content_fingerprints(previous, expected, data)):
             raise SensorimotorError(
                 f"{out}: holds checkpoints of a run with another experiment, configuration or dataset; "
                 "use another --out, or --fresh to discard them"
             )
-        return
+        fresh = False  # the same run, recorded with the old fingerprint: keep its checkpoints, record the new one
     if fresh and (out / CHECKPOINT_DIR).is_dir():
         for p in (out / CHECKPOINT_DIR).glob("*.npz"):
             p.unlink()
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(identity, indent=2) + "\n")
     os.replace(tmp, path)
+
+
+def _same_run_before_content_fingerprints(previous: Any, expected: Mapping[str, Any], data: Path) -> bool:
+    """Whether ``previous`` is this run as recorded before content-only fingerprints (same data, old sum)."""
+    if not isinstance(previous, dict) or set(previous) != set(expected):
+        return False
+    if any(previous[k] != v for k, v in expected.items() if k != "data_fingerprint"):
+        return False
+    try:
+        return bool(previous["data_fingerprint"] == legacy_dataset_fingerprint(data))
+    except (OSError, SensorimotorError):
+        return False
 
 
 # -- backends -------------------------------------------------------------------------
@@ -440,7 +455,7 @@ def run_experiment(
         _probe_scheduler(backend.address)  # before any work, and in a moment rather than Dask's 30 s
     fingerprint = dataset_fingerprint(data_path)
     identity = {"experiment": name, "config": config, "data_fingerprint": fingerprint}
-    _check_run_file(out_dir, identity, fresh)
+    _check_run_file(out_dir, identity, fresh, data_path)
 
     units = experiment.units(dataset, typed)
     keys = [u.key for u in units]
