@@ -81,3 +81,17 @@ def check_headline(out_dir: Path, *, derived: Sequence[float] = ()) -> list[Any]
 def headline_check() -> Callable[..., list[Any]]:
     """:func:`check_headline`, for the tests of each experiment."""
     return check_headline
+
+
+@pytest.fixture
+def few_minirocket_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
+    """84 MiniRocket kernels (its fewest) keep the classifiers fast; the path is the same (serial runs only)."""
+    from sensorimotor.tasks import recognition
+
+    monkeypatch.setattr(recognition, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})
+
+
+@pytest.fixture(scope="session")
+def sktime() -> Any:
+    """The sktime module; the test skips where the peers extra is not installed."""
+    return pytest.importorskip("sktime", reason="MiniRocket needs the peers extra (sktime)")

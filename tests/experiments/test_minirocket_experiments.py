@@ -17,20 +17,11 @@ from sensorimotor.errors import InvalidOptionError
 from sensorimotor.experiments.base import EXPERIMENTS, Unit
 from sensorimotor.experiments.runner import run_experiment
 from sensorimotor.optional import MissingExtraError
-from sensorimotor.tasks import recognition
 from sensorimotor.tasks.active import POLICIES
 from sensorimotor.tasks.recognition import fold_rows, protocol_splitter
 
-
-@pytest.fixture(autouse=True)
-def few_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
-    """84 kernels (MiniRocket's fewest) keep the classifiers fast; the path is the same (serial runs only)."""
-    monkeypatch.setattr(recognition, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})
-
-
-@pytest.fixture(scope="module")
-def sktime() -> Any:
-    return pytest.importorskip("sktime", reason="MiniRocket needs the peers extra (sktime)")
+# 84 kernels (MiniRocket's fewest) keep the classifiers fast; the path is the same (tests/conftest.py).
+pytestmark = pytest.mark.usefixtures("few_minirocket_kernels")
 
 
 def _dataset(seed: int = 1) -> Dataset:

@@ -10,7 +10,6 @@ import pytest
 
 from sensorimotor.data.synthetic import make_synthetic_dataset
 from sensorimotor.errors import InvalidOptionError
-from sensorimotor.tasks import recognition
 from sensorimotor.tasks.recognition import (
     MINIROCKET_SERIES,
     context_features,
@@ -21,16 +20,8 @@ from sensorimotor.tasks.recognition import (
     stream_row,
 )
 
-
-@pytest.fixture(autouse=True)
-def few_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
-    """84 kernels (MiniRocket's fewest) keep the classifiers fast; the path is the same."""
-    monkeypatch.setattr(recognition, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})
-
-
-@pytest.fixture(scope="module")
-def sktime() -> Any:
-    return pytest.importorskip("sktime", reason="MiniRocket needs the peers extra (sktime)")
+# 84 kernels (MiniRocket's fewest) keep the classifiers fast; the path is the same (tests/conftest.py).
+pytestmark = pytest.mark.usefixtures("few_minirocket_kernels")
 
 
 def test_a_stream_context_holds_its_panel_and_a_feature_context_its_features() -> None:

@@ -1405,10 +1405,11 @@ def dataset_fingerprint(path: str | PathLike[str]) -> str:
         f = root / files[key]
         if not f.is_file():
             raise DataFormatError(f, None, "expected this manifest file (named in schema.json)")
-        actual = file_sha256(f)
+        raw = f.read_bytes()  # one read: hashed, then parsed
+        actual = hashlib.sha256(raw).hexdigest()
         if actual != files[f"{key}_sha256"]:
             raise ChecksumError(f, None, f"expected SHA-256 {files[key + '_sha256']} (from schema.json), got {actual}")
-        rows = pq.read_table(f).to_pylist()
+        rows = pq.read_table(pa.BufferReader(raw)).to_pylist()
         if key == "interactions":
             rows = sorted((_content_row(r) for r in rows), key=lambda r: str(r["id"]))
         else:

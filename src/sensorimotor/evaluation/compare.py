@@ -31,6 +31,7 @@ __all__ = [
     "FriedmanTest",
     "MeanCI",
     "cliques",
+    "float_or_nan",
     "friedman_chi2_from_ranks",
     "friedman_nemenyi",
     "iman_davenport",
@@ -79,7 +80,7 @@ class MeanCI:
 
     @classmethod
     def from_json(cls, obj: Mapping[str, Any]) -> MeanCI:
-        return cls(_float(obj["mean"]), _float(obj["half_width"]), int(obj["n"]), float(obj["confidence"]))
+        return cls(float_or_nan(obj["mean"]), float_or_nan(obj["half_width"]), int(obj["n"]), float(obj["confidence"]))
 
 
 def _finite_or_none(x: float) -> float | str | None:
@@ -89,7 +90,8 @@ def _finite_or_none(x: float) -> float | str | None:
     return float(x) if math.isfinite(x) else None
 
 
-def _float(x: Any) -> float:
+def float_or_nan(x: Any) -> float:
+    """A number read back from JSON: null (a NaN written as JSON holds it) as NaN."""
     return math.nan if x is None else float(x)
 
 
@@ -273,12 +275,12 @@ class FriedmanTest:
         return cls(
             methods=tuple(str(m) for m in obj["methods"]),
             datasets=tuple(str(d) for d in obj["datasets"]),
-            mean_ranks=tuple(_float(r) for r in obj["mean_ranks"]),
-            statistic=_float(obj["statistic"]),
-            p_value=_float(obj["p_value"]),
-            f_statistic=_float(obj["f_statistic"]),
-            f_p_value=_float(obj["f_p_value"]),
-            critical_difference=_float(obj["critical_difference"]),
+            mean_ranks=tuple(float_or_nan(r) for r in obj["mean_ranks"]),
+            statistic=float_or_nan(obj["statistic"]),
+            p_value=float_or_nan(obj["p_value"]),
+            f_statistic=float_or_nan(obj["f_statistic"]),
+            f_p_value=float_or_nan(obj["f_p_value"]),
+            critical_difference=float_or_nan(obj["critical_difference"]),
             alpha=float(obj["alpha"]),
             reason=str(obj["reason"]),
         )

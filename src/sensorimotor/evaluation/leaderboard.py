@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from sensorimotor.errors import DataFormatError
-from sensorimotor.evaluation.compare import FriedmanTest, MeanCI, friedman_nemenyi, mean_ci, ranks
+from sensorimotor.evaluation.compare import FriedmanTest, MeanCI, float_or_nan, friedman_nemenyi, mean_ci, ranks
 from sensorimotor.evaluation.results import write_json
 
 __all__ = [
@@ -49,10 +49,6 @@ CELL_STATUSES = ("ran", "inapplicable", "not run")
 
 def _num(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
-
-
-def _float(x: Any) -> float:
-    return math.nan if x is None else float(x)
 
 
 def _ci_json(ci: MeanCI | None) -> dict[str, Any] | None:
@@ -126,12 +122,12 @@ class Cell:
             status=str(obj["status"]),
             reason=str(obj["reason"]),
             accuracy=_ci(obj["accuracy"]),
-            fold_accuracies=tuple(_float(a) for a in obj["fold_accuracies"]),
+            fold_accuracies=tuple(float_or_nan(a) for a in obj["fold_accuracies"]),
             ece=_ci(obj["ece"]),
             ece_calibrated=_ci(obj["ece_calibrated"]),
-            seconds=_float(obj["seconds"]),
-            seconds_per_fold=_float(obj["seconds_per_fold"]),
-            rank=_float(obj["rank"]),
+            seconds=float_or_nan(obj["seconds"]),
+            seconds_per_fold=float_or_nan(obj["seconds_per_fold"]),
+            rank=float_or_nan(obj["rank"]),
         )
 
 
@@ -222,9 +218,9 @@ class MethodEntry:
         return cls(
             str(obj["name"]),
             str(obj["summary"]),
-            _float(obj["mean_rank"]),
+            float_or_nan(obj["mean_rank"]),
             int(obj["datasets"]),
-            _float(obj["seconds"]),
+            float_or_nan(obj["seconds"]),
         )
 
 
@@ -315,7 +311,7 @@ def _spread_ci(spread: Mapping[str, Any] | None) -> MeanCI | None:
     """The t interval of a stored spread (``{mean, std, values}``), or None."""
     if not spread:
         return None
-    values = [_float(v) for v in spread.get("values", [])]
+    values = [float_or_nan(v) for v in spread.get("values", [])]
     return mean_ci(values) if values else None
 
 
@@ -332,11 +328,11 @@ def method_cell(method: str, dataset: str, metrics: Mapping[str, Any] | None) ->
         dataset,
         "ran",
         accuracy=_spread_ci(acc),
-        fold_accuracies=tuple(_float(v) for v in acc["values"]),
+        fold_accuracies=tuple(float_or_nan(v) for v in acc["values"]),
         ece=_spread_ci(metrics.get("ece")),
         ece_calibrated=_spread_ci(metrics.get("ece_calibrated")),
-        seconds=_float(metrics.get("seconds")),
-        seconds_per_fold=_float(per_fold.get("mean")),
+        seconds=float_or_nan(metrics.get("seconds")),
+        seconds_per_fold=float_or_nan(per_fold.get("mean")),
     )
 
 

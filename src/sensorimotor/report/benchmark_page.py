@@ -14,7 +14,7 @@ import html
 import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -76,53 +76,42 @@ def leaderboard_table(result: BenchmarkResult) -> Table:
     )
 
 
+def _method_grid(result: BenchmarkResult, caption: str, text: Callable[[Cell], str]) -> Table:
+    """A table of one ``text`` per method (by rank) and dataset that it ran on; MISSING where it did not run."""
+    datasets = _ran_datasets(result)
+    rows = [[name, *(text(c) if c.ran else MISSING for c in (result.cell(name, d) for d in datasets))]
+            for name in _by_rank(result)]  # fmt: skip
+    return Table(caption, ["method", *datasets], rows)
+
+
 def ranks_table(result: BenchmarkResult) -> Table:
     """Each dataset's ranks of the methods that ran on it (1 = best; ties share their mean rank)."""
-    datasets = _ran_datasets(result)
-    rows = []
-    for name in _by_rank(result):
-        cells = [result.cell(name, d) for d in datasets]
-        rows.append([name, *(f"{c.rank:g}" if c.ran and math.isfinite(c.rank) else MISSING for c in cells)])
-    return Table("Ranks per dataset (among the methods that ran there)", ["method", *datasets], rows)
+    return _method_grid(result, "Ranks per dataset (among the methods that ran there)",
+                        lambda c: f"{c.rank:g}" if math.isfinite(c.rank) else MISSING)  # fmt: skip
+
+
+def _ece_text(c: Cell) -> str:
+    if c.ece is None:
+        return MISSING
+    calibrated = f" ({c.ece_calibrated.mean:.3f})" if c.ece_calibrated is not None else ""
+    return f"{c.ece.mean:.3f}{calibrated}"
 
 
 def calibration_table(result: BenchmarkResult) -> Table:
     """Expected calibration error per method and dataset (the calibrated one in brackets)."""
-    datasets = _ran_datasets(result)
-    rows = []
-    for name in _by_rank(result):
-        row = [name]
-        for d in datasets:
-            c = result.cell(name, d)
-            if not c.ran or c.ece is None:
-                row.append(MISSING)
-                continue
-            text = f"{c.ece.mean:.3f}"
-            if c.ece_calibrated is not None:
-                text += f" ({c.ece_calibrated.mean:.3f})"
-            row.append(text)
-        rows.append(row)
-    return Table(
+    return _method_grid(
+        result,
         "Expected calibration error of the fused probabilities, mean over folds (calibrated: in brackets)",
-        ["method", *datasets],
-        rows,
+        _ece_text,
     )
 
 
 def time_table(result: BenchmarkResult) -> Table:
     """Wall time (s) per method and dataset: all its units, and per fold."""
-    datasets = _ran_datasets(result)
-    rows = []
-    for name in _by_rank(result):
-        row = [name]
-        for d in datasets:
-            c = result.cell(name, d)
-            row.append(f"{c.seconds:.1f} ({c.seconds_per_fold:.1f})" if c.ran else MISSING)
-        rows.append(row)
-    return Table(
+    return _method_grid(
+        result,
         "Wall time (s) of each method: all its units on the dataset (per fold in brackets), single-threaded BLAS",
-        ["method", *datasets],
-        rows,
+        lambda c: f"{c.seconds:.1f} ({c.seconds_per_fold:.1f})",
     )
 
 
