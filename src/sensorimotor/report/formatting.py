@@ -81,8 +81,8 @@ def text_table(caption: str, header: Sequence[str], rows: Sequence[Sequence[Any]
     def line(r: Sequence[str]) -> str:
         return "  ".join(c.ljust(w) if j == 0 else c.rjust(w) for j, (c, w) in enumerate(zip(r, widths, strict=True)))
 
-    rule = "  ".join("-" * w for w in widths)
-    return "\n".join([caption, *(line(r).rstrip() for r in cells[:1]), rule, *(line(r).rstrip() for r in cells[1:])])
+    head, *body = (line(r).rstrip() for r in cells)
+    return "\n".join([caption, head, "  ".join("-" * w for w in widths), *body])
 
 
 def yes_no(flag: Any) -> str:
