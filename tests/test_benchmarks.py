@@ -29,3 +29,38 @@ def test_benchmark_smoke_run(script: str) -> None:
     )
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     assert "|" in run.stdout or "----" in run.stdout  # a table was printed
+
+
+def test_audio_levels_measures_peaks_clipping_and_floor(tmp_path: Path) -> None:
+    import numpy as np
+
+    from sensorimotor.data import build_dataset
+
+    sys.path.insert(0, str(BENCH))
+    try:
+        import audio_levels
+    finally:
+        sys.path.remove(str(BENCH))
+    rng = np.random.default_rng(0)
+    quiet = np.rint(rng.normal(0.0, 4.0, 4410)).astype(np.int16)  # a floor of ~4 LSB RMS
+    loud = quiet.copy()
+    loud[2000] = 32767  # one clipped sample: 0 dBFS
+    soft = quiet.copy()
+    soft[3000] = 3277  # -20 dBFS
+    build_dataset(
+        {"a": {"category": "c"}, "b": {"category": "c"}},
+        [
+            {"object": "a", "behavior": "drop", "streams": {"audio": loud}},
+            {"object": "b", "behavior": "drop", "streams": {"audio": soft}},
+            {"object": "b", "behavior": "drop", "streams": {"audio": soft}},
+            {"object": "a", "behavior": "lift", "streams": {"audio": quiet}},
+        ],
+        streams={"audio": {"rate": 44100.0}},
+        out=tmp_path / "ds",
+    )
+    rows = {row["behavior"]: row for row in audio_levels.levels(tmp_path / "ds", "audio")}
+    assert rows["drop"]["recordings"] == 3 and rows["drop"]["clipped"] == 1
+    assert rows["drop"]["peak_max_dbfs"] == 0.0
+    assert rows["drop"]["peak_p50_dbfs"] == -20.0  # 3277 of 32768
+    assert 3.0 < float(rows["lift"]["floor_rms_lsb"]) < 5.0
+    assert rows["lift"]["clipped"] == 0 and float(rows["lift"]["peak_max_dbfs"]) < -60.0
