@@ -8,6 +8,8 @@ theme:
   features:
     - content.code.copy
     - navigation.sections
+exclude_docs: |
+  hooks/
 validation:
   nav:
     omitted_files: warn
@@ -36,6 +38,8 @@ plugins:
             heading_level: 2
             members_order: source
             filters: ["!^_"]
+            extensions:
+              - docs/hooks/sphinx_roles.py:SphinxRoles
 nav:
   - Home: index.md
   - Installing: install.md
