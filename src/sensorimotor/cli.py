@@ -600,7 +600,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     check_workers(args.workers)
     # Before the simulation, which takes minutes: a bad --out would fail only after it.
-    prepare_out_dir(args.out, keep=False)
+    prepare_out_dir(args.out, keep=False, kind="run")
     t0 = time.perf_counter()
     cache = _demo_cache(args)
     preset = get_preset("demo")
@@ -643,7 +643,7 @@ def _cmd_model_fit(args: argparse.Namespace) -> int:
     from sensorimotor.experiments.runner import prepare_out_dir
     from sensorimotor.tasks.recognizer import InteractiveRecognizer
 
-    prepare_out_dir(args.out, keep=False)  # before the training, not after it
+    prepare_out_dir(args.out, keep=False, kind="model")  # before the training, not after it
     dataset = open_dataset(args.data)
     if args.hold_out_trial is not None:
         trials = sorted({r.trial for r in dataset.records})
@@ -712,7 +712,7 @@ def _cmd_model_fit_active(args: argparse.Namespace) -> int:
     from sensorimotor.experiments.runner import prepare_out_dir
     from sensorimotor.tasks.active_model import ActiveModel
 
-    prepare_out_dir(args.out, keep=False)  # before the training, not after it
+    prepare_out_dir(args.out, keep=False, kind="model")  # before the training, not after it
     dataset = open_dataset(args.data)
     _require_active_data(dataset, args)
     model = ActiveModel.fit(
@@ -789,6 +789,42 @@ def _stop_rule(args: argparse.Namespace) -> Any:
     return StopRule(args.confidence, args.min_gain_per_cost, args.budget or float("inf"), args.min_accuracy_gain)
 
 
+def _is_session_log(path: Path) -> bool:
+    """Whether ``path`` is a session log that ``explore`` wrote (its first record is the session's)."""
+    try:
+        with path.open("rb") as fh:
+            first = json.loads(fh.readline(1 << 20))
+    except (OSError, ValueError, RecursionError):
+        return False
+    return isinstance(first, dict) and first.get("record") == "session"
+
+
+def _check_session_out(out: Path, stems: list[Path]) -> None:
+    """Before the exploration: ``out`` can be written, and what it would write replaces only ours.
+
+    ``out`` may not be a dataset, a run or a saved model; a session log or figure of the same
+    name may be replaced only if it is a session of ours (its ``.jsonl`` says so).
+    """
+    from sensorimotor.data.store import SCHEMA_FILE
+    from sensorimotor.experiments.runner import RUN_FILE, prepare_out_dir
+
+    prepare_out_dir(out, keep=False)  # a file, a read-only mount: one line now, not after the exploration
+    for marker, what in ((SCHEMA_FILE, "a dataset"), (RUN_FILE, "a run"), ("model.json", "a saved model")):
+        if (out / marker).is_file():
+            raise SensorimotorError(
+                f"--out {printable(str(out))}: is {what}; session logs go into a directory of their own "
+                "(a new or empty one, or one of earlier sessions)"
+            )
+    for stem in stems:
+        log, figure = stem.with_suffix(".jsonl"), stem.with_suffix(".png")
+        taken = [p for p in (log, figure) if p.exists() or p.is_symlink()]
+        if taken and not _is_session_log(log):
+            raise SensorimotorError(
+                f"--out {printable(str(out))}: {printable(taken[0].name)} exists and is not a session of ours; "
+                "refusing to replace it: use another --out"
+            )
+
+
 def _cmd_explore(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -824,6 +860,7 @@ def _cmd_explore(args: argparse.Namespace) -> int:
         )
     rule = None if args.policy == "all" else _stop_rule(args)
     out = Path(args.out)
+    _check_session_out(out, [out / f"{obj}-trial{trial}-{args.policy}" for obj in objects])
     correct = 0
     for obj in objects:
         truth = model.answers.get(obj)
@@ -882,7 +919,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     for m in methods or []:
         METHODS.lookup(m)  # an unknown name: one line listing the methods, before any work
     overrides = _parse_set(args.set or [])
-    prepare_out_dir(args.out, keep=False)  # before the data are made, which takes minutes
+    prepare_out_dir(args.out, keep=False, kind="benchmark")  # before the data are made, which takes minutes
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr))
     t0 = time.perf_counter()
     if args.data:

@@ -106,6 +106,25 @@ def test_fit_active_and_explore_from_the_cli(
     assert "in the model's training data" in capsys.readouterr().err
     assert main(["explore", "--model", str(model), "--scene", "ordering32", "--out", str(out)]) != 0
     assert "explore needs a model trained" in capsys.readouterr().err
+    # Issue 27 item 1: a session of ours is replaced; someone else's file of that name, a
+    # dataset or a model is refused before the robot moves.
+    assert main(args) == 0
+    capsys.readouterr()
+    log.write_text("my own notes\n")
+    assert main(args) == 2
+    assert "is not a session of ours; refusing to replace it" in capsys.readouterr().err
+    assert log.read_text() == "my own notes\n"
+    for other, what in ((simulated, "a dataset"), (model, "a saved model")):
+        before = sorted(p.name for p in other.iterdir())
+        assert main([*args[:-1], str(other)]) == 2
+        assert f"is {what}; session logs go into a directory of their own" in capsys.readouterr().err
+        assert sorted(p.name for p in other.iterdir()) == before
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "model.json").write_text("{}")
+    assert main(["model", "fit-active", "--data", str(simulated), "--out", str(mine)]) == 2
+    assert "holds files that are not a saved model of ours" in capsys.readouterr().err
+    assert (mine / "model.json").read_text() == "{}"
 
 
 def test_explore_and_reproduce_active_share_the_accuracy_gain_stop() -> None:

@@ -224,7 +224,7 @@ def run_benchmark(
 
     started = _dt.datetime.now(_dt.UTC)
     t0 = time.perf_counter()
-    out_dir = prepare_out_dir(out)
+    out_dir = prepare_out_dir(out, kind="benchmark")
     names = list(methods) if methods else list(METHODS)
     common = dict(overrides or {}) | {"target": target, "methods": names}
     # Every option checked once, before the first dataset (a bad --set is one line at once).

@@ -23,6 +23,7 @@ import json
 import logging
 import os
 import socket
+import stat
 import time
 import warnings
 import zipfile
@@ -166,17 +167,89 @@ def load_checkpoint(out: Path, key: str) -> UnitOutput | None:
     return UnitOutput(values, arrays)
 
 
-def prepare_out_dir(path: str | os.PathLike[str], *, option: str = "--out", keep: bool = True) -> Path:
+#: What each kind of output directory is called in an error, and the file that says it is ours.
+OUTPUT_KINDS: dict[str, tuple[str, str]] = {
+    "run": ("run", RUN_FILE),
+    "model": ("saved model", "model.json"),
+    "benchmark": ("benchmark", RESULTS_FILE),
+}
+
+
+def _json_object(path: Path, max_bytes: int = 16 << 20) -> dict[str, Any] | None:
+    """The JSON object in the regular file ``path`` (not a link, at most ``max_bytes``), or ``None``."""
+    try:
+        st = path.lstat()
+        if not stat.S_ISREG(st.st_mode) or st.st_size > max_bytes:
+            return None
+        content = json.loads(path.read_bytes())
+    except (OSError, ValueError, RecursionError):
+        return None
+    return content if isinstance(content, dict) else None
+
+
+def _is_ours(out: Path, kind: str) -> bool:
+    """Whether the non-empty directory ``out`` is an output of ours of ``kind`` (its marker file says so)."""
+    marker = _json_object(out / OUTPUT_KINDS[kind][1])
+    if marker is None:
+        return False
+    if kind == "run":
+        return isinstance(marker.get("experiment"), str) and isinstance(marker.get("config"), dict)
+    if kind == "model":
+        return str(marker.get("kind", "")).startswith("sensorimotor.")
+    # A benchmark's results.json: the suite's datasets, methods and cells.
+    return {"datasets", "methods", "cells"} <= set(marker)
+
+
+def check_output_owner(out: Path, kind: str, option: str = "--out") -> None:
+    """Refuse to write a ``kind`` output into the existing directory ``out`` unless it is empty or ours.
+
+    The store's rule for every output directory: a run directory (``run.json``), a saved model
+    (``model.json`` of ours) or a benchmark (its ``results.json``) may be written into again; an
+    empty directory may be claimed; anything else, such as a user's own files or a dataset, is
+    refused in one line, before any work, so that nothing of theirs is replaced.
+
+    Raises
+    ------
+    SensorimotorError
+        ``out`` holds files that are not a ``kind`` output of ours.
+    """
+    from sensorimotor.data.store import SCHEMA_FILE
+
+    what, marker = OUTPUT_KINDS[kind]
+    try:
+        if not out.is_dir() or not any(out.iterdir()):
+            return
+    except OSError as exc:
+        raise SensorimotorError(f"{option} {out}: cannot list this directory ({exc.strerror or exc})") from None
+    if _is_ours(out, kind):
+        return
+    if (out / SCHEMA_FILE).is_file():
+        raise SensorimotorError(
+            f"{option} {out}: is a dataset; a {what} is written into a directory of its own (a new or empty one)"
+        )
+    raise SensorimotorError(
+        f"{option} {out}: holds files that are not a {what} of ours (no {marker} of ours); "
+        "refusing to write over them: use a new or empty directory"
+    )
+
+
+def prepare_out_dir(
+    path: str | os.PathLike[str], *, option: str = "--out", keep: bool = True, kind: str | None = None
+) -> Path:
     """Make sure the output directory ``path`` exists or can be created; a one-line error if not.
 
     Called before any work, so that an ``--out`` that is a file, lies under a file or cannot be
     created fails at once, not after the run. ``keep=False`` only probes: the directories it
     created are removed again (for commands that write ``path`` later, and may fail before).
+    ``kind`` (a key of :data:`OUTPUT_KINDS`) also checks that an existing directory is empty or
+    an output of ours of that kind (:func:`check_output_owner`).
     """
     out = Path(path)
     try:
         if out.exists() and not out.is_dir():
             raise SensorimotorError(f"{option} {out}: is an existing file; expected a directory to write into")
+        if kind is not None:
+            check_output_owner(out, kind, option)
         missing = [p for p in (out, *out.parents) if not p.exists()]
         for parent in out.parents:
             if parent.exists():
@@ -196,7 +269,7 @@ def prepare_out_dir(path: str | os.PathLike[str], *, option: str = "--out", keep
 
 
 def _check_run_file(out: Path, identity: Mapping[str, Any], fresh: bool, data: Path | None = None) -> None:
-    prepare_out_dir(out)
+    prepare_out_dir(out, kind="run")
     path = out / RUN_FILE
     if path.is_file() and not fresh:
         try:
