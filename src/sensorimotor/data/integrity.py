@@ -6,6 +6,7 @@ Unlike :func:`~sensorimotor.data.store.open_dataset`, which stops at the first p
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections import Counter
 from collections.abc import Callable, Iterable
@@ -22,9 +23,13 @@ import zarr
 from sensorimotor.data.checksums import array_sha256, file_sha256
 from sensorimotor.data.records import ModalitySpec
 from sensorimotor.data.store import (
+    GENERATION_RETRIES,
     INTERACTIONS_SCHEMA,
+    LOCK_FILE,
     SCHEMA_FILE,
+    committed_checksum,
     legacy_temp_paths,
+    lock_holder,
     orphaned_paths,
     read_feature_part,
     read_schema,
@@ -264,19 +269,33 @@ def _check_arrays(
     return n_arrays
 
 
-def _warn_orphans(c: _Collector) -> None:
-    """Warn of files inside the dataset that no manifest names."""
+def _warn_orphans(c: _Collector, writer: int | None) -> None:
+    """Warn of files inside the dataset that no manifest names (``writer``: the live writer's PID)."""
     try:
-        for p in orphaned_paths(c.root):
-            c.warnings.append(f"{p}: not referenced by any manifest (left by an interrupted write; ignored)")
+        orphans = orphaned_paths(c.root)
     except SensorimotorError as exc:
         c.warnings.append(str(exc))
+        return
+    if writer is not None:
+        if orphans:
+            c.warnings.append(
+                f"{c.root}: {len(orphans)} files written since by the writer (PID {writer}) are not committed yet; "
+                "they are not part of the dataset until it commits them"
+            )
+        return
+    for p in orphans:
+        c.warnings.append(f"{p}: not referenced by any manifest (left by an interrupted write; ignored)")
 
 
 def validate_dataset(
     path: str | PathLike[str], *, progress: Callable[[Iterable[Any], int], Iterable[Any]] | None = None
 ) -> ValidationReport:
     """Re-check a stored dataset completely and report every problem found.
+
+    A dataset that a live writer is appending to (``simulate`` running) is checked as one
+    committed generation: the one ``schema.json`` names when the check starts, checked again
+    on the newest generation if a commit replaced it meanwhile; the report says a writer is
+    at work, and what it has written but not committed is not called an orphan.
 
     Parameters
     ----------
@@ -286,6 +305,25 @@ def validate_dataset(
         ``progress(iterable, total)`` wraps the per-interaction loop (e.g. a progress bar).
     """
     root = Path(path)
+    for _ in range(GENERATION_RETRIES):
+        started = committed_checksum(root)
+        report = _validate_once(root, progress)
+        if report.ok or started is None or committed_checksum(root) == started:
+            break  # a problem while a commit replaced the generation: check the new one
+    writer = lock_holder(root / LOCK_FILE) if root.is_dir() else None
+    if writer is not None:
+        note = (
+            f"{root}: a writer (PID {writer}) is appending to this dataset: this is its last committed "
+            f"generation ({report.interactions} interactions), and it is still growing"
+        )
+        report = dataclasses.replace(report, warnings=(note, *report.warnings))
+    return report
+
+
+def _validate_once(
+    root: Path, progress: Callable[[Iterable[Any], int], Iterable[Any]] | None
+) -> ValidationReport:
+    """One pass of :func:`validate_dataset` over the generation committed when it starts."""
     c = _Collector(root)
     _check_beside(c)
     try:
@@ -317,5 +355,5 @@ def validate_dataset(
         where = f"{f}: row {i} (interaction {r['id']!r})"
         _check_row_fields(c, where, r, objects, behaviors)
         n_arrays += _check_arrays(c, where, r, modalities, parts)
-    _warn_orphans(c)
+    _warn_orphans(c, lock_holder(root / LOCK_FILE))
     return ValidationReport(str(root), tuple(c.problems), tuple(c.warnings), n_arrays, len(rows))

@@ -18,7 +18,10 @@ then rename) and the last step replaces ``schema.json`` atomically, so a reader 
 either the old dataset or the new one, never a half-written one. A directory without
 ``schema.json`` (an interrupted first write) is not a dataset. Appending writes the new
 interactions' arrays and a new generation of manifests; nothing already stored is
-rewritten. Arrays left by an interrupted append are not in any manifest: readers ignore
+rewritten. The generation before stays on disk for readers that read the previous
+``schema.json`` (the one before that is removed), and a reader that finds its generation
+gone all the same starts again on the newest (:func:`read_one_generation`), so a reader of a
+dataset that ``simulate`` is growing sees one committed generation, whole. Arrays left by an interrupted append are not in any manifest: readers ignore
 them, ``validate`` reports them and the next writer removes them.
 
 Every byte a reader sees is covered by a SHA-256: ``schema.json`` carries the checksum of
@@ -50,7 +53,7 @@ from dataclasses import asdict
 from functools import lru_cache
 from os import PathLike
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 try:
     import fcntl
@@ -889,6 +892,49 @@ def read_feature_part(path: Path, dimension: int) -> tuple[list[str], np.ndarray
     return table.column("id").to_pylist(), X
 
 
+_T = TypeVar("_T")
+
+#: How many times a reader starts again on the newest generation when the one it started on
+#: was replaced while it read (by a writer appending much faster than it reads).
+GENERATION_RETRIES = 20
+
+
+def committed_checksum(root: Path) -> str | None:
+    """The ``checksum`` of the schema committed at ``root`` now (``None`` if it cannot be read)."""
+    try:
+        return str(read_schema(root, verify_checksum=False).get("checksum"))
+    except (SensorimotorError, OSError):
+        return None
+
+
+def read_one_generation(root: Path, read: Callable[[dict[str, Any]], _T]) -> _T:
+    """``read(schema)`` of one committed generation of the dataset at ``root``, whole.
+
+    An appending writer (``simulate``, an import that resumes) commits a new generation while
+    others read: a new ``schema.json`` naming new manifests. It keeps the generation before
+    for the readers that read the previous ``schema.json``, and removes the one before that.
+    A reader slower than two commits finds its manifests gone: then it starts again on the
+    generation committed now. An error that is not such a change is raised as it is.
+
+    Raises
+    ------
+    SensorimotorError
+        What ``read`` raised, when the dataset did not change meanwhile; or the dataset
+        changed :data:`GENERATION_RETRIES` times while it was read.
+    """
+    for _ in range(GENERATION_RETRIES):
+        schema = read_schema(root)
+        try:
+            return read(schema)
+        except SensorimotorError:
+            if committed_checksum(root) == schema.get("checksum"):
+                raise
+    raise SensorimotorError(
+        f"{root}: the dataset changed {GENERATION_RETRIES} times while it was read (a writer is appending to it); "
+        "try again, or when the writer has finished"
+    )
+
+
 def open_dataset(path: str | PathLike[str]) -> Dataset:
     """Open a stored dataset. Arrays are read on demand.
 
@@ -901,7 +947,11 @@ def open_dataset(path: str | PathLike[str]) -> Dataset:
         check of every array).
     """
     root = Path(path)
-    schema = read_schema(root)
+    return read_one_generation(root, lambda schema: _open_generation(root, schema))
+
+
+def _open_generation(root: Path, schema: dict[str, Any]) -> Dataset:
+    """The dataset of the committed generation ``schema`` describes (see :func:`open_dataset`)."""
     info, modalities, properties = specs_from_schema(schema, root / SCHEMA_FILE)
     files = schema["files"]
     objects = _objects_from_table(
@@ -1233,8 +1283,11 @@ class DatasetWriter:
         self._pending_rows = []
         self._pending_features = {}
         self._pending_objects = False
-        for name in (old["objects"], old["interactions"]):
-            (self.root / name).unlink(missing_ok=True)
+        # The generation just replaced stays for readers that read its schema.json (see
+        # read_one_generation); the one before it goes.
+        for name in _previous_manifests(self._generation - 1):
+            if name not in (old["objects"], old["interactions"]):
+                (self.root / name).unlink(missing_ok=True)
 
     def close(self, *, commit: bool = True) -> None:
         """Commit (unless ``commit`` is false) and release the dataset."""
@@ -1273,16 +1326,26 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def _previous_manifests(generation: int) -> tuple[str, str]:
+    """The manifest names of the generation before ``generation`` (which a writer keeps for readers)."""
+    return (OBJECTS_TEMPLATE.format(generation=generation - 1), INTERACTIONS_TEMPLATE.format(generation=generation - 1))
+
+
 def orphaned_paths(path: str | PathLike[str]) -> list[Path]:
     """Files and directories in a dataset that no committed manifest refers to.
 
     They are what an interrupted write leaves behind; they never affect reading.
     """
     root = Path(path)
-    schema = read_schema(root)
+    return read_one_generation(root, lambda schema: _orphans_of(root, schema))
+
+
+def _orphans_of(root: Path, schema: dict[str, Any]) -> list[Path]:
+    """What :func:`orphaned_paths` finds beside the generation ``schema`` describes."""
     files = schema["files"]
-    table = pq.read_table(root / files["interactions"])
+    table = _read_manifest(root, files["interactions"], files["interactions_sha256"])
     referenced: set[str] = {SCHEMA_FILE, files["objects"], files["interactions"], LOCK_FILE}
+    referenced.update(_previous_manifests(int(schema["generation"])))  # kept for readers of the one before
     keys: set[str] = set()
     for row in table.column("arrays").to_pylist():
         for e in row or []:
