@@ -13,7 +13,7 @@ import math
 import re
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -1155,7 +1155,64 @@ def _writable_streams() -> None:
                 reconfigure(errors="backslashreplace")
 
 
+def _closed_streams_to_devnull() -> None:
+    """A standard stream closed by the caller (``>&-``) becomes ``os.devnull``: what is printed is lost, not the run.
+
+    Python sets ``sys.stdout`` to ``None`` when file descriptor 1 is closed; every ``flush``
+    would then fail after the work was done (``data import`` exited 1 after writing the dataset).
+    """
+    import os
+
+    for name in ("stdout", "stderr"):
+        if getattr(sys, name) is None:
+            setattr(sys, name, open(os.devnull, "w", encoding="utf-8"))  # noqa: SIM115 - lives as long as the process
+
+
+#: Arguments that name files or directories (the importers' file options included).
+_PATH_ARGUMENTS = ("data", "dataset", "out", "dest", "src", "cache", "model", "wav", "mirror", "manifest")
+
+
+def _argument_strings(args: argparse.Namespace) -> Iterator[tuple[str, str]]:
+    """Every string the user gave, with its argument's name (``--out``, ``--data``)."""
+    for dest, value in vars(args).items():
+        if dest == "func":
+            continue
+        for item in value if isinstance(value, list | tuple) else [value]:
+            if isinstance(item, str):
+                yield dest, item
+
+
+def _check_arguments_and_cwd(args: argparse.Namespace) -> None:
+    """Before any work: every argument is valid UTF-8, and relative paths have a directory to be in.
+
+    A file name with a byte that is not UTF-8 (``latin\xe9``) reaches Python as a surrogate,
+    which Parquet, Zarr and JSON cannot write: it is refused here, not after ``run.json`` was.
+    A working directory deleted under the shell cannot resolve relative paths (refused), and
+    breaks worker processes, which start in it: with absolute paths only, work goes on from ``/``.
+    """
+    import os
+
+    for dest, text in _argument_strings(args):
+        if any("\ud800" <= ch <= "\udfff" for ch in text):
+            raise SensorimotorError(
+                f"--{dest.replace('_', '-')} {text.encode('utf-8', 'backslashreplace').decode()}: "
+                "is not valid UTF-8 (a file name in another encoding?); rename it, or pass another"
+            )
+    try:
+        os.getcwd()
+    except FileNotFoundError:
+        relative = [(d, t) for d, t in _argument_strings(args) if d in _PATH_ARGUMENTS and not os.path.isabs(t)]
+        if relative:
+            dest, text = relative[0]
+            raise SensorimotorError(
+                f"--{dest.replace('_', '-')} {printable(text)}: a relative path, but the current directory "
+                "no longer exists (deleted?); cd to an existing directory, or pass absolute paths"
+            ) from None
+        os.chdir("/")  # worker processes start in the parent's directory
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    _closed_streams_to_devnull()
     _writable_streams()
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -1163,6 +1220,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.quiet = bool(getattr(args, "quiet", False) or args.global_quiet)
     args.debug = bool(getattr(args, "debug", False) or args.global_debug)
     try:
+        _check_arguments_and_cwd(args)
         # SIGTERM (kill PID, a batch system's time limit) unwinds like Ctrl-C: pools are stopped,
         # temporary files removed, and the run resumes later from its checkpoints.
         with sigterm_as_interrupt(), warnings.catch_warnings():
@@ -1183,14 +1241,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         # Notes say where it happened ("while simulating interaction ...").
         notes = [n.strip() for n in getattr(exc, "__notes__", ()) if n.strip()]
-        print("error: " + "; ".join([str(exc), *notes]), file=sys.stderr)
+        # Escaped: a path or a name with a newline or an escape sequence stays one plain line.
+        print("error: " + printable("; ".join([str(exc), *notes])), file=sys.stderr)
         return EXIT_PROBLEMS if isinstance(exc, SimulationError) else EXIT_USAGE
     except Exception as exc:
         # A dependency's or our own bug: still one line, the traceback only with --debug.
         if args.debug:
             raise
         disk = disk_error_line(exc)  # a full or read-only disk is the user's to fix, not a bug
-        print(f"error: {disk}" if disk else f"error: {one_line(exc)} (rerun with --debug for the traceback)",
+        print(printable(f"error: {disk}" if disk else f"error: {one_line(exc)} (rerun with --debug for the traceback)"),
               file=sys.stderr)  # fmt: skip
         return EXIT_PROBLEMS
 

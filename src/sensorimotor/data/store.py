@@ -1406,6 +1406,9 @@ def write_dataset(
         with DatasetWriter(tmp) as writer:
             writer.add_objects(objects)
             writer.add_all(interactions)
+        # No reader can have seen the empty generation of a dataset not yet in place.
+        for name in _previous_manifests(int(read_schema(tmp)["generation"])):
+            (tmp / name).unlink(missing_ok=True)
 
     _build_into(root, build, overwrite=overwrite)
     return root
