@@ -120,6 +120,7 @@ def _check_round_trip(tmp: Path, objects: list[str], category: str, behavior: st
     keys,
     keys,
 )
+@example(["0", "0\r0"], "0", "0", "0")  # a lone CR went out unquoted with LF line ends (found here)
 @example(["a\nb", "plain"], "c\r\nd", "lift", "torque")
 @example(["\x1b[2J", '"q",x'], "\u2028", "shake", "audio")
 @example(["Bär", "😀"], "Ω", "lift\n", "torque")
@@ -130,8 +131,9 @@ def test_unicode_names_round_trip_or_are_refused_in_one_line(
 
 
 @pytest.mark.parametrize(
-    "name", ["a\nb", "c\r\nd", "x\u2028y", "x\u0085y", "f\x0cg", "r\x1es", '"quoted"', "comma,name", "Bär", "😀",
-             "\x1b]0;title\x07", "<b>&amp;</b>", "\u202eevil", "e\u0301", "$5_or_$10", "a/b", "c\\d", "..", "x" * 120],
+    "name", ["a\nb", "a\rb", "c\r\nd", "x\u2028y", "x\u0085y", "f\x0cg", "r\x1es", '"quoted"', "comma,name",
+             "Bär", "😀", "\x1b]0;title\x07", "<b>&amp;</b>", "\u202eevil", "e\u0301", "$5_or_$10", "a/b",
+             "c\\d", "..", "x" * 120],
 )  # fmt: skip
 def test_hostile_object_and_category_names_come_back_exactly_in_every_format(tmp_path: Path, name: str) -> None:
     pytest.importorskip("rosbags", reason="the rosbag2 export needs the ros extra (rosbags)")

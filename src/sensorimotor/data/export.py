@@ -117,10 +117,19 @@ def format_number(value: float) -> str:
     return repr(float(value))
 
 
-def _csv_text(rows: Iterable[Sequence[str]]) -> str:
+def csv_text(rows: Iterable[Sequence[str]]) -> str:
+    """``rows`` as CSV text with LF line ends that every CSV reader splits back into the same cells.
+
+    The csv module quotes a cell holding a character of its line terminator, so with ``\n``
+    a lone ``\r`` would go out bare and split the row when read back (any reader, ours
+    included, ends a line at CR): a row with a CR anywhere is written with every cell quoted.
+    """
     buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerows(rows)
+    plain = csv.writer(buf, lineterminator="\n")
+    quoted = csv.writer(buf, lineterminator="\n", quoting=csv.QUOTE_ALL)
+    for row in rows:
+        cells = [str(c) for c in row]
+        (quoted if any("\r" in c for c in cells) else plain).writerow(cells)
     return buf.getvalue()
 
 
@@ -182,7 +191,7 @@ def objects_csv_text(dataset: Dataset) -> str:
         cells = [_check_cell(o.name, "object name"), _check_cell(o.category, f"object {o.name!r}, category")]
         cells += [_property_cell(o.properties.get(s.name), s, o.name) for s in specs]
         rows.append(cells)
-    return _csv_text(rows)
+    return csv_text(rows)
 
 
 # -- the destination -------------------------------------------------------------------------
@@ -392,7 +401,7 @@ def _write_features_csv(
     names, listed = _context_file_names(list(tables))
     texts: dict[str, str] = {OBJECTS_FILE: objects_text}
     if listed:
-        texts[CONTEXTS_FILE] = _csv_text([["file", "behavior", "modality"], *listed])
+        texts[CONTEXTS_FILE] = csv_text([["file", "behavior", "modality"], *listed])
     for (b, m), rows in tables.items():
         dims = {v.shape[0] for _, _, v, _ in rows}
         if len(dims) != 1:
@@ -405,7 +414,7 @@ def _write_features_csv(
                     f"interaction {ident!r}, modality {m!r}: features-csv holds finite numbers only, found NaN or inf"
                 )
             lines.append([obj, str(trial), *map(format_number, v)])
-        texts[names[(b, m)]] = _csv_text(lines)
+        texts[names[(b, m)]] = csv_text(lines)
     n = len({ident for rows in tables.values() for *_, ident in rows})
     mods = dict.fromkeys(m for _, m in tables)
     with _export_directory(out, overwrite=overwrite) as tmp:
@@ -464,7 +473,7 @@ def timeseries_csv_text(signal: Signal, modality: str) -> str:
     if not np.isfinite(values).all():
         raise SensorimotorError(f"modality {modality!r}: csv-wav holds finite samples only, found NaN or inf")
     out = io.StringIO()
-    out.write(_csv_text([header]))
+    out.write(csv_text([header]))
     for t, row in zip(time, values, strict=True):
         out.write(",".join([repr(float(t)), *map(repr, row.tolist())]))
         out.write("\n")
@@ -554,7 +563,7 @@ def export_csv_wav(
     objects_text = objects_csv_text(ds)
     with _export_directory(out, overwrite=overwrite) as tmp:
         rows = _stream_files(view, view.records, stream_mods, tmp, progress)
-        _write_text(tmp / MANIFEST_FILE, _csv_text([[*_MANIFEST_COLUMNS, *stream_mods], *rows]))
+        _write_text(tmp / MANIFEST_FILE, csv_text([[*_MANIFEST_COLUMNS, *stream_mods], *rows]))
         _write_text(tmp / OBJECTS_FILE, objects_text)
         n_files = sum(1 for row in rows for cell in row[5:] if cell) + 3
         report = ExportReport(
@@ -866,11 +875,11 @@ def export_rosbag2(
             for it in _interactions(view, view.records, "exporting rosbag2", progress):
                 start, end = bag.add(it)
                 rows.append([_seconds(start), _seconds(end), it.object, it.behavior, str(it.trial)])
-        _write_text(tmp / MANIFEST_FILE, _csv_text(rows))
+        _write_text(tmp / MANIFEST_FILE, csv_text(rows))
         _write_text(tmp / OBJECTS_FILE, objects_text)
         mapping = [["modality", "topic", "type", "field", "imported_as"]]
         mapping += [[m, p.topic, p.msgtype, f, p.imported[m]] for p in plans for f, m in p.fields.items()]
-        _write_text(tmp / MODALITIES_FILE, _csv_text(mapping))
+        _write_text(tmp / MODALITIES_FILE, csv_text(mapping))
         o = Path(out)
         report = ExportReport(
             o,
@@ -918,6 +927,7 @@ __all__ = [
     "EXPORT_FORMATS",
     "ExportReport",
     "TopicPlan",
+    "csv_text",
     "export_csv_wav",
     "export_dataset",
     "export_features_csv",

@@ -16,9 +16,7 @@ with its reason, never dropped.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import json
 import math
 import os
@@ -483,13 +481,13 @@ def _csv_number(x: float | None) -> str:
 
 def leaderboard_csv(result: BenchmarkResult) -> str:
     """``leaderboard.csv``: one row per (method, dataset), with the method's mean rank; empty cells where unknown."""
+    from sensorimotor.data.export import csv_text
+
     mean_rank = {m.name: m.mean_rank for m in result.methods}
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(LEADERBOARD_COLUMNS)
+    rows: list[list[Any]] = [list(LEADERBOARD_COLUMNS)]
     for c in sorted(result.cells, key=lambda c: ([m.name for m in result.methods].index(c.method), c.dataset)):
         acc = c.accuracy
-        writer.writerow(
+        rows.append(
             [
                 c.method,
                 c.dataset,
@@ -508,4 +506,4 @@ def leaderboard_csv(result: BenchmarkResult) -> str:
                 c.reason,
             ]
         )
-    return buf.getvalue()
+    return csv_text(rows)
