@@ -11,16 +11,17 @@ protocol makes them), and per behaviour its cost. From those come the policies'
 A model is saved as a directory with ``model.json`` (everything that is not an array) and
 ``arrays.npz`` (arrays only, read with ``allow_pickle=False``): the scaler's and the linear
 model's coefficients and a featurizer's MiniRocket parameters, not a pickled estimator.
-Loading checks both against the schema and names the key that does not match.
+Loading checks both against the schema and names the key that does not match; what a saved
+model asks of the live simulator (``explore``) is bounded by :data:`LIVE_LIMITS`.
 """
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -28,7 +29,18 @@ from threadpoolctl import threadpool_limits
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError
-from sensorimotor.models.saved import SavedArrays, expect_field, read_model_json, write_model_dir
+from sensorimotor.models.saved import (
+    MAX_RATE,
+    SavedArrays,
+    check_limit,
+    check_number,
+    expect_count,
+    expect_field,
+    expect_items,
+    finite_float,
+    read_model_json,
+    write_model_dir,
+)
 from sensorimotor.models.stream_featurizer import MiniRocketFeaturizer
 from sensorimotor.progress import progress as progress_bar
 from sensorimotor.seeding import derive_seed
@@ -61,6 +73,32 @@ from sensorimotor.tasks.recognition import (
 
 MODEL_KIND = "sensorimotor.active-model"
 SCHEMA_VERSION = 1
+#: Most time bins of a saved model's stream features: live features are computed (n_bins per
+#: channel) before their count is checked against the model's coefficients.
+MAX_BINS = 10_000
+
+#: What a saved model may ask of the live simulator that ``explore`` drives: by key of its
+#: ``training.generation`` (``n_objects``) or of that generation's ``config_overrides`` (fields
+#: of the scenes' configurations: :class:`~sensorimotor.sim.episode.SimConfig`,
+#: :class:`~sensorimotor.sim.handheld.HandheldConfig`,
+#: :class:`~sensorimotor.sim.shapesorter.ShapeSorterConfig`), ``(lowest, highest, why)``; integer
+#: bounds want an integer, a list (``move_time``) has each item in range. The keys are those
+#: that set how long an interaction is simulated and how much it holds; the bounds are about ten
+#: times the presets' settings, so a damaged or hostile model is refused in one line when it
+#: is loaded instead of simulating for hours or asking for gigabytes.
+LIVE_LIMITS: MappingProxyType[str, tuple[float, float, str]] = MappingProxyType(
+    {
+        "n_objects": (1, 10_000, "objects of the catalogue the simulator builds"),
+        "settle_time": (0.0, 10.0, "seconds simulated before every interaction"),
+        "speed_std": (0.0, 0.3, "the speed factor 1 +- 2.5 std stays >= 0.25, so durations at most 4 times"),
+        "audio_rate": (1000.0, 192_000.0, "sound samples a second, synthesised for every interaction"),
+        "record_rate": (1.0, 500.0, "recorded samples a second, at most the 500 Hz control rate"),
+        "pause": (0.0, 5.0, "seconds held between two shape-sorter moves, twice a behaviour"),
+        "move_time": (0.0, 30.0, "the shortest and longest seconds of one shape-sorter move"),
+        "max_behaviors": (1, 50, "behaviours of a shape-sorter trial whose block never enters its hole"),
+        "after_entry": (0, 50, "behaviours of a shape-sorter trial after its block entered the hole"),
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -409,28 +447,30 @@ class ActiveModel:
             raise DataFormatError(mfile, None, "a JSON object")
         expect_field(mfile, meta, "kind", str, equals=MODEL_KIND)
         expect_field(mfile, meta, "schema_version", int, equals=SCHEMA_VERSION)
-        classes = tuple(str(c) for c in expect_field(mfile, meta, "classes", list))
-        costs = {str(b): float(v) for b, v in expect_field(mfile, meta, "costs", dict).items()}
+        classes = _classes(mfile, meta)
+        costs = {b: check_number(mfile, f"costs.{b}", v, 0.0, above=True)
+                 for b, v in expect_field(mfile, meta, "costs", dict).items()}  # fmt: skip
+        training = _training(mfile, meta)
         arrays = SavedArrays.read(afile)
         n = len(classes)
         contexts = tuple(_load_context(mfile, afile, c, arrays, n) for c in expect_field(mfile, meta, "contexts", list))
-        codes = arrays.get("train_codes", 1)
+        codes = arrays.get("train_codes", 1, finite=True)
         if codes.size and (codes.min() < 0 or codes.max() >= n):
             raise DataFormatError(afile, "train_codes", f"class codes in [0, {n})")
         loglik = {b: arrays.get(f"oof/{b}", shape=(codes.shape[0], n)) for b in costs}
         return cls(
             str(expect_field(mfile, meta, "query", str)),
-            int(expect_field(mfile, meta, "buckets", int)),
+            expect_count(mfile, meta, "buckets"),
             classes,
-            {str(o): str(a) for o, a in expect_field(mfile, meta, "answers", dict).items()},
-            int(expect_field(mfile, meta, "n_bins", int)),
+            dict(expect_items(mfile, meta, "answers", dict, str)),
+            expect_count(mfile, meta, "n_bins", MAX_BINS),
             contexts,
             costs,
             str(expect_field(mfile, meta, "cost_source", str)),
             loglik,
             codes.astype(np.int64),
-            tuple(str(b) for b in expect_field(mfile, meta, "fixed_order", list)),
-            dict(expect_field(mfile, meta, "training", dict)),
+            _fixed_order(mfile, meta, costs),
+            training,
             _temperatures(mfile, meta, len(costs)),
             _behavior_temperatures(mfile, meta, costs),
             _features(mfile, meta),
@@ -438,7 +478,55 @@ class ActiveModel:
 
 
 def _positive(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+    number = finite_float(value)
+    return number is not None and number > 0
+
+
+def _classes(mfile: Path, meta: Mapping[str, Any]) -> tuple[str, ...]:
+    """The query's answers: at least two distinct names."""
+    classes = expect_items(mfile, meta, "classes", list, str)
+    if len(classes) < 2 or len(set(classes)) != len(classes):
+        raise DataFormatError(mfile, "classes", f"at least two distinct names, found {classes!r}")
+    return tuple(classes)
+
+
+def _fixed_order(mfile: Path, meta: Mapping[str, Any], costs: Mapping[str, float]) -> tuple[str, ...]:
+    """The ``best-fixed`` order: every behaviour of ``costs`` once."""
+    order = expect_items(mfile, meta, "fixed_order", list, str)
+    if sorted(order) != sorted(costs):
+        raise DataFormatError(mfile, "fixed_order", f"each of {sorted(costs)} once, found {order!r}")
+    return tuple(order)
+
+
+def _training(mfile: Path, meta: Mapping[str, Any]) -> dict[str, Any]:
+    """What the model was trained on: each field that is used checked, a simulation within :data:`LIVE_LIMITS`."""
+    training = dict(expect_field(mfile, meta, "training", dict))
+    if "dataset" in training:
+        expect_field(mfile, training, "dataset", str, where="training")
+    if "trials" in training:
+        expect_items(mfile, training, "trials", list, int, where="training")
+    if training.get("generation") is not None:
+        _check_generation(mfile, expect_field(mfile, training, "generation", dict, where="training"))
+    return training
+
+
+def _check_generation(mfile: Path, generation: Mapping[str, Any]) -> None:
+    """A simulated training set's generation: its preset, seed and size, and overrides within :data:`LIVE_LIMITS`."""
+    where = "training.generation"
+    expect_field(mfile, generation, "preset", str, where=where)
+    expect_count(mfile, generation, "seed", low=0, where=where)
+    check_limit(mfile, f"{where}.n_objects", expect_field(mfile, generation, "n_objects", int, where=where),
+                LIVE_LIMITS["n_objects"])  # fmt: skip
+    if generation.get("config_overrides") is None:
+        return
+    overrides = expect_field(mfile, generation, "config_overrides", dict, where=where)
+    for key, value in overrides.items():
+        name = f"{where}.config_overrides.{key}"
+        items = value if isinstance(value, list) else [value]
+        if not all(v is None or isinstance(v, str | int | float) for v in items):
+            raise DataFormatError(mfile, name, f"a number, string, boolean or null, or a list of them, found {value!r}")
+        if key in LIVE_LIMITS:
+            check_limit(mfile, name, value, LIVE_LIMITS[key])
 
 
 def _behavior_temperatures(mfile: Path, meta: Mapping[str, Any], costs: Mapping[str, float]) -> dict[str, float]:
@@ -541,8 +629,9 @@ def _load_context(mfile: Path, afile: Path, meta: Any, arrays: SavedArrays, n_cl
     C = meta.get("C")
     if C is not None and not _positive(C):
         raise DataFormatError(mfile, f"contexts ({b}/{m}): C", "null or a positive number")
-    if rate is not None and not _positive(rate):
-        raise DataFormatError(mfile, f"contexts ({b}/{m}): rate", f"null or a positive number, found {rate!r}")
+    if rate is not None and not (_positive(rate) and rate <= MAX_RATE):
+        expected = f"null or a number in (0, {MAX_RATE:g}] (Hz), found {rate!r}"
+        raise DataFormatError(mfile, f"contexts ({b}/{m}): rate", expected)
     if rel is not None and not (isinstance(rel, int | float) and not isinstance(rel, bool) and 0 <= rel <= 1):
         raise DataFormatError(mfile, f"contexts ({b}/{m}): reliability", f"null or a number in [0, 1], found {rel!r}")
     rate = None if rate is None else float(rate)

@@ -9,16 +9,17 @@ every interaction seen so far.
 
 A model is saved as a directory with ``model.json`` (everything that is not an array)
 and ``arrays.npz`` (arrays only, read with ``allow_pickle=False``); loading checks both
-against the schema and names the key that does not match.
+against the schema and names the key that does not match, with the stream preprocessing it
+asks for within :data:`OPTION_LIMITS`.
 """
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict
+from dataclasses import asdict, fields
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -30,8 +31,13 @@ from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.models.alignment_knn import nearest_codes, neighbour_shares, vote
 from sensorimotor.models.classifiers import AUTO, FALLBACK_PARAMS, SELECTION_GRIDS
 from sensorimotor.models.saved import (
+    MAX_RATE,
     SavedArrays,
+    check_limit,
+    check_number,
+    expect_count,
     expect_field,
+    expect_items,
     read_model_json,
     write_model_dir,
 )
@@ -41,6 +47,23 @@ from sensorimotor.tasks.online import choose_next, normalise
 
 MODEL_KIND = "sensorimotor.interactive-recognizer"
 SCHEMA_VERSION = 1
+#: Most neighbours a saved model's k-NN may ask for: each live query holds k codes per row.
+MAX_NEIGHBOURS = 100_000
+#: What a saved model's stream preprocessing (the fields of
+#: :class:`~sensorimotor.tasks.interactive.SequenceOptions`) may ask of every live interaction:
+#: ``(lowest, highest, why)``; integer bounds want an integer. The bounds are about ten times
+#: the paper's settings, so a damaged or hostile model is refused in one line when it is loaded
+#: instead of filtering for hours or asking for gigabytes.
+OPTION_LIMITS: MappingProxyType[str, tuple[float, float, str]] = MappingProxyType(
+    {
+        "spike_width": (0, 200, "samples of the spike filter's window, whose median costs width^2 a sample"),
+        "spike_std": (0.0, 1000.0, "standard deviations from the window's median"),
+        "smooth_width": (0, 100_000, "samples of the moving average"),
+        "n_bins": (1, 4096, "frequency bins of a spectrogram column"),
+        "window_s": (1e-4, 0.1, "seconds of a spectrogram frame: the frames hold window_s / hop_s copies of the sound"),
+        "hop_s": (1e-3, 0.1, "seconds between two spectrogram frames"),
+    }
+)
 
 
 class InteractiveRecognizer:
@@ -234,18 +257,14 @@ class InteractiveRecognizer:
         mfile, afile, meta = read_model_json(Path(path), "a saved interactive recogniser")
         expect_field(mfile, meta, "kind", str, equals=MODEL_KIND)
         expect_field(mfile, meta, "schema_version", int, equals=SCHEMA_VERSION)
-        classes = expect_field(mfile, meta, "classes", list)
-        k = expect_field(mfile, meta, "k", int)
-        if k < 1:
-            raise DataFormatError(mfile, "k", f"an integer >= 1, found {k}")
+        classes = expect_items(mfile, meta, "classes", list, str)
+        if not classes or len(set(classes)) != len(classes):
+            raise DataFormatError(mfile, "classes", f"distinct object names, found {classes!r}")
+        k = expect_count(mfile, meta, "k", MAX_NEIGHBOURS)
         mods = expect_field(mfile, meta, "modalities", dict)
         ctx_meta = expect_field(mfile, meta, "contexts", list)
-        oof_b = expect_field(mfile, meta, "oof_behaviors", list)
-        opts = expect_field(mfile, meta, "options", dict)
-        try:
-            options = SequenceOptions(**opts)
-        except TypeError as e:
-            raise DataFormatError(mfile, "options", f"the fields of SequenceOptions ({e})") from None
+        oof_b = expect_items(mfile, meta, "oof_behaviors", list, str)
+        options = _load_options(mfile, expect_field(mfile, meta, "options", dict))
         arrays = SavedArrays.read(afile)
         n_classes = len(classes)
         soms, rates, gaps = _load_soms(mfile, mods, arrays)
@@ -263,19 +282,36 @@ class InteractiveRecognizer:
         )
 
 
+def _load_options(mfile: Path, opts: dict[str, Any]) -> SequenceOptions:
+    """The saved stream preprocessing: fields of :class:`SequenceOptions` (the missing ones its defaults), in range."""
+    known = [f.name for f in fields(SequenceOptions)]
+    unknown = sorted(set(opts) - set(known))
+    if unknown:
+        expected = f"the fields of SequenceOptions ({', '.join(known)})"
+        raise DataFormatError(mfile, "options", f"{expected}, found {', '.join(unknown)}")
+    for key, value in opts.items():
+        check_limit(mfile, f"options.{key}", value, OPTION_LIMITS[key])
+    return SequenceOptions(**opts)
+
+
 def _load_soms(
     mfile: Path, mods: dict[str, Any], arrays: SavedArrays
 ) -> tuple[dict[str, SOMQuantizer], dict[str, Any], dict[str, float]]:
     """Each modality's SOM, sample rate and gap cost, from ``model.json["modalities"]`` and its arrays."""
     soms, rates, gaps = {}, {}, {}
-    for m, info in mods.items():
+    for m in mods:
+        info = expect_field(mfile, mods, m, dict, where="modalities")
+        som_meta = expect_field(mfile, info, "som", dict, where=f"modalities.{m}")
         som_keys = [key.split("/", 2)[2] for key in arrays.arrays if key.startswith(f"som/{m}/")]
         try:
-            soms[m] = SOMQuantizer.from_arrays({key: arrays.arrays[f"som/{m}/{key}"] for key in som_keys}, info["som"])
-        except (ValueError, KeyError, TypeError) as e:
+            soms[m] = SOMQuantizer.from_arrays({key: arrays.arrays[f"som/{m}/{key}"] for key in som_keys}, som_meta)
+        except (ValueError, KeyError, TypeError, OverflowError) as e:
             raise DataFormatError(arrays.file, f"som/{m}", f"a SOM matching model.json ({e})") from None
-        rates[m] = info.get("rate")
-        gaps[m] = float(expect_field(mfile, info, "gap", float | int))
+        rate = info.get("rate")  # None: a modality without a sampling rate
+        if rate is not None:
+            rate = check_number(mfile, f"modalities.{m}.rate", rate, 0.0, MAX_RATE, above=True)
+        rates[m] = rate
+        gaps[m] = check_number(mfile, f"modalities.{m}.gap", expect_field(mfile, info, "gap", float | int), 0.0)
     return soms, rates, gaps
 
 
@@ -306,13 +342,11 @@ def _load_contexts(
             raise DataFormatError(afile, f"ctx/{b}/{m}/codes", f"object codes in [0, {n_classes})")
         tokens = np.split(flat, np.cumsum(lengths)[:-1]) if lengths.size else []
         k = c.get("k")  # a model saved before per-context k uses the model's
-        if k is not None and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
-            raise DataFormatError(mfile, f"contexts[{i}].k", f"null or an integer >= 1, found {k!r}")
-        weight = c.get("weight", 1.0)
-        number = isinstance(weight, int | float) and not isinstance(weight, bool)
-        if not (number and math.isfinite(weight) and weight >= 0):
-            raise DataFormatError(mfile, f"contexts[{i}].weight", f"a finite number >= 0, found {weight!r}")
-        contexts[(b, m)] = {"tokens": tokens, "codes": codes, "weight": float(weight)}
+        if k is not None and (isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= MAX_NEIGHBOURS):
+            expected = f"null or an integer in [1, {MAX_NEIGHBOURS}], found {k!r}"
+            raise DataFormatError(mfile, f"contexts[{i}].k", expected)
+        weight = check_number(mfile, f"contexts[{i}].weight", c.get("weight", 1.0), 0.0)
+        contexts[(b, m)] = {"tokens": tokens, "codes": codes, "weight": weight}
         if k is not None:
             contexts[(b, m)]["k"] = k
     return contexts
@@ -331,9 +365,11 @@ def _load_oof(oof_b: list[Any], arrays: SavedArrays, n_classes: int) -> dict[str
     oof = {}
     for b in oof_b:
         c = arrays.get(f"oof/{b}/contributions", 2)
-        y = arrays.get(f"oof/{b}/codes", 1)
+        y = arrays.get(f"oof/{b}/codes", 1, finite=True)
         if c.shape[1] != n_classes or c.shape[0] != y.shape[0]:
             raise DataFormatError(arrays.file, f"oof/{b}", f"(n, {n_classes}) contributions and n codes")
+        if y.size and (y.min() < 0 or y.max() >= n_classes):
+            raise DataFormatError(arrays.file, f"oof/{b}/codes", f"object codes in [0, {n_classes})")
         oof[b] = (c, y.astype(np.int64))
     return oof
 
