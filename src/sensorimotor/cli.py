@@ -385,6 +385,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             overrides=overrides,
             fresh=args.fresh,
             show_progress=not args.quiet,
+            dask_wait_for_workers=args.dask_wait_for_workers,
         )
     except InvalidOptionError as exc:
         if exc.name != "option" or exc.value not in overrides:
@@ -902,7 +903,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     import time
 
     from sensorimotor.experiments.benchmark_suite import default_suite, given_datasets, run_benchmark
-    from sensorimotor.experiments.runner import RESULTS_FILE, prepare_out_dir
+    from sensorimotor.experiments.runner import RESULTS_FILE, check_wait_for_workers, prepare_out_dir
     from sensorimotor.report import write_report
     from sensorimotor.report.benchmark_page import leaderboard_text, write_benchmark_report
     from sensorimotor.tasks.benchmark import METHODS
@@ -919,6 +920,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     for m in methods or []:
         METHODS.lookup(m)  # an unknown name: one line listing the methods, before any work
     overrides = _parse_set(args.set or [])
+    check_wait_for_workers(args.dask_wait_for_workers)
     prepare_out_dir(args.out, keep=False, kind="benchmark")  # before the data are made, which takes minutes
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr))
     t0 = time.perf_counter()
@@ -944,6 +946,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         show_progress=not args.quiet,
         say=say,
         data_seconds=data_seconds,
+        dask_wait_for_workers=args.dask_wait_for_workers,
     )
     out = Path(args.out)
     for d in result.datasets:
@@ -976,11 +979,23 @@ def _add_benchmark_parser(sub: argparse._SubParsersAction) -> None:  # type: ign
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="local worker processes (default: up to 2)")
     where.add_argument("--scheduler", help="serial, processes (default), local:N (Dask LocalCluster) or tcp://HOST:PORT")
+    _add_dask_wait_option(p)
     p.add_argument("--cache", help="where the default suite's data are kept (default: user cache, $SENSORIMOTOR_CACHE)")
     p.add_argument("--fresh", action="store_true", help="discard the checkpoints of earlier runs in OUT")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="a benchmark experiment option, every dataset")
     p.add_argument("--list-methods", action="store_true", help="list the methods (and why any cannot run), then stop")
     p.set_defaults(func=_cmd_benchmark)
+
+
+def _add_dask_wait_option(p: Any) -> None:
+    """``--dask-wait-for-workers`` (reproduce and benchmark, which take ``--scheduler``)."""
+    p.add_argument(
+        "--dask-wait-for-workers",
+        type=float,
+        metavar="SECONDS",
+        help="(Dask) fail, keeping the finished units' checkpoints, once the cluster has had no worker for SECONDS "
+        "(default: say so on stderr after 60 s without a worker, and go on waiting for one)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -1011,6 +1026,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="the experiment's reduced configuration (smoke tests, CI)")
     p.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
     p.add_argument("--scheduler", help="serial, processes (default), local:N (Dask LocalCluster) or tcp://HOST:PORT")
+    _add_dask_wait_option(p)
     p.add_argument("--workers", type=int, help="local worker processes (default: up to 2)")
     p.add_argument("--fresh", action="store_true", help="discard checkpoints of an earlier run in --out")
     p.add_argument("--json", action="store_true", help="print the run's metrics as JSON instead of its headline")

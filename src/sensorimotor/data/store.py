@@ -21,8 +21,9 @@ interactions' arrays and a new generation of manifests; nothing already stored i
 rewritten. The generation before stays on disk for readers that read the previous
 ``schema.json`` (the one before that is removed), and a reader that finds its generation
 gone all the same starts again on the newest (:func:`read_one_generation`), so a reader of a
-dataset that ``simulate`` is growing sees one committed generation, whole. Arrays left by an interrupted append are not in any manifest: readers ignore
-them, ``validate`` reports them and the next writer removes them.
+dataset that ``simulate`` is growing sees one committed generation, whole. Arrays left by
+an interrupted append are not in any manifest: readers ignore them, ``validate`` reports
+them and the next writer removes them.
 
 Every byte a reader sees is covered by a SHA-256: ``schema.json`` carries the checksum of
 its own canonical JSON, the sums of the two manifests, and the manifests the sum of every

@@ -199,6 +199,7 @@ def run_benchmark(
     show_progress: bool = True,
     say: Say = lambda _: None,
     data_seconds: float = 0.0,
+    dask_wait_for_workers: float | None = None,
 ) -> BenchmarkResult:
     """Run the ``benchmark`` experiment on every dataset into ``out/<name>/``; compare the methods.
 
@@ -212,7 +213,7 @@ def run_benchmark(
     out : path-like
     methods : sequence of str or None
         Methods of :data:`~sensorimotor.tasks.benchmark.METHODS` (None: every one).
-    target, quick, seed, scheduler, workers, fresh, show_progress
+    target, quick, seed, scheduler, workers, fresh, show_progress, dask_wait_for_workers
         As for :func:`~sensorimotor.experiments.runner.run_experiment`.
     overrides : mapping
         Options of the ``benchmark`` experiment for every dataset (a dataset's own come on top).
@@ -249,6 +250,7 @@ def run_benchmark(
                 overrides=common | dict(ds.overrides),
                 fresh=fresh,
                 show_progress=show_progress,
+                dask_wait_for_workers=dask_wait_for_workers,
             )
         except DataRequirementError as exc:
             say(f"      not run: {exc}")

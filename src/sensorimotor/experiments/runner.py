@@ -8,6 +8,10 @@ Backends:
 - ``tcp://HOST:PORT`` (or any Dask address): an existing Dask distributed cluster; the
   dataset path must be readable by its workers.
 
+On Dask, a cluster without a worker is reported after :data:`DASK_NO_WORKER_WARN_S` seconds
+(and is an error after ``wait_for_workers`` seconds, where given), a scheduler that goes away
+is a one-line error, and Ctrl-C stops the run without the workers' tracebacks.
+
 Every unit runs with BLAS limited to one thread, so its numbers are bit-identical
 whichever backend or worker count runs it. Finished units are checkpointed under
 ``OUT/checkpoints/`` as they arrive (temporary file, then rename); a run started again
@@ -22,8 +26,10 @@ import datetime as _dt
 import json
 import logging
 import os
+import signal
 import socket
 import stat
+import threading
 import time
 import warnings
 import zipfile
@@ -58,6 +64,14 @@ CHECKPOINT_DIR = "checkpoints"
 _VALUES_KEY = "__values__"
 #: Seconds to wait for a Dask scheduler at a given address (Dask's own default is 30).
 DASK_CONNECT_TIMEOUT_S = 5
+#: Seconds a Dask run waits on a cluster without any worker before it says so on stderr (a
+#: warning); it goes on waiting, unless ``wait_for_workers`` (``--dask-wait-for-workers``) ends it.
+#: The option's help and docs/experiments.md say 60 s too.
+DASK_NO_WORKER_WARN_S = 60.0
+#: How often (seconds) a Dask run checks, while it waits for its units, that the cluster has a worker.
+DASK_POLL_S = 1.0
+#: Seconds given to closing the Dask client and the LocalCluster (after an error or Ctrl-C too).
+DASK_CLOSE_TIMEOUT_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -392,6 +406,145 @@ def _run_processes(
     pool.shutdown(wait=True)
 
 
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Within the block SIGINT is ignored, so that the processes started in it ignore it for good.
+
+    A terminal sends Ctrl-C to its whole process group, the LocalCluster's worker processes
+    included, and each of them would print a traceback. An ignored signal stays ignored across
+    ``exec``: started here, the workers leave Ctrl-C to this process, which closes the cluster.
+    A Ctrl-C while the workers start (seconds) is lost; the next one stops the run. Outside the
+    main thread, where no signal handler can be set, the block runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
+
+
+@contextlib.contextmanager
+def _quiet_dask_logs() -> Iterator[None]:
+    """Within the block, the log handlers of distributed (and its tornado) show critical records only.
+
+    What goes wrong in a Dask run reaches the user as one line (an exception, a warning);
+    distributed's own logs of it (a lost connection, workers closed by Ctrl-C, each with its
+    traceback) would print around that line. The handlers' levels are restored afterwards.
+    """
+    with contextlib.suppress(ImportError):  # its import sets up its loggers and their handlers
+        import distributed  # noqa: F401
+    loggers = [
+        logging.getLogger(name)
+        for name, logger in list(logging.root.manager.loggerDict.items())
+        if name.split(".")[0] in ("distributed", "tornado") and isinstance(logger, logging.Logger)
+    ]
+    handlers = {h: h.level for lg in loggers for h in lg.handlers}
+    for h in handlers:
+        h.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for h, level in handlers.items():
+            h.setLevel(level)
+
+
+class _WorkerWatch:
+    """Waits for Dask futures and meanwhile checks, every :data:`DASK_POLL_S` s, that the cluster has a worker.
+
+    Without any worker for :data:`DASK_NO_WORKER_WARN_S` seconds it warns (one line on stderr
+    from the command line) and goes on waiting; without one for ``limit`` seconds, where given,
+    it raises a :class:`SensorimotorError`.
+
+    Parameters
+    ----------
+    client : distributed.Client
+        The run's client.
+    where : str
+        The cluster, as messages name it (``dask scheduler tcp://HOST:PORT``).
+    hint : str
+        How to give it a worker (``start one with `dask worker tcp://HOST:PORT```).
+    limit : float or None
+        Seconds without a worker after which the run fails; None: it waits on.
+    checkpoints : Path
+        Where the finished units are kept, for the message.
+    """
+
+    def __init__(self, client: Any, where: str, hint: str, limit: float | None, checkpoints: Path) -> None:
+        self._client = client
+        self._where = where
+        self._hint = hint
+        self._limit = limit
+        self._checkpoints = checkpoints
+        self._since: float | None = time.monotonic()  # without a worker since then (None: it has one)
+        self._warned = False
+
+    def wait_any(self, futures: list[Any]) -> Iterable[Any]:
+        """The finished ones among ``futures``, once one has finished."""
+        from distributed import TimeoutError as DaskTimeoutError
+        from distributed import wait as dask_wait
+
+        while True:
+            try:
+                return dask_wait(futures, timeout=DASK_POLL_S, return_when="FIRST_COMPLETED").done
+            except DaskTimeoutError:
+                self.check()
+
+    def check(self) -> None:
+        """Note whether the cluster has a worker now; warn, or raise, when it has had none too long."""
+        if self._client.status != "running":
+            return  # reconnecting or closed: its futures end the wait, as lost
+        now = time.monotonic()
+        if self._client.nthreads():
+            self._since, self._warned = None, False
+            return
+        if self._since is None:
+            self._since = now
+        idle = now - self._since
+        if self._limit is not None and idle >= self._limit:
+            raise SensorimotorError(
+                f"{self._where}: no worker for {self._limit:g} s (--dask-wait-for-workers {self._limit:g}); "
+                f"{self._hint}; finished units are kept in {self._checkpoints}, rerun to resume"
+            )
+        if not self._warned and idle >= DASK_NO_WORKER_WARN_S:
+            self._warned = True
+            then = (
+                f"waiting up to {self._limit:g} s in all ({self._hint})"
+                if self._limit is not None
+                else f"still waiting ({self._hint}), or pass --dask-wait-for-workers SECONDS to stop after SECONDS"
+            )
+            warnings.warn(
+                f"{self._where}: no worker for {DASK_NO_WORKER_WARN_S:g} s; {then}", SensorimotorWarning, stacklevel=2
+            )
+
+
+def _connection_lost(exc: BaseException, client: Any) -> bool:
+    """Whether ``exc`` says that ``client`` lost its scheduler (not that a unit failed)."""
+    from concurrent.futures import CancelledError
+
+    from distributed.comm import CommClosedError
+
+    # The runner cancels no future: a cancelled one was lost with the scheduler. An OSError
+    # may be a unit's own (a file it cannot read): lost only if the client is no longer connected.
+    if isinstance(exc, CancelledError | CommClosedError):
+        return True
+    return isinstance(exc, OSError) and client.status != "running"
+
+
+def _close_dask(client: Any, cluster: Any) -> None:
+    """Close ``client`` and ``cluster`` (None: none), each within :data:`DASK_CLOSE_TIMEOUT_S`.
+
+    Errors while closing (a scheduler already gone, workers stopped by Ctrl-C) are not reported:
+    the run has its result, or its own error, already.
+    """
+    for part in (client, cluster):
+        if part is not None:
+            with contextlib.suppress(Exception):
+                part.close(timeout=DASK_CLOSE_TIMEOUT_S)
+
+
 def _dask_client(backend: Backend) -> tuple[Any, Any]:
     """A Dask client for ``backend``, and the LocalCluster it started (None for an address)."""
     try:
@@ -402,16 +555,17 @@ def _dask_client(backend: Backend) -> tuple[Any, Any]:
         # The workers' own logs (a unit's error with its traceback, "Compute Failed") would
         # print around the one-line error that the runner raises; errors reach the user as
         # exceptions instead.
-        cluster = LocalCluster(
-            n_workers=backend.workers,
-            threads_per_worker=1,
-            processes=True,
-            # No dashboard; the scheduler's HTTP server (health checks) on a free local port,
-            # not on 8787, where a second cluster would warn that the port is taken.
-            dashboard_address="127.0.0.1:0",
-            scheduler_kwargs={"dashboard": False},
-            silence_logs=logging.CRITICAL,
-        )
+        with _sigint_ignored():  # Ctrl-C is this process's to handle, not the workers'
+            cluster = LocalCluster(
+                n_workers=backend.workers,
+                threads_per_worker=1,
+                processes=True,
+                # No dashboard; the scheduler's HTTP server (health checks) on a free local port,
+                # not on 8787, where a second cluster would warn that the port is taken.
+                dashboard_address="127.0.0.1:0",
+                scheduler_kwargs={"dashboard": False},
+                silence_logs=logging.CRITICAL,
+            )
         return Client(cluster), cluster
     try:
         return Client(backend.address, timeout=DASK_CONNECT_TIMEOUT_S), None
@@ -429,6 +583,15 @@ def _dask_client(backend: Backend) -> tuple[Any, Any]:
         raise SensorimotorError(
             f"--scheduler {backend.address}: what answers there is not a Dask scheduler ({one_line(exc)})"
         ) from None
+
+
+def check_wait_for_workers(seconds: float | None, option: str = "--dask-wait-for-workers") -> None:
+    """``seconds`` is None (wait on) or a finite number of seconds > 0; a one-line error if not."""
+    if seconds is None:
+        return
+    ok = isinstance(seconds, int | float) and not isinstance(seconds, bool) and 0 < seconds < float("inf")
+    if not ok:
+        raise SensorimotorError(f"{option} {seconds!r}: expected a number of seconds > 0")
 
 
 def _probe_scheduler(address: str) -> None:
@@ -452,22 +615,44 @@ def _probe_scheduler(address: str) -> None:
 
 
 def _run_dask(
-    todo: list[Unit], done: Mapping[str, UnitOutput], args: RunArgs, backend: Backend
+    todo: list[Unit],
+    done: Mapping[str, UnitOutput],
+    args: RunArgs,
+    backend: Backend,
+    *,
+    checkpoints: Path,
+    wait_for_workers: float | None = None,
 ) -> Iterator[tuple[str, UnitOutput]]:
+    """Run ``todo`` on Dask; a scheduler lost, or no worker for ``wait_for_workers`` s, is one line.
+
+    ``checkpoints`` (where finished units are kept) is named in those errors: a rerun resumes.
+    """
     name, path, config, seed = args
-    client, cluster = _dask_client(backend)  # first: it names the extra if distributed is missing
-    from distributed import wait as dask_wait
+    with _quiet_dask_logs():
+        client, cluster = _dask_client(backend)  # first: it names the extra if distributed is missing
+        if backend.address is not None:
+            where, hint = f"dask scheduler {backend.address}", f"start one with `dask worker {backend.address}`"
+        else:
+            where, hint = backend.describe(), "its worker processes stopped (out of memory?)"
+        watch = _WorkerWatch(client, where, hint, wait_for_workers, checkpoints)
 
-    def submit(unit: Unit, inputs: dict[str, UnitOutput]) -> Any:
-        key = f"{name}-{unit.key}-{seed}"
-        return client.submit(execute_unit, name, path, config, unit, seed, inputs, key=key, pure=False)
+        def submit(unit: Unit, inputs: dict[str, UnitOutput]) -> Any:
+            key = f"{name}-{unit.key}-{seed}"
+            return client.submit(execute_unit, name, path, config, unit, seed, inputs, key=key, pure=False)
 
-    try:
-        yield from _schedule(todo, done, submit, lambda futures: dask_wait(futures, return_when="FIRST_COMPLETED").done)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        try:
+            yield from _schedule(todo, done, submit, watch.wait_any)
+        except SensorimotorError:
+            raise
+        except Exception as exc:
+            if not _connection_lost(exc, client):
+                raise
+            raise SensorimotorError(
+                f"{where}: connection lost (the scheduler stopped or is unreachable); "
+                f"finished units are kept in {checkpoints}, rerun to resume"
+            ) from None
+        finally:  # after Ctrl-C too: quietly, and within a time limit
+            _close_dask(client, cluster)
 
 
 # -- the run --------------------------------------------------------------------------
@@ -483,6 +668,7 @@ def run_experiment(
     overrides: Mapping[str, Any] | None = None,
     fresh: bool = False,
     show_progress: bool = True,
+    dask_wait_for_workers: float | None = None,
 ) -> ExperimentResult:
     """Run experiment ``name`` on the stored dataset ``data``; write its results into ``out``.
 
@@ -509,7 +695,12 @@ def run_experiment(
         Discard checkpoints of an earlier run in ``out``.
     show_progress : bool
         Show a progress bar (only on a terminal).
+    dask_wait_for_workers : float or None
+        On Dask: seconds to wait while the cluster has no worker before the run fails with a
+        one-line error (its finished units stay checkpointed). None: warn after
+        :data:`DASK_NO_WORKER_WARN_S` seconds and go on waiting for a worker.
     """
+    check_wait_for_workers(dask_wait_for_workers)
     data_path = Path(data).resolve()
     out_dir = Path(out)
     experiment: Experiment = get_experiment(name)
@@ -551,11 +742,15 @@ def run_experiment(
         elif backend.kind == "processes":
             stream = _run_processes(todo, outputs, args, backend.workers)
         else:
-            stream = _run_dask(todo, outputs, args, backend)
+            kept = out_dir / CHECKPOINT_DIR
+            stream = _run_dask(todo, outputs, args, backend, checkpoints=kept, wait_for_workers=dask_wait_for_workers)
         desc = f"{name} ({resumed} resumed)" if resumed else name
-        for key, output in progress_bar(stream, total=len(todo), desc=desc, enabled=show_progress):
-            save_checkpoint(out_dir, key, output)
-            outputs[key] = output
+        # closing: a stop here (Ctrl-C while a checkpoint is written) ends the backend's workers
+        # now, not when the generator is collected, maybe at exit with its logs on again.
+        with contextlib.closing(stream):
+            for key, output in progress_bar(stream, total=len(todo), desc=desc, enabled=show_progress):
+                save_checkpoint(out_dir, key, output)
+                outputs[key] = output
 
     summary = experiment.summarize(dataset, typed, {k: outputs[k] for k in keys})
     if summary.predictions:
