@@ -121,6 +121,7 @@ def _check_round_trip(tmp: Path, objects: list[str], category: str, behavior: st
     keys,
 )
 @example(["0", "0\r0"], "0", "0", "0")  # a lone CR went out unquoted with LF line ends (found here)
+@example(["0", "00"], "0", "0", "0.")  # its topic /0/ came back as 0.position, not 0..position (found here)
 @example(["a\nb", "plain"], "c\r\nd", "lift", "torque")
 @example(["\x1b[2J", '"q",x'], "\u2028", "shake", "audio")
 @example(["Bär", "😀"], "Ω", "lift\n", "torque")

@@ -657,7 +657,8 @@ def rosbag2_plan(dataset: Dataset) -> list[TopicPlan]:
     Raises
     ------
     SensorimotorError
-        Two modalities that would share a topic or come back under one name.
+        Two modalities that would share a topic or come back under one name, or a modality
+        whose topic would come back under another name (an empty part: ``a..b``, ``x.``).
     """
     from sensorimotor.data.importers import rosbag2 as imp
 
@@ -666,6 +667,12 @@ def rosbag2_plan(dataset: Dataset) -> list[TopicPlan]:
     plans: dict[str, TopicPlan] = {}
     for m in stream_mods:
         p = _plan_one(m, first[m], imp)
+        key = imp.modality_key(p.topic)
+        if _topic_of(key) != p.topic:  # "0." is /0/, back as "0"; "-x" is /-x, back as "x"
+            raise SensorimotorError(
+                f"modality {m!r}: its ROS topic {p.topic!r} would come back from the bag as {key!r}; "
+                "rename it (letters, digits, '_' and '-', parts joined by single dots, starting with a letter or digit)"
+            )
         have = plans.get(p.topic)
         if have is None:
             plans[p.topic] = p
