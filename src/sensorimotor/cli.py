@@ -13,7 +13,7 @@ import math
 import re
 import sys
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -363,6 +363,30 @@ def _unknown_option(args: argparse.Namespace, key: str) -> SensorimotorError:
     )
 
 
+@contextlib.contextmanager
+def _removed_if_new_on_failure(out: Path, keep: Callable[[Path], bool] = lambda _: False) -> Iterator[None]:
+    """Remove the directory ``out`` again if it is new and the block fails, unless ``keep(out)``.
+
+    A model or a run stopped by a full disk (or anything else) leaves nothing where there was
+    nothing; a run that checkpointed some units keeps them, so that it resumes.
+    """
+    import shutil
+
+    existed = out.exists()
+    try:
+        yield
+    except BaseException:
+        if not existed and out.is_dir() and not keep(out):
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+
+
+def _has_checkpoints(out: Path) -> bool:
+    from sensorimotor.experiments.runner import CHECKPOINT_DIR
+
+    return any((out / CHECKPOINT_DIR).glob("*.npz"))
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from sensorimotor.experiments.runner import RESULTS_FILE, run_experiment
     from sensorimotor.report import write_report
@@ -374,19 +398,20 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         if value is not None:
             overrides[key] = value
     try:
-        result = run_experiment(
-            args.experiment,
-            args.data,
-            args.out,
-            quick=args.quick,
-            seed=args.seed,
-            scheduler=args.scheduler,
-            workers=args.workers,
-            overrides=overrides,
-            fresh=args.fresh,
-            show_progress=not args.quiet,
-            dask_wait_for_workers=args.dask_wait_for_workers,
-        )
+        with _removed_if_new_on_failure(Path(args.out), keep=_has_checkpoints):
+            result = run_experiment(
+                args.experiment,
+                args.data,
+                args.out,
+                quick=args.quick,
+                seed=args.seed,
+                scheduler=args.scheduler,
+                workers=args.workers,
+                overrides=overrides,
+                fresh=args.fresh,
+                show_progress=not args.quiet,
+                dask_wait_for_workers=args.dask_wait_for_workers,
+            )
     except InvalidOptionError as exc:
         if exc.name != "option" or exc.value not in overrides:
             raise
@@ -665,7 +690,8 @@ def _cmd_model_fit(args: argparse.Namespace) -> int:
         k=_auto_or_count("--k", args.k),
         seed=args.seed,
     )
-    out = model.save(args.out)
+    with _removed_if_new_on_failure(Path(args.out)):
+        out = model.save(args.out)
     weights = ", ".join(f"{b}/{m} {ctx['weight']:.2f} (k={ctx['k']})" for (b, m), ctx in model.contexts.items())
     print(f"trained on {len(dataset)} interactions of {len(model.classes)} objects; reliability weights: {weights}")
     print(f"wrote {out}")
@@ -729,7 +755,8 @@ def _cmd_model_fit_active(args: argparse.Namespace) -> int:
         features=args.features,
         progress=not args.quiet,
     )
-    out = model.save(args.out)
+    with _removed_if_new_on_failure(Path(args.out)):
+        out = model.save(args.out)
     costs = ", ".join(f"{b} {c:.2f}" for b, c in model.costs.items())
     print(f"trained on {len(dataset)} interactions for query {model.query!r} ({len(model.classes)} answers)")
     print(f"costs ({model.cost_source}): {costs}; best fixed order: {', '.join(model.fixed_order)}")
@@ -1227,6 +1254,17 @@ def _check_arguments_and_cwd(args: argparse.Namespace) -> None:
         os.chdir("/")  # worker processes start in the parent's directory
 
 
+def _run_command(args: argparse.Namespace) -> int:
+    """``args.func(args)``; a disk error without a file name (a write into an open file) names the output."""
+    try:
+        return int(args.func(args))
+    except OSError as exc:
+        where = next((getattr(args, a) for a in ("out", "dest") if isinstance(getattr(args, a, None), str)), None)
+        if exc.filename is None and where is not None:
+            exc.filename = where
+        raise
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     _closed_streams_to_devnull()
     _writable_streams()
@@ -1241,7 +1279,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # temporary files removed, and the run resumes later from its checkpoints.
         with sigterm_as_interrupt(), warnings.catch_warnings():
             warnings.showwarning = _show_warning
-            code = int(args.func(args))
+            code = _run_command(args)
             sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
         return code
     except BrokenPipeError:
