@@ -92,3 +92,23 @@ def test_a_deleted_working_directory(stored: Path, tmp_path: Path) -> None:
     )  # fmt: skip
     assert ok.returncode == 0, ok.stderr
     assert (out / "results.json").is_file()
+
+
+@POSIX
+def test_ctrl_c_after_a_complete_import_does_not_change_its_status(tmp_path: Path) -> None:
+    # The work is done and printed; a Ctrl-C during the interpreter's exit (emulated: sent to
+    # itself right after main returns, then a moment of shutdown) killed it with status -2.
+    dest = tmp_path / "imported"
+    code = (
+        "import os, signal, sys, time\n"
+        "from sensorimotor.cli import main\n"
+        f"sys.argv = ['sensorimotor', 'data', 'import', 'csv-wav', {str(example_path('csv-wav'))!r}, {str(dest)!r}]\n"
+        "status = main()\n"
+        "os.kill(os.getpid(), signal.SIGINT)\n"
+        "time.sleep(0.5)\n"
+        "sys.exit(status)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False)
+    assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
+    assert "KeyboardInterrupt" not in run.stderr
+    assert (dest / "schema.json").is_file()

@@ -1265,7 +1265,32 @@ def _run_command(args: argparse.Namespace) -> int:
         raise
 
 
+def _ignore_ctrl_c_from_now() -> None:
+    """Once a command's work is done and its last line printed, a Ctrl-C cannot change its status.
+
+    Interpreter shutdown (worker pools and threads joined, files closed) takes a moment, and
+    a Ctrl-C then killed a complete ``data import`` with status -2, as if it had failed.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """The ``sensorimotor`` command; ``argv`` defaults to the process's arguments.
+
+    Run as the process's command (``argv`` not given), Ctrl-C is ignored from the moment it
+    returns: what remains is the interpreter's exit, and the status is the command's.
+    """
+    code = _main(argv)
+    if argv is None:
+        _ignore_ctrl_c_from_now()
+    return code
+
+
+def _main(argv: Sequence[str] | None) -> int:
     _closed_streams_to_devnull()
     _writable_streams()
     parser = build_parser()
