@@ -64,3 +64,14 @@ def test_audio_levels_measures_peaks_clipping_and_floor(tmp_path: Path) -> None:
     assert rows["drop"]["peak_p50_dbfs"] == -20.0  # 3277 of 32768
     assert 3.0 < float(rows["lift"]["floor_rms_lsb"]) < 5.0
     assert rows["lift"]["clipped"] == 0 and float(rows["lift"]["peak_max_dbfs"]) < -60.0
+
+
+def test_robustness_campaign_smoke() -> None:
+    # One category of benchmarks/robustness.py (the whole campaign takes minutes): it classifies
+    # each case, prints the table and fails on an internal error, a silent wrong result or lost data.
+    run = subprocess.run(
+        [sys.executable, str(BENCH / "robustness.py"), "--only", "1 outputs"],
+        capture_output=True, text=True, timeout=600, check=False,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
+    assert "| 1 outputs | 5 | 5 | 0 | 0 | 0 | 0 |" in run.stdout, run.stdout
