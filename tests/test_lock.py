@@ -57,3 +57,13 @@ def test_the_locks_satisfy_the_ranges_and_pin_no_exact_version_in_the_metadata()
             assert req.specifier.contains(version, prereleases=True), f"{lock}: {req.name} {version} outside {text}"
     # The CPU build of torch: what CI tests, a tenth of a CUDA build's size.
     assert _pins("test.txt")["torch"].local == "cpu"
+
+
+def test_the_installed_package_ships_py_typed_for_type_checkers() -> None:
+    # PEP 561: without the marker a user's mypy treats every name of sensorimotor as Any.
+    from importlib.resources import files
+
+    assert files("sensorimotor").joinpath("py.typed").is_file()
+    assert "py.typed" in tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"][
+        "sensorimotor"
+    ]

@@ -187,7 +187,7 @@ def common_options() -> argparse.ArgumentParser:
     return common
 
 
-def _add_data_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def _add_data_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from sensorimotor.data.importers import IMPORTERS
 
     common = [common_options()]
@@ -372,7 +372,10 @@ def _removed_if_new_on_failure(out: Path, keep: Callable[[Path], bool] = lambda 
     """
     import shutil
 
-    existed = out.exists()
+    try:
+        existed = out.exists()
+    except OSError:  # a name too long, a component that is a file: the command names it
+        existed = True
     try:
         yield
     except BaseException:
@@ -533,7 +536,7 @@ def _cmd_plot_interaction(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _add_sim_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def _add_sim_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from sensorimotor.sim.presets import PRESETS
 
     common = [common_options()]
@@ -985,7 +988,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _add_benchmark_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def _add_benchmark_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "benchmark",
         parents=[common_options()],

@@ -49,7 +49,8 @@ from numba.extending import intrinsic
 
 
 def _host_has_avx512() -> bool:
-    if numba.config.CPU_NAME or numba.config.CPU_FEATURES:
+    # numba.config sets its options at import (globals().update): mypy cannot see them.
+    if numba.config.CPU_NAME or numba.config.CPU_FEATURES:  # type: ignore[attr-defined]
         return False  # a portable (cross-CPU) build was asked for: assume 256-bit vectors
     try:
         return bool(llvm.get_host_cpu_features().get("avx512bw", False))
@@ -102,8 +103,8 @@ def _make_strip_kernel(n_cols: int) -> Callable[..., None]:
         if not (
             isinstance(a, types.Array)
             and isinstance(a.dtype, types.Integer)
-            and not a.dtype.signed
-            and a.dtype.bitwidth < 64
+            and not a.dtype.signed  # type: ignore[attr-defined]  # numba's stub of Integer omits it
+            and a.dtype.bitwidth < 64  # type: ignore[attr-defined]  # numba's stub of Integer omits it
         ):
             return None  # tokens are zero-extended: unsigned only
         sig = types.void(col, n_rows, prof, j0, a, last, top)
@@ -325,7 +326,7 @@ def _work_block(
     last = np.empty((STRIP, width), prof.dtype)
     res = np.empty(width, np.int64)
     while True:
-        taken = _fetch_add(counter)
+        taken: int = _fetch_add(counter)  # type: ignore[call-arg]  # numba's stub keeps typingctx
         if taken >= n_use:
             break
         # Longest queries first, so the last ones to finish are short.
@@ -397,7 +398,7 @@ def align_blocks(
         for _ in prange(n_workers):
             col = np.empty((max_query + 1, width), lane_type.dtype)
             while True:
-                taken = _fetch_add(counter)
+                taken: int = _fetch_add(counter)  # type: ignore[call-arg]  # numba's stub keeps typingctx
                 if taken >= n_blocks:
                     break
                 # Last blocks first: in the symmetric case they have the most queries.
@@ -437,7 +438,7 @@ def _nw_rows(a: np.ndarray, b: np.ndarray, costs: np.ndarray, gap: float) -> flo
     The arithmetic per cell is unchanged, so results are identical to a row-by-row DP.
     """
     n_a = a.shape[0]
-    n_b = b.shape[0]
+    n_b: int = b.shape[0]
     row = np.empty(n_b + 1)  # row[j] = H[i, j] of the last finished row i
     for j in range(n_b + 1):
         row[j] = j * gap

@@ -309,8 +309,8 @@ def plan_kernel(
         if s32 is not None:
             return _plan("int32", s32, c, g)
         return KernelPlan("float64", 1.0, None, None, True, 0.0)
-    s = choose_scale(c, g, max_length, precision=precision)
-    if s is None:
+    chosen = choose_scale(c, g, max_length, precision=precision)
+    if chosen is None:
         span, step = int_dp_range(*integerize(c, g, 1.0), max_length)
         instead = "'auto' or 'int32'" if precision == "int16" else "'float64'"
         raise DataFormatError(
@@ -320,7 +320,7 @@ def plan_kernel(
             f"{span}, step {step}; limits {_SPAN_LIMITS[precision]}, {_STEP_LIMITS[precision]}); "
             f"use precision={instead}",
         )
-    return _plan(precision, s, c, g)
+    return _plan(precision, chosen, c, g)
 
 
 def _plan(precision: str, scale: float, c: np.ndarray, g: float) -> KernelPlan:
@@ -579,7 +579,7 @@ def _check_scale(scale: Any) -> float:
 def _check_threads(n_threads: int | None) -> int | None:
     if n_threads is None:
         return None
-    top = numba.config.NUMBA_NUM_THREADS
+    top = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]  # numba.config sets its options at import
     if (
         isinstance(n_threads, bool)
         or not isinstance(n_threads, int | np.integer)

@@ -145,7 +145,10 @@ def _trial(trial: Any, trials: dict[tuple[str, str], int], key: tuple[str, str])
 
 
 def _interaction(
-    i: int, item: Mapping[str, Any], streams: Mapping[str, Mapping[str, Any]], trials: dict[tuple[str, str], int]
+    i: int,
+    item: Mapping[str, Any] | Interaction,
+    streams: Mapping[str, Mapping[str, Any]],
+    trials: dict[tuple[str, str], int],
 ) -> Interaction:
     where = f"interactions[{i}]"
     if isinstance(item, Interaction):

@@ -32,7 +32,7 @@ def array_sha256(array: np.ndarray) -> str:
     arr = np.ascontiguousarray(arr)
     h = hashlib.sha256()
     h.update(f"{arr.dtype.newbyteorder('<').str}|{arr.shape}|".encode())
-    h.update(memoryview(arr).cast("B") if arr.size else b"")
+    h.update(arr.data.cast("B") if arr.size else b"")  # arr.data is memoryview(arr)
     return h.hexdigest()
 
 

@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pyarrow as pa
@@ -111,7 +111,7 @@ def _check_objects(c: _Collector, table: pa.Table, rel: str, properties: Iterabl
 def _check_signal(c: _Collector, where: str, e: dict[str, Any], spec: ModalitySpec) -> None:
     path = c.root / e["path"]
     try:
-        arr = zarr.open_array(str(path), mode="r")[...]
+        arr = cast(np.ndarray, zarr.open_array(str(path), mode="r")[...])  # a signal (n_timepoints, c): an ndarray
     except Exception as exc:  # zarr raises many types for a damaged store
         c.problem(where, f"signal {path} is unreadable ({type(exc).__name__}: {exc})")
         return

@@ -54,7 +54,7 @@ from dataclasses import asdict
 from functools import lru_cache
 from os import PathLike
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 try:
     import fcntl
@@ -698,7 +698,8 @@ def _objects_table(objects: Iterable[ObjectInfo], properties: Mapping[str, Prope
         elif spec.type == "string":
             cols[name] = pa.array(values, pa.string())
         else:
-            cols[name] = pa.array([None if v is None else list(v) for v in values], pa.list_(pa.string()))
+            words = [None if v is None else list(cast("tuple[str, ...]", v)) for v in values]
+            cols[name] = pa.array(words, pa.list_(pa.string()))
     return pa.table(cols)
 
 
@@ -790,7 +791,7 @@ class StoreSource:
                     self._feature_entries.setdefault((behavior, e["modality"]), {})[iid] = (e["path"], e["sha256"])
         # Signals whose SHA-256 was checked: each is hashed once however often it is read.
         self._verified: set[tuple[str, str]] = set()
-        self.load_features = lru_cache(maxsize=64)(self._load_features)  # type: ignore[method-assign]
+        self.load_features = lru_cache(maxsize=64)(self._load_features)
 
     def _entry(self, interaction_id: str, modality: str, kind: str) -> dict[str, Any]:
         for e in self._arrays.get(interaction_id, ()):
@@ -817,7 +818,7 @@ class StoreSource:
         path = self._root / e["path"]
         where = f"interaction {interaction_id!r}, modality {modality!r}"
         try:
-            arr = zarr.open_array(str(path), mode="r")[...]
+            arr = cast(np.ndarray, zarr.open_array(str(path), mode="r")[...])  # a 2-D signal: an ndarray
         except MemoryError:
             raise
         except Exception as exc:  # zarr and its codecs raise many types for a damaged store (Zstd: RuntimeError)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections import Counter, defaultdict
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.records import ModalitySpec
@@ -131,12 +131,16 @@ def summarize_dataset(dataset: Dataset) -> DatasetSummary:
     by_hash: dict[tuple[str, str, str, str], list[int]] = defaultdict(list)
     nan_arrays: Counter[str] = Counter()
     for r in dataset.records:
-        for kind, mods in (("signal", r.signal_modalities), ("features", r.feature_modalities)):
+        kinds: tuple[tuple[Literal["signal", "features"], tuple[str, ...]], ...] = (
+            ("signal", r.signal_modalities),
+            ("features", r.feature_modalities),
+        )
+        for array_kind, mods in kinds:
             for m in mods:
                 behaviors_of[m].add(r.behavior)
-                if kind == "features" or m not in r.feature_modalities:
+                if array_kind == "features" or m not in r.feature_modalities:
                     trials[(r.object, r.behavior, m)] += 1
-                sha, nans = dataset.array_stats(r.id, m, kind)
+                sha, nans = dataset.array_stats(r.id, m, array_kind)
                 if nans:
                     nan_arrays[f"{r.behavior}/{m}"] += 1
                 by_hash[(r.object, r.behavior, m, sha)].append(r.trial)

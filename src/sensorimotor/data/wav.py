@@ -68,7 +68,7 @@ class _Header:
     data_frames: int  # as the data chunk's size says
     frames_present: int  # whole frames in the file after the data chunk's header
     data_offset: int = 0  # where the data chunk's samples start
-    byte_order: str = "<"  # RIFF: little-endian; RIFX: big-endian
+    byte_order: Literal["<", ">"] = "<"  # RIFF: little-endian; RIFX: big-endian
 
 
 def _read_header(raw: bytes) -> _Header | None:
@@ -76,7 +76,8 @@ def _read_header(raw: bytes) -> _Header | None:
 
     ``None`` leaves the file to scipy, whose error then says what is wrong with it.
     """
-    order = {b"RIFF": "<", b"RIFX": ">"}.get(raw[:4])
+    orders: dict[bytes, Literal["<", ">"]] = {b"RIFF": "<", b"RIFX": ">"}
+    order = orders.get(raw[:4])
     if order is None or raw[8:12] != b"WAVE":
         return None
     fmt: tuple[int, ...] | None = None

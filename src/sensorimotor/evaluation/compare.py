@@ -287,7 +287,7 @@ class FriedmanTest:
 
 
 def _not_run(
-    methods: Sequence[str], datasets: Sequence[str], mean_ranks: Sequence[float], alpha: float, reason: str
+    methods: Sequence[str], datasets: Sequence[str], mean_ranks: Sequence[float] | np.ndarray, alpha: float, reason: str
 ) -> FriedmanTest:
     nan = math.nan
     mean = tuple(float(r) for r in mean_ranks)

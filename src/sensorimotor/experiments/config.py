@@ -105,7 +105,7 @@ class ExperimentConfig:
             if key not in valid and key not in RUNNER_FIELDS:
                 raise InvalidOptionError("option", key, valid)
         quick = bool(values.get("quick", quick))
-        merged = cls.defaults(quick=quick) | {"seed": int(values.get("seed", seed)), "quick": quick}
+        merged: dict[str, Any] = cls.defaults(quick=quick) | {"seed": int(values.get("seed", seed)), "quick": quick}
         merged |= {k: v for k, v in values.items() if k not in RUNNER_FIELDS}
         for f in dataclasses.fields(cls):
             check = f.metadata.get("check")

@@ -696,7 +696,8 @@ class Higy2016Experiment(Experiment):
         pair_acc = np.round(pair_sum / reps, 12)
         best = pair_acc.max(axis=0) if pair_acc.size else np.zeros(len(pairs))
         winners = [
-            [main_names[ci] for ci in np.flatnonzero(pair_acc[:, pi] >= best[pi] - 1e-9)] for pi in range(len(pairs))
+            [main_names[int(ci)] for ci in np.flatnonzero(pair_acc[:, pi] >= best[pi] - 1e-9)]
+            for pi in range(len(pairs))
         ]
         pair_table = [
             {

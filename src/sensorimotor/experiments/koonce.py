@@ -359,8 +359,12 @@ class KoonceExperiment(Experiment):
             seed=_fold_seed(config),
         )
         lengths = np.array([len(t) for t in traces["times"]], dtype=np.int64)
-        flat_t = np.concatenate([np.asarray(t, dtype=np.float64) for t in traces["times"]]) if len(lengths) else []
-        flat_s = np.concatenate([np.asarray(s, dtype=np.float64) for s in traces["scores"]]) if len(lengths) else []
+        flat_t: np.ndarray | list[float] = (
+            np.concatenate([np.asarray(t, dtype=np.float64) for t in traces["times"]]) if len(lengths) else []
+        )
+        flat_s: np.ndarray | list[float] = (
+            np.concatenate([np.asarray(s, dtype=np.float64) for s in traces["scores"]]) if len(lengths) else []
+        )
         return UnitOutput(
             values={
                 "results": [r.to_json() for r in results],
@@ -529,7 +533,9 @@ def _detector_seconds(config: KoonceConfig, outputs: Mapping[str, UnitOutput]) -
     return out
 
 
-def _separation(emb: np.ndarray, labels: np.ndarray, trial: np.ndarray, k: int = 10) -> dict[str, float]:
+def _separation(
+    emb: np.ndarray, labels: np.ndarray, trial: np.ndarray, k: int = 10
+) -> dict[str, float | list[float]]:
     """How far apart fits and no-fits lie in the 3-D embedding (descriptive: the embedding saw every segment).
 
     ``silhouette`` of the two labels; ``centroid_distance``: distance between the classes'
@@ -569,7 +575,7 @@ def _example_traces(out: UnitOutput, n: int) -> list[dict[str, Any]]:
     lengths = out.arrays["lengths"]
     ends = np.cumsum(lengths)
     starts = ends - lengths
-    picked = []
+    picked: list[dict[str, Any]] = []
     for i, (tid, entry) in enumerate(zip(out.values["trials"], out.values["entry_times"], strict=True)):
         if entry is None and len([p for p in picked if p["entry_time"] is None]) >= 1:
             continue

@@ -428,7 +428,7 @@ class RecognitionExperiment(Experiment):
         by_unit = {(int(u.params["fold"]), u.params["behavior"], u.params["modality"]): outputs[u.key] for u in units}
         groups = _groups(contexts)
         truth_of = _truth_by_item({u.key: outputs[u.key] for u in units})
-        temperatures = {
+        temperatures: dict[int, Any] = {
             k: outputs[f"calibrate-fold{k}"].values["temperature"] if config.calibration == "temperature" else {}
             for k in folds
         }

@@ -33,7 +33,7 @@ import threading
 import time
 import warnings
 import zipfile
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Generator, Iterable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -154,7 +154,10 @@ def save_checkpoint(out: Path, key: str, output: UnitOutput) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     values = np.frombuffer(json.dumps(dict(output.values), allow_nan=True).encode(), dtype=np.uint8)
     with tmp.open("wb") as f:
-        np.savez(f, **{_VALUES_KEY: values}, **dict(output.arrays))
+        # Any: savez's stub types **kwds beside allow_pickle (bool), so a dict of arrays is refused.
+        members: dict[str, Any] = {_VALUES_KEY: values}
+        arrays: dict[str, Any] = dict(output.arrays)
+        np.savez(f, **members, **arrays)
     os.replace(tmp, path)
 
 
@@ -372,7 +375,9 @@ class _Deferred:
         return self._work()
 
 
-def _run_serial(todo: list[Unit], done: Mapping[str, UnitOutput], args: RunArgs) -> Iterator[tuple[str, UnitOutput]]:
+def _run_serial(
+    todo: list[Unit], done: Mapping[str, UnitOutput], args: RunArgs
+) -> Generator[tuple[str, UnitOutput], None, None]:
     name, path, config, seed = args
 
     def submit(unit: Unit, inputs: dict[str, UnitOutput]) -> _Deferred:
@@ -383,7 +388,7 @@ def _run_serial(todo: list[Unit], done: Mapping[str, UnitOutput], args: RunArgs)
 
 def _run_processes(
     todo: list[Unit], done: Mapping[str, UnitOutput], args: RunArgs, workers: int
-) -> Iterator[tuple[str, UnitOutput]]:
+) -> Generator[tuple[str, UnitOutput], None, None]:
     name, path, config, seed = args
     pool = ProcessPoolExecutor(
         max_workers=min(workers, len(todo)),
@@ -622,7 +627,7 @@ def _run_dask(
     *,
     checkpoints: Path,
     wait_for_workers: float | None = None,
-) -> Iterator[tuple[str, UnitOutput]]:
+) -> Generator[tuple[str, UnitOutput], None, None]:
     """Run ``todo`` on Dask; a scheduler lost, or no worker for ``wait_for_workers`` s, is one line.
 
     ``checkpoints`` (where finished units are kept) is named in those errors: a rerun resumes.

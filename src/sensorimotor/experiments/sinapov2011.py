@@ -31,7 +31,7 @@ import itertools
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 from scipy import stats
@@ -435,11 +435,12 @@ def _pairs_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
         for r, i in enumerate(run.item_rows(b, m).tolist()):
             fold_of[i] = nb.folds[r]
     pairs_same, pairs_diff = _same_object_pairs(truth, fold_of)
-    cs_b = {}
+    cs_b: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for b in run.behaviors:
         parts = [(score[(b, m)], present[(b, m)]) for m in ms if (b, m) in score]
         if parts:
-            cs_b[b] = (sum(p for p, _ in parts), np.logical_or.reduce([q for _, q in parts]))
+            # parts is non-empty: the sum is an array, never the start value 0.
+            cs_b[b] = (cast(np.ndarray, sum(p for p, _ in parts)), np.logical_or.reduce([q for _, q in parts]))
     single = {b: float(np.mean(np.argmax(s[p], axis=1) == truth[p])) for b, (s, p) in cs_b.items()}
     same = {b: _pair_accuracy(cs_b[b], cs_b[b], pairs_same, truth) - single[b] for b in cs_b}
     diff = {
@@ -670,7 +671,7 @@ class Sinapov2011Experiment(Experiment):
     paper = (
         "Sinapov, Wiemer, Stoytchev (2011), Interactive object recognition using proprioceptive and auditory feedback"
     )
-    Config: ClassVar[type[ExperimentConfig] | None] = Sinapov2011Config
+    Config: ClassVar[type[ExperimentConfig]] = Sinapov2011Config
 
     def _options(self, config: Sinapov2011Config) -> SequenceOptions:
         """How streams become vector sequences (the preprocessing options)."""

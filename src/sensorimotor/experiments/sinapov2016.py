@@ -764,7 +764,7 @@ class Sinapov2016Experiment(Experiment):
             out[c] = {
                 "context": best,
                 "rho": spearman[best][c],
-                "clusters": [[names[i] for i in np.flatnonzero(p == k)] for k in range(int(p.max()) + 1)],
+                "clusters": [[names[int(i)] for i in np.flatnonzero(p == k)] for k in range(int(p.max()) + 1)],
                 "means": cluster_means[best]["means"][c],
             }
         return out

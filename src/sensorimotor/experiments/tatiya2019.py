@@ -516,6 +516,8 @@ class Tatiya2019Experiment(Experiment):
             }
             o = res["encoder-decoder"]
             if f"{src_name}->{name}" == config.sweep_projection and o.projected is not None:
+                # keep_features sets the four arrays together (tasks.transfer).
+                assert o.real is not None and o.projected_labels is not None and o.real_labels is not None
                 arrays.update(
                     {
                         "pca.projected": o.projected,

@@ -167,11 +167,12 @@ def frobenius_distances(a: np.ndarray, b: np.ndarray | None = None) -> np.ndarra
     if x.ndim != 3:
         raise SensorimotorError(f"expected matrices of shape (n, c, c), got {np.shape(a)}")
     fa = x.reshape(x.shape[0], -1)
-    same = b is None
-    fb = fa if same else np.asarray(b, dtype=np.float64).reshape(np.shape(b)[0], -1)
+    if b is None:
+        return np.sqrt(squared_distances(fa, None))
+    fb = np.asarray(b, dtype=np.float64).reshape(np.shape(b)[0], -1)
     if fb.shape[1] != fa.shape[1]:
         raise SensorimotorError(f"matrices of different sizes: {np.shape(a)[1:]} and {np.shape(b)[1:]}")
-    return np.sqrt(squared_distances(fa, None if same else fb))
+    return np.sqrt(squared_distances(fa, fb))
 
 
 __all__ = [

@@ -33,10 +33,11 @@ from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from numbers import Integral, Real
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_array, check_is_fitted, validate_data
@@ -680,7 +681,7 @@ class SOMQuantizer(TransformerMixin, BaseEstimator):
         """
         weights = self.weights_
         n_vectors, n_features = data.shape
-        dtype = np.float32 if data.dtype == np.float32 else np.float64
+        dtype: type[np.floating[Any]] = np.float32 if data.dtype == np.float32 else np.float64
         centre = weights.mean(axis=0)
         w_centred = weights - centre
         w_max = float(np.sqrt((w_centred**2).sum(axis=1).max()))
@@ -790,7 +791,7 @@ class SOMQuantizer(TransformerMixin, BaseEstimator):
         return data, None
 
     def _validate_sequences(
-        self, X: Sequence[object], *, reset: bool, check_finite: bool
+        self, X: Sequence[ArrayLike], *, reset: bool, check_finite: bool
     ) -> tuple[np.ndarray, list[int]]:
         arrays = []
         n_features = None
@@ -957,7 +958,8 @@ def _locate(row: int, lengths: list[int] | None) -> str:
     return f"X[{seq}] row {row - sum(lengths[:seq])}"
 
 
-def _is_int(value: object) -> bool:
+def _is_int(value: object) -> TypeGuard[int]:
+    # An int or another Integral (a NumPy integer): these compare and index as an int does.
     return isinstance(value, Integral) and not isinstance(value, bool)
 
 

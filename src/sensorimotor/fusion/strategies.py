@@ -47,7 +47,15 @@ from sklearn.utils.validation import check_is_fitted
 
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.fusion.coupling import COUPLING_METHODS, couple, one_vs_one_pairs, pairwise_from_binary_scores
-from sensorimotor.models.rls import KERNELS, RLSClassifier, fit_rbf_batch, loo_residuals, one_vs_all, rbf_kernel
+from sensorimotor.models.rls import (
+    KERNELS,
+    RLSBatch,
+    RLSClassifier,
+    fit_rbf_batch,
+    loo_residuals,
+    one_vs_all,
+    rbf_kernel,
+)
 
 #: Names of the combination strategies of :class:`ModalityFusionClassifier`.
 STRATEGIES: tuple[str, ...] = (
@@ -122,7 +130,8 @@ def loo_class_scores(model: RLSClassifier, X: np.ndarray, codes: np.ndarray) -> 
         In the layout of :func:`class_scores`.
     """
     X = np.asarray(X, dtype=np.float64)
-    K = X @ X.T if model.kernel == "linear" else rbf_kernel(X, sigma=float(model.sigma_))
+    # sigma_ is None only for a linear fit: set_params(kernel="rbf") after one raises TypeError here.
+    K = X @ X.T if model.kernel == "linear" else rbf_kernel(X, sigma=float(model.sigma_))  # type: ignore[arg-type]
     T = len(model.classes_)
     Y = one_vs_all(codes, T)
     S = Y - loo_residuals(K, Y, [model.lambda_])[0]
@@ -311,7 +320,7 @@ class ModalityScorer(BaseEstimator):
         self.pair_counts_ = (counts[:, None] + counts[None, :]).astype(np.float64) * (1 - np.eye(classes.size))
         if self.kind == "multiclass":
             self.pairs_ = None
-            self.batches_ = None
+            self.batches_: list[tuple[np.ndarray, RLSBatch]] | None = None
             model = self._rls().fit(X, codes)
             self.models_ = [model]
             own = loo_class_scores(model, X, codes) if self.train_scores == "loo" else None
@@ -334,6 +343,7 @@ class ModalityScorer(BaseEstimator):
                     loo = loo_class_scores(model, X[rows], (codes[rows] == j).astype(np.int64))
                     own[rows, p] = 0.5 * (loo[:, 0] - loo[:, 1])
         if self.train_scores == "loo":
+            assert own is not None  # every branch above computes it with train_scores="loo"
             self.train_scores_ = own
         elif self.train_scores == "fitted":
             self.train_scores_ = self.decision_function(X)
@@ -566,13 +576,14 @@ class ModalityFusionClassifier(BaseEstimator):
             X = np.hstack(mats)
             mean, std = X.mean(axis=0), X.std(axis=0)
             std = np.where(std > 0, std, 1.0)  # constant columns stay 0 after centring
-            self.scaler_ = (mean, std)
-            self.second_ = RLSClassifier(self.kernel, n_lambdas=self.n_lambdas, n_sigmas=self.n_sigmas).fit(
-                (X - mean) / std, y
-            )
+            self.scaler_: tuple[np.ndarray, np.ndarray] | None = (mean, std)
+            self.second_: RLSClassifier | None = RLSClassifier(
+                self.kernel, n_lambdas=self.n_lambdas, n_sigmas=self.n_sigmas
+            ).fit((X - mean) / std, y)
             self.classes_ = self.second_.classes_
-            self.scorers_ = None
-            self.platt_ = self.pair_weights_ = None
+            self.scorers_: list[ModalityScorer] | None = None
+            self.platt_: np.ndarray | None = None
+            self.pair_weights_: np.ndarray | None = None
             return self
         if scorers is None:
             template = self.make_scorer()
@@ -662,8 +673,11 @@ class ModalityFusionClassifier(BaseEstimator):
         T = len(self.classes_)
         pairs = one_vs_one_pairs(T)
         probs = []
+        # platt_ is None unless fitted with strategy="pairwise-coupling": a strategy set after fit raises TypeError.
         for m, s in enumerate(scores):
-            r = pairwise_from_binary_scores(s, pairs, T, a=self.platt_[m, :, 0], b=self.platt_[m, :, 1])
+            r = pairwise_from_binary_scores(
+                s, pairs, T, a=self.platt_[m, :, 0], b=self.platt_[m, :, 1]  # type: ignore[index]
+            )
             n = self.pair_weights_ if self.coupling == "hastie-tibshirani" else None
             probs.append(couple(r, method=self.coupling, n=n))
         return np.mean(probs, axis=0)
@@ -686,6 +700,7 @@ class ModalityFusionClassifier(BaseEstimator):
         mats = _as_modalities(Xs, self.n_modalities_)
         if self.scaler_ is not None:
             mean, std = self.scaler_
+            assert self.second_ is not None  # fit sets scaler_ and second_ together (concatenation)
             return class_scores(self.second_, (np.hstack(mats) - mean) / std)
         if self.scorers_ is None:
             raise SensorimotorError("fitted by fit_from_scores: use decision_function_from_scores")

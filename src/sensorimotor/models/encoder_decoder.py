@@ -109,7 +109,8 @@ def _check_params(p: dict[str, Any]) -> dict[str, Any]:
     if p["activation"] not in ACTIVATIONS:
         raise ValueError(f"activation must be one of {ACTIVATIONS}, got {p['activation']!r}")
     lr = p["learning_rate"]
-    if isinstance(lr, bool) or not isinstance(lr, Real) or not (math.isfinite(lr) and lr > 0):
+    # numbers.Real's stub declares only __lt__/__le__: a comparison with the Real on the right does not type.
+    if isinstance(lr, bool) or not isinstance(lr, Real) or not (math.isfinite(lr) and lr > 0):  # type: ignore[operator]
         raise ValueError(f"learning_rate must be a positive finite number, got {lr!r}")
     out["n_epochs"] = int(check_scalar(p["n_epochs"], "n_epochs", Integral, min_val=1))
     if p["batch_size"] is not None:
@@ -127,10 +128,10 @@ def _check_params(p: dict[str, Any]) -> dict[str, Any]:
     if out["checkpoints"] and p["early_stopping"]:
         raise ValueError("checkpoints and early_stopping cannot be combined (a stopped network has no later epochs)")
     tol = p["tol"]
-    if isinstance(tol, bool) or not isinstance(tol, Real) or not (0 <= tol < 1):
+    if isinstance(tol, bool) or not isinstance(tol, Real) or not (0 <= tol < 1):  # type: ignore[operator]  # as above
         raise ValueError(f"tol must be a number in [0, 1) (a relative improvement), got {tol!r}")
     vf = p["validation_fraction"]
-    if isinstance(vf, bool) or not isinstance(vf, Real) or not (0 < vf < 1):
+    if isinstance(vf, bool) or not isinstance(vf, Real) or not (0 < vf < 1):  # type: ignore[operator]  # as above
         raise ValueError(f"validation_fraction must be in (0, 1), got {vf!r}")
     if p["device"] not in DEVICES:
         raise ValueError(f"device must be one of {DEVICES}, got {p['device']!r}")
@@ -692,11 +693,11 @@ class EncoderDecoderRegressor(RegressorMixin, BaseEstimator):
         self,
         weights: list[np.ndarray],
         biases: list[np.ndarray],
-        loss_curve: Sequence[float],
+        loss_curve: Sequence[float] | np.ndarray,
         *,
         n_outputs: int,
         y_1d: bool,
-        validation_curve: Sequence[float] | None = None,
+        validation_curve: Sequence[float] | np.ndarray | None = None,
         best_epoch: int | None = None,
         snapshots: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] | None = None,
     ) -> None:

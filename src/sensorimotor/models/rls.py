@@ -579,7 +579,8 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
         X = validate_data(self, X, reset=False, dtype=np.float64)
         if self.kernel == "linear":
             return X @ self._primal
-        return rbf_kernel(X, self.X_fit_, sigma=self.sigma_) @ self.dual_coef_
+        # sigma_ is None only for a linear fit: set_params(kernel="rbf") after one raises TypeError here.
+        return rbf_kernel(X, self.X_fit_, sigma=self.sigma_) @ self.dual_coef_  # type: ignore[arg-type]
 
     def decision_function(self, X: Any) -> np.ndarray:
         """One-vs-all scores ``K(X, X_fit_) @ dual_coef_``.
@@ -671,7 +672,7 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
         n = X_fit.shape[0] if X_fit.ndim == 2 else -1
         n_k = np.atleast_1d(np.asarray(arrays["sigmas"])).shape[0] if rbf else 1
         n_l = np.atleast_1d(np.asarray(arrays["lambdas"])).shape[-1]
-        shapes = {
+        shapes: dict[str, tuple[int, ...]] = {
             "X_fit": (n, d),
             "dual_coef": (n, classes.shape[0]),
             "lambdas": (n_k, n_l),

@@ -93,7 +93,8 @@ def write_model_dir(out: Path, meta: Mapping[str, Any], arrays: Mapping[str, np.
     from sensorimotor.data.store import atomic_write_bytes
 
     buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
+    # mypy matches **arrays against the allow_pickle flag too; no model names an array so.
+    np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
     atomic_write_bytes(out / ARRAYS_FILE, buf.getvalue())
     atomic_write_bytes(out / MODEL_FILE, (json.dumps(meta, indent=2) + "\n").encode())
     return out

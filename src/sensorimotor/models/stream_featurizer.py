@@ -77,7 +77,13 @@ def _check_rate(rate: Any) -> float | None:
     """``rate`` as a finite float > 0, or None (a slow stream); else a one-line error."""
     if rate is None:
         return None
-    if isinstance(rate, bool) or not isinstance(rate, Real) or not np.isfinite(rate) or rate <= 0:
+    if (
+        isinstance(rate, bool)
+        or not isinstance(rate, Real)
+        # numpy's stubs take no numbers.Real; a Real numpy cannot convert (a Fraction) raises TypeError here.
+        or not np.isfinite(rate)  # type: ignore[call-overload]
+        or rate <= 0
+    ):
         raise DataFormatError(None, "parameter rate", f"expected a finite number > 0 (Hz) or None, got {rate!r}")
     return float(rate)
 
@@ -227,7 +233,9 @@ def _minirocket_features(panel32: np.ndarray, parameters: tuple[np.ndarray, ...]
     transform = _compiled_transform()
     import numba
 
-    threads = numba.config.NUMBA_NUM_THREADS if n_jobs == -1 else min(n_jobs, numba.config.NUMBA_NUM_THREADS)
+    # numba.config sets NUMBA_NUM_THREADS at import (through globals()), which mypy cannot see.
+    max_threads: int = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
+    threads = max_threads if n_jobs == -1 else min(n_jobs, max_threads)
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
@@ -552,7 +560,8 @@ def _levels(panel: np.ndarray, n_bins: int) -> np.ndarray:
 
 def _checked_n_jobs(n_jobs: Any) -> int:
     """``n_jobs`` as an int >= 1 or -1 (all threads)."""
-    if isinstance(n_jobs, bool) or not isinstance(n_jobs, Integral) or not (n_jobs >= 1 or n_jobs == -1):
+    # int() is exact for an Integral (whose stub has no __ge__).
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, Integral) or not (int(n_jobs) >= 1 or n_jobs == -1):
         raise DataFormatError(None, "parameter n_jobs", f"expected an integer >= 1, or -1 (all), got {n_jobs!r}")
     return int(n_jobs)
 

@@ -879,7 +879,7 @@ class SpectralSeriation(ClusterMixin, BaseEstimator):
 def check_fitted_order(estimator: BaseEstimator) -> list[np.ndarray]:
     """The fitted clusters of an order estimator, in path order."""
     check_is_fitted(estimator, "clusters_")
-    return list(estimator.clusters_)  # type: ignore[attr-defined]
+    return list(estimator.clusters_)
 
 
 __all__ = ["ChainFormOrder", "SpectralSeriation", "check_fitted_order", "similarity_to_covariance"]

@@ -102,7 +102,8 @@ def _check_int(name: str, value: Any, low: int) -> int:
 
 def _check_positive(name: str, value: Any, *, zero: bool = False) -> float:
     """``value`` as a finite float > 0 (>= 0 with ``zero``), or a one-line error naming it."""
-    ok = isinstance(value, Real) and not isinstance(value, bool) and np.isfinite(value)
+    # numpy's stubs take no numbers.Real; a Real numpy cannot convert (a Fraction) raises TypeError here.
+    ok = isinstance(value, Real) and not isinstance(value, bool) and np.isfinite(value)  # type: ignore[call-overload]
     if not ok or value < 0 or (value == 0 and not zero):
         bound = ">= 0" if zero else "> 0"
         raise DataFormatError(None, f"parameter {name}", f"expected a finite number {bound}, got {value!r}")
@@ -112,9 +113,10 @@ def _check_positive(name: str, value: Any, *, zero: bool = False) -> float:
 def _resolve_seed(random_state: Any) -> int:
     """An integer seed in [0, 2**32) (scikit-learn's range): an int as is, else drawn from the RandomState."""
     if isinstance(random_state, Integral) and not isinstance(random_state, bool):
-        if not 0 <= random_state < 2**32:
+        seed = int(random_state)  # exact for an Integral (whose stub has no __ge__)
+        if not 0 <= seed < 2**32:
             raise DataFormatError(None, "parameter random_state", f"expected 0 <= seed < 2**32, got {random_state}")
-        return int(random_state)
+        return seed
     return int(check_random_state(random_state).randint(0, 2**31 - 1))
 
 

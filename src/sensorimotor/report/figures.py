@@ -127,7 +127,7 @@ def heatmap(
         width, height = min(width, 16.0), min(height, 14.0)
     fig, ax = plt.subplots(figsize=(width, height))
     im = ax.imshow(values, cmap=cmap, aspect="auto", vmin=lo, vmax=hi)
-    tick = {"fontsize": 5} if big else {}
+    tick: dict[str, Any] = {"fontsize": 5} if big else {}
     ax.set_xticks(range(len(cols)), cols, rotation=90 if big else 30, ha="center" if big else "right", **tick)
     ax.set_yticks(range(len(rows)), rows, **tick)
     mid = (finite.max() + finite.min()) / 2 if finite.size else 0
@@ -158,7 +158,7 @@ def lines(
     title: str = "",
     reference: Mapping[str, tuple[Sequence[float], Sequence[float]]] | None = None,
     chance: Sequence[float] | float | None = None,
-    ylim: tuple[float, float] | None = (0, 100),
+    ylim: tuple[float | None, float | None] | None = (0, 100),
 ) -> bytes:
     """Lines of mean ± std over ``x`` per series; reference points (x, y) as markers.
 
@@ -173,7 +173,7 @@ def lines(
                     ls=_DASHES[i % len(_DASHES)], label=label, clip_on=False, zorder=3)  # fmt: skip
     for label, (rx, ry) in (reference or {}).items():
         ax.plot(rx, ry, ls="none", marker="*", ms=11, color="#c8873a", label=label, clip_on=False, zorder=4)
-    if np.ndim(chance) == 0 and chance is not None:
+    if chance is not None and np.ndim(chance) == 0:
         ax.axhline(float(chance), color="gray", lw=1, ls="--", label="chance")  # type: ignore[arg-type]
     elif chance is not None:
         # Chance known at these points only: marked there, not joined by a line it does not follow.

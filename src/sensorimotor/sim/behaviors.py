@@ -319,7 +319,7 @@ def make_script(behavior: str, obj: ObjectParams, var: TrialVariation, *, lift_t
         z = float(np.clip(0.4 * obj.height if behavior == "push" else 0.5 * obj.height, _MIN_PAD_Z, 0.08))
         # The closed pads stand 2.5 cm behind the object's near face (the robot's side).
         back = OBJECT_HOME[0] + var.aim_dx - obj.depth / 2 - _PAD_HALF_X - 0.025
-        start = (back, y, z + 0.05)
+        start_at = (back, y, z + 0.05)
         at = (back, y, z)
         if behavior == "push":
             segs = [
@@ -328,7 +328,7 @@ def make_script(behavior: str, obj: ObjectParams, var: TrialVariation, *, lift_t
                 Segment("hold", 0.2 / sp, label="hold"),
                 Segment("move", 0.5 / sp, (back + 0.125, y, z + 0.05), 0.0, label="retract"),
             ]
-            return Script(behavior, start, 0.0, 0.0, tuple(segs))
+            return Script(behavior, start_at, 0.0, 0.0, tuple(segs))
         segs = [
             Segment("move", 0.35 / sp, (back + 0.025 + 0.015, y, z), 0.0, label="poke"),
             Segment("move", 0.45 / sp, at, 0.0, label="back"),

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -84,7 +85,7 @@ class Kinematics:
         Damping of the least-squares solve (m); larger is more robust near singularities.
     """
 
-    def __init__(self, model, site: int, *, q_nominal: np.ndarray = Q_NOMINAL, damping: float = 0.02) -> None:
+    def __init__(self, model: Any, site: int, *, q_nominal: np.ndarray = Q_NOMINAL, damping: float = 0.02) -> None:
         import mujoco
 
         self._mj = mujoco

@@ -35,6 +35,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -400,7 +401,7 @@ class HandWorld:
 
 
 @functools.lru_cache(maxsize=32)
-def _compiled(obj: ObjectParams):  # -> mujoco.MjModel
+def _compiled(obj: ObjectParams) -> Any:  # a mujoco.MjModel (mujoco ships no types)
     import mujoco
 
     return mujoco.MjModel.from_xml_string(build_hand_mjcf(obj))

@@ -424,15 +424,15 @@ def run_session(
         elif behavior == "rotate":
             roll_cmd = _rotate_profile(n, dt, var)
         n_rec = n // every
-        rec = {
+        rec: dict[str, np.ndarray] = {
             "fingers": np.empty((n_rec, 7)),
             "commands": np.empty((n_rec, 7)),
             "ft_raw": np.empty((n_rec, 6)),
             "object_wrench": np.empty((n_rec, 6)),
             "hand_rotation": np.empty((n_rec, 3, 3)),
             "object_position": np.empty((n_rec, 3)),
-            "squeeze": np.empty(n_rec) if sq >= 0 else None,
         }
+        squeeze = np.empty(n_rec) if sq >= 0 else None
         dq_close = config.close_speed * var.speed * dt
         for k in range(n):
             if behavior == "grasp":
@@ -463,8 +463,8 @@ def run_session(
             rot = d.site_xmat[site].reshape(3, 3)
             rec["hand_rotation"][i] = rot
             rec["object_position"][i] = rot.T @ (d.qpos[oa : oa + 3] - d.site_xpos[site])
-            if rec["squeeze"] is not None:
-                rec["squeeze"][i] = -d.qpos[sq]
+            if squeeze is not None:
+                squeeze[i] = -d.qpos[sq]
         t_sim += n * dt
         meta: dict[str, Any] = {
             "placement": [round(var.dx, 6), round(var.dy, 6), round(var.yaw, 6)],
@@ -472,7 +472,9 @@ def run_session(
         }
         if behavior == "grasp":
             meta["finger_stop_times"] = dict(stop_times)
-        out[behavior] = ProcedureRecord(behavior=behavior, rate=config.record_rate, metadata=meta, **rec)
+        out[behavior] = ProcedureRecord(
+            behavior=behavior, squeeze=squeeze, rate=config.record_rate, metadata=meta, **rec
+        )
     return out
 
 

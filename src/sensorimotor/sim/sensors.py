@@ -22,6 +22,8 @@ every step:
 
 from __future__ import annotations
 
+from typing import overload
+
 import numpy as np
 
 from sensorimotor.sim.events import ContactEvent, Surface
@@ -202,6 +204,10 @@ class ContactEventDetector:
             if self._crush_dof >= 0:
                 self._deformation(t)
 
+    @overload
+    def _keys(self, geom: np.ndarray) -> np.ndarray: ...
+    @overload
+    def _keys(self, geom: None) -> None: ...
     def _keys(self, geom: np.ndarray | None) -> np.ndarray | None:
         """One integer per contact naming its geom pair."""
         return None if geom is None else geom[:, 0] * self._ngeom + geom[:, 1]
@@ -219,6 +225,7 @@ class ContactEventDetector:
             last[k] = step
         if not fresh or geom is None:
             return
+        assert keys is not None  # fresh names some of keys
         d = self.world.data
         idx = np.asarray(fresh)
         g = geom[idx]

@@ -359,7 +359,7 @@ def build_shapesorter_mjcf(pair: ShapeSorterPair) -> str:
 
 
 @functools.lru_cache(maxsize=16)
-def _compiled(pair: ShapeSorterPair):  # -> mujoco.MjModel
+def _compiled(pair: ShapeSorterPair) -> Any:  # a mujoco.MjModel (mujoco ships no types)
     import mujoco
 
     return mujoco.MjModel.from_xml_string(build_shapesorter_mjcf(pair))

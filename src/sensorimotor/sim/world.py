@@ -31,6 +31,7 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -585,7 +586,7 @@ class World:
 
 
 @functools.lru_cache(maxsize=64)
-def _compiled(obj: ObjectParams):  # -> mujoco.MjModel
+def _compiled(obj: ObjectParams) -> Any:  # a mujoco.MjModel (mujoco ships no types)
     import mujoco
 
     return mujoco.MjModel.from_xml_string(build_mjcf(obj))

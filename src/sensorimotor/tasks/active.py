@@ -31,6 +31,7 @@ each behaviour and where the rule stopped.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
@@ -206,7 +207,7 @@ def log_posterior(log_prior: np.ndarray, logliks: Sequence[np.ndarray]) -> np.nd
     return np.log(np.clip(_softmax(total), 1e-300, None))
 
 
-def calibrated(log_post: np.ndarray, temperatures: Sequence[float] | None, n_done: int) -> np.ndarray:
+def calibrated(log_post: np.ndarray, temperatures: Sequence[float] | np.ndarray | None, n_done: int) -> np.ndarray:
     """The belief's calibrated log-probabilities after ``n_done`` behaviours: ``log softmax(log_post / T[n_done])``.
 
     Parameters
@@ -445,7 +446,7 @@ def run_session(
     models: Mapping[str, BehaviorModel],
     log_prior: np.ndarray,
     rule: StopRule | None,
-    temperatures: Sequence[float] | None = None,
+    temperatures: Sequence[float] | np.ndarray | None = None,
 ) -> Session:
     """Play one policy on one item until every behaviour is done, noting where ``rule`` stops.
 
@@ -553,7 +554,7 @@ def explore(
     rule: StopRule | None,
     *,
     on_step: Callable[[Step], None] | None = None,
-    temperatures: Sequence[float] | None = None,
+    temperatures: Sequence[float] | np.ndarray | None = None,
 ) -> Exploration:
     """Explore live: ask ``choose`` for a behaviour, ``observe`` it, update, until ``rule`` stops.
 
@@ -699,7 +700,7 @@ class PolicyRuns:
         return float(self.cumulative_cost[rows, self.stop].mean())
 
 
-def _collect(sessions: Sequence[Session], truth: Sequence[int]) -> PolicyRuns:
+def _collect(sessions: Sequence[Session], truth: Sequence[int] | np.ndarray) -> PolicyRuns:
     return PolicyRuns(
         np.stack([s.cumulative_cost for s in sessions]),
         np.stack([s.predictions == t for s, t in zip(sessions, truth, strict=True)]),
@@ -721,7 +722,7 @@ def evaluate_policies(
     random_repeats: int = 10,
     policies: Sequence[str] = POLICIES,
     all_rule: StopRule | None = None,
-    temperatures: Sequence[float] | None = None,
+    temperatures: Sequence[float] | np.ndarray | None = None,
 ) -> dict[str, PolicyRuns]:
     """Every policy on every test item.
 
@@ -785,7 +786,7 @@ def accuracy_within_budgets(
     fixed_order: Sequence[str],
     seed: int,
     random_repeats: int = 10,
-    temperatures: Sequence[float] | None = None,
+    temperatures: Sequence[float] | np.ndarray | None = None,
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Each policy told its budget: whether its answer is right when it stops, and what it spent.
 
@@ -883,7 +884,7 @@ def weighted_loglik(proba: np.ndarray, reliability: float) -> np.ndarray:
 
 
 #: One context's outputs: (behaviour, reliability, objects, trials, probabilities of shape (n, n_classes)).
-ContextOutputs = tuple[str, float, Sequence[str], Sequence[int], np.ndarray]
+ContextOutputs = tuple[str, float, Sequence[str] | np.ndarray, Sequence[int] | np.ndarray, np.ndarray]
 
 
 def behavior_logliks(
@@ -1011,7 +1012,7 @@ def recorded_costs(records: Iterable[InteractionRecord], behaviors: Sequence[str
 
 
 def behavior_costs(
-    records: Iterable[InteractionRecord], behaviors: Sequence[str], csv: str | Path | None = None
+    records: Iterable[InteractionRecord], behaviors: Sequence[str], csv: str | os.PathLike[str] | None = None
 ) -> tuple[dict[str, float], str]:
     """Each behaviour's cost and where it comes from: ``csv``, else the records' mean durations, else 1 each."""
     if csv:
@@ -1022,7 +1023,7 @@ def behavior_costs(
     return recorded, "mean recorded duration in the training items (s)"
 
 
-def read_costs_csv(path: str | Path, behaviors: Sequence[str]) -> dict[str, float]:
+def read_costs_csv(path: str | os.PathLike[str], behaviors: Sequence[str]) -> dict[str, float]:
     """A costs CSV: header ``behavior,cost``, a positive cost for every behaviour used."""
     f = Path(path)
     rows = iter_csv_rows(f)

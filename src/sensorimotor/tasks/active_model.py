@@ -406,7 +406,7 @@ class ActiveModel:
         """Write ``model.json`` and ``arrays.npz`` into directory ``path`` (each atomically)."""
         out = Path(path)
         arrays: dict[str, np.ndarray] = {"train_codes": self.train_codes}
-        ctx_meta = []
+        ctx_meta: list[dict[str, Any]] = []
         for c in self.contexts:
             for key in ("mean", "scale", "coef", "intercept", "columns"):
                 arrays[f"ctx/{c.behavior}/{c.modality}/{key}"] = getattr(c, key)

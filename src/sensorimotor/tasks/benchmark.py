@@ -579,9 +579,11 @@ def knn_context_fold(
 def _distance_contexts(fold: FoldInput) -> Iterator[tuple[Context, ContextData, np.ndarray]]:
     """Each stream context with the fold, its rows (labels only: the streams' order) and its distance matrix."""
     for b, m in fold.contexts:
-        rows = _cached(
-            fold.setup.dataset, ("labels", b, m), lambda b=b, m=m: fold.setup.dataset.context(b, m, kind="labels")
-        )
+
+        def read(b: str = b, m: str = m) -> ContextData:
+            return fold.setup.dataset.context(b, m, kind="labels")
+
+        rows = _cached(fold.setup.dataset, ("labels", b, m), read)
         if _has_fold(fold.setup, rows, fold.fold):
             yield (b, m), rows, fold.prepared[m][f"{b}.distances"]
 

@@ -642,8 +642,9 @@ def cross_validate_detector(
         balanced_accuracy=pooled["balanced_accuracy"],
         fold_auc=tuple(fold_auc),
         by_block=by_block,
-        n_fit=pooled["n_fit"],
-        n_no_fit=pooled["n_no_fit"],
+        # Counts (Python ints from _scores_summary; its dict[str, float] type only widens them): int() is a no-op.
+        n_fit=int(pooled["n_fit"]),
+        n_no_fit=int(pooled["n_no_fit"]),
     )
     return result, scores
 
@@ -850,8 +851,8 @@ def score_alarms(
 
 def evaluate_streaming(
     trials: Sequence[Trial],
-    train_trials: Sequence[Sequence[int]],
-    test_trials: Sequence[Sequence[int]],
+    train_trials: Sequence[Sequence[int] | np.ndarray],
+    test_trials: Sequence[Sequence[int] | np.ndarray],
     *,
     model: str = "logistic",
     window: float = 10.0,

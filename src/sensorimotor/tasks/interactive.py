@@ -58,7 +58,7 @@ def stream_vectors(
     ndarray of shape (n_vectors, n_features), float64
     """
     x = np.asarray(stream)
-    if (rate or 0.0) >= AUDIO_RATE_THRESHOLD:
+    if rate is not None and rate >= AUDIO_RATE_THRESHOLD:
         return compute_spectrogram(
             x, rate=float(rate), n_bins=options.n_bins, window_s=options.window_s, hop_s=options.hop_s
         )

@@ -450,8 +450,8 @@ def insert_object(
 
 
 def _positive_proba(model: ClassifierMixin, X: np.ndarray) -> np.ndarray:
-    proba = model.predict_proba(X)  # type: ignore[attr-defined]
-    classes = list(model.classes_)  # type: ignore[attr-defined]
+    proba = model.predict_proba(X)
+    classes = list(model.classes_)
     return proba[:, classes.index(1)] if 1 in classes else np.zeros(X.shape[0])
 
 

@@ -313,7 +313,7 @@ def fit_context(
         inner_folds = []
     oof = np.full((data.X.shape[0], classes.shape[0]), np.nan)
     reliability = float("nan")
-    chosen = dict(classifier_params) | {k: FALLBACK_PARAMS[classifier][k] for k in tuned}
+    chosen: dict[str, Any] = dict(classifier_params) | {k: FALLBACK_PARAMS[classifier][k] for k in tuned}
     if len(inner_folds) >= 2:
         fewest = min(int(a.size) for a, _ in inner_folds)
         candidates = candidate_params(classifier, classifier_params, n_rows=fewest)

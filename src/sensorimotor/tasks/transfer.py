@@ -304,9 +304,13 @@ def run_transfer(
         for name, p in methods.items():
             rmse = float(np.sqrt(np.mean((p.predict(source.X[uniq])[inv] - t.X[tr]) ** 2)))
             held = p.predict(source.X[rows_s])
+
+            def train_x(rows: np.ndarray, held: np.ndarray = held, position: np.ndarray = position) -> np.ndarray:
+                return held[position[rows]]
+
             projected = {
                 clf: heldout_projected_accuracy(
-                    lambda rows, held=held, position=position: held[position[rows]],
+                    train_x,
                     t,
                     source,
                     held_out_objects,

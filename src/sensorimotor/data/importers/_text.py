@@ -146,6 +146,7 @@ def parse_int(
     The default range is int64's, what the store can write; the error names file, line and column.
     """
     text = value.strip()
+    x: int | None
     try:
         x = int(text)
     except ValueError:  # "3.0", "1e3"; also a number too long for int()

@@ -140,7 +140,7 @@ def _read_labels(path: Path, objects: dict[int, str]) -> tuple[dict[str, dict[st
         raise DataFormatError(
             path, f"line {line}", f"expected one column per object id 1..{len(objects)}, got {columns}"
         )
-    out = {name: {"words": [], "words_negative": []} for name in objects.values()}
+    out: dict[str, dict[str, list[str]]] = {name: {"words": [], "words_negative": []} for name in objects.values()}
     seen: dict[str, int] = {}
     for line, cells in rows:
         predicate = cells[0].strip()

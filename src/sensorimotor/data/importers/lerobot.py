@@ -118,7 +118,7 @@ def _info_error(info: Path, key: str, expected: str) -> DataFormatError:
 
 def _number(info: Path, raw: Mapping[str, Any], key: str, *, integer: bool, minimum: int) -> Any:
     """``raw[key]``, checked: an integer >= ``minimum``, or (``integer=False``) a positive number."""
-    value = raw.get(key)
+    value: Any = raw.get(key)  # JSON: any type, checked below
     ok_type = isinstance(value, int) if integer else isinstance(value, int | float)
     ok = not isinstance(value, bool) and ok_type and math.isfinite(value)
     if integer and not (ok and value >= minimum):

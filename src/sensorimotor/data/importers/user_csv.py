@@ -40,6 +40,7 @@ from sensorimotor.data.records import (
     ModalitySpec,
     ObjectInfo,
     PropertySpec,
+    PropertyType,
     PropertyValue,
     Quantity,
     Signal,
@@ -151,7 +152,7 @@ def _outside_error(path: Path, where: str, rel: str, folder: str) -> DataFormatE
 class _Column:
     header: str
     prop: str
-    type: str  # "number", "string" or "words"
+    type: PropertyType
     unit: str | None = None
 
 
@@ -165,7 +166,7 @@ def _object_column(header: str, path: Path, line: int, j: int) -> _Column:
         return _Column(header, _checked_name("property", prop, path, where), "number", unit)
     if "[" in header or "]" in header:
         raise DataFormatError(path, where, "expected a property column 'name' or 'name[unit]'")
-    kind = "words" if header == WORDS_COLUMN else "string"
+    kind: PropertyType = "words" if header == WORDS_COLUMN else "string"
     return _Column(header, _checked_name("property", header, path, where), kind)
 
 
@@ -209,7 +210,7 @@ def read_objects_csv(path: str | PathLike[str]) -> tuple[list[ObjectInfo], dict[
             c.prop,
             c.type,
             c.unit,
-            description=f"column {c.header!r} of {path.name}",  # type: ignore[arg-type]
+            description=f"column {c.header!r} of {path.name}",
         )
         for c in columns.values()
     }
