@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from sensorimotor.errors import InvalidOptionError
-from sensorimotor.sim.behaviors import (
+from sensorimotor.sim.catalogue import ObjectParams, make_catalogue
+from sensorimotor.sim.scenes.arm.behaviors import (
     BEHAVIORS,
     MAX_OFFSET,
     PRESS_FORCE,
@@ -18,8 +19,7 @@ from sensorimotor.sim.behaviors import (
     grasp_height_range,
     make_script,
 )
-from sensorimotor.sim.catalogue import ObjectParams, make_catalogue
-from sensorimotor.sim.world import FINGER_MAX, OBJECT_HOME, PAD_HALF, PALM_CLEARANCE
+from sensorimotor.sim.scenes.arm.world import FINGER_MAX, OBJECT_HOME, PAD_HALF, PALM_CLEARANCE
 
 CYL = ObjectParams("cyl", "test", "cylinder", 0.06, 0.06, 0.12, 0.1, "wood", "none", 0.0, math.inf)
 TALL = ObjectParams("tall", "test", "cylinder", 0.06, 0.06, 0.25, 0.1, "wood", "none", 0.0, math.inf)

@@ -13,14 +13,14 @@ mujoco = pytest.importorskip("mujoco")
 from sensorimotor.data import Dataset, Interaction  # noqa: E402
 from sensorimotor.errors import InvalidOptionError  # noqa: E402
 from sensorimotor.sim.catalogue import ObjectParams  # noqa: E402
-from sensorimotor.sim.episode import (  # noqa: E402
+from sensorimotor.sim.events import ContactEvent  # noqa: E402
+from sensorimotor.sim.scenes.arm.episode import (  # noqa: E402
     BEHAVIORS,
     FT_CHANNELS,
     SimConfig,
     run_episode,
     simulate_interaction,
 )
-from sensorimotor.sim.events import ContactEvent  # noqa: E402
 from sensorimotor.sim.sensors import add_sensor_noise  # noqa: E402
 
 CYL = ObjectParams("wood_cyl_01", "wood", "cylinder", 0.06, 0.06, 0.10, 0.15, "wood", "none", 0.0, math.inf)

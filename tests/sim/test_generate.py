@@ -25,7 +25,7 @@ from sensorimotor.errors import InvalidOptionError, SensorimotorError, Simulatio
 from sensorimotor.sim import generate, scenes
 from sensorimotor.sim.generate import generate_dataset, interaction_seed, run_generation
 from sensorimotor.sim.presets import PRESETS, get_preset
-from sensorimotor.sim.scenes import SceneBackend, get_scene
+from sensorimotor.sim.scenes import Backend, SceneBackend, get_scene
 
 HERE = Path(__file__).resolve().parent
 
@@ -378,7 +378,7 @@ def test_generate_dataset_uses_the_physics_of_the_presets_scene(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     # The generator finds the physics through the scene registry: replace the arm's there.
-    fake = SceneBackend(config_type=FakeConfig, make_catalogue=fake_catalogue, simulate=fake_simulate)
+    fake = Backend(config_type=FakeConfig, make_catalogue=fake_catalogue, simulate=fake_simulate)
     arm = get_scene("arm")
     monkeypatch.setitem(scenes._REGISTRY, "arm", dataclasses.replace(arm, load=lambda: fake))
     out = generate_dataset("demo", tmp_path / "ds", n_objects=2, n_trials=1, progress=False)

@@ -19,15 +19,15 @@ from sensorimotor.data import open_dataset
 from sensorimotor.errors import InvalidOptionError
 from sensorimotor.sim.catalogue import HANDHELD_CONFUSIONS, make_catalogue
 from sensorimotor.sim.generate import run_generation, session_seed
-from sensorimotor.sim.hand import FINGER_JOINTS, build_hand_mjcf
-from sensorimotor.sim.handheld import (
+from sensorimotor.sim.presets import get_preset
+from sensorimotor.sim.scenes.handheld.episode import (
     HANDHELD_BEHAVIORS,
     HANDHELD_MODALITIES,
     HandheldConfig,
     run_session,
     simulate_handheld_interaction,
 )
-from sensorimotor.sim.presets import get_preset
+from sensorimotor.sim.scenes.handheld.world import FINGER_JOINTS, build_hand_mjcf
 
 G = 9.81
 CHANNELS = {"fingers": 7, "springs": 7, "ft.raw": 6, "ft.wrist": 6, "ft.root": 6}

@@ -15,7 +15,7 @@ import pytest
 pytest.importorskip("mujoco")
 
 from sensorimotor.sim.catalogue import ObjectParams
-from sensorimotor.sim.episode import EpisodeResult, SimConfig, run_episode, simulate_interaction
+from sensorimotor.sim.scenes.arm.episode import EpisodeResult, SimConfig, run_episode, simulate_interaction
 
 BASE = ObjectParams("probe", "probe", "cylinder", 0.06, 0.06, 0.12, 0.05, "wood", "none", 0.0, math.inf)
 SEEDS = (0, 1)

@@ -12,11 +12,11 @@ import pytest
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.sim import scenes
 from sensorimotor.sim.presets import PRESETS, SimPreset, get_preset
-from sensorimotor.sim.scenes import SCENES, Scene, SceneBackend, get_scene, register_scene
+from sensorimotor.sim.scenes import SCENES, Backend, Scene, SceneBackend, get_scene, register_scene
 
 
 def _toy_backend() -> SceneBackend:
-    return SceneBackend(config_type=dict, make_catalogue=lambda kind, n, *, seed: [], simulate=lambda *a, **k: None)
+    return Backend(config_type=dict, make_catalogue=lambda kind, n, *, seed: [], simulate=lambda *a, **k: None)
 
 
 def test_the_registry_holds_the_three_scenes_in_their_own_modules() -> None:
@@ -30,7 +30,9 @@ def test_the_registry_holds_the_three_scenes_in_their_own_modules() -> None:
 def test_importing_the_registry_and_the_presets_does_not_import_the_physics() -> None:
     code = (
         "import sys; import sensorimotor.sim.presets, sensorimotor.sim.scenes; "
-        "print(sorted(m for m in ('mujoco', 'sensorimotor.sim.episode', 'sensorimotor.data') if m in sys.modules))"
+        "physics = ('mujoco', 'sensorimotor.sim.scenes.arm.episode', 'sensorimotor.sim.scenes.arm.world', "
+        "'sensorimotor.sim.scenes.handheld.world', 'sensorimotor.sim.scenes.shape_sorter.world', 'sensorimotor.data'); "
+        "print(sorted(m for m in physics if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
@@ -63,15 +65,18 @@ def test_each_scene_exposes_the_interface(name: str) -> None:
 
 
 def test_the_scenes_load_the_physics_they_wrap() -> None:
-    from sensorimotor.sim import catalogue, episode, handheld, shapesorter
+    from sensorimotor.sim import catalogue
+    from sensorimotor.sim.scenes.arm import episode
+    from sensorimotor.sim.scenes.handheld import episode as handheld
+    from sensorimotor.sim.scenes.shape_sorter import episode as shapesorter
 
-    assert get_scene("arm").load() == SceneBackend(
+    assert get_scene("arm").load() == Backend(
         episode.SimConfig, catalogue.make_catalogue, episode.simulate_interaction
     )
-    assert get_scene("handheld").load() == SceneBackend(
+    assert get_scene("handheld").load() == Backend(
         handheld.HandheldConfig, catalogue.make_catalogue, handheld.simulate_handheld_interaction
     )
-    assert get_scene("shape-sorter").load() == SceneBackend(
+    assert get_scene("shape-sorter").load() == Backend(
         shapesorter.ShapeSorterConfig,
         shapesorter.make_shapesorter_catalogue,
         shapesorter.simulate_shapesorter_interaction,

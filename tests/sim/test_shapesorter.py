@@ -11,7 +11,7 @@ pytest.importorskip("mujoco")
 
 from sensorimotor.errors import InvalidOptionError
 from sensorimotor.sim.presets import get_preset
-from sensorimotor.sim.shapesorter import (
+from sensorimotor.sim.scenes.shape_sorter.episode import (
     BLOCK_SHAPES,
     PLATE_TOP,
     ShapeSorterConfig,

@@ -22,9 +22,10 @@ from sensorimotor.sim.control import (  # noqa: E402
     hold_segment,
     min_jerk,
     oscillation_segment,
-    pd_torque,
 )
-from sensorimotor.sim.world import (  # noqa: E402
+from sensorimotor.sim.scenes.arm.world import (  # noqa: E402
+    ARM_ACTUATORS,
+    ARM_JOINTS,
     OBJECT_HOME,
     ROLE_CONTENT,
     ROLE_GRIPPER,
@@ -186,5 +187,16 @@ def test_feedforward_plus_actuator_bias_is_the_pd_law() -> None:
     d.ctrl[:7] = feedforward(traj)[0] + bias
     mujoco.mj_forward(m, d)
     limits = np.array(TORQUE_LIMITS)
-    expected = pd_torque(q, qd, q_des, qd_des, bias, limits=limits, kp=DEFAULT_KP, kd=DEFAULT_KD)
+    # The PD law written out: what the actuators should compute from that control input.
+    expected = np.clip(DEFAULT_KP * (q_des - q) + DEFAULT_KD * (qd_des - qd) + bias, -limits, limits)
     assert d.actuator_force[:7] == pytest.approx(expected)
+
+
+def test_the_arm_layout_is_found_by_name() -> None:
+    world = make_world(CYL)
+    m, arm = world.model, world.arm
+    # The hot loops bind slices of MjData: each must cover exactly the named joints and motors.
+    assert [m.joint(i).name for i in range(m.njnt)][arm.arm_qpos] == list(ARM_JOINTS)
+    assert [m.actuator(i).name for i in range(m.nu)][arm.arm_actuators] == list(ARM_ACTUATORS)
+    assert [m.actuator(i).name for i in range(m.nu)][arm.finger_actuators] == ["grip_left", "grip_right"]
+    assert (arm.arm_qpos, arm.arm_dofs, arm.finger_qpos) == (slice(0, 7), slice(0, 7), slice(7, 9))

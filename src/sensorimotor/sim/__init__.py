@@ -1,6 +1,11 @@
 """The simulated robot: a MuJoCo world that performs exploratory behaviours on a catalogue of
 objects and records torques, positions, forces and synthesised sound, and a robot hand that
-explores objects held in it (grasp, weigh, rotate; :mod:`sensorimotor.sim.handheld`).
+explores objects held in it (grasp, weigh, rotate; :mod:`sensorimotor.sim.scenes.handheld.episode`).
+
+Each scene is a package under :mod:`sensorimotor.sim.scenes` (its MuJoCo world and its
+episode); the modules here are what the scenes share: the catalogue, the controller
+(``control``), sensors, events, materials, sound (``acoustics``, ``audio``), MJCF helpers
+(``mjcf``), the presets and the generator.
 
 ``sim`` depends on ``sensorimotor.data`` only.
 """

@@ -321,7 +321,7 @@ def _ordering(n_objects: int, rng: np.random.Generator) -> list[ObjectParams]:
 
 # -- handheld: the 11 objects of higy2016 ---------------------------------------------
 # One row per object: (category, variant, shape, width mm, depth mm, height mm, mass g,
-# material, stiffness N/m). In the hand (see sim.hand) a cylinder lies across the palm
+# material, stiffness N/m). In the hand (see sim.scenes.handheld.world) a cylinder lies across the palm
 # (width = diameter, height = length); a box has its depth along the palm, its width across
 # it and its height up. The order puts confusable objects next to each other, so a small
 # catalogue (the first n) still holds a designed confusion.

@@ -318,21 +318,3 @@ def feedforward(traj: JointTrajectory, kp: np.ndarray = DEFAULT_KP, kd: np.ndarr
     """
     return traj.q * np.asarray(kp)[None, :] + traj.qd * np.asarray(kd)[None, :]
 
-
-def pd_torque(
-    q: np.ndarray,
-    qd: np.ndarray,
-    q_des: np.ndarray,
-    qd_des: np.ndarray,
-    bias: np.ndarray,
-    *,
-    limits: np.ndarray,
-    kp: np.ndarray = DEFAULT_KP,
-    kd: np.ndarray = DEFAULT_KD,
-) -> np.ndarray:
-    """The control law written out (what the actuators compute), for tests and analysis.
-
-    All arrays have shape (7,); returns the clipped torques in N*m.
-    """
-    tau = kp * (q_des - q) + kd * (qd_des - qd) + bias
-    return np.clip(tau, -limits, limits)

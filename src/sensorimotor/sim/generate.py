@@ -285,8 +285,12 @@ def _config_value(config: Any, name: str, default: Any) -> Any:
     return getattr(config, name, default)
 
 
-def _modality_specs(config: Any) -> dict[str, ModalitySpec]:
-    """Specs of the modalities ``config`` records (unknown ones are inferred on writing)."""
+def modality_specs(config: Any) -> dict[str, ModalitySpec]:
+    """The streams a scene configured by ``config`` declares: each modality's rate, channels and units.
+
+    What a dataset of that configuration describes its streams by; every interaction the
+    scene simulates records exactly these (``tests/sim/test_suite.py`` checks it).
+    """
     own = getattr(config, "modality_specs", None)
     if callable(own):
         # A scene that describes its own streams (the hand-held scene).
@@ -596,7 +600,7 @@ def run_generation(
         create_dataset(
             root,
             info=info,
-            modalities=_modality_specs(config),
+            modalities=modality_specs(config),
             properties=_property_specs(infos[0]) if infos else {},
             behaviors=spec.behaviors,
             overwrite=root.exists(),
@@ -649,7 +653,7 @@ def run_generation(
         sim_seconds=sim_seconds,
         wall_seconds=time.perf_counter() - start,
         workers=used_workers,
-        audio="audio" in _modality_specs(config),
+        audio="audio" in modality_specs(config),
     )
 
 
@@ -701,6 +705,11 @@ class LiveSimulator:
         self._objects = {o.name: o for o in objects}
 
     @property
+    def config(self) -> Any:
+        """The scene's configuration the interactions are simulated with."""
+        return self._config
+
+    @property
     def objects(self) -> list[str]:
         """The names of the catalogue's objects."""
         return list(self._objects)
@@ -708,10 +717,6 @@ class LiveSimulator:
     @property
     def behaviors(self) -> tuple[str, ...]:
         return tuple(self.spec.behaviors)
-
-    def object_info(self, name: str) -> ObjectInfo:
-        """The object's name, category and properties, as a dataset of the preset stores them."""
-        return self._object(name).to_object_info()
 
     def _object(self, name: str) -> Any:
         if name not in self._objects:
@@ -762,7 +767,7 @@ def generate_dataset(
         Show a progress bar on stderr (when it is a terminal).
     config_overrides : mapping or None
         Fields of the scene's config to change (JSON values): of
-        :class:`sensorimotor.sim.episode.SimConfig` for the arm scene.
+        :class:`sensorimotor.sim.scenes.arm.episode.SimConfig` for the arm scene.
 
     Returns
     -------

@@ -55,9 +55,6 @@ _PROPS: dict[str, MaterialProps] = {
 }
 assert set(_PROPS) == set(MATERIALS)
 
-#: Read-only view of every material's properties, keyed by name.
-MATERIAL_PROPS = MappingProxyType(_PROPS)
-
 
 @dataclass(frozen=True)
 class ContentProps:
@@ -86,7 +83,7 @@ class ContentProps:
 
 
 #: Contents that can fill a container. ``"water"`` is not a set of pieces: the episode
-#: models it as added mass plus a sloshing spring-mass (see :mod:`sensorimotor.sim.world`).
+#: models it as added mass plus a sloshing spring-mass (see :mod:`sensorimotor.sim.scenes.arm.world`).
 CONTENTS: MappingProxyType[str, ContentProps] = MappingProxyType(
     {
         "water": ContentProps("plastic", 0.0, 1000.0, 0.0, 0.0),

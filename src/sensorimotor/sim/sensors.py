@@ -27,7 +27,7 @@ from typing import overload
 import numpy as np
 
 from sensorimotor.sim.events import ContactEvent, Surface
-from sensorimotor.sim.world import ROLE_CONTENT, ROLE_OBJECT, World
+from sensorimotor.sim.scenes.arm.world import ROLE_CONTENT, ROLE_OBJECT, World
 
 
 def add_sensor_noise(

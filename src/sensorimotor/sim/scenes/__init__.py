@@ -9,9 +9,11 @@ A scene is what performs a preset's behaviours (:attr:`sensorimotor.sim.presets.
 ``"shape-sorter"`` (:mod:`~sensorimotor.sim.scenes.shape_sorter`)
     the arm holds a block and explores a plate with three holes.
 
-Each module exposes the same interface - a :class:`Scene` named ``SCENE`` whose
-:meth:`~Scene.load` gives the scene's config type, catalogue and simulate function (a
-:class:`SceneBackend`) - and is registered here. Presets and the generator find a scene
+Each scene is a package (``scenes/<scene>/``: its ``world`` - the MuJoCo model - and its
+``episode`` - one interaction and the scene's config); the package's ``__init__`` exposes the
+same interface - a :class:`Scene` named ``SCENE`` whose :meth:`~Scene.load` gives the scene's
+config type, catalogue and simulate function (a :class:`SceneBackend`, usually a
+:class:`Backend`) - and is registered here. Presets and the generator find a scene
 only through :func:`get_scene`, so a name that is not registered is an error listing the
 known ones, never a silent default; registering a name twice is an error too.
 
@@ -25,7 +27,7 @@ from types import MappingProxyType
 
 from sensorimotor.registry import Registry
 from sensorimotor.sim.scenes import arm, handheld, shape_sorter
-from sensorimotor.sim.scenes.base import CatalogueFn, ConfigFn, Scene, SceneBackend, SimulateFn
+from sensorimotor.sim.scenes.base import Backend, CatalogueFn, ConfigFn, Scene, SceneBackend, SceneObject, SimulateFn
 
 _REGISTRY: Registry[Scene] = Registry("scene", "scene")
 #: Every registered scene by name, in registration order (read-only: use :func:`register_scene`).
@@ -63,10 +65,12 @@ del _module
 
 __all__ = [
     "SCENES",
+    "Backend",
     "CatalogueFn",
     "ConfigFn",
     "Scene",
     "SceneBackend",
+    "SceneObject",
     "SimulateFn",
     "get_scene",
     "register_scene",

@@ -39,6 +39,7 @@ from sensorimotor.sim.catalogue import WALL, ObjectParams
 from sensorimotor.sim.control import DEFAULT_KD, DEFAULT_KP
 from sensorimotor.sim.events import Surface
 from sensorimotor.sim.materials import content_props, damping_ratio, material_props
+from sensorimotor.sim.mjcf import mjcf_number, mjcf_vector
 
 #: MuJoCo time step in seconds (control at 500 Hz).
 TIMESTEP = 0.002
@@ -90,16 +91,6 @@ _DAMPING = (1.0, 1.0, 0.6, 0.6, 0.3, 0.2, 0.1)
 _FLANGE = 0.08
 #: Hand body origin to the grip site, m.
 GRIP_Z = 0.07
-
-
-def mjcf_number(x: float) -> str:
-    """A number as MJCF text (6 significant digits), shared by every scene's model builder."""
-    return f"{x:.6g}"
-
-
-def mjcf_vector(v: Sequence[float]) -> str:
-    """Numbers as space-separated MJCF text."""
-    return " ".join(mjcf_number(float(x)) for x in v)
 
 
 # Short names for the f-strings of the model builders.
@@ -432,8 +423,53 @@ def build_mjcf(obj: ObjectParams) -> str:
 """
 
 
-#: Sound-relevant role of each geom (indices into World.geom_role).
-ROLE_NONE, ROLE_TABLE, ROLE_GRIPPER, ROLE_OBJECT, ROLE_CONTENT = 0, 1, 2, 3, 4
+#: Sound-relevant role of each geom (indices into World.geom_role; 0 for geoms that never touch anything).
+ROLE_TABLE, ROLE_GRIPPER, ROLE_OBJECT, ROLE_CONTENT = 1, 2, 3, 4
+#: Names of the arm's actuators (one torque motor per joint) and of the gripper's.
+ARM_ACTUATORS = tuple(f"motor{i}" for i in range(1, 8))
+FINGER_ACTUATORS = ("grip_left", "grip_right")
+
+
+def _contiguous(name: str, indices: Sequence[int]) -> slice:
+    """``indices`` as one slice: the hot loops bind views of MjData, which need a contiguous block."""
+    first = int(indices[0])
+    if list(indices) != list(range(first, first + len(indices))):
+        raise AssertionError(f"the {name} are not contiguous in the model: {list(indices)}")
+    return slice(first, first + len(indices))
+
+
+@dataclass(frozen=True)
+class ArmLayout:
+    """Where the arm's and the gripper's state and actuators lie in a compiled model, found by name.
+
+    Every scene that uses :func:`arm_xml` (the arm's world, the shape sorter) reads its state
+    through these slices.
+
+    Attributes
+    ----------
+    arm_qpos, arm_dofs, arm_actuators : slice
+        The seven arm joints' ``qpos``, their ``qvel``/``qfrc_*`` entries, and their motors'
+        ``ctrl``/``actuator_force`` entries.
+    finger_qpos, finger_actuators : slice
+        The same for the two gripper fingers.
+    """
+
+    arm_qpos: slice
+    arm_dofs: slice
+    arm_actuators: slice
+    finger_qpos: slice
+    finger_actuators: slice
+
+    @classmethod
+    def of(cls, model: Any) -> ArmLayout:
+        """The layout of ``model`` (a ``mujoco.MjModel`` built from :func:`arm_xml`)."""
+        return cls(
+            arm_qpos=_contiguous("arm joints", [int(model.joint(n).qposadr[0]) for n in ARM_JOINTS]),
+            arm_dofs=_contiguous("arm joints", [int(model.joint(n).dofadr[0]) for n in ARM_JOINTS]),
+            arm_actuators=_contiguous("arm motors", [int(model.actuator(n).id) for n in ARM_ACTUATORS]),
+            finger_qpos=_contiguous("finger joints", [int(model.joint(n).qposadr[0]) for n in FINGER_JOINTS]),
+            finger_actuators=_contiguous("finger actuators", [int(model.actuator(n).id) for n in FINGER_ACTUATORS]),
+        )
 
 
 class World:
@@ -465,39 +501,33 @@ class World:
         self.data = mujoco.MjData(self.model)
         m = self.model
 
-        def jid(name: str) -> int:
-            return int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name))
-
-        arm = [jid(n) for n in ARM_JOINTS]
-        fingers = [jid(n) for n in FINGER_JOINTS]
-        qadr = [int(m.jnt_qposadr[j]) for j in arm + fingers]
-        dadr = [int(m.jnt_dofadr[j]) for j in arm + fingers]
-        # The arm and fingers come first in the tree, so their state is a contiguous slice.
-        assert qadr == list(range(9)) and dadr == list(range(9)), (qadr, dadr)
+        self.arm = ArmLayout.of(m)
+        # The arm and fingers come first in the tree (the controller's kinematics and the
+        # recorded positions read the arm's joints as the first seven).
+        assert self.arm.arm_qpos == self.arm.arm_dofs == slice(0, 7), self.arm
         self.n_arm = 7
-        obj_joint = jid("object_free")
-        self.obj_qadr = int(m.jnt_qposadr[obj_joint])
-        self.obj_dadr = int(m.jnt_dofadr[obj_joint])
-        self.obj_body = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object"))
-        crush = jid("object_crush")
-        self.crush_qadr = int(m.jnt_qposadr[crush]) if crush >= 0 else -1
-        self.crush_dadr = int(m.jnt_dofadr[crush]) if crush >= 0 else -1
+        obj_joint = m.joint("object_free")
+        self.obj_qadr = int(obj_joint.qposadr[0])
+        self.obj_dadr = int(obj_joint.dofadr[0])
+        self.obj_body = int(m.body("object").id)
+        try:
+            crush = m.joint("object_crush")
+        except KeyError:  # a rigid object
+            self.crush_qadr = self.crush_dadr = -1
+        else:
+            self.crush_qadr, self.crush_dadr = int(crush.qposadr[0]), int(crush.dofadr[0])
         self.layout = content_layout(obj)
         n_pieces = self.layout.n_pieces if self.layout else 0
         # Each piece's x, y, z joints are consecutive: one qpos address per piece.
-        self.piece_qadr = [int(m.jnt_qposadr[jid(f"piece{i}_x")]) for i in range(n_pieces)]
+        self.piece_qadr = [int(m.joint(f"piece{i}_x").qposadr[0]) for i in range(n_pieces)]
         #: Joint ids of the pieces' slide joints (their limits are the cavity's walls).
         self.piece_joints = np.array(
-            [jid(f"piece{i}_{ax}") for i in range(n_pieces) for ax in "xyz"], dtype=np.int64
+            [m.joint(f"piece{i}_{ax}").id for i in range(n_pieces) for ax in "xyz"], dtype=np.int64
         )
-        self.grip_site = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "grip"))
-        self.mic_site = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "mic"))
-        f_id = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_force"))
-        t_id = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_torque"))
-        self.ft_force_adr = int(m.sensor_adr[f_id])
-        self.ft_torque_adr = int(m.sensor_adr[t_id])
-        self.arm_actuators = slice(0, 7)
-        self.finger_actuators = slice(7, 9)
+        self.grip_site = int(m.site("grip").id)
+        self.mic_site = int(m.site("mic").id)
+        self.ft_force_adr = int(m.sensor("ft_force").adr[0])
+        self.ft_torque_adr = int(m.sensor("ft_torque").adr[0])
 
         size = max(obj.width, obj.depth, obj.height)
         obj_surface = Surface(obj.material, size, obj.mass, "object")
@@ -551,15 +581,15 @@ class World:
 
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        d.qpos[:7] = q_arm
-        d.qpos[7:9] = finger
+        d.qpos[self.arm.arm_qpos] = q_arm
+        d.qpos[self.arm.finger_qpos] = finger
         dx, dy, yaw = (float(v) for v in placement)
         a = self.obj_qadr
         d.qpos[a : a + 3] = (OBJECT_HOME[0] + dx, OBJECT_HOME[1] + dy, 0.0005)
         d.qpos[a + 3 : a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
         if self.layout is not None:
             self._place_pieces(rng)
-        d.ctrl[7:9] = finger
+        d.ctrl[self.arm.finger_actuators] = finger
         mujoco.mj_forward(m, d)
 
     def _place_pieces(self, rng: np.random.Generator) -> None:

@@ -20,7 +20,6 @@ import numpy as np
 from sensorimotor.data import Interaction, Signal
 from sensorimotor.errors import InvalidOptionError
 from sensorimotor.seeding import streams
-from sensorimotor.sim.behaviors import BEHAVIORS, Script, Segment, TrialVariation, draw_variation, make_script
 from sensorimotor.sim.catalogue import ObjectParams
 from sensorimotor.sim.control import (
     Q_NOMINAL,
@@ -33,8 +32,16 @@ from sensorimotor.sim.control import (
     oscillation_segment,
 )
 from sensorimotor.sim.events import ContactEvent
+from sensorimotor.sim.scenes.arm.behaviors import (
+    BEHAVIORS,
+    Script,
+    Segment,
+    TrialVariation,
+    draw_variation,
+    make_script,
+)
+from sensorimotor.sim.scenes.arm.world import ARM_JOINTS, FINGER_JOINTS, TIMESTEP, make_world
 from sensorimotor.sim.sensors import ContactEventDetector, add_sensor_noise
-from sensorimotor.sim.world import ARM_JOINTS, FINGER_JOINTS, TIMESTEP, make_world
 
 __all__ = ["BEHAVIORS", "EpisodeResult", "SimConfig", "run_episode", "simulate_interaction"]
 
@@ -95,7 +102,7 @@ class SimConfig:
         Least slip speed (m/s) of a recorded slide event.
     lift_to : float or None
         Lift grasped objects to this grip-site height above the table (m) rather than
-        a fixed distance above the grasp (see :func:`~sensorimotor.sim.behaviors.make_script`).
+        a fixed distance above the grasp (see :func:`~sensorimotor.sim.scenes.arm.behaviors.make_script`).
     """
 
     control_rate: float = 500.0
@@ -255,10 +262,11 @@ def run_episode(
 
     # Views into MjData stay valid for its lifetime: bind them once for the hot loop.
     qpos, ctrl = d.qpos, d.ctrl
-    arm_v = d.qvel[:7]
-    bias = d.qfrc_bias[:7]
-    arm_ctrl = ctrl[:7]
-    act = d.actuator_force[:7]
+    arm = world.arm
+    arm_v = d.qvel[arm.arm_dofs]
+    bias = d.qfrc_bias[arm.arm_dofs]
+    arm_ctrl = ctrl[arm.arm_actuators]
+    act = d.actuator_force[arm.arm_actuators]
     sens = d.sensordata
     fa, ta = world.ft_force_adr, world.ft_torque_adr
     step1, step2 = mujoco.mj_step1, mujoco.mj_step2

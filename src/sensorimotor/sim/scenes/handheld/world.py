@@ -41,8 +41,8 @@ import numpy as np
 
 from sensorimotor.sim.catalogue import ObjectParams
 from sensorimotor.sim.materials import material_props
-from sensorimotor.sim.world import mjcf_number as _f
-from sensorimotor.sim.world import mjcf_vector as _vec
+from sensorimotor.sim.mjcf import mjcf_number as _f
+from sensorimotor.sim.mjcf import mjcf_vector as _vec
 
 #: MuJoCo time step in seconds.
 HAND_TIMESTEP = 0.002
@@ -58,8 +58,6 @@ FINGER_JOINTS = (
 )
 #: The fingers, each with its joints' indices into :data:`FINGER_JOINTS`; one motor per finger.
 FINGERS: dict[str, tuple[int, ...]] = {"thumb": (1, 2), "index": (3, 4), "middle": (5, 6)}
-#: Index of the thumb's opposition joint (held at a fixed command, compliant like the others).
-OPPOSE_JOINT = 0
 #: Gain of each finger joint's series spring, N*m/rad (command - position = torque / gain).
 SPRING_GAIN = (0.6, 1.0, 0.6, 1.0, 0.6, 1.0, 0.6)
 #: Finger joint command of the open hand, rad.
@@ -310,32 +308,28 @@ class HandWorld:
         self.data = mujoco.MjData(self.model)
         m = self.model
 
-        def jid(name: str) -> int:
-            return int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name))
-
-        def aid(name: str) -> int:
-            return int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name))
-
-        self.lift_qadr = int(m.jnt_qposadr[jid("lift")])
-        self.roll_qadr = int(m.jnt_qposadr[jid("wrist_roll")])
-        self.finger_qadr = np.array([m.jnt_qposadr[jid(j)] for j in FINGER_JOINTS], dtype=np.int64)
-        first = aid(FINGER_JOINTS[0])
-        assert [aid(j) for j in FINGER_JOINTS] == list(range(first, first + 7))
+        self.lift_qadr = int(m.joint("lift").qposadr[0])
+        self.roll_qadr = int(m.joint("wrist_roll").qposadr[0])
+        self.finger_qadr = np.array([m.joint(j).qposadr[0] for j in FINGER_JOINTS], dtype=np.int64)
+        first = int(m.actuator(FINGER_JOINTS[0]).id)
+        assert [m.actuator(j).id for j in FINGER_JOINTS] == list(range(first, first + 7))
         self.finger_ctrl = slice(first, first + 7)
-        self.lift_ctrl = aid("lift")
-        self.roll_ctrl = aid("wrist_roll")
-        self.obj_qadr = int(m.jnt_qposadr[jid("object_free")])
-        squeeze = jid("object_squeeze")
-        self.squeeze_qadr = int(m.jnt_qposadr[squeeze]) if squeeze >= 0 else -1
-        hand_body = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "hand"))
+        self.lift_ctrl = int(m.actuator("lift").id)
+        self.roll_ctrl = int(m.actuator("wrist_roll").id)
+        self.obj_qadr = int(m.joint("object_free").qposadr[0])
+        try:
+            self.squeeze_qadr = int(m.joint("object_squeeze").qposadr[0])
+        except KeyError:  # a rigid object
+            self.squeeze_qadr = -1
+        hand_body = int(m.body("hand").id)
         in_hand = np.zeros(m.nbody, dtype=bool)
         for b in range(m.nbody):
             # Parents come before children, so one pass marks the whole subtree.
             in_hand[b] = b == hand_body or (b > 0 and in_hand[int(m.body_parentid[b])])
         self.hand_geoms = in_hand[np.asarray(m.geom_bodyid)]
-        self.ft_site = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "ft"))
-        self.ft_force_adr = int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_force")])
-        self.ft_torque_adr = int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_torque")])
+        self.ft_site = int(m.site("ft").id)
+        self.ft_force_adr = int(m.sensor("ft_force").adr[0])
+        self.ft_torque_adr = int(m.sensor("ft_torque").adr[0])
         self._force6 = np.zeros(6)
 
     def reset(self, placement: Sequence[float], drop: float) -> None:

@@ -54,7 +54,7 @@ from sensorimotor.errors import InvalidOptionError
 from sensorimotor.seeding import streams
 from sensorimotor.sim.catalogue import ObjectParams
 from sensorimotor.sim.control import min_jerk
-from sensorimotor.sim.hand import (
+from sensorimotor.sim.scenes.handheld.world import (
     DISTAL_MAX,
     FINGER_JOINTS,
     FINGERS,

@@ -26,7 +26,7 @@ import numpy as np
 
 from sensorimotor.errors import InvalidOptionError
 from sensorimotor.sim.catalogue import ObjectParams
-from sensorimotor.sim.world import FINGER_MAX, OBJECT_HOME, PAD_HALF, PALM_CLEARANCE
+from sensorimotor.sim.scenes.arm.world import FINGER_MAX, OBJECT_HOME, PAD_HALF, PALM_CLEARANCE
 
 #: Every behaviour the simulator performs ("press" is the same controller as "crush").
 BEHAVIORS = ("lift", "shake", "drop", "crush", "push", "grasp", "hold", "poke", "tap", "lower", "press")
@@ -130,7 +130,7 @@ class TrialVariation:
     Attributes
     ----------
     dx, dy : float
-        Object placement offset from :data:`~sensorimotor.sim.world.OBJECT_HOME` (m).
+        Object placement offset from :data:`~sensorimotor.sim.scenes.arm.world.OBJECT_HOME` (m).
     yaw : float
         Object yaw (rad).
     aim_dx, aim_dy, aim_yaw : float
