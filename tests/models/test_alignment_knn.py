@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from sklearn.utils._param_validation import InvalidParameterError
 
 from sensorimotor.align import alignment_distances, default_gap, grid_costs
 from sensorimotor.models.alignment_knn import AlignmentKNNClassifier, nearest_codes, neighbour_shares, vote
@@ -72,9 +73,9 @@ def test_bad_sequences_are_rejected(X: list[np.ndarray], match: str) -> None:
 
 def test_bad_parameters_are_rejected() -> None:
     seqs, y = _sequences()
-    with pytest.raises(ValueError, match="metric"):
+    with pytest.raises(InvalidParameterError, match="metric"):
         AlignmentKNNClassifier(metric="dtw").fit(seqs, y)
-    with pytest.raises(ValueError, match="n_neighbors"):
+    with pytest.raises(InvalidParameterError, match="n_neighbors"):
         AlignmentKNNClassifier(n_neighbors=0).fit(seqs, y)
     with pytest.raises(ValueError, match="labels"):
         AlignmentKNNClassifier().fit(seqs, y[:3])
@@ -89,5 +90,5 @@ def test_tie_break_options() -> None:
     first = AlignmentKNNClassifier(metric="precomputed", tie_break="first").fit(d_train, y)
     assert np.allclose(near.predict_proba(d_test), [[1 / 3, 1 / 3, 1 / 3]])
     assert near.predict(d_test).tolist() == ["c"] and first.predict(d_test).tolist() == ["a"]
-    with pytest.raises(ValueError, match="tie_break"):
+    with pytest.raises(InvalidParameterError, match="tie_break"):
         AlignmentKNNClassifier(tie_break="random").fit(d_train, y)

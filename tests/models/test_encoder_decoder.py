@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
+from sklearn.utils._param_validation import InvalidParameterError
 
 torch = pytest.importorskip("torch", reason="the torch extra is not installed")
 
@@ -155,10 +156,10 @@ def test_early_stopping_stops_earlier_and_restores_best() -> None:
 
 
 def test_early_stopping_validation_split_is_grouped() -> None:
-    from sensorimotor.models.encoder_decoder import _validation_split
+    from sensorimotor.models.encoder_decoder_training import validation_split
 
     groups = np.repeat(np.arange(10), 5)
-    val = _validation_split(50, 0.2, groups, seed=0)
+    val = validation_split(50, 0.2, groups, seed=0)
     assert val.sum() == 10
     for g in range(10):
         assert len(set(val[groups == g])) == 1  # a group is all in or all out
@@ -255,8 +256,8 @@ def test_not_fitted() -> None:
 )
 def test_bad_hyperparameters(param: str, value: object, match: str) -> None:
     X, Y = _linear_data()
-    # check_scalar's TypeError for a number of the wrong type, ValueError for one out of range.
-    with pytest.raises((TypeError, ValueError), match=match):
+    # scikit-learn's error (a ValueError) for every bad value, entries and combinations included.
+    with pytest.raises(InvalidParameterError, match=match):
         EncoderDecoderRegressor(**{**TINY, param: value}).fit(X, Y)
 
 
@@ -294,7 +295,7 @@ def test_fit_many_validation() -> None:
     Xn[0, 0] = np.nan
     with pytest.raises(ValueError, match="task 1"):
         fit_many([X, Xn], [Y, Y], seeds=[0, 1], **TINY)
-    with pytest.raises(ValueError, match="activation"):
+    with pytest.raises(InvalidParameterError, match="activation"):
         fit_many([X], [Y], seeds=[0], **{**TINY, "activation": "swish"})
 
 
@@ -311,7 +312,7 @@ def test_checkpoints_are_the_shorter_fits() -> None:
     assert not np.array_equal(at10.predict(X), m.predict(X))
     with pytest.raises(ValueError, match="no checkpoint at epoch 20"):
         m.at_epoch(20)
-    with pytest.raises(ValueError, match="early_stopping"):
+    with pytest.raises(InvalidParameterError, match="early_stopping"):
         EncoderDecoderRegressor(**TINY, checkpoints=(10,), early_stopping=True).fit(X, Y)
 
 

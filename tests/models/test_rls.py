@@ -22,7 +22,6 @@ from sensorimotor.models.rls import (
     one_vs_all,
     prediction_credit,
     rbf_kernel,
-    rls_path,
     sigma_grid,
 )
 
@@ -59,10 +58,12 @@ def test_loo_residuals_equal_brute_force_refits(kernel: str) -> None:
 
 
 def test_path_equals_solve() -> None:
+    from sensorimotor.models.rls import _spectral_path
+
     X, y = _blobs(d=5)
     Y = one_vs_all(y, 3)
     for K in (X @ X.T, rbf_kernel(X, sigma=1.5)):
-        C = rls_path(K, Y, LAMBDAS)
+        C, _ = _spectral_path(kernel_spectrum(K), Y, LAMBDAS, loo=False)
         n = K.shape[0]
         for j, lam in enumerate(LAMBDAS):
             np.testing.assert_allclose(C[j], np.linalg.solve(K + n * lam * np.eye(n), Y), rtol=1e-8, atol=1e-8)
@@ -77,7 +78,8 @@ def test_thin_linear_spectrum_equals_kernel_form() -> None:
     thin = linear_spectrum(X)
     assert thin.thin and thin.vectors.shape == (21, 3) and thin.rank == 3
     C, R = _spectral_path(thin, Y, LAMBDAS, loo=True)
-    np.testing.assert_allclose(C, rls_path(X @ X.T, Y, LAMBDAS), rtol=1e-8, atol=1e-8)
+    kernel_C, _ = _spectral_path(kernel_spectrum(X @ X.T), Y, LAMBDAS, loo=False)
+    np.testing.assert_allclose(C, kernel_C, rtol=1e-8, atol=1e-8)
     np.testing.assert_allclose(R, loo_residuals(X @ X.T, Y, LAMBDAS), rtol=1e-8, atol=1e-8)
     full = kernel_spectrum(X @ X.T)
     assert full.rank == 3

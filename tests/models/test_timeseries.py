@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sklearn.utils._param_validation import InvalidParameterError
 
-from sensorimotor.errors import DataFormatError, SensorimotorError
+from sensorimotor.errors import DataFormatError
 from sensorimotor.models.timeseries import (
     CNN1DClassifier,
     MiniRocketClassifier,
@@ -170,6 +171,6 @@ def test_series_of_another_shape_than_in_fit_are_one_of_our_errors(make) -> None
 )
 def test_bad_hyperparameters_are_one_line_errors_before_any_work(estimator) -> None:  # type: ignore[no-untyped-def]
     X, y = _waves(6, length=10)
-    with pytest.raises(SensorimotorError) as info:
+    with pytest.raises(InvalidParameterError) as info:
         estimator.fit(X, y)
     assert "\n" not in str(info.value) and "parameter" in str(info.value)

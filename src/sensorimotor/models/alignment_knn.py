@@ -11,13 +11,15 @@ the order of the class list.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from numbers import Integral, Real
+from typing import Any, ClassVar
 
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
+from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from sensorimotor.align import alignment_distances, default_gap, grid_costs
+from sensorimotor.align import PRECISIONS, alignment_distances, default_gap, grid_costs
 
 #: Values of ``metric``.
 METRICS = ("needleman-wunsch", "precomputed")
@@ -153,6 +155,18 @@ class AlignmentKNNClassifier(ClassifierMixin, BaseEstimator):
         Class index of each training sequence.
     """
 
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "n_neighbors": [Interval(Integral, 1, None, closed="left")],
+        # The costs' shape and values are the alignment's to check (sensorimotor.align).
+        "costs": ["array-like", None],
+        "gap": [Real, None],
+        "metric": [StrOptions(set(METRICS))],
+        "precision": [StrOptions(set(PRECISIONS))],
+        # The upper bound (NUMBA_NUM_THREADS) is the alignment's to check.
+        "n_threads": [Interval(Integral, 1, None, closed="left"), None],
+        "tie_break": [StrOptions(set(TIE_BREAKS))],
+    }
+
     def __init__(
         self,
         n_neighbors: int = 3,
@@ -177,19 +191,12 @@ class AlignmentKNNClassifier(ClassifierMixin, BaseEstimator):
         tags.input_tags.pairwise = self.metric == "precomputed"
         return tags
 
-    def _check_params(self) -> None:
-        if self.metric not in METRICS:
-            raise ValueError(f"metric={self.metric!r}: expected one of {', '.join(METRICS)}")
-        if self.tie_break not in TIE_BREAKS:
-            raise ValueError(f"tie_break={self.tie_break!r}: expected one of {', '.join(TIE_BREAKS)}")
-        if not isinstance(self.n_neighbors, int | np.integer) or self.n_neighbors < 1:
-            raise ValueError(f"n_neighbors={self.n_neighbors!r}: expected an integer >= 1")
-
     def _costs(self) -> tuple[np.ndarray, float]:
         costs = grid_costs(6, 6) if self.costs is None else np.asarray(self.costs, dtype=np.float64)
         gap = default_gap(costs) if self.gap is None else float(self.gap)
         return costs, gap
 
+    @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X: Any, y: Any) -> AlignmentKNNClassifier:
         """Store the training sequences (or check the precomputed matrix) and labels.
 
@@ -199,7 +206,6 @@ class AlignmentKNNClassifier(ClassifierMixin, BaseEstimator):
             Token sequences, or with ``metric="precomputed"`` training distances.
         y : array-like of shape (n,)
         """
-        self._check_params()
         if self.metric == "precomputed":
             X, y = validate_data(self, X, y)
             if X.shape[0] != X.shape[1]:

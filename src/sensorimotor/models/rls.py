@@ -370,25 +370,6 @@ def _as_targets(Y: np.ndarray, n: int) -> np.ndarray:
     return Y
 
 
-def rls_path(K: np.ndarray, Y: np.ndarray, lambdas: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Solutions of ``(K + n lambda I) c = Y`` for every lambda, from one eigendecomposition.
-
-    Parameters
-    ----------
-    K : ndarray of shape (n, n)
-        Kernel matrix.
-    Y : ndarray of shape (n,) or (n, n_outputs)
-    lambdas : sequence of float, length n_lambdas
-
-    Returns
-    -------
-    ndarray of shape (n_lambdas, n, n_outputs)
-    """
-    spec = kernel_spectrum(K)
-    C, _ = _spectral_path(spec, _as_targets(Y, spec.n_samples), _check_lambdas(lambdas), loo=False)
-    return C
-
-
 def loo_residuals(K: np.ndarray, Y: np.ndarray, lambdas: Sequence[float] | np.ndarray) -> np.ndarray:
     """Leave-one-out residuals ``c_i / G_ii`` for every lambda, from one eigendecomposition.
 

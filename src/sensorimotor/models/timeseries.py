@@ -28,15 +28,16 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator, Sequence
 from numbers import Integral, Real
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin, TransformerMixin
-from sklearn.utils import check_random_state
+from sklearn.base import BaseEstimator, ClassifierMixin, TransformerMixin, _fit_context
+from sklearn.utils._param_validation import Interval
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from sensorimotor.errors import DataFormatError
+from sensorimotor.models._shared import invalid_parameter, resolve_seed, torch_settings
 from sensorimotor.optional import missing_extra
 
 #: The shortest series MiniRocket convolves: its kernels have 9 taps. Shorter series are
@@ -93,33 +94,6 @@ def to_fixed_length(sequences: Sequence[np.ndarray], length: int) -> np.ndarray:
 
 
 # -- shared helpers ----------------------------------------------------------------------------
-def _check_int(name: str, value: Any, low: int) -> int:
-    """``value`` as an int >= ``low``, or a one-line error naming the parameter."""
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
-        raise DataFormatError(None, f"parameter {name}", f"expected an integer >= {low}, got {value!r}")
-    return int(value)
-
-
-def _check_positive(name: str, value: Any, *, zero: bool = False) -> float:
-    """``value`` as a finite float > 0 (>= 0 with ``zero``), or a one-line error naming it."""
-    # numpy's stubs take no numbers.Real; a Real numpy cannot convert (a Fraction) raises TypeError here.
-    ok = isinstance(value, Real) and not isinstance(value, bool) and np.isfinite(value)  # type: ignore[call-overload]
-    if not ok or value < 0 or (value == 0 and not zero):
-        bound = ">= 0" if zero else "> 0"
-        raise DataFormatError(None, f"parameter {name}", f"expected a finite number {bound}, got {value!r}")
-    return float(value)
-
-
-def _resolve_seed(random_state: Any) -> int:
-    """An integer seed in [0, 2**32) (scikit-learn's range): an int as is, else drawn from the RandomState."""
-    if isinstance(random_state, Integral) and not isinstance(random_state, bool):
-        seed = int(random_state)  # exact for an Integral (whose stub has no __ge__)
-        if not 0 <= seed < 2**32:
-            raise DataFormatError(None, "parameter random_state", f"expected 0 <= seed < 2**32, got {random_state}")
-        return seed
-    return int(check_random_state(random_state).randint(0, 2**31 - 1))
-
-
 #: ``_panel``'s default for ``y``: no targets to validate (a ``y`` of None is an error in ``fit``).
 _NO_Y = object()
 
@@ -215,6 +189,12 @@ class MiniRocketTransformer(TransformerMixin, BaseEstimator):
     value. Arithmetic is float32, as in the authors' code.
     """
 
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "num_kernels": [Interval(Integral, 1, None, closed="left")],
+        "max_dilations_per_kernel": [Interval(Integral, 1, None, closed="left")],
+        "random_state": ["random_state"],
+    }
+
     def __init__(
         self, num_kernels: int = 10_000, max_dilations_per_kernel: int = 32, random_state: int | None = 0
     ) -> None:
@@ -222,6 +202,7 @@ class MiniRocketTransformer(TransformerMixin, BaseEstimator):
         self.max_dilations_per_kernel = max_dilations_per_kernel
         self.random_state = random_state
 
+    @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X: Any, y: Any = None) -> MiniRocketTransformer:
         """Draw the kernels' channel combinations, dilations and biases from ``X``.
 
@@ -234,10 +215,9 @@ class MiniRocketTransformer(TransformerMixin, BaseEstimator):
         -------
         self
         """
-        num_kernels = _check_int("num_kernels", self.num_kernels, 1)
-        max_dil = _check_int("max_dilations_per_kernel", self.max_dilations_per_kernel, 1)
+        num_kernels, max_dil = int(self.num_kernels), int(self.max_dilations_per_kernel)
         # sktime keeps the seed as an int32: fold the upper half of the range onto the lower.
-        seed = _resolve_seed(self.random_state) & 0x7FFFFFFF
+        seed = resolve_seed(self.random_state) & 0x7FFFFFFF
         panel = _panel(self, X, reset=True)
         try:
             from sktime.transformations.rocket import MiniRocketMultivariate
@@ -301,6 +281,10 @@ class RidgeSoftmaxClassifier(ClassifierMixin, BaseEstimator):
     ``argmax(predict_proba)`` is :meth:`predict`; they are not calibrated.
     """
 
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "alphas": ["array-like", Interval(Real, 0, None, closed="neither"), None],
+    }
+
     def __init__(self, alphas: tuple[float, ...] | None = None) -> None:
         self.alphas = alphas
 
@@ -309,9 +293,10 @@ class RidgeSoftmaxClassifier(ClassifierMixin, BaseEstimator):
             return np.logspace(-3, 3, 10)
         alphas = np.asarray(self.alphas, dtype=np.float64).ravel()
         if alphas.size == 0 or not (np.isfinite(alphas).all() and (alphas > 0).all()):
-            raise DataFormatError(None, "parameter alphas", f"expected positive finite penalties, got {self.alphas!r}")
+            raise invalid_parameter(self, "alphas", "positive finite penalties", self.alphas)
         return alphas
 
+    @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X: Any, y: Any) -> RidgeSoftmaxClassifier:
         """Fit the standardisation and the ridge classifier.
 
@@ -426,6 +411,11 @@ class MiniRocketClassifier(ClassifierMixin, BaseEstimator):
     value.
     """
 
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        **MiniRocketTransformer._parameter_constraints,
+        **RidgeSoftmaxClassifier._parameter_constraints,
+    }
+
     def __init__(
         self,
         num_kernels: int = 10_000,
@@ -438,6 +428,7 @@ class MiniRocketClassifier(ClassifierMixin, BaseEstimator):
         self.alphas = alphas
         self.random_state = random_state
 
+    @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X: Any, y: Any) -> MiniRocketClassifier:
         """Fit the transform on ``X``, then the standardisation and the ridge classifier on its features.
 
@@ -514,27 +505,11 @@ class MiniRocketClassifier(ClassifierMixin, BaseEstimator):
 
 
 # -- the 1-D CNN ------------------------------------------------------------------------------------
-@contextlib.contextmanager
-def _torch_settings() -> Iterator[None]:
-    """One intra-op thread and deterministic algorithms for the duration of a call, then the caller's back.
-
-    One thread: a network this small gains nothing from more, and on a busy machine (every
-    experiment unit runs beside others) OpenMP's thread synchronisation made a tiny fit ~100x
-    slower with two threads than with one (measured here); a thread count also cannot then
-    change the float sums.
-    """
-    import torch
-
-    old_threads = torch.get_num_threads()
-    old_det = torch.are_deterministic_algorithms_enabled()
-    old_warn = torch.is_deterministic_algorithms_warn_only_enabled()
-    try:
-        torch.set_num_threads(1)
-        torch.use_deterministic_algorithms(True, warn_only=True)
-        yield
-    finally:
-        torch.use_deterministic_algorithms(old_det, warn_only=old_warn)
-        torch.set_num_threads(old_threads)
+#: torch intra-op threads of the CNN's fit and predict. One: a network this small gains nothing
+#: from more, and on a busy machine (every experiment unit runs beside others) OpenMP's thread
+#: synchronisation made a tiny fit ~100x slower with two threads than with one (measured here);
+#: a thread count also cannot then change the float sums.
+_CNN_THREADS = 1
 
 
 def _fcn(n_channels: int, width: int, kernel_size: int, n_classes: int) -> Any:
@@ -604,6 +579,16 @@ class CNN1DClassifier(ClassifierMixin, BaseEstimator):
         Mean training loss of each epoch.
     """
 
+    _parameter_constraints: ClassVar[dict[str, list[Any]]] = {
+        "channels": [Interval(Integral, 1, None, closed="left")],
+        "kernel_size": [Interval(Integral, 1, None, closed="left")],
+        "epochs": [Interval(Integral, 1, None, closed="left")],
+        "learning_rate": [Interval(Real, 0, None, closed="neither")],
+        "batch_size": [Interval(Integral, 1, None, closed="left")],
+        "weight_decay": [Interval(Real, 0, None, closed="left")],
+        "random_state": ["random_state"],
+    }
+
     def __init__(
         self,
         channels: int = 32,
@@ -630,13 +615,14 @@ class CNN1DClassifier(ClassifierMixin, BaseEstimator):
         return tags
 
     def _checked(self) -> dict[str, Any]:
+        """The hyperparameters as training takes them (``fit`` has validated them)."""
         return {
-            "channels": _check_int("channels", self.channels, 1),
-            "kernel_size": _check_int("kernel_size", self.kernel_size, 1),
-            "epochs": _check_int("epochs", self.epochs, 1),
-            "learning_rate": _check_positive("learning_rate", self.learning_rate),
-            "batch_size": _check_int("batch_size", self.batch_size, 1),
-            "weight_decay": _check_positive("weight_decay", self.weight_decay, zero=True),
+            "channels": int(self.channels),
+            "kernel_size": int(self.kernel_size),
+            "epochs": int(self.epochs),
+            "learning_rate": float(self.learning_rate),
+            "batch_size": int(self.batch_size),
+            "weight_decay": float(self.weight_decay),
         }
 
     def _network(self) -> Any:
@@ -645,6 +631,7 @@ class CNN1DClassifier(ClassifierMixin, BaseEstimator):
     def _standardised(self, panel: np.ndarray) -> np.ndarray:
         return ((panel - self.channel_mean_[:, None]) / self.channel_std_[:, None]).astype(np.float32)
 
+    @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X: Any, y: Any) -> CNN1DClassifier:
         """Train the network.
 
@@ -658,7 +645,7 @@ class CNN1DClassifier(ClassifierMixin, BaseEstimator):
         self
         """
         p = self._checked()
-        seed = _resolve_seed(self.random_state)
+        seed = resolve_seed(self.random_state)
         panel, y = _panel(self, X, y, reset=True)
         codes = _encoded_targets(self, y)
         try:
@@ -671,7 +658,7 @@ class CNN1DClassifier(ClassifierMixin, BaseEstimator):
         Xt = torch.from_numpy(self._standardised(panel))
         yt = torch.from_numpy(codes)
         losses = []
-        with torch.random.fork_rng(devices=[]), _torch_settings():
+        with torch.random.fork_rng(devices=[]), torch_settings(_CNN_THREADS):
             torch.manual_seed(seed)  # the layers' default initialisation draws from the global RNG
             net = self._network()
             opt = torch.optim.Adam(net.parameters(), lr=p["learning_rate"], weight_decay=p["weight_decay"])
@@ -711,7 +698,7 @@ class CNN1DClassifier(ClassifierMixin, BaseEstimator):
         net = self._network()
         net.load_state_dict({k: torch.from_numpy(v) for k, v in self.state_dict_.items()})
         net.eval()
-        with torch.no_grad(), _torch_settings():
+        with torch.no_grad(), torch_settings(_CNN_THREADS):
             logits = net(torch.from_numpy(self._standardised(panel))).double().numpy()
         return _softmax(logits)
 
