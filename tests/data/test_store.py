@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -27,7 +28,7 @@ from sensorimotor.data import (
     save_dataset,
 )
 from sensorimotor.data.integrity import validate_dataset
-from sensorimotor.data.store import SCHEMA_FILE, iter_array_entries, orphaned_paths
+from sensorimotor.data.store import SCHEMA_FILE, orphaned_paths, read_schema
 from sensorimotor.data.synthetic import make_synthetic_dataset
 from sensorimotor.errors import DataFormatError, DatasetNotFoundError, SensorimotorError
 
@@ -71,7 +72,13 @@ def test_round_trip_synthetic(tmp_path: Path) -> None:
 def test_one_interaction_reads_without_the_others(tmp_path: Path) -> None:
     ds = make_synthetic_dataset(seed=2)
     path = save_dataset(ds, tmp_path / "ds")
-    entries = dict((iid, e["path"]) for iid, e in iter_array_entries(path) if e["kind"] == "signal")
+    table = pq.read_table(path / read_schema(path)["files"]["interactions"])
+    entries = {
+        iid: e["path"]
+        for iid, arrays in zip(table.column("id").to_pylist(), table.column("arrays").to_pylist(), strict=True)
+        for e in arrays or []
+        if e["kind"] == "signal"
+    }
     keep_id, keep_path = next(iter(entries.items()))
     keep_key = keep_path.split("/")[1]
     # Move every other interaction's stream away: the kept one must still read.
@@ -253,12 +260,13 @@ def test_interrupted_create_is_not_a_dataset(tmp_path: Path) -> None:
     code = f"""
 import os
 import sensorimotor.data.store as store
-real = store.atomic_write_bytes
+import sensorimotor.data.store_writer as store_writer  # where the commit looks it up
+real = store_writer.atomic_write_bytes
 def boom(path, data):
     if path.name == "schema.json" and "generation\\": 1" in data.decode():
         os._exit(3)
     real(path, data)
-store.atomic_write_bytes = boom
+store_writer.atomic_write_bytes = boom
 from sensorimotor.data.synthetic import make_synthetic_dataset
 store.save_dataset(make_synthetic_dataset(seed=11), {str(tmp_path / "ds")!r})
 """

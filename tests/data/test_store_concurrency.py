@@ -15,7 +15,16 @@ from typing import Any
 import numpy as np
 import pytest
 
-from sensorimotor.data import DatasetWriter, Interaction, Signal, integrity, open_dataset, save_dataset, store
+from sensorimotor.data import (
+    DatasetWriter,
+    Interaction,
+    Signal,
+    integrity,
+    open_dataset,
+    save_dataset,
+    store,
+    store_reader,
+)
 from sensorimotor.data.integrity import validate_dataset
 from sensorimotor.data.synthetic import make_synthetic_dataset
 
@@ -40,7 +49,11 @@ def stored(tmp_path: Path) -> Path:
 def _commits_after_the_schema_is_read(
     monkeypatch: pytest.MonkeyPatch, module: Any, path: Path, n_commits: int
 ) -> list[int]:
-    """Make ``n_commits`` appends happen right after the next reader in ``module`` read ``schema.json``."""
+    """Make ``n_commits`` appends happen right after the next reader in ``module`` read ``schema.json``.
+
+    ``module`` is where the reader looks ``specs_from_schema`` up: ``store_reader`` for
+    ``open_dataset``, ``integrity`` for ``validate_dataset``.
+    """
     real: Callable[..., Any] = module.specs_from_schema
     done: list[int] = []
 
@@ -63,7 +76,7 @@ def test_open_dataset_reads_one_generation_while_a_writer_commits(
     stored: Path, monkeypatch: pytest.MonkeyPatch, n_commits: int
 ) -> None:
     before = len(open_dataset(stored))
-    done = _commits_after_the_schema_is_read(monkeypatch, store, stored, n_commits)
+    done = _commits_after_the_schema_is_read(monkeypatch, store_reader, stored, n_commits)
     ds = open_dataset(stored)
     assert done == [n_commits]
     # One commit: the generation it read is kept for it. More: it starts again on the newest.

@@ -14,6 +14,7 @@ import sys
 import textwrap
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -30,7 +31,7 @@ from sensorimotor.data.store import (
     SCHEMA_FILE,
     DatasetWriter,
     dataset_fingerprint,
-    iter_array_entries,
+    read_schema,
     schema_checksum,
     stale_temp_paths,
 )
@@ -220,8 +221,15 @@ def test_a_stale_lock_of_a_dead_writer_does_not_block(tmp_path: Path) -> None:
 
 
 # -- item 3: arrays are verified as they are read ----------------------------------------
+def _array_entries(path: Path) -> list[tuple[str, dict[str, Any]]]:
+    """(interaction id, array entry) of every array in the committed interactions manifest."""
+    table = pq.read_table(path / read_schema(path)["files"]["interactions"])
+    ids, arrays = table.column("id").to_pylist(), table.column("arrays").to_pylist()
+    return [(iid, e) for iid, entries in zip(ids, arrays, strict=True) for e in entries or []]
+
+
 def _signal_entry(path: Path) -> tuple[str, str, Path]:
-    iid, e = next((iid, e) for iid, e in iter_array_entries(path) if e["kind"] == "signal")
+    iid, e = next((iid, e) for iid, e in _array_entries(path) if e["kind"] == "signal")
     return iid, e["modality"], path / e["path"]
 
 
@@ -280,7 +288,7 @@ def test_a_truncated_chunk_is_one_line_naming_the_file(tmp_path: Path, capsys: p
 
 def test_a_changed_feature_vector_is_a_checksum_error(tmp_path: Path) -> None:
     path = save_dataset(make_synthetic_dataset(seed=1), tmp_path / "ds")
-    e = next(e for _, e in iter_array_entries(path) if e["kind"] == "features")
+    e = next(e for _, e in _array_entries(path) if e["kind"] == "features")
     part = path / e["path"]
     table = pq.read_table(part)
     flat = table.column("values").combine_chunks().flatten().to_numpy().copy()
@@ -297,7 +305,7 @@ def test_a_changed_feature_vector_is_a_checksum_error(tmp_path: Path) -> None:
 
 def test_a_missing_feature_vector_is_an_error_naming_the_part(tmp_path: Path) -> None:
     path = save_dataset(make_synthetic_dataset(seed=1), tmp_path / "ds")
-    _, e = next((iid, e) for iid, e in iter_array_entries(path) if e["kind"] == "features")
+    _, e = next((iid, e) for iid, e in _array_entries(path) if e["kind"] == "features")
     part = path / e["path"]
     table = pq.read_table(part)
     pq.write_table(table.slice(1), part)
@@ -306,19 +314,20 @@ def test_a_missing_feature_vector_is_an_error_naming_the_part(tmp_path: Path) ->
 
 
 def test_each_array_is_hashed_once(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import sensorimotor.data.store as store
+    # Patched where StoreSource looks it up: the reader module, not the store's facade.
+    import sensorimotor.data.store_reader as store_reader
 
     path = save_dataset(make_synthetic_dataset(seed=1), tmp_path / "ds")
     iid, _, _ = _signal_entry(path)
     ds = open_dataset(path)
     calls: list[int] = []
-    real = store.array_sha256
+    real = store_reader.array_sha256
 
     def counting(arr: np.ndarray) -> str:
         calls.append(1)
         return real(arr)
 
-    monkeypatch.setattr(store, "array_sha256", counting)
+    monkeypatch.setattr(store_reader, "array_sha256", counting)
     for _ in range(3):
         ds.interaction(iid)
     n = len(calls)

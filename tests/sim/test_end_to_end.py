@@ -10,10 +10,10 @@ import pytest
 pytest.importorskip("mujoco")
 
 from sensorimotor.data.integrity import validate_dataset
-from sensorimotor.data.store import iter_array_entries, open_dataset
+from sensorimotor.data.store import dataset_fingerprint, open_dataset
 from sensorimotor.sim.catalogue import make_catalogue
-from sensorimotor.sim.episode import simulate_interaction
 from sensorimotor.sim.generate import generate_dataset
+from sensorimotor.sim.scenes.arm.episode import simulate_interaction
 
 
 def _audio(obj_name: str, behavior: str, seed: int = 3) -> np.ndarray:
@@ -54,6 +54,5 @@ def test_generated_dataset_is_valid_and_independent_of_workers(tmp_path: Path) -
     assert len(ds) == 2 * 5 * 2 and set(ds.modalities) == {"torque", "audio"}
     assert ds.modality_specs["torque"].rate == 500.0 and ds.modality_specs["audio"].rate == 44100.0
     # Bit-identical whatever the worker count, audio included.
-    sums_one = [(i, e["modality"], e["sha256"]) for i, e in iter_array_entries(one)]
-    sums_two = [(i, e["modality"], e["sha256"]) for i, e in iter_array_entries(two)]
-    assert sums_one == sums_two
+    # (the fingerprint covers every manifest row, each array's SHA-256 among them)
+    assert dataset_fingerprint(one) == dataset_fingerprint(two)

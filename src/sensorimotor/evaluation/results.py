@@ -12,15 +12,16 @@ from typing import Any
 
 import numpy as np
 
+from sensorimotor.data.fs import atomic_open
 from sensorimotor.errors import DataFormatError
 
 
 def write_json(path: str | os.PathLike[str], obj: Any) -> Path:
     """Write ``obj`` as indented JSON (no NaN) atomically: a temporary file beside ``path``, then rename."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    text = json.dumps(obj, indent=2, allow_nan=False) + "\n"
+    with atomic_open(path, "w", encoding="utf-8") as f:
+        f.write(text)
     return path
 
 

@@ -47,6 +47,7 @@ import pyarrow.parquet as pq
 
 from sensorimotor import __version__
 from sensorimotor.data.dataset import Dataset
+from sensorimotor.data.fs import atomic_open
 from sensorimotor.data.store import dataset_fingerprint, legacy_dataset_fingerprint, open_dataset
 from sensorimotor.errors import SensorimotorError, SensorimotorWarning, one_line
 from sensorimotor.evaluation.results import ExperimentResult, Timing
@@ -151,14 +152,12 @@ def _checkpoint_path(out: Path, key: str) -> Path:
 def save_checkpoint(out: Path, key: str, output: UnitOutput) -> None:
     path = _checkpoint_path(out, key)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
     values = np.frombuffer(json.dumps(dict(output.values), allow_nan=True).encode(), dtype=np.uint8)
-    with tmp.open("wb") as f:
+    with atomic_open(path) as f:
         # Any: savez's stub types **kwds beside allow_pickle (bool), so a dict of arrays is refused.
         members: dict[str, Any] = {_VALUES_KEY: values}
         arrays: dict[str, Any] = dict(output.arrays)
         np.savez(f, **members, **arrays)
-    os.replace(tmp, path)
 
 
 def load_checkpoint(out: Path, key: str) -> UnitOutput | None:
@@ -305,9 +304,9 @@ def _check_run_file(out: Path, identity: Mapping[str, Any], fresh: bool, data: P
     if fresh and (out / CHECKPOINT_DIR).is_dir():
         for p in (out / CHECKPOINT_DIR).glob("*.npz"):
             p.unlink()
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(identity, indent=2) + "\n")
-    os.replace(tmp, path)
+    text = json.dumps(identity, indent=2) + "\n"
+    with atomic_open(path, "w", encoding="utf-8") as f:
+        f.write(text)
 
 
 def _same_run_before_content_fingerprints(previous: Any, expected: Mapping[str, Any], data: Path) -> bool:
@@ -760,9 +759,8 @@ def run_experiment(
     summary = experiment.summarize(dataset, typed, {k: outputs[k] for k in keys})
     if summary.predictions:
         table = pa.table({k: pa.array(np.asarray(v).tolist()) for k, v in summary.predictions.items()})
-        tmp = out_dir / f".{PREDICTIONS_FILE}.tmp"
-        pq.write_table(table, tmp)
-        os.replace(tmp, out_dir / PREDICTIONS_FILE)
+        with atomic_open(out_dir / PREDICTIONS_FILE) as f:
+            pq.write_table(table, f)
     finished = _dt.datetime.now(_dt.UTC)
     result = ExperimentResult(
         experiment=name,

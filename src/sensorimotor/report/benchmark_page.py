@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sensorimotor.data.fs import atomic_open
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.compare import MeanCI, cliques
 from sensorimotor.evaluation.leaderboard import BenchmarkResult, Cell, Comparison
@@ -296,9 +297,9 @@ def write_benchmark_report(out: str | os.PathLike[str]) -> Path:
             (fig_dir / f"{f.name}.png").write_bytes(f.png)
     links = [d.name for d in result.datasets if d.ran and (out_dir / d.name / REPORT_FILE).is_file()]
     page = out_dir / REPORT_FILE
-    tmp = out_dir / f".{REPORT_FILE}.tmp"
-    tmp.write_text(render_benchmark_html(result, sections, links), encoding="utf-8")
-    os.replace(tmp, page)
+    html = render_benchmark_html(result, sections, links)
+    with atomic_open(page, "w", encoding="utf-8") as fh:
+        fh.write(html)
     return page
 
 

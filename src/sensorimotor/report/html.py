@@ -17,6 +17,7 @@ from typing import Any
 
 import pyarrow.parquet as pq
 
+from sensorimotor.data.fs import atomic_open
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import ExperimentResult
 from sensorimotor.experiments.runner import PREDICTIONS_FILE, RESULTS_FILE
@@ -164,9 +165,9 @@ def write_report(out: str | os.PathLike[str]) -> Path:
         for f in s.figures:
             (fig_dir / f"{f.name}.png").write_bytes(f.png)
     page = out_dir / REPORT_FILE
-    tmp = out_dir / f".{REPORT_FILE}.tmp"
-    tmp.write_text(render_html(result, secs), encoding="utf-8")
-    os.replace(tmp, page)
+    text = render_html(result, secs)
+    with atomic_open(page, "w", encoding="utf-8") as out_file:
+        out_file.write(text)
     return page
 
 
