@@ -373,6 +373,36 @@ def test_an_experiment_without_a_typed_config_is_refused() -> None:
     assert "untyped-demo" not in EXPERIMENTS
 
 
+def test_the_config_class_is_the_experiments_type_argument() -> None:
+    from sensorimotor.experiments.base import Experiment
+    from sensorimotor.experiments.recognition import RecognitionConfig
+    from sensorimotor.experiments.sinapov2011 import Sinapov2011Config
+
+    for name, cls in EXPERIMENTS.items():
+        (base,) = [b for b in cls.__orig_bases__ if getattr(b, "__origin__", None) is Experiment]
+        assert base.__args__ == (cls.Config,), name
+        assert type(get_experiment(name).make_config({})) is cls.Config
+
+    class Typed(Experiment[RecognitionConfig]):
+        name = "typed-demo"
+        summary = "a typed configuration"
+
+        def units(self, dataset, config):
+            return []
+
+        def run_unit(self, dataset, config, unit, seed, inputs):
+            raise AssertionError
+
+        def summarize(self, dataset, config, outputs):
+            raise AssertionError
+
+    assert Typed.Config is RecognitionConfig
+    with pytest.raises(TypeError, match=r"Config = .*Sinapov2011Config.*Experiment\[RecognitionConfig\]"):
+
+        class Mismatched(Experiment[RecognitionConfig]):
+            Config = Sinapov2011Config
+
+
 def test_a_run_recorded_with_the_old_fingerprint_still_resumes(dataset: Path, tmp_path: Path) -> None:
     import json
 

@@ -136,6 +136,18 @@ def test_a_missing_sktime_is_refused_before_any_work(
     assert not (tmp_path / "x").exists()
 
 
+def test_peers_are_a_registry_that_refuses_an_unknown_name() -> None:
+    from sensorimotor.errors import InvalidOptionError
+    from sensorimotor.tasks.peers import PEERS, PeerSpec
+
+    assert list(PEERS) == ["dtw-knn", "svm-summary", "minirocket", "cnn1d"]
+    assert all(isinstance(spec, PeerSpec) and spec.name == name for name, spec in PEERS.items())
+    with pytest.raises(InvalidOptionError, match="peer='dtw' is not one of: 'cnn1d', 'dtw-knn'"):
+        PEERS.lookup("dtw")
+    with pytest.raises(InvalidOptionError, match="peers"):
+        get_experiment("sinapov2011").make_config({"peers": ["dtw"]})
+
+
 @pytest.mark.realdata
 def test_real_icub_grasps(shared_data: Path, tmp_path: Path) -> None:
     from sensorimotor.data.importers.icub import load_icub_grasp

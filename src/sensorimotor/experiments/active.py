@@ -146,13 +146,12 @@ class ActiveConfig(ExperimentConfig):
 
 
 @register
-class ActiveExperiment(Experiment):
+class ActiveExperiment(Experiment[ActiveConfig]):
     """Cost-aware active exploration on recorded data; see the module docstring."""
 
     name = "active"
     summary = "answer a query with as little exploration as possible: info gain per cost against baselines"
     paper = "beyond the papers (the online recogniser of sinapov2011, with costs, queries and stopping)"
-    Config = ActiveConfig
 
     # -- what it needs --------------------------------------------------------------------
     def requirements(self) -> tuple[Requirement, ...]:

@@ -15,7 +15,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Generic, TypeVar, cast, get_args, get_origin
 
 import numpy as np
 
@@ -66,13 +66,18 @@ class Summary:
 
 
 
-class Experiment(ABC):
+#: An experiment's configuration class.
+C = TypeVar("C", bound=ExperimentConfig)
+
+
+class Experiment(ABC, Generic[C]):
     """Base class of every registered experiment.
 
-    An experiment declares its configuration as :attr:`Config` (a frozen
-    :class:`~sensorimotor.experiments.config.ExperimentConfig`); every method below receives
-    an instance of it, checked. Its units, their work and the summary are the three methods
-    to write.
+    An experiment names its configuration (a frozen
+    :class:`~sensorimotor.experiments.config.ExperimentConfig`) as its type argument,
+    ``class NameExperiment(Experiment[NameConfig])``, which sets :attr:`Config`; every method
+    below receives an instance of it, checked. Its units, their work and the summary are the
+    three methods to write.
     """
 
     #: Registry name, used on the command line.
@@ -82,20 +87,35 @@ class Experiment(ABC):
     #: The paper the experiment reproduces, if any.
     paper: ClassVar[str] = ""
     #: The configuration's dataclass: its fields, their defaults, help and checks (required:
-    #: :func:`register` refuses an experiment without one).
+    #: :func:`register` refuses an experiment without one). Set from the type argument
+    #: (``Experiment[NameConfig]``); a class may also assign it, but only that same class. It is
+    #: typed as the base class because a ``ClassVar`` cannot hold a type variable:
+    #: :meth:`make_config` is what returns ``C``.
     Config: ClassVar[type[ExperimentConfig]]
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        argument = _config_argument(cls)
+        if argument is None:
+            return
+        declared = cls.__dict__.get("Config")
+        if declared is None:
+            cls.Config = argument
+        elif declared is not argument:
+            raise TypeError(f"{cls.__name__}: Config = {declared!r}, but it is an Experiment[{argument.__name__}]")
 
     def default_config(self, *, quick: bool) -> dict[str, Any]:
         """The options' defaults; ``quick`` reduces the size (never the method) for smoke tests."""
         return self.Config.defaults(quick=quick)
 
-    def make_config(self, values: Mapping[str, Any], *, quick: bool = False, seed: int = 0) -> Any:
+    def make_config(self, values: Mapping[str, Any], *, quick: bool = False, seed: int = 0) -> C:
         """The checked configuration: defaults updated by ``values`` (``--set``), with ``seed`` and ``quick``.
 
         An unknown key, a wrong type or a value out of range is a one-line error here, before any work.
         ``values`` may be a stored configuration (carrying ``seed`` and ``quick``).
         """
-        return self.Config.from_mapping(values, quick=quick, seed=seed)
+        # C: __init_subclass__ made Config the type argument.
+        return cast(C, self.Config.from_mapping(values, quick=quick, seed=seed))
 
     @staticmethod
     def config_dict(config: ExperimentConfig) -> dict[str, Any]:
@@ -113,11 +133,11 @@ class Experiment(ABC):
         """
         return ()
 
-    def data_problems(self, dataset: Dataset, config: Any) -> list[Problem]:
+    def data_problems(self, dataset: Dataset, config: C) -> list[Problem]:
         """The unmet :meth:`requirements` of ``config`` on ``dataset``, in declaration order."""
         return check_requirements(self.requirements(), dataset, config)
 
-    def check_config(self, dataset: Dataset, config: Any) -> None:  # noqa: B027 - optional hook
+    def check_config(self, dataset: Dataset, config: C) -> None:
         """Raise a :class:`SensorimotorError` if ``config`` cannot run, whatever the data.
 
         The values' types and ranges are already checked (:meth:`make_config`); this checks
@@ -127,32 +147,45 @@ class Experiment(ABC):
         """
 
     @abstractmethod
-    def units(self, dataset: Dataset, config: Any) -> list[Unit]:
+    def units(self, dataset: Dataset, config: C) -> list[Unit]:
         """The units of work, in a fixed order; a unit's :attr:`Unit.needs` come before it."""
 
     @abstractmethod
     def run_unit(
-        self, dataset: Dataset, config: Any, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
+        self, dataset: Dataset, config: C, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
     ) -> UnitOutput:
         """Do one unit's work; ``inputs`` holds the outputs of ``unit.needs``. Must depend only on its arguments."""
 
     @abstractmethod
-    def summarize(self, dataset: Dataset, config: Any, outputs: Mapping[str, UnitOutput]) -> Summary:
+    def summarize(self, dataset: Dataset, config: C, outputs: Mapping[str, UnitOutput]) -> Summary:
         """Combine every unit's output (keyed by unit key) into metrics and predictions; no fitting here."""
 
-    def reference(self, config: Any) -> dict[str, Any]:
+    def reference(self, config: C) -> dict[str, Any]:
         """The paper's (or a baseline's) reported numbers to show beside ours."""
         return {}
 
-    def deviations(self, config: Any) -> list[str]:
+    def deviations(self, config: C) -> list[str]:
         """Departures from the paper that apply to this configuration."""
         return []
 
 
-EXPERIMENTS: Registry[type[Experiment]] = Registry("experiment", "experiment")
+def _config_argument(cls: type) -> type[ExperimentConfig] | None:
+    """The configuration class ``cls`` names as ``Experiment[X]`` among its own bases, if any."""
+    for base in getattr(cls, "__orig_bases__", ()):
+        if get_origin(base) is Experiment:
+            (argument,) = get_args(base)
+            if isinstance(argument, type) and issubclass(argument, ExperimentConfig):
+                return argument
+    return None
 
 
-def register(cls: type[Experiment]) -> type[Experiment]:
+#: An experiment class.
+E = TypeVar("E", bound=type[Experiment[Any]])
+
+EXPERIMENTS: Registry[type[Experiment[Any]]] = Registry("experiment", "experiment")
+
+
+def register(cls: E) -> E:
     """Class decorator: add an experiment to :data:`EXPERIMENTS`.
 
     Raises
@@ -164,10 +197,11 @@ def register(cls: type[Experiment]) -> type[Experiment]:
     config = getattr(cls, "Config", None)
     if not (isinstance(config, type) and issubclass(config, ExperimentConfig)):
         raise SensorimotorError(f"experiment {cls.name!r} declares no Config (an ExperimentConfig dataclass)")
-    return EXPERIMENTS.add(cls.name, cls, again_ok=True)
+    EXPERIMENTS.add(cls.name, cls, again_ok=True)
+    return cls
 
 
-def get_experiment(name: str) -> Experiment:
+def get_experiment(name: str) -> Experiment[Any]:
     """A fresh instance of the experiment registered as ``name``."""
     from sensorimotor import experiments  # noqa: F401 - registers the built-in experiments
 

@@ -164,20 +164,20 @@ def method_options(config: BenchmarkConfig) -> MethodOptions:
     """The methods' settings from a configuration (sinapov2011's own SOM and spectrogram settings)."""
     paper = Sinapov2011Config.defaults(quick=False)
     sequences = SequenceOptions(
-        spike_width=int(config.spike_width),
+        spike_width=config.spike_width,
         spike_std=float(paper["spike_std"]),
-        smooth_width=int(config.smooth_width),
+        smooth_width=config.smooth_width,
         n_bins=int(paper["n_bins"]),
         window_s=float(paper["window_s"]),
         hop_s=float(paper["hop_s"]),
     )
     return MethodOptions(
-        stream_bins=int(config.stream_bins),
+        stream_bins=config.stream_bins,
         C=float(config.C),
-        k=int(config.k),
+        k=config.k,
         peer_length=config.peer_length,
-        minirocket_kernels=int(config.minirocket_kernels),
-        cnn_epochs=int(config.cnn_epochs),
+        minirocket_kernels=config.minirocket_kernels,
+        cnn_epochs=config.cnn_epochs,
         cnn_inner_folds=config.cnn_inner_folds,
         dtw_max_cells=float(config.dtw_max_cells),
         sequences=sequences,
@@ -327,13 +327,12 @@ def _selected_by_context(per_fold: Sequence[Mapping[str, Mapping[str, Any]]]) ->
 
 
 @register
-class BenchmarkExperiment(Experiment):
+class BenchmarkExperiment(Experiment[BenchmarkConfig]):
     """Every benchmark method on one dataset, on identical folds; see the module docstring."""
 
     name = "benchmark"
     summary = "methods x one dataset on identical recognition folds: accuracy, calibration, wall time per fold"
     paper = "Demšar (2006) for the comparison over datasets (sensorimotor benchmark)"
-    Config = BenchmarkConfig
 
     def requirements(self) -> tuple[Requirement, ...]:
         return (

@@ -49,6 +49,7 @@ from sklearn.base import clone
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
+from sensorimotor.experiments._streams import fill_missing_samples
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import integer, names, one_of, text
@@ -102,19 +103,6 @@ class _Context:
     @property
     def full_name(self) -> str:
         return f"{self.procedure}/{self.modality}/{self.feature}"
-
-
-def _clean(stream: np.ndarray) -> np.ndarray:
-    """A stream with NaN samples replaced by their channel's mean (0 for an all-NaN channel)."""
-    x = np.asarray(stream, dtype=np.float64)
-    if x.ndim == 1:
-        x = x[:, None]
-    bad = ~np.isfinite(x)
-    if bad.any():
-        with np.errstate(all="ignore"):
-            fill = np.nanmean(np.where(bad, np.nan, x), axis=0)
-        x = np.where(bad, np.nan_to_num(fill, nan=0.0)[None, :], x)
-    return x
 
 
 def session_draws(n_sessions: int, k: int, n_draws: int, rng: np.random.Generator) -> np.ndarray:
@@ -266,7 +254,7 @@ class _Tally:
 
 
 @register
-class Higy2016Experiment(Experiment):
+class Higy2016Experiment(Experiment[Higy2016Config]):
     """Modalities, procedures and sessions combined over RLS; see the module docstring."""
 
     name = "higy2016"
@@ -278,7 +266,6 @@ class Higy2016Experiment(Experiment):
         "Higy, Ciliberto, Rosasco, Natale (2016), Combining sensory modalities and exploratory procedures "
         "to improve haptic object recognition in robotics"
     )
-    Config = Higy2016Config
 
     # -- what the run is made of -----------------------------------------------------------
 
@@ -371,10 +358,10 @@ class Higy2016Experiment(Experiment):
             ),
             EnoughObjects(2, because="higy2016 recognises objects", fix="import more objects"),
             SessionsPerObject(
-                lambda c: int(c.n_test_sessions) + 2,
+                lambda c: c.n_test_sessions + 2,
                 sessions=lambda ds, c: self._sessions(ds, c)[0],
                 because=lambda c: (
-                    f"n_test_sessions={c.n_test_sessions} needs at least {int(c.n_test_sessions) + 2} "
+                    f"n_test_sessions={c.n_test_sessions} needs at least {c.n_test_sessions + 2} "
                     "(2 left for training)"
                 ),
                 fix="lower n_test_sessions (--set n_test_sessions=N), or record more trials",
@@ -439,7 +426,7 @@ class Higy2016Experiment(Experiment):
             else:
                 data = dataset.context(procedure, m, kind="streams")
                 assert data.streams is not None
-                streams = [_clean(s) for s in data.streams]
+                streams = [fill_missing_samples(s) for s in data.streams]
                 table = {}
                 if "snapshot" in wanted:
                     w = config.snapshot_window

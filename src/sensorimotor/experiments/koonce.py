@@ -149,7 +149,7 @@ class KoonceConfig(ExperimentConfig):
 
 
 @register
-class KoonceExperiment(Experiment):
+class KoonceExperiment(Experiment[KoonceConfig]):
     """Torque correlations, Isomap, fit detection (static, streaming, new shape); see the module docstring."""
 
     name = "koonce"
@@ -161,7 +161,6 @@ class KoonceExperiment(Experiment):
         "Koonce, Dutell, Farrington, Sukhoy, Griffith, Stoytchev, Learning to Solve Insertion Tasks Using "
         "Exploratory Behaviors"
     )
-    Config = KoonceConfig
 
     def requirements(self) -> tuple[Requirement, ...]:
         return (
@@ -273,7 +272,7 @@ class KoonceExperiment(Experiment):
             length=float(config.segment_length if length is None else length),
             overlap=float(config.overlap),
             rule=config.label_rule,
-            raw_length=int(config.peer_length) if raw else None,
+            raw_length=config.peer_length if raw else None,
         )
 
     def run_unit(
@@ -306,7 +305,7 @@ class KoonceExperiment(Experiment):
             seed=_fold_seed(config),
             n_components=config.isomap_dimensions,
             n_neighbors=config.n_neighbors,
-            peer_options={"num_kernels": int(config.minirocket_kernels), "epochs": int(config.cnn_epochs)},
+            peer_options={"num_kernels": config.minirocket_kernels, "epochs": config.cnn_epochs},
         )
         cv_seconds = time.perf_counter() - t0
         return UnitOutput(values={"result": result.to_json(), "cv_seconds": cv_seconds}, arrays={"scores": scores})

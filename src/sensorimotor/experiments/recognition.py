@@ -245,13 +245,12 @@ class RecognitionConfig(ExperimentConfig):
 
 
 @register
-class RecognitionExperiment(Experiment):
+class RecognitionExperiment(Experiment[RecognitionConfig]):
     """Per-context models and their fusion; see the module docstring."""
 
     name = "recognition"
     summary = "object/category recognition: one model per (behaviour, modality), fused across contexts"
     paper = "sinapov2011 protocol; Sinapov et al. 2014 baseline for CY101 categories"
-    Config = RecognitionConfig
 
     def requirements(self) -> tuple[Requirement, ...]:
         return (

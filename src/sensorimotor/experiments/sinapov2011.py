@@ -20,26 +20,25 @@ Fig. 11 (``behaviors-N``), per (behaviour, condition) for Figs. 9-10 (``objects-
 per condition for Figs. 12 and 13 (``pairs-C``, ``disagreement-C``, the latter's line fit
 in ``disagreement-fit``), per Table I fold for the online recogniser (``online-foldF``),
 per peer (``peers-P``) and one for the predictions table. A condition ``C`` is the
-modalities fused, joined by ``+``. :meth:`Sinapov2011Experiment.summarize` only
+modalities fused, joined by ``+``. The fusion units are in
+:mod:`sensorimotor.experiments._sinapov2011_fusion`, the peers in
+:data:`sensorimotor.tasks.peers.PEERS`; :meth:`Sinapov2011Experiment.summarize` only
 aggregates their outputs.
 """
 
 from __future__ import annotations
 
-import importlib
-import itertools
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar, cast
+from typing import Any
 
 import numpy as np
-from scipy import stats
 
 from sensorimotor.align import PRECISIONS, alignment_distances, default_gap
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
+from sensorimotor.experiments._sinapov2011_fusion import FUSION_UNITS, RunOutputs, fit_disagreement
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import integer, mapping, names, number, number_list, one_of, text
@@ -51,31 +50,16 @@ from sensorimotor.experiments.requirements import (
     SelectedContexts,
 )
 from sensorimotor.features.som import SOMQuantizer
-from sensorimotor.models.alignment_knn import neighbour_shares
-from sensorimotor.optional import missing_extra, require
-from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.interactive import (
-    ContextScores,
-    FoldNeighbours,
     SequenceOptions,
     TokenContext,
-    context_scores,
     fold_neighbours,
-    fuse_scores,
     modality_vectors,
     object_subsets,
     reliabilities,
-    tie_broken_score,
     tokenize,
 )
-from sensorimotor.tasks.online import evaluate_orders
-from sensorimotor.tasks.peers import (
-    PEERS,
-    dtw_distances,
-    fold_probabilities,
-    summary_features,
-    svm_fold_probabilities,
-)
+from sensorimotor.tasks.peers import PEERS, PeerSettings
 
 #: Table I of the paper (percent): behaviour -> (audio, proprioception, combined).
 PAPER_TABLE1 = {
@@ -88,7 +72,6 @@ PAPER_TABLE1 = {
 }
 PAPER_ALL_FIVE = 98.2
 COSTS = ("grid", "prototype")
-PROTOCOLS = {"p10": "Table I, Figs. 9-11 and 13: fold k = trial k", "p5": "Fig. 12: 5 folds of 2 trials"}
 
 
 @dataclass(frozen=True)
@@ -190,370 +173,6 @@ def _classes(dataset: Dataset) -> np.ndarray:
 def _condition_key(modalities: Sequence[str]) -> str:
     """A condition in unit keys: its modalities joined by ``+`` (labels are free text, names are not)."""
     return "+".join(modalities)
-
-
-@dataclass(frozen=True)
-class _RunOutputs:
-    """The modality units' outputs, indexed on the items every context shares (the fusion units' input)."""
-
-    arr: Mapping[str, Mapping[str, np.ndarray]]  # modality -> its unit's arrays
-    ctxs: list[tuple[str, str]]
-    behaviors: list[str]
-    mods: list[str]
-    conditions: Mapping[str, list[str]]  # condition label -> modalities fused
-    items: Mapping[tuple[int, object], int]  # (object code, trial) -> item index
-    truth: np.ndarray  # object code of each item
-    fold_of_item: np.ndarray  # Table I fold of each item
-    folds: list[int]
-    classes: np.ndarray
-
-    @classmethod
-    def index(
-        cls,
-        arr: Mapping[str, Mapping[str, np.ndarray]],
-        behaviors: list[str],
-        mods: list[str],
-        conditions: Mapping[str, list[str]],
-        classes: np.ndarray,
-    ) -> _RunOutputs:
-        """Index ``arr`` (modality -> arrays of its unit): contexts, shared items, their Table I folds."""
-        ctxs = [(b, m) for b in behaviors for m in mods if f"{b}.codes" in arr[m]]
-        items: dict[tuple[int, object], int] = {}
-        for b, m in ctxs:
-            for c, t in zip(arr[m][f"{b}.codes"].tolist(), arr[m][f"{b}.trials"].tolist(), strict=True):
-                items.setdefault((c, t), len(items))
-        truth = np.array([c for c, _ in items], dtype=np.int64)
-        fold_of_item = np.full(len(items), -1, dtype=np.int64)
-        for b, m in ctxs:  # a later context's fold wins, as it always has
-            codes, trials = arr[m][f"{b}.codes"], arr[m][f"{b}.trials"]
-            folds_b = arr[m][f"{b}.p10.folds"]
-            for r, (c, t) in enumerate(zip(codes.tolist(), trials.tolist(), strict=True)):
-                fold_of_item[items[(c, t)]] = folds_b[r]
-        folds = sorted(set(fold_of_item[fold_of_item >= 0].tolist()))
-        return cls(arr, ctxs, behaviors, mods, conditions, items, truth, fold_of_item, folds, classes)
-
-    @property
-    def n_classes(self) -> int:
-        return len(self.classes)
-
-    def neighbours(self, b: str, m: str, protocol: str) -> FoldNeighbours:
-        """Context ``(b, m)``'s neighbours under ``protocol`` (``p10``, ``p5`` or a peer)."""
-        a = self.arr[m]
-        return FoldNeighbours(a[f"{b}.{protocol}.folds"], a[f"{b}.{protocol}.test"], a[f"{b}.{protocol}.inner"])
-
-    def item_rows(self, b: str, m: str) -> np.ndarray:
-        """The item index of each row of context ``(b, m)``."""
-        a = self.arr[m]
-        pairs = zip(a[f"{b}.codes"].tolist(), a[f"{b}.trials"].tolist(), strict=True)
-        return np.array([self.items[(c, t)] for c, t in pairs])
-
-    def scores(
-        self, protocol: str, wanted: Sequence[tuple[str, str]] | None = None
-    ) -> dict[tuple[str, str], ContextScores]:
-        """Reliability-weighted scores of every context (or of those ``wanted``) under ``protocol``."""
-        out = {}
-        for b, m in self.ctxs:
-            if wanted is not None and (b, m) not in wanted:
-                continue
-            nb = self.neighbours(b, m, protocol)
-            codes, trials = self.arr[m][f"{b}.codes"], self.arr[m][f"{b}.trials"]
-            w = reliabilities(nb, codes, self.n_classes)
-            out[(b, m)] = context_scores(self.items, codes, trials, nb.test, nb.folds, w, self.n_classes)
-        return out
-
-    def subset_scores(self, b: str, m: str, s: int) -> ContextScores:
-        """Context ``(b, m)``'s scores when only the objects of subset ``s`` take part (Figs. 9-10)."""
-        a = self.arr[m]
-        return context_scores(
-            self.items,
-            a[f"{b}.codes"],
-            a[f"{b}.trials"],
-            a[f"{b}.sub.test"][s],
-            self.neighbours(b, m, "p10").folds,
-            a[f"{b}.sub.rel"][s],
-            self.n_classes,
-        )
-
-    def correct(self, parts: list[ContextScores]) -> tuple[np.ndarray, np.ndarray]:
-        """Whether the fused parts recognise each item, and which items they saw."""
-        pred, present = fuse_scores(parts)
-        return pred == self.truth, present
-
-    def fold_accuracies(self, parts: list[ContextScores]) -> list[float]:
-        """Accuracy of the fused parts in each Table I fold (folds without items are skipped)."""
-        pred, present = fuse_scores(parts)
-        truth, fold_of_item = self.truth, self.fold_of_item
-        return [
-            float(np.mean(pred[present & (fold_of_item == f)] == truth[present & (fold_of_item == f)]))
-            for f in self.folds
-            if (present & (fold_of_item == f)).any()
-        ]
-
-
-# -- the fusion units: each takes the indexed modality outputs and the unit's params ----------
-def _table1_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
-    """Table I row of one behaviour: each condition's accuracy per fold, each context's reliabilities."""
-    b = params["behavior"]
-    s10 = run.scores("p10", [(b, m) for m in run.mods])
-    accuracy = {}
-    for cond, ms in run.conditions.items():
-        parts = [s10[(b, m)] for m in ms if (b, m) in s10]
-        if parts:
-            accuracy[cond] = run.fold_accuracies(parts)
-    reliability = {
-        m: reliabilities(run.neighbours(b, m, "p10"), run.arr[m][f"{b}.codes"], run.n_classes).tolist()
-        for m in run.mods
-        if (b, m) in s10
-    }
-    return UnitOutput({"accuracy": accuracy, "reliability": reliability})
-
-
-def _behaviors_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
-    """Fig. 11: accuracy of every combination of ``n`` behaviours, all modalities fused."""
-    s10 = run.scores("p10")
-    sets = []
-    for combo in itertools.combinations(run.behaviors, int(params["n"])):
-        parts = [s10[(b, m)] for b in combo for m in run.mods if (b, m) in s10]
-        ok, present = run.correct(parts)
-        sets.append(["+".join(combo), float(ok[present].mean())])
-    return UnitOutput({"sets": sets})
-
-
-def _objects_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
-    """Figs. 9-10: one behaviour and condition's accuracy on every object subset, with its size."""
-    b, ms = params["behavior"], run.conditions[params["condition"]]
-    first = run.arr[run.mods[0]]
-    for mm in run.mods[1:]:
-        if not np.array_equal(run.arr[mm]["subset_members"], first["subset_members"]):
-            raise SensorimotorError("the modality units drew different object subsets; rerun with --fresh")
-    sizes = first["subset_sizes"]
-    points = []
-    for s in range(sizes.shape[0]):
-        parts = [run.subset_scores(b, m, s) for m in ms if (b, m) in run.ctxs]
-        if parts:
-            ok, present = run.correct(parts)
-            points.append([float(ok[present].mean()), float(sizes[s])])
-    return UnitOutput({"points": points, "sizes": [int(n) for n in np.unique(sizes)]})
-
-
-def _disagreement_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
-    """Fig. 13 points of one condition: disagreement vs improvement of every pair of behaviours, 10-fold."""
-    cond = params["condition"]
-    ms = run.conditions[cond]
-    s10 = run.scores("p10", [(b, m) for b in run.behaviors for m in ms])
-    single = {}
-    for b in run.behaviors:
-        parts = [s10[(b, m)] for m in ms if (b, m) in s10]
-        if parts:
-            single[b] = run.correct(parts)
-    points = []
-    for bi, bj in itertools.combinations(single, 2):
-        (ci, pi), (cj, pj) = single[bi], single[bj]
-        both = pi & pj
-        dis = float(np.mean(ci[both] != cj[both]))
-        parts = [s10[(b, m)] for b in (bi, bj) for m in ms if (b, m) in s10]
-        cij, _ = run.correct(parts)
-        ri = float(cij[both].mean() - (ci[both].mean() + cj[both].mean()) / 2)
-        points.append({"condition": cond, "pair": f"{bi}+{bj}", "disagreement": dis, "improvement": ri})
-    return UnitOutput({"points": points})
-
-
-def _fit_disagreement(points: list[Mapping[str, Any]], conditions: Sequence[str]) -> dict[str, Any]:
-    """Fig. 13's line: improvement against disagreement over every point, and r per condition."""
-    x = np.array([p["disagreement"] for p in points])
-    y = np.array([p["improvement"] for p in points])
-    if len(points) < 3 or np.ptp(x) == 0:  # no line through one x (scipy refuses it)
-        return {}
-    lr = stats.linregress(x, y)
-    fit: dict[str, Any] = {
-        "slope": float(lr.slope),
-        "intercept": float(lr.intercept),
-        "r": float(lr.rvalue),
-        "p": float(lr.pvalue),
-    }
-    fit["r_by_condition"] = {}
-    for cond in conditions:
-        xs = np.array([p["disagreement"] for p in points if p["condition"] == cond])
-        ys = np.array([p["improvement"] for p in points if p["condition"] == cond])
-        if xs.size >= 3 and np.ptp(xs) > 0:
-            fit["r_by_condition"][cond] = float(stats.linregress(xs, ys).rvalue)
-    return fit
-
-
-def _same_object_pairs(truth: np.ndarray, fold_of: np.ndarray) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
-    """Pairs of items of one object in one test fold: unordered (same behaviour twice) and ordered (two)."""
-    pairs_same: list[tuple[int, int]] = []
-    pairs_diff: list[tuple[int, int]] = []
-    by_obj_fold: dict[tuple[int, int], list[int]] = {}
-    for i in range(truth.shape[0]):
-        if fold_of[i] >= 0:
-            by_obj_fold.setdefault((int(truth[i]), int(fold_of[i])), []).append(i)
-    for group in by_obj_fold.values():
-        pairs_same += list(itertools.combinations(sorted(group), 2))
-        pairs_diff += [(i, j) for i in group for j in group]
-    return pairs_same, pairs_diff
-
-
-def _pair_accuracy(
-    first: tuple[np.ndarray, np.ndarray],
-    second: tuple[np.ndarray, np.ndarray],
-    pairs: list[tuple[int, int]],
-    truth: np.ndarray,
-) -> float:
-    """Accuracy of adding ``first``'s scores of item i to ``second``'s of item j over the pairs both saw."""
-    si, pi = first
-    sj, pj = second
-    ok = [(i, j) for i, j in pairs if pi[i] and pj[j]]
-    if not ok:
-        return float("nan")
-    ii, jj = np.array(ok).T
-    return float(np.mean(np.argmax(si[ii] + sj[jj], axis=1) == truth[ii]))
-
-
-def _pairs_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
-    """Fig. 12 for one condition: RI of one behaviour twice vs two different behaviours (pair_folds CV).
-
-    Empty values when some context has no pair protocol (too few trials).
-    """
-    if not all(f"{b}.p5.folds" in run.arr[m] for b, m in run.ctxs):
-        return UnitOutput({})
-    ms = run.conditions[params["condition"]]
-    truth = run.truth
-    # Weighted per-item scores of each context under the pair protocol; every context's folds
-    # (a later context's fold wins for an item, as it always has).
-    score: dict[tuple[str, str], np.ndarray] = {}
-    present: dict[tuple[str, str], np.ndarray] = {}
-    fold_of = np.full(len(run.items), -1, dtype=np.int64)
-    for b, m in run.ctxs:
-        a = run.arr[m]
-        nb = run.neighbours(b, m, "p5")
-        if m in ms:
-            w = reliabilities(nb, a[f"{b}.codes"], run.n_classes)
-            cs = context_scores(run.items, a[f"{b}.codes"], a[f"{b}.trials"], nb.test, nb.folds, w, run.n_classes)
-            score[(b, m)] = tie_broken_score(cs)
-            present[(b, m)] = cs.present
-        for r, i in enumerate(run.item_rows(b, m).tolist()):
-            fold_of[i] = nb.folds[r]
-    pairs_same, pairs_diff = _same_object_pairs(truth, fold_of)
-    cs_b: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for b in run.behaviors:
-        parts = [(score[(b, m)], present[(b, m)]) for m in ms if (b, m) in score]
-        if parts:
-            # parts is non-empty: the sum is an array, never the start value 0.
-            cs_b[b] = (cast(np.ndarray, sum(p for p, _ in parts)), np.logical_or.reduce([q for _, q in parts]))
-    single = {b: float(np.mean(np.argmax(s[p], axis=1) == truth[p])) for b, (s, p) in cs_b.items()}
-    same = {b: _pair_accuracy(cs_b[b], cs_b[b], pairs_same, truth) - single[b] for b in cs_b}
-    diff = {
-        f"{bi}+{bj}": _pair_accuracy(cs_b[bi], cs_b[bj], pairs_diff, truth) - (single[bi] + single[bj]) / 2
-        for bi, bj in itertools.combinations(cs_b, 2)
-    }
-    return UnitOutput({"single": single, "same": same, "different": diff})
-
-
-def _online_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
-    """Online recogniser in one Table I fold: chosen order vs random order vs best fixed order.
-
-    Empty values for a fold that no item falls in.
-    """
-    f = int(params["fold"])
-    if f not in run.folds:
-        return UnitOutput({})
-    n_items, n_classes = len(run.items), run.n_classes
-    test_c = {b: np.zeros((n_items, n_classes)) for b in run.behaviors}
-    train_c = {b: np.zeros((n_items, n_classes)) for b in run.behaviors}
-    for b, m in run.ctxs:
-        nb = run.neighbours(b, m, "p10")
-        rel = reliabilities(nb, run.arr[m][f"{b}.codes"], n_classes)
-        idx = run.item_rows(b, m)
-        w = 1.0 if not np.isfinite(rel[f]) else float(rel[f])
-        test_rows = np.flatnonzero(nb.folds == f)
-        test_c[b][idx[test_rows]] += w * neighbour_shares(nb.test[test_rows], n_classes)
-        train_rows = np.flatnonzero((nb.folds != f) & (nb.inner[f][:, 0] >= 0))
-        train_c[b][idx[train_rows]] += w * neighbour_shares(nb.inner[f][train_rows], n_classes)
-    is_test = run.fold_of_item == f
-    is_train = (run.fold_of_item >= 0) & ~is_test
-    result = evaluate_orders(
-        {b: c[is_test] for b, c in test_c.items()},
-        run.truth[is_test],
-        {b: c[is_train] for b, c in train_c.items()},
-        run.truth[is_train],
-    )
-    return UnitOutput(dict(result))
-
-
-def _peer_scores(run: _RunOutputs, peer: str, b: str, m: str) -> ContextScores:
-    """Context ``(b, m)``'s scores by ``peer``, weighted like ours."""
-    a = run.arr[m]
-    codes, trials = a[f"{b}.codes"], a[f"{b}.trials"]
-    if peer == "dtw-knn":
-        nb = run.neighbours(b, m, peer)
-        w = reliabilities(nb, codes, run.n_classes)
-        return context_scores(run.items, codes, trials, nb.test, nb.folds, w, run.n_classes)
-    proba, pf, rel = a[f"{b}.{peer}.proba"], a[f"{b}.{peer}.folds"], a[f"{b}.{peer}.rel"]
-    n_items = len(run.items)
-    idx = run.item_rows(b, m)
-    full = np.zeros((n_items, run.n_classes))
-    full[idx] = proba
-    weight = np.zeros(n_items)
-    wf = rel[pf]
-    weight[idx] = np.where(np.isfinite(wf), wf, 1.0)
-    present = np.zeros(n_items, dtype=bool)
-    present[idx] = True
-    return ContextScores(full, np.full(n_items, -1, dtype=np.int64), weight, present)
-
-
-def _peer_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
-    """Table I rows of one peer (accuracy per fold), on the same folds and with the same fusion as ours."""
-    peer = params["peer"]
-    scores = {(b, m): _peer_scores(run, peer, b, m) for b, m in run.ctxs}
-    rows: dict[str, dict[str, list[float]]] = {}
-    for b in run.behaviors:
-        rows[b] = {}
-        for cond, ms in run.conditions.items():
-            parts = [scores[(b, m)] for m in ms if (b, m) in scores]
-            if parts:
-                rows[b][cond] = run.fold_accuracies(parts)
-    # The peer's wall time over every context (a checkpoint from before timings were kept: NaN).
-    seconds = sum(float(run.arr[m].get(f"{b}.{peer}.seconds", np.nan)) for b, m in run.ctxs)
-    return UnitOutput({"rows": rows, "seconds": seconds})
-
-
-def _predictions_unit(run: _RunOutputs, params: Mapping[str, Any]) -> UnitOutput:
-    """Per-item predictions (10-fold) of every context, every behaviour's modalities fused and all fused."""
-    s10 = run.scores("p10")
-    groups = [(f"{b}/{m}", [s10[(b, m)]]) for b, m in run.ctxs]
-    groups += [(f"{b}/combined", [s10[(b, m)] for m in run.mods if (b, m) in s10]) for b in run.behaviors]
-    groups.append(("all", [s10[c] for c in run.ctxs]))
-    keys = np.array(list(run.items), dtype=np.int64).reshape(-1, 2)  # (object code, trial) of each item
-    cols: dict[str, list[np.ndarray]] = {k: [] for k in ("group", "item", "predicted")}
-    for g, (_, parts) in enumerate(groups):
-        pred, present = fuse_scores(parts)
-        rows = np.flatnonzero(present)
-        cols["group"].append(np.full(rows.size, g, dtype=np.int64))
-        cols["item"].append(rows)
-        cols["predicted"].append(pred[rows])
-    arrays = {k: np.concatenate(v).astype(np.int64) for k, v in cols.items()}
-    item = arrays.pop("item")
-    arrays |= {
-        "fold": run.fold_of_item[item],
-        "object": keys[item, 0],
-        "trial": keys[item, 1],
-        "truth": run.truth[item],
-    }
-    return UnitOutput({"groups": [name for name, _ in groups], "n_folds": len(run.folds)}, arrays)
-
-
-#: What each kind of fusion unit runs (``modality`` units and the line fit are run apart).
-_FUSION_UNITS: dict[str, Callable[[_RunOutputs, Mapping[str, Any]], UnitOutput]] = {
-    "table1": _table1_unit,
-    "behaviors": _behaviors_unit,
-    "objects": _objects_unit,
-    "disagreement": _disagreement_unit,
-    "pairs": _pairs_unit,
-    "online": _online_unit,
-    "peers": _peer_unit,
-    "predictions": _predictions_unit,
-}
 
 
 # -- the summary: aggregation of the units' outputs only -------------------------------------
@@ -661,7 +280,7 @@ def _prediction_columns(found: UnitOutput, classes: np.ndarray) -> dict[str, np.
 
 
 @register
-class Sinapov2011Experiment(Experiment):
+class Sinapov2011Experiment(Experiment[Sinapov2011Config]):
     """SOM token sequences, alignment k-NN, reliability-weighted fusion; see the module docstring."""
 
     name = "sinapov2011"
@@ -671,15 +290,14 @@ class Sinapov2011Experiment(Experiment):
     paper = (
         "Sinapov, Wiemer, Stoytchev (2011), Interactive object recognition using proprioceptive and auditory feedback"
     )
-    Config: ClassVar[type[ExperimentConfig]] = Sinapov2011Config
 
     def _options(self, config: Sinapov2011Config) -> SequenceOptions:
         """How streams become vector sequences (the preprocessing options)."""
         return SequenceOptions(
-            spike_width=int(config.spike_width),
+            spike_width=config.spike_width,
             spike_std=float(config.spike_std),
-            smooth_width=int(config.smooth_width),
-            n_bins=int(config.n_bins),
+            smooth_width=config.smooth_width,
+            n_bins=config.n_bins,
             window_s=float(config.window_s),
             hop_s=float(config.hop_s),
         )
@@ -687,7 +305,7 @@ class Sinapov2011Experiment(Experiment):
     def _data(self, dataset: Dataset, config: Sinapov2011Config) -> Dataset:
         """The dataset, cut to the first ``max_objects`` objects where set."""
         if config.max_objects:
-            keep = sorted(dataset.object_names)[: int(config.max_objects)]
+            keep = sorted(dataset.object_names)[: config.max_objects]
             return dataset.select(object=keep)
         return dataset
 
@@ -748,7 +366,7 @@ class Sinapov2011Experiment(Experiment):
         for r in data.records:
             for m in r.signal_modalities:
                 trials.setdefault((r.behavior, m), set()).add(r.trial)
-        need = 2 if config.folds is None else int(config.folds)
+        need = 2 if config.folds is None else config.folds
         for b, m in self._stream_contexts(dataset, config):
             n = len(trials.get((b, m), ()))
             if 0 < n < need:  # none: no streams there, which ModalitiesHold and SelectedContexts report
@@ -757,16 +375,11 @@ class Sinapov2011Experiment(Experiment):
         return None
 
     def check_config(self, dataset: Dataset, config: Sinapov2011Config) -> None:
-        # Each peer's extra before any work, not at the first fold.
-        if "dtw-knn" in config.peers:
-            require("peers")
-        if "minirocket" in config.peers:
-            try:
-                importlib.import_module("sktime.transformations.rocket")
-            except ImportError as exc:
-                raise missing_extra("peers", exc) from None
-        if "cnn1d" in config.peers:
-            require("torch")
+        # Each peer's extra before any work, not at the first fold; in the registry's order, so
+        # that of two missing extras the same one is named whatever the order of --set peers.
+        for name, spec in PEERS.items():
+            if name in config.peers:
+                spec.check()
 
     def _object_counts(self, data: Dataset, config: Sinapov2011Config) -> list[int]:
         """Subset sizes that fit the data (larger ones are dropped, so one config serves every dataset)."""
@@ -780,7 +393,7 @@ class Sinapov2011Experiment(Experiment):
         item falls in returns nothing.
         """
         if config.folds is not None:
-            return int(config.folds)
+            return config.folds
         return len({r.trial for r in data.records if r.behavior in behaviors})
 
     def units(self, dataset: Dataset, config: Sinapov2011Config) -> list[Unit]:
@@ -825,16 +438,16 @@ class Sinapov2011Experiment(Experiment):
             return self._run_modality(data, config, unit.params["modality"], seed)
         if kind == "disagreement-fit":  # in the order of its needs, the conditions' order
             points = [p for key in unit.needs for p in inputs[key].values["points"]]
-            return UnitOutput({"fit": _fit_disagreement(points, unit.params["conditions"])})
+            return UnitOutput({"fit": fit_disagreement(points, unit.params["conditions"])})
         mods = self._modalities(data, config)
-        run = _RunOutputs.index(
+        run = RunOutputs.index(
             {m: inputs[f"modality-{m}"].arrays for m in mods},
             self._behaviors(data, config),
             mods,
             self._conditions(mods, config),
             _classes(data),
         )
-        return _FUSION_UNITS[kind](run, unit.params)
+        return FUSION_UNITS[kind](run, unit.params)
 
     # -- the modality units ------------------------------------------------------------------
 
@@ -846,10 +459,10 @@ class Sinapov2011Experiment(Experiment):
         by_b = modality_vectors(data, m, behaviors, options=self._options(config))
         t_load = time.perf_counter() - t0
         som = SOMQuantizer(
-            n_rows=int(config.som_rows),
-            n_cols=int(config.som_cols),
+            n_rows=config.som_rows,
+            n_cols=config.som_cols,
             learning_rate=float(config.som_learning_rate),
-            n_epochs=int(config.som_epochs),
+            n_epochs=config.som_epochs,
             sample_fraction=float(config.som_sample_fraction),
             random_state=seed,
         )
@@ -864,7 +477,7 @@ class Sinapov2011Experiment(Experiment):
         gap = default_gap(costs) if config.gap is None else float(config.gap)
         tokens = tokenize(by_b, som, classes)
         subsets = object_subsets(
-            len(classes), self._object_counts(data, config), int(config.n_subsets), seed=int(config.subset_seed)
+            len(classes), self._object_counts(data, config), config.n_subsets, seed=config.subset_seed
         )
         arrays: dict[str, np.ndarray] = {}
         t_align = 0.0
@@ -909,11 +522,11 @@ class Sinapov2011Experiment(Experiment):
         n_classes: int,
     ) -> dict[str, np.ndarray]:
         """Context ``b``'s neighbours: Table I folds, pair folds (Fig. 12), each object subset (Figs. 9-10)."""
-        k = int(config.k)
+        k = config.k
         arrays: dict[str, np.ndarray] = {}
-        n10 = None if config.folds is None else int(config.folds)
+        n10 = config.folds
         n_trials = len(set(np.asarray(ctx.trials).tolist()))
-        n5 = n_trials // 2 if config.pair_folds is None else int(config.pair_folds)
+        n5 = n_trials // 2 if config.pair_folds is None else config.pair_folds
         for name, n_folds in (("p10", n10), ("p5", n5)):
             if name == "p5" and not 2 <= n5 <= n_trials:
                 continue
@@ -932,6 +545,18 @@ class Sinapov2011Experiment(Experiment):
         arrays[f"{b}.sub.rel"] = np.array(sub_rel)
         return arrays
 
+    @staticmethod
+    def _peer_settings(config: Sinapov2011Config) -> PeerSettings:
+        """What the peers read of the configuration: the Table I folds, and their own options."""
+        return PeerSettings(
+            n_folds=config.folds,
+            k=config.k,
+            length=config.peer_length,
+            minirocket_kernels=config.minirocket_kernels,
+            cnn_epochs=config.cnn_epochs,
+            cnn_inner_folds=config.cnn_inner_folds,
+        )
+
     def _peer_arrays(
         self, config: Sinapov2011Config, b: str, ctx: TokenContext, vecs: list[np.ndarray], n_classes: int, seed: int
     ) -> dict[str, np.ndarray]:
@@ -940,69 +565,14 @@ class Sinapov2011Experiment(Experiment):
         Each peer's wall time on the context is ``{b}.{peer}.seconds`` (its work from the vector
         sequences on; making the sequences is shared with ours and not counted).
         """
+        settings = self._peer_settings(config)
         arrays: dict[str, np.ndarray] = {}
-        n10 = None if config.folds is None else int(config.folds)
         for peer in config.peers:
             t0 = time.perf_counter()
-            if peer == "dtw-knn":
-                nb = fold_neighbours(dtw_distances(vecs), ctx.codes, ctx.trials, n_folds=n10, k=int(config.k))
-                arrays |= {f"{b}.{peer}.folds": nb.folds, f"{b}.{peer}.test": nb.test, f"{b}.{peer}.inner": nb.inner}
-            else:
-                proba, folds, rel = self._peer_probabilities(config, peer, b, ctx, vecs, n_classes, seed)
-                arrays |= {f"{b}.{peer}.proba": proba, f"{b}.{peer}.folds": folds, f"{b}.{peer}.rel": rel}
+            found = PEERS.lookup(peer).fit(vecs, ctx.codes, ctx.trials, settings, n_classes, seed, b)
+            arrays |= {f"{b}.{peer}.{k}": v for k, v in found.items()}
             arrays[f"{b}.{peer}.seconds"] = np.array(time.perf_counter() - t0)
         return arrays
-
-    def _peer_probabilities(
-        self,
-        config: Sinapov2011Config,
-        peer: str,
-        b: str,
-        ctx: TokenContext,
-        vecs: list[np.ndarray],
-        n_classes: int,
-        seed: int,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """A probability peer's Table I fold probabilities, folds and reliabilities for context ``b``."""
-        n10 = None if config.folds is None else int(config.folds)
-        if peer == "svm-summary":
-            X = np.stack([summary_features(v) for v in vecs])
-            return svm_fold_probabilities(X, ctx.codes, ctx.trials, n_folds=n10, n_classes=n_classes, seed=seed)
-        from sensorimotor.models.timeseries import (  # here: sktime and torch load only for these peers
-            CNN1DClassifier,
-            MiniRocketTransformer,
-            RidgeSoftmaxClassifier,
-            to_fixed_length,
-        )
-
-        length = config.peer_length or int(np.median([v.shape[0] for v in vecs]))
-        X = to_fixed_length(vecs, int(length))
-        peer_seed = derive_seed(seed, peer, b)  # one per context: the unit's seed is shared by its behaviours
-        if peer == "minirocket":
-            # The transform uses no labels: one per outer fold (fitted on its training rows) feeds the
-            # outer ridge and the inner leave-one-trial-out ones, instead of one per inner fold.
-            kernels = int(config.minirocket_kernels)
-            return fold_probabilities(
-                X,
-                ctx.codes,
-                ctx.trials,
-                make_classifier=lambda _codes: RidgeSoftmaxClassifier(),
-                make_transformer=lambda: MiniRocketTransformer(num_kernels=kernels, random_state=peer_seed),
-                n_folds=n10,
-                n_classes=n_classes,
-            )
-        if peer == "cnn1d":
-            epochs = int(config.cnn_epochs)
-            return fold_probabilities(
-                X,
-                ctx.codes,
-                ctx.trials,
-                make_classifier=lambda _codes: CNN1DClassifier(epochs=epochs, random_state=peer_seed),
-                n_folds=n10,
-                n_classes=n_classes,
-                inner_folds=config.cnn_inner_folds,
-            )
-        raise SensorimotorError(f"peer {peer!r} gives no probabilities")  # PEERS and this method disagree
 
     # -- summary ---------------------------------------------------------------------------
 
@@ -1087,8 +657,9 @@ class Sinapov2011Experiment(Experiment):
 
     def _peer_deviations(self, config: Sinapov2011Config) -> list[str]:
         """How the time-series peers were run (beside the paper, which has none)."""
+        chosen = [spec for name, spec in PEERS.items() if name in config.peers]  # in the registry's order
         out = []
-        if {"minirocket", "cnn1d"} & set(config.peers):
+        if any(spec.resampled for spec in chosen):
             length = (
                 "the median length of its context's sequences"
                 if config.peer_length is None
@@ -1097,23 +668,8 @@ class Sinapov2011Experiment(Experiment):
             out.append(
                 f"minirocket and cnn1d peers: every vector sequence resampled to {length} (linear interpolation)."
             )
-        if "minirocket" in config.peers:
-            out.append(
-                "minirocket peer: the transform (it uses no labels) is fitted once per Table I fold on its training "
-                "rows and feeds that fold's ridge classifier and its inner leave-one-trial-out ones; probabilities are "
-                "the softmax of the ridge scores."
-            )
-        if "cnn1d" in config.peers:
-            inner = (
-                "leave-one-trial-out"
-                if config.cnn_inner_folds is None
-                else f"{config.cnn_inner_folds} inner trial folds"
-            )
-            out.append(
-                f"cnn1d peer: {config.cnn_epochs} epochs per network; reliabilities from {inner} inside each "
-                "training fold (cheaper than the other peers' leave-one-trial-out: a network per inner fold)."
-            )
-        return out
+        settings = self._peer_settings(config)
+        return out + [spec.deviation(settings) for spec in chosen if spec.deviation is not None]
 
 
 __all__ = ["PAPER_ALL_FIVE", "PAPER_TABLE1", "Sinapov2011Config", "Sinapov2011Experiment"]

@@ -34,7 +34,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 from sklearn.base import clone
@@ -43,6 +43,15 @@ from sklearn.decomposition import PCA
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.evaluation.results import Spread
+from sensorimotor.experiments._sinapov2016_paper import (
+    PAPER_INSERTION_WITHIN_ONE,
+    PAPER_TABLE1,
+    PAPER_THRESHOLDS,
+    PAPER_TREE_CONTEXTS,
+    paper_threshold,
+    shape_checks,
+)
+from sensorimotor.experiments._streams import fill_missing_samples
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.options import (
@@ -77,55 +86,6 @@ from sensorimotor.tasks.ordering import (
     series_distances,
     spearman_by_context,
 )
-
-#: The paper's thresholds (value, unit) and Table 1 (percent: k-NN, SVM, decision tree).
-PAPER_THRESHOLDS = {"weight": (50.0, "g"), "width": (15.0, "mm"), "height": (50.0, "mm")}
-PAPER_TABLE1 = {
-    "weight": {"knn": 89.48, "svm": 92.42, "tree": 96.67},
-    "width": {"knn": 78.82, "svm": 82.49, "tree": 91.70},
-    "height": {"knn": 86.44, "svm": 90.18, "tree": 98.42},
-}
-#: Share of insertion tasks with |error| <= 1 (percent, Fig. 6 / text).
-PAPER_INSERTION_WITHIN_ONE = {"weight": 88.0, "width": 70.0, "height": 73.0}
-#: The tree's contexts the paper names.
-PAPER_TREE_CONTEXTS = {
-    "weight": "hold-haptic at the root (~75% of decisions), also lift and lower",
-    "width": "grasp-fingers only",
-}
-#: Unit conversions to the paper's units (grams, millimetres).
-_TO_PAPER_UNIT = {
-    "g": ("g", 1.0),
-    "kg": ("g", 1000.0),
-    "oz": ("g", 28.349523125),
-    "lb": ("g", 453.59237),
-    "mm": ("mm", 1.0),
-    "cm": ("mm", 10.0),
-    "m": ("mm", 1000.0),
-    "in": ("mm", 25.4),
-}
-
-
-def paper_threshold(concept: str, unit: str | None) -> float | None:
-    """The paper's threshold of ``concept`` in ``unit`` (None when the paper has none or the unit is unknown)."""
-    if concept not in PAPER_THRESHOLDS or unit not in _TO_PAPER_UNIT:
-        return None
-    value, paper_unit = PAPER_THRESHOLDS[concept]
-    base, factor = _TO_PAPER_UNIT[unit]
-    return value / factor if base == paper_unit else None
-
-
-def _clean(stream: np.ndarray) -> np.ndarray:
-    """A stream as (T, C) float64 with NaN samples replaced by their channel's mean (0 if all NaN)."""
-    x = np.asarray(stream, dtype=np.float64)
-    if x.ndim == 1:
-        x = x[:, None]
-    bad = ~np.isfinite(x)
-    if bad.any():
-        with np.errstate(all="ignore"):
-            fill = np.nan_to_num(np.nanmean(np.where(bad, np.nan, x), axis=0), nan=0.0)
-        x = np.where(bad, fill[None, :], x)
-    return x
-
 
 #: Table 1 runs per recognition unit (a unit of 10 runs takes seconds; more units, more parallel).
 RUNS_PER_UNIT = 10
@@ -236,7 +196,7 @@ def insertion_model_sets(n_tasks: int, n_models: int) -> list[tuple[int, int, in
 
 
 @register
-class Sinapov2016Experiment(Experiment):
+class Sinapov2016Experiment(Experiment[Sinapov2016Config]):
     """Order discovery, grounding, recognition and insertion; see the module docstring."""
 
     name = "sinapov2016"
@@ -248,7 +208,6 @@ class Sinapov2016Experiment(Experiment):
         "Sinapov, Khante, Svetlik, Stone (2016), Learning to Order Objects Using Haptic and Proprioceptive "
         "Exploratory Behaviors"
     )
-    Config: ClassVar[type[ExperimentConfig]] = Sinapov2016Config
 
     # -- what the run is made of -----------------------------------------------------------
 
@@ -309,7 +268,7 @@ class Sinapov2016Experiment(Experiment):
             Condition("thresholds", "a threshold for every concept, in its unit", self._thresholds_problem),
             DistinctValues(
                 self._concepts,
-                lambda c: int(c.series_length),
+                lambda c: c.series_length,
                 because="the objects of one series, series_length",
                 fix="--set series_length=N (at least 3), or concepts",
             ),
@@ -340,7 +299,7 @@ class Sinapov2016Experiment(Experiment):
         return None
 
     def _series_problem(self, dataset: Dataset, config: Sinapov2016Config) -> str | None:
-        L = int(config.series_length)
+        L = config.series_length
         given = dict(config.thresholds or {})
         for c in self._concepts(dataset, config):
             spec = dataset.property_specs.get(c)
@@ -415,9 +374,9 @@ class Sinapov2016Experiment(Experiment):
             data = dataset.context(behavior, modality, kind="streams")
             assert data.streams is not None
             if modality in (config.end_value_modalities or []):
-                X = np.stack([_clean(s)[-1] for s in data.streams])
+                X = np.stack([fill_missing_samples(s)[-1] for s in data.streams])
             else:
-                X = np.stack([temporal_bin_means(_clean(s), n_bins=config.n_bins) for s in data.streams])
+                X = np.stack([temporal_bin_means(fill_missing_samples(s), n_bins=config.n_bins) for s in data.streams])
         return np.where(np.isfinite(X), X, 0.0), data.objects
 
     def _run_order(self, dataset: Dataset, config: Sinapov2016Config, unit: Unit, seed: int) -> UnitOutput:
@@ -443,7 +402,7 @@ class Sinapov2016Experiment(Experiment):
             "prior_mean": float(config.chain_prior_mean),
             "cluster_cost": float(config.chain_cluster_cost),
             "tol": float(config.chain_tol),
-            "n_seed_pairs": int(config.chain_seed_pairs),
+            "n_seed_pairs": config.chain_seed_pairs,
             "max_reversal_passes": config.chain_reversal_passes,
         }
         for method in config.methods:
@@ -837,57 +796,9 @@ class Sinapov2016Experiment(Experiment):
             "unit_seconds": Spread.of(float(o.values["seconds"]) for o in outs),
             "summary_seconds": time.perf_counter() - t0,
         }  # fmt: skip
-        metrics["shape_checks"] = self._shape_checks(metrics)
+        metrics["shape_checks"] = shape_checks(metrics)
         predictions = {k: np.asarray(v, dtype=object) for k, v in pred_cols.items()}
         return Summary(metrics=metrics, predictions=predictions)
-
-    @staticmethod
-    def _shape_checks(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
-        """The paper's claims next to ours (percent)."""
-        out: list[dict[str, Any]] = []
-        rec = metrics["order_recognition"]
-        for c, row in rec.items():
-            if c in PAPER_TABLE1 and "tree" in row:
-                out.append(
-                    {
-                        "fact": f"{c}: decision tree recognises orders at the paper's level (>= 95%)",
-                        "paper": f"{PAPER_TABLE1[c]['tree']:.2f}",
-                        "ours": f"{100 * row['tree']:.2f}",
-                        "holds": 100 * row["tree"] >= 95.0,
-                    }
-                )
-            best = max(row, key=lambda n: row[n])
-            out.append(
-                {
-                    "fact": f"{c}: the decision tree is the best classifier",
-                    "paper": "tree",
-                    "ours": f"{best} ({100 * row[best]:.1f})",
-                    "holds": row["tree"] >= row[best] - 1e-12,
-                }
-            )
-        for c, share in metrics["insertion_within_one"].items():
-            if c in PAPER_INSERTION_WITHIN_ONE:
-                out.append(
-                    {
-                        "fact": f"{c}: insertion |error| <= 1",
-                        "paper": f"{PAPER_INSERTION_WITHIN_ONE[c]:.0f}",
-                        "ours": f"{100 * share:.1f}",
-                        "holds": 100 * share >= PAPER_INSERTION_WITHIN_ONE[c] - 3.0,
-                    }
-                )
-        for c, rows in metrics["threshold_sweep"].items():
-            means = [r["accuracy"].mean if isinstance(r["accuracy"], Spread) else r["accuracy"]["mean"] for r in rows]
-            finite = [m for m in means if m is not None and np.isfinite(m)]
-            if len(finite) >= 2:
-                out.append(
-                    {
-                        "fact": f"{c}: accuracy grows with the threshold, above chance at 0",
-                        "paper": "rising (Fig. 5)",
-                        "ours": f"{100 * finite[0]:.1f} -> {100 * finite[-1]:.1f}",
-                        "holds": finite[-1] > finite[0] and finite[0] > 0.5,
-                    }
-                )
-        return out
 
     def reference(self, config: Sinapov2016Config) -> dict[str, Any]:
         return {

@@ -226,13 +226,12 @@ class Tatiya2019Config(ExperimentConfig):
 
 
 @register
-class Tatiya2019Experiment(Experiment):
+class Tatiya2019Experiment(Experiment[Tatiya2019Config]):
     """Encoder-decoder projections between contexts; see the module docstring."""
 
     name = "tatiya2019"
     summary = "cross-behaviour knowledge transfer: encoder-decoder projections, accuracy delta over 288 projections"
     paper = "Tatiya, Hosseini, Hughes, Sinapov (2019), Sensorimotor cross-behavior knowledge transfer"
-    Config = Tatiya2019Config
 
     def _contexts(self, dataset: Dataset, config: Tatiya2019Config) -> list[tuple[str, str]]:
         behaviors = list(config.behaviors or dataset.behaviors)
@@ -257,7 +256,7 @@ class Tatiya2019Experiment(Experiment):
                 fix="tatiya2019 maps feature vectors: --set projections or modalities to feature contexts",
             ),
             EnoughCategories(
-                lambda c: int(c.n_held_out) + max(int(n) for n in c.shared_counts),
+                lambda c: c.n_held_out + max(int(n) for n in c.shared_counts),
                 because=lambda c: (
                     f"n_held_out={c.n_held_out} source-only ones plus up to {max(c.shared_counts)} shared ones, "
                     "shared_counts"
@@ -293,7 +292,7 @@ class Tatiya2019Experiment(Experiment):
         of every source-only category in the target, as many folds as the smallest such category
         has objects; each fold trains on the other objects, in the target and in the source.
         """
-        if not 0 < int(config.n_held_out) < len(dataset.categories):
+        if not 0 < config.n_held_out < len(dataset.categories):
             return None  # EnoughCategories says so
         rows: Counter[tuple[tuple[str, str], str]] = Counter()
         for r in dataset.records:
@@ -351,10 +350,10 @@ class Tatiya2019Experiment(Experiment):
         if config.device == "cuda" and not torch.cuda.is_available():
             raise SensorimotorError("device='cuda': torch finds no CUDA device here; use 'auto' or 'cpu'")
         if any(not 1 <= int(e) < config.epochs for e in config.checkpoints):
-            raise SensorimotorError(f"checkpoints: expected epochs in 1..{int(config.epochs) - 1}")
+            raise SensorimotorError(f"checkpoints: expected epochs in 1..{config.epochs - 1}")
         if config.checkpoints and config.early_stopping:
             raise SensorimotorError("checkpoints and early_stopping cannot be combined")
-        if int(config.n_held_out) < 2 and "svm" in config.classifiers:
+        if config.n_held_out < 2 and "svm" in config.classifiers:
             # An SVC cannot be fitted on one class (the source-only categories are its classes).
             raise SensorimotorError("n_held_out=1: the svm classifier needs at least 2 source-only categories")
 

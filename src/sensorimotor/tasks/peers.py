@@ -11,27 +11,29 @@
 :func:`fold_probabilities` runs any classifier (a factory) on the trial folds, with its
 reliabilities from inner trial folds; a transformer that uses no labels can be fitted once
 per outer fold and feed the outer and the inner classifiers.
+
+:data:`PEERS` holds each peer as a :class:`PeerSpec`: its extra, how it is fitted on one
+context's trial folds (:attr:`PeerSpec.fit`: neighbours or probabilities, as arrays) and how
+those arrays become the context's scores, weighted like ours (:attr:`PeerSpec.score`). An
+experiment runs a peer by name through them, never by a chain of names.
 """
 
 from __future__ import annotations
 
+import importlib
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from sensorimotor.data.splits import TrialFoldSplitter
 from sensorimotor.models.classifiers import make_classifier
-from sensorimotor.optional import missing_extra
-
-#: Peer method names and what they are.
-PEERS = {
-    "dtw-knn": "k-NN over dynamic time warping distances (tslearn.metrics.cdist_dtw), channel-standardised",
-    "svm-summary": "RBF SVM on per-channel mean, std, min, max, first, last and the length",
-    "minirocket": "MiniRocket (sktime) on the resampled sequences, standardised, ridge classifier (softmax scores)",
-    "cnn1d": "a small 1-D CNN (FCN-style, PyTorch) on the resampled sequences",
-}
+from sensorimotor.optional import missing_extra, require
+from sensorimotor.registry import Registry
+from sensorimotor.seeding import derive_seed
+from sensorimotor.tasks.interactive import ContextScores, FoldNeighbours, context_scores, fold_neighbours, reliabilities
 
 #: Training codes of a fold -> an unfitted classifier (``fit``, ``predict_proba``, ``classes_``).
 ClassifierFactory = Callable[[np.ndarray], Any]
@@ -230,3 +232,309 @@ def svm_fold_probabilities(
     return fold_probabilities(
         X, codes, trials, make_classifier=svm_factory(C=C, seed=seed), n_folds=n_folds, n_classes=n_classes
     )
+
+
+# -- the peers as a registry ---------------------------------------------------------------
+@dataclass(frozen=True)
+class PeerSettings:
+    """What the peers read of an experiment's configuration (the defaults: sinapov2011's)."""
+
+    # Outer trial folds (None: one per trial), the same as the method the peers stand beside.
+    n_folds: int | None = None
+    # Neighbours of the DTW k-NN.
+    k: int = 3
+    # Samples each vector sequence is resampled to for minirocket and cnn1d (None: the median length).
+    length: int | None = 128
+    # MiniRocket's features (84 per dilation).
+    minirocket_kernels: int = 10_000
+    # Training epochs of each 1-D CNN.
+    cnn_epochs: int = 60
+    # Inner trial folds of the CNN's reliabilities (None: leave-one-trial-out).
+    cnn_inner_folds: int | None = 2
+
+
+#: One context's vector sequences, object codes and trials, the settings, the number of
+#: classes, the unit's seed and the context's name -> the peer's arrays on the trial folds.
+PeerFit = Callable[[Sequence[np.ndarray], np.ndarray, np.ndarray, PeerSettings, int, int, str], dict[str, np.ndarray]]
+#: The peer's arrays of one context, its codes and trials, the items every context shares
+#: ((object code, trial) -> item), the item of each of its rows, the number of classes -> its scores.
+PeerScore = Callable[
+    [Mapping[str, np.ndarray], np.ndarray, np.ndarray, Mapping[tuple[int, object], int], np.ndarray, int],
+    ContextScores,
+]
+
+
+@dataclass(frozen=True)
+class PeerSpec:
+    """A peer: its name, what it is, the extra it needs, how it is fitted and how it scores.
+
+    Attributes
+    ----------
+    name : str
+    description : str
+    check : callable
+        Raises :class:`~sensorimotor.optional.MissingExtraError` when the peer's extra is not
+        installed (called before any work).
+    fit : callable
+        :data:`PeerFit`: the arrays (named ``folds``, ``test``, ``inner`` for neighbours,
+        ``proba``, ``folds``, ``rel`` for probabilities) a checkpoint keeps.
+    score : callable
+        :data:`PeerScore`: the context's reliability-weighted scores from those arrays.
+    arrays : tuple of str
+        The names of the arrays :attr:`fit` returns and :attr:`score` reads.
+    resampled : bool
+        Whether the peer works on the sequences resampled to :attr:`PeerSettings.length`.
+    deviation : callable or None
+        The settings -> how the peer was run, in a sentence for the results' deviations.
+    """
+
+    name: str
+    description: str
+    check: Callable[[], None]
+    fit: PeerFit
+    score: PeerScore
+    arrays: tuple[str, ...]
+    resampled: bool = False
+    deviation: Callable[[PeerSettings], str] | None = None
+
+
+#: The arrays of a peer that finds neighbours, and of one that gives probabilities.
+NEIGHBOUR_ARRAYS = ("folds", "test", "inner")
+PROBABILITY_ARRAYS = ("proba", "folds", "rel")
+
+#: The peers by name (``--set peers``); an unknown name is an error listing them.
+PEERS: Registry[PeerSpec] = Registry("peer", "peer")
+
+
+def register_peer(spec: PeerSpec) -> PeerSpec:
+    """Add ``spec`` to :data:`PEERS` (a name taken is an error)."""
+    return PEERS.add(spec.name, spec)
+
+
+def _neighbour_scores(
+    arrays: Mapping[str, np.ndarray],
+    codes: np.ndarray,
+    trials: np.ndarray,
+    items: Mapping[tuple[int, object], int],
+    rows: np.ndarray,
+    n_classes: int,
+) -> ContextScores:
+    """A neighbour peer's scores: the k-NN shares weighted by its inner accuracies, as ours."""
+    nb = FoldNeighbours(arrays["folds"], arrays["test"], arrays["inner"])
+    w = reliabilities(nb, codes, n_classes)
+    return context_scores(items, codes, trials, nb.test, nb.folds, w, n_classes)
+
+
+def _probability_scores(
+    arrays: Mapping[str, np.ndarray],
+    codes: np.ndarray,
+    trials: np.ndarray,
+    items: Mapping[tuple[int, object], int],
+    rows: np.ndarray,
+    n_classes: int,
+) -> ContextScores:
+    """A probability peer's scores: each row's probabilities weighted by its fold's reliability (1 where NaN)."""
+    proba, pf, rel = arrays["proba"], arrays["folds"], arrays["rel"]
+    n_items = len(items)
+    full = np.zeros((n_items, n_classes))
+    full[rows] = proba
+    weight = np.zeros(n_items)
+    wf = rel[pf]
+    weight[rows] = np.where(np.isfinite(wf), wf, 1.0)
+    present = np.zeros(n_items, dtype=bool)
+    present[rows] = True
+    return ContextScores(full, np.full(n_items, -1, dtype=np.int64), weight, present)
+
+
+def _probability_arrays(proba: np.ndarray, folds: np.ndarray, rel: np.ndarray) -> dict[str, np.ndarray]:
+    return {"proba": proba, "folds": folds, "rel": rel}
+
+
+def _fit_dtw_knn(
+    vecs: Sequence[np.ndarray],
+    codes: np.ndarray,
+    trials: np.ndarray,
+    settings: PeerSettings,
+    n_classes: int,
+    seed: int,
+    context: str,
+) -> dict[str, np.ndarray]:
+    nb = fold_neighbours(dtw_distances(vecs), codes, trials, n_folds=settings.n_folds, k=settings.k)
+    return {"folds": nb.folds, "test": nb.test, "inner": nb.inner}
+
+
+def _fit_svm_summary(
+    vecs: Sequence[np.ndarray],
+    codes: np.ndarray,
+    trials: np.ndarray,
+    settings: PeerSettings,
+    n_classes: int,
+    seed: int,
+    context: str,
+) -> dict[str, np.ndarray]:
+    X = np.stack([summary_features(v) for v in vecs])
+    return _probability_arrays(
+        *svm_fold_probabilities(X, codes, trials, n_folds=settings.n_folds, n_classes=n_classes, seed=seed)
+    )
+
+
+def _resampled(vecs: Sequence[np.ndarray], settings: PeerSettings) -> np.ndarray:
+    """The sequences at :attr:`PeerSettings.length` samples (the median length where None)."""
+    from sensorimotor.models.timeseries import to_fixed_length  # here: sktime and torch load only for these peers
+
+    length = settings.length or int(np.median([v.shape[0] for v in vecs]))
+    return to_fixed_length(vecs, int(length))
+
+
+def _fit_minirocket(
+    vecs: Sequence[np.ndarray],
+    codes: np.ndarray,
+    trials: np.ndarray,
+    settings: PeerSettings,
+    n_classes: int,
+    seed: int,
+    context: str,
+) -> dict[str, np.ndarray]:
+    from sensorimotor.models.timeseries import MiniRocketTransformer, RidgeSoftmaxClassifier
+
+    X = _resampled(vecs, settings)
+    peer_seed = derive_seed(seed, "minirocket", context)  # one per context: the unit's seed is shared by its contexts
+    kernels = settings.minirocket_kernels
+    # The transform uses no labels: one per outer fold (fitted on its training rows) feeds the
+    # outer ridge and the inner leave-one-trial-out ones, instead of one per inner fold.
+    return _probability_arrays(
+        *fold_probabilities(
+            X,
+            codes,
+            trials,
+            make_classifier=lambda _codes: RidgeSoftmaxClassifier(),
+            make_transformer=lambda: MiniRocketTransformer(num_kernels=kernels, random_state=peer_seed),
+            n_folds=settings.n_folds,
+            n_classes=n_classes,
+        )
+    )
+
+
+def _fit_cnn1d(
+    vecs: Sequence[np.ndarray],
+    codes: np.ndarray,
+    trials: np.ndarray,
+    settings: PeerSettings,
+    n_classes: int,
+    seed: int,
+    context: str,
+) -> dict[str, np.ndarray]:
+    from sensorimotor.models.timeseries import CNN1DClassifier
+
+    X = _resampled(vecs, settings)
+    peer_seed = derive_seed(seed, "cnn1d", context)  # one per context: the unit's seed is shared by its contexts
+    epochs = settings.cnn_epochs
+    return _probability_arrays(
+        *fold_probabilities(
+            X,
+            codes,
+            trials,
+            make_classifier=lambda _codes: CNN1DClassifier(epochs=epochs, random_state=peer_seed),
+            n_folds=settings.n_folds,
+            n_classes=n_classes,
+            inner_folds=settings.cnn_inner_folds,
+        )
+    )
+
+
+def _minirocket_deviation(settings: PeerSettings) -> str:
+    return (
+        "minirocket peer: the transform (it uses no labels) is fitted once per Table I fold on its training "
+        "rows and feeds that fold's ridge classifier and its inner leave-one-trial-out ones; probabilities are "
+        "the softmax of the ridge scores."
+    )
+
+
+def _cnn1d_deviation(settings: PeerSettings) -> str:
+    inner = (
+        "leave-one-trial-out" if settings.cnn_inner_folds is None else f"{settings.cnn_inner_folds} inner trial folds"
+    )
+    return (
+        f"cnn1d peer: {settings.cnn_epochs} epochs per network; reliabilities from {inner} inside each "
+        "training fold (cheaper than the other peers' leave-one-trial-out: a network per inner fold)."
+    )
+
+
+def _needs_nothing() -> None:
+    """svm-summary needs scikit-learn only, a core dependency."""
+
+
+def _needs_sktime_rocket() -> None:
+    try:
+        importlib.import_module("sktime.transformations.rocket")
+    except ImportError as exc:
+        raise missing_extra("peers", exc) from None
+
+
+def _needs_torch() -> None:
+    require("torch")
+
+
+def _needs_tslearn() -> None:
+    require("peers")
+
+
+register_peer(
+    PeerSpec(
+        "dtw-knn",
+        "k-NN over dynamic time warping distances (tslearn.metrics.cdist_dtw), channel-standardised",
+        _needs_tslearn,
+        _fit_dtw_knn,
+        _neighbour_scores,
+        NEIGHBOUR_ARRAYS,
+    )
+)
+register_peer(
+    PeerSpec(
+        "svm-summary",
+        "RBF SVM on per-channel mean, std, min, max, first, last and the length",
+        _needs_nothing,
+        _fit_svm_summary,
+        _probability_scores,
+        PROBABILITY_ARRAYS,
+    )
+)
+register_peer(
+    PeerSpec(
+        "minirocket",
+        "MiniRocket (sktime) on the resampled sequences, standardised, ridge classifier (softmax scores)",
+        _needs_sktime_rocket,
+        _fit_minirocket,
+        _probability_scores,
+        PROBABILITY_ARRAYS,
+        resampled=True,
+        deviation=_minirocket_deviation,
+    )
+)
+register_peer(
+    PeerSpec(
+        "cnn1d",
+        "a small 1-D CNN (FCN-style, PyTorch) on the resampled sequences",
+        _needs_torch,
+        _fit_cnn1d,
+        _probability_scores,
+        PROBABILITY_ARRAYS,
+        resampled=True,
+        deviation=_cnn1d_deviation,
+    )
+)
+
+
+__all__ = [
+    "NEIGHBOUR_ARRAYS",
+    "PEERS",
+    "PROBABILITY_ARRAYS",
+    "PeerSettings",
+    "PeerSpec",
+    "dtw_distances",
+    "fold_probabilities",
+    "register_peer",
+    "summary_features",
+    "svm_factory",
+    "svm_fold_probabilities",
+]
