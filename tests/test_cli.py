@@ -143,12 +143,13 @@ def test_experiments_and_reproduce(stored: Path, tmp_path: Path, capsys: pytest.
 def test_an_unexpected_error_is_one_line_and_debug_shows_the_traceback(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from sensorimotor import cli
+    # The parser takes `experiments`' function from the module that adds the command.
+    from sensorimotor.cli import reproduce
 
     def broken(args: object) -> int:
         raise ValueError("XML Error: Schema violation\nElement 'geom', line 83")
 
-    monkeypatch.setattr(cli, "_cmd_experiments", broken)
+    monkeypatch.setattr(reproduce, "_cmd_experiments", broken)
     assert main(["experiments"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
@@ -172,14 +173,14 @@ def test_a_full_or_read_only_disk_is_one_line_naming_the_path_and_the_cause(
     import errno
     import os
 
-    from sensorimotor import cli
+    from sensorimotor.cli import reproduce
 
     number = getattr(errno, code)
 
     def full(args: object) -> int:
         raise OSError(number, os.strerror(number), path)
 
-    monkeypatch.setattr(cli, "_cmd_experiments", full)
+    monkeypatch.setattr(reproduce, "_cmd_experiments", full)
     assert main(["experiments"]) == 1
     err = capsys.readouterr().err
     # Not the internal-error line ("rerun with --debug"): the disk is the user's to fix.

@@ -9,10 +9,11 @@ from sensorimotor.report.figures import lines, reliability_diagram
 from sensorimotor.report.formatting import MISSING
 from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
+from sensorimotor.tasks.active import cost_unit
 
 
 def _unit(run: ReportInput) -> str:
-    return "s" if "duration" in str(run.metrics.get("cost_source", "")) else "cost units"
+    return "s" if cost_unit(str(run.metrics.get("cost_source", ""))) == "s" else "cost units"
 
 
 def summary_paragraphs(run: ReportInput) -> list[str]:

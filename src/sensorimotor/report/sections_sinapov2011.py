@@ -403,6 +403,55 @@ def headline(run: ReportInput) -> list[Table]:
     )]  # fmt: skip
 
 
+def demo_text(metrics: Mapping[str, Any], reference: Mapping[str, Any]) -> str:
+    """The tables ``sensorimotor demo`` prints: Table I, Fig. 11 and the online recogniser, as plain text.
+
+    Parameters
+    ----------
+    metrics : mapping
+        A ``sinapov2011`` run's metrics: ``table1`` (behaviour -> condition -> accuracy, a
+        number or a ``{"mean": ...}`` spread), ``n_objects``, ``chance``,
+        ``accuracy_by_n_behaviors`` (n -> ``{"mean", "std"}``) and ``active_vs_random_by_k``
+        (lists ``k``, ``active``, ``random``, ``best_fixed``); accuracies as fractions.
+    reference : mapping
+        The paper's numbers (``table1``, ``accuracy_by_n_behaviors``; percent), either may be absent.
+
+    Returns
+    -------
+    str
+        The lines, starting with an empty one and without a final newline (``print`` adds it).
+    """
+    t1 = metrics["table1"]
+    conds = list(t1["average"])
+    paper = reference.get("table1", {})
+    lines = [
+        "",
+        f"Table I: accuracy (%) with one behaviour, ours on {metrics['n_objects']} objects "
+        "(in brackets the paper's, on 50 real objects)",
+        f"{'behaviour':<10}" + "".join(f"{c:>22}" for c in conds),
+    ]
+    for b, row in t1.items():
+        cells = []
+        for c in conds:
+            v = row.get(c)
+            ours = 100 * (v["mean"] if isinstance(v, dict) else v) if v is not None else float("nan")
+            p = paper.get(b, {}).get(c)
+            cells.append(f"{ours:>14.1f}" + (f" ({p:5.1f})" if p is not None else " " * 8))
+        lines.append(f"{b:<10}" + "".join(cells))
+    lines.append(f"chance: {100 * metrics['chance']:.1f}%")
+    ref_n = reference.get("accuracy_by_n_behaviors", {})
+    lines += ["", "Fig. 11: accuracy (%) with 1..N behaviours (mean ± std over behaviour combinations)"]
+    for n, v in metrics["accuracy_by_n_behaviors"].items():
+        p = ref_n.get(n)
+        paper_n = f"   (paper {p})" if p is not None else ""
+        lines.append(f"  {n}: {100 * v['mean']:5.1f} ± {100 * v['std']:4.1f}{paper_n}")
+    online = metrics["active_vs_random_by_k"]
+    lines += ["", "Online recogniser: accuracy (%) after k behaviours, chosen / random order / best fixed order"]
+    for k, a, r, f in zip(online["k"], online["active"], online["random"], online["best_fixed"], strict=True):
+        lines.append(f"  k={k}: {100 * a:5.1f} / {100 * r:5.1f} / {100 * f:5.1f}")
+    return "\n".join(lines)
+
+
 register_headline("sinapov2011", headline)
 
 register_report("sinapov2011", sinapov2011_sections)

@@ -26,27 +26,50 @@ from training data only:
 :func:`run_session` plays one policy on one item; :func:`evaluate_policies` plays every
 policy on every test item and gives what the metrics need: the cost and correctness after
 each behaviour and where the rule stopped.
+
+The belief and the expected gains are in ``_active_belief``, what a dataset feeds the policies
+(training outputs, a query's classes, costs) in ``_active_inputs``; every name is imported from here.
 """
 
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
-from functools import cached_property
-from pathlib import Path
 
 import numpy as np
 
-from sensorimotor.data.dataset import ContextData, Dataset, InteractionRecord
-from sensorimotor.data.importers._text import iter_csv_rows, parse_float
-from sensorimotor.data.records import Quantity
-from sensorimotor.data.splits import ObjectFoldSplitter, TrialFoldSplitter
-from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError
-from sensorimotor.fusion.calibration import fit_temperature
+from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.seeding import generator
-from sensorimotor.tasks.online import confusion, entropy
+from sensorimotor.tasks._active_belief import (
+    BehaviorModel,
+    BeliefCalibration,
+    accuracy_gain_per_cost,
+    behavior_temperatures,
+    calibrated,
+    expected_accuracy_gain,
+    expected_gain,
+    log_posterior,
+    step_temperatures,
+)
+from sensorimotor.tasks._active_inputs import (
+    BUCKET_NAMES,
+    behavior_costs,
+    behavior_logliks,
+    common_items,
+    filled,
+    log_class_prior,
+    query_labels,
+    query_splitter,
+    read_costs_csv,
+    recorded_costs,
+    relabelled,
+    stacked,
+    weighted_loglik,
+)
+from sensorimotor.tasks._active_inputs import PROBABILITY_FLOOR as PROBABILITY_FLOOR
+from sensorimotor.tasks._active_inputs import ContextOutputs as ContextOutputs
+from sensorimotor.tasks._active_inputs import cost_unit as cost_unit
 
 __all__ = [
     "ACCURACY_GAIN_STOP",
@@ -68,6 +91,7 @@ __all__ = [
     "best_fixed_order",
     "calibrated",
     "common_items",
+    "cost_unit",
     "evaluate_policies",
     "expected_accuracy_gain",
     "expected_gain",
@@ -92,8 +116,6 @@ POLICIES = ("info-gain-per-cost", "greedy-entropy", "random", "best-fixed", "all
 #: The tools' default :attr:`StopRule.min_accuracy_gain`: stop when no behaviour left is
 #: expected to add two points of accuracy per mean behaviour's cost.
 ACCURACY_GAIN_STOP = 0.02
-#: Floor of a probability before its logarithm (a model's zero is not certainty).
-PROBABILITY_FLOOR = 1e-6
 
 
 @dataclass(frozen=True)
@@ -156,217 +178,6 @@ class StopRule:
             return "accuracy-gain"
         return "budget" if spent + cost > self.budget else None
 
-
-@dataclass(frozen=True)
-class BehaviorModel:
-    """What a policy knows of one behaviour, all from training data.
-
-    Attributes
-    ----------
-    cost : float
-        Its cost (seconds, or the user's unit).
-    train_loglik : ndarray of shape (n_train, n_classes)
-        The weighted log-probabilities its contexts gave the training items they did not
-        train on (out-of-fold), summed over its modalities.
-    train_codes : ndarray of int, shape (n_train,)
-        The true class of each of those items.
-    confusion : ndarray of shape (n_classes, n_classes)
-        ``C[y, y'] ~ P(the behaviour's models say y' | the class is y)``: the mean normalised
-        output for the training items of each class, smoothed
-        (:func:`sensorimotor.tasks.online.confusion`). Set from the two above when not given.
-    """
-
-    cost: float
-    train_loglik: np.ndarray
-    train_codes: np.ndarray
-    confusion: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.cost) and self.cost > 0):
-            raise SensorimotorError(f"a behaviour's cost must be a positive number, got {self.cost!r}")
-        if self.confusion is None:
-            k = self.train_loglik.shape[1]
-            object.__setattr__(self, "confusion", confusion(_softmax(self.train_loglik), self.train_codes, k))
-
-    @cached_property
-    def row_entropy(self) -> np.ndarray:
-        """``H(C[y, :])`` for each class ``y`` (bits), shape (n_classes,)."""
-        assert self.confusion is not None
-        return entropy(self.confusion)
-
-
-def _softmax(logits: np.ndarray) -> np.ndarray:
-    z = logits - logits.max(axis=-1, keepdims=True)
-    e = np.exp(z)
-    return e / e.sum(axis=-1, keepdims=True)
-
-
-def log_posterior(log_prior: np.ndarray, logliks: Sequence[np.ndarray]) -> np.ndarray:
-    """The belief's log-probabilities (normalised) after the behaviours' ``logliks``."""
-    total = np.asarray(log_prior, dtype=np.float64) + sum((np.asarray(v, dtype=np.float64) for v in logliks), 0.0)
-    return np.log(np.clip(_softmax(total), 1e-300, None))
-
-
-def calibrated(log_post: np.ndarray, temperatures: Sequence[float] | np.ndarray | None, n_done: int) -> np.ndarray:
-    """The belief's calibrated log-probabilities after ``n_done`` behaviours: ``log softmax(log_post / T[n_done])``.
-
-    Parameters
-    ----------
-    log_post : ndarray of shape (n_classes,)
-        The belief as fused (:func:`log_posterior`).
-    temperatures : sequence of float or None
-        ``T[n]`` for 0, 1, ... behaviours done (:func:`step_temperatures`); None: as fused.
-    n_done : int
-    """
-    if temperatures is None:
-        return log_post
-    t = float(temperatures[min(n_done, len(temperatures) - 1)])
-    return log_post if t == 1.0 else np.log(np.clip(_softmax(log_post / t), 1e-300, None))
-
-
-def behavior_temperatures(train_logliks: Mapping[str, np.ndarray], train_codes: np.ndarray) -> dict[str, float]:
-    """Each behaviour's own temperature: what calibrates its out-of-fold outputs alone.
-
-    Behaviours differ in how far their reliability-weighted log-probabilities can be
-    trusted (one is sharp and right, another sharp and often wrong); a temperature per
-    behaviour puts their contributions to the belief on one footing before
-    :func:`step_temperatures` calibrates their sum. Dividing a behaviour's log-probabilities
-    by its temperature is a re-weighting of its contexts, so the belief stays a weighted
-    product.
-
-    Parameters
-    ----------
-    train_logliks : mapping of str to ndarray of shape (n_train, n_classes)
-        Each behaviour's out-of-fold weighted log-probabilities of the training items.
-    train_codes : ndarray of int, shape (n_train,)
-
-    Returns
-    -------
-    dict of str to float
-    """
-    return {b: fit_temperature(np.asarray(v, dtype=np.float64), train_codes) for b, v in train_logliks.items()}
-
-
-def step_temperatures(
-    train_logliks: Mapping[str, np.ndarray],
-    train_codes: np.ndarray,
-    log_prior: np.ndarray,
-    *,
-    seed: int,
-    orders: int = 8,
-) -> np.ndarray:
-    """The temperature that calibrates the belief after each number of behaviours, fitted on training items.
-
-    A belief that multiplies the reliability-weighted probabilities of several behaviours is
-    not calibrated, and errs differently early and late: one behaviour's models may be too
-    sure, and the product of nine too unsure when each spreads its mass over many classes.
-    For each count ``n`` of behaviours done, the training items' out-of-fold beliefs after the
-    first ``n`` behaviours of ``orders`` random orders per item are pooled, and ``T[n]`` is
-    the temperature that minimises their negative log-likelihood
-    (:func:`~sensorimotor.fusion.calibration.fit_temperature`). Only training items take part.
-
-    Parameters
-    ----------
-    train_logliks : mapping of str to ndarray of shape (n_train, n_classes)
-        Each behaviour's out-of-fold weighted log-probabilities of the same training items.
-    train_codes : ndarray of int, shape (n_train,)
-    log_prior : ndarray of shape (n_classes,)
-    seed : int
-        Seeds the random orders (``generator(seed, "calibration-orders")``).
-    orders : int
-        Random orders per item.
-
-    Returns
-    -------
-    ndarray of shape (n_behaviors + 1,)
-        ``T[0]`` is 1 (the prior is the training frequencies).
-    """
-    behaviors = list(train_logliks)
-    n_items = train_codes.shape[0]
-    stacked_ll = np.stack([np.asarray(train_logliks[b], dtype=np.float64) for b in behaviors])  # (B, n, K)
-    rng = generator(seed, "calibration-orders")
-    perms = np.stack([rng.permutation(len(behaviors)) for _ in range(orders * n_items)])  # (R n, B)
-    items = np.tile(np.arange(n_items), orders)
-    codes = train_codes[items]
-    total = np.broadcast_to(np.asarray(log_prior, dtype=np.float64), (items.shape[0], log_prior.shape[0])).copy()
-    out = [1.0]
-    for n in range(len(behaviors)):
-        total += stacked_ll[perms[:, n], items]
-        out.append(fit_temperature(total, codes))
-    return np.asarray(out)
-
-
-@dataclass(frozen=True)
-class BeliefCalibration:
-    """How the belief is calibrated: a temperature per behaviour, then one per count of behaviours done.
-
-    Attributes
-    ----------
-    behavior : dict of str to float
-        Each behaviour's log-probabilities are divided by its temperature
-        (:func:`behavior_temperatures`) before they enter the belief.
-    steps : tuple of float
-        The belief after n behaviours is divided by ``steps[n]`` (:func:`step_temperatures`).
-    """
-
-    behavior: Mapping[str, float]
-    steps: tuple[float, ...]
-
-    @classmethod
-    def fit(
-        cls, train_logliks: Mapping[str, np.ndarray], train_codes: np.ndarray, log_prior: np.ndarray, *, seed: int
-    ) -> BeliefCalibration:
-        """Both temperatures from the training items' out-of-fold outputs (no test item takes part)."""
-        behavior = behavior_temperatures(train_logliks, train_codes)
-        scaled = {b: np.asarray(v) / behavior[b] for b, v in train_logliks.items()}
-        steps = step_temperatures(scaled, train_codes, log_prior, seed=seed)
-        return cls(behavior, tuple(float(t) for t in steps))
-
-    def scaled(self, logliks: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Each behaviour's log-probabilities divided by its temperature."""
-        return {b: np.asarray(v) / float(self.behavior[b]) for b, v in logliks.items()}
-
-
-def expected_gain(log_post: np.ndarray, model: BehaviorModel) -> float:
-    """Expected information gain (bits) of performing the behaviour of ``model`` now.
-
-    ``H(belief) - sum_y' P(y') H(belief | the models say y')``, the outcome modelled by the
-    behaviour's confusion matrix: a behaviour whose models answer alike whatever the class
-    (uninformative, or confidently wrong) is expected to gain nothing, however sharp its
-    probabilities are.
-    """
-    post = np.exp(log_post)
-    assert model.confusion is not None
-    # H(belief) - E[H(belief | y')] is the mutual information of the class and the outcome,
-    # H(P(y')) - sum_y P(y) H(C[y, :]), since C's rows sum to one: one product with C instead
-    # of the posterior of every outcome (tasks.online.entropy_after gives the same).
-    return max(0.0, float(entropy(post @ model.confusion)) - float(post @ model.row_entropy))
-
-
-def expected_accuracy_gain(log_post: np.ndarray, model: BehaviorModel) -> float:
-    """Expected rise of the chance that the belief's top class is right, from performing ``model``'s behaviour now.
-
-    ``sum_y' max_y P(y) C[y, y'] - max_y P(y)``: the chance of a right answer after the
-    outcome ``y'`` (modelled by the behaviour's confusion matrix, as in
-    :func:`expected_gain`), less the chance now. It is the value of the behaviour's outcome
-    under a 0-1 loss, so it is zero when no outcome could change the answer.
-    """
-    post = np.exp(log_post)
-    assert model.confusion is not None
-    return max(0.0, float((post[:, None] * model.confusion).max(axis=0).sum()) - float(post.max()))
-
-
-def accuracy_gain_per_cost(log_post: np.ndarray, untried: Sequence[str], models: Mapping[str, BehaviorModel]) -> float:
-    """The best untried behaviour's expected accuracy gain per mean behaviour's cost (0 when none is left).
-
-    ``max_b expected_accuracy_gain(b) * mean_cost / cost_b`` over ``untried``, with the mean
-    over every behaviour of ``models``: a gain weighed against what it costs, in a unit that
-    does not depend on the costs' unit (:attr:`StopRule.min_accuracy_gain`).
-    """
-    if not untried:
-        return 0.0
-    mean_cost = float(np.mean([m.cost for m in models.values()]))
-    return max(expected_accuracy_gain(log_post, models[b]) * mean_cost / models[b].cost for b in untried)
 
 
 def _accuracy_gain(log_post: np.ndarray, untried: Sequence[str], models: Mapping[str, BehaviorModel],
@@ -849,197 +660,3 @@ def accuracy_by_cost(cumulative_cost: np.ndarray, correct: np.ndarray, budgets: 
         out[j] = correct[rows, np.maximum(k, 0)].mean()
     return out
 
-
-# -- training data for the policies -------------------------------------------------------
-def relabelled(data: ContextData, labels: Mapping[str, str]) -> ContextData:
-    """The context with the query's class in place of each row's category (rows without one dropped)."""
-    keep = np.array([o in labels for o in data.objects], dtype=bool)
-    rows = np.flatnonzero(keep)
-    return ContextData(
-        data.behavior,
-        data.modality,
-        data.ids[rows],
-        data.objects[rows],
-        np.array([labels[o] for o in data.objects[rows]], dtype=object),
-        data.trials[rows],
-        X=None if data.X is None else data.X[rows],
-    )
-
-
-def filled(data: ContextData) -> ContextData:
-    """The context with each missing feature (NaN) set to its column's mean over the rows that have it."""
-    if data.X is None or np.isfinite(data.X).all():
-        return data
-    X = np.where(np.isfinite(data.X), data.X, np.nan)
-    with np.errstate(all="ignore"):
-        fill = np.nan_to_num(np.nanmean(X, axis=0), nan=0.0)
-    X = np.where(np.isnan(X), fill[None, :], X)
-    return ContextData(data.behavior, data.modality, data.ids, data.objects, data.categories, data.trials, X=X)
-
-
-def weighted_loglik(proba: np.ndarray, reliability: float) -> np.ndarray:
-    """A context's contribution to the belief: its log-probabilities (floored) times its reliability (NaN: 1)."""
-    w = float(reliability) if np.isfinite(reliability) else 1.0
-    return w * np.log(np.clip(proba, PROBABILITY_FLOOR, 1.0))
-
-
-#: One context's outputs: (behaviour, reliability, objects, trials, probabilities of shape (n, n_classes)).
-ContextOutputs = tuple[str, float, Sequence[str] | np.ndarray, Sequence[int] | np.ndarray, np.ndarray]
-
-
-def behavior_logliks(
-    parts: Iterable[ContextOutputs], behaviors: Sequence[str]
-) -> dict[str, dict[tuple[str, int], np.ndarray]]:
-    """Per behaviour, each item's weighted log-probabilities summed over the behaviour's modalities.
-
-    Rows whose probabilities are not finite (an inner fold that could not be fitted) are skipped.
-    """
-    out: dict[str, dict[tuple[str, int], np.ndarray]] = {b: {} for b in behaviors}
-    for b, reliability, objects, trials, proba in parts:
-        for obj, trial, p in zip(objects, trials, proba, strict=True):
-            if not np.isfinite(p).all():
-                continue
-            key = (str(obj), int(trial))
-            out[b][key] = out[b].get(key, 0.0) + weighted_loglik(p, reliability)
-    return out
-
-
-def common_items(per_behavior: Mapping[str, Mapping[tuple[str, int], np.ndarray]]) -> list[tuple[str, int]]:
-    """The items every behaviour saw, in a fixed (object, trial) order."""
-    sets = [set(v) for v in per_behavior.values()]
-    return sorted(set.intersection(*sets)) if sets else []
-
-
-def stacked(values: Mapping[tuple[str, int], np.ndarray], items: Sequence[tuple[str, int]]) -> np.ndarray:
-    """``values`` of ``items``, shape (n_items, n_classes)."""
-    return np.stack([values[i] for i in items])
-
-
-def log_class_prior(codes: np.ndarray, n_classes: int) -> np.ndarray:
-    """Log of the training classes' frequencies, each count plus one."""
-    frequency = np.bincount(codes, minlength=n_classes) + 1.0
-    return np.log(frequency / frequency.sum())
-
-
-# -- queries and costs ---------------------------------------------------------------------
-#: Names of the classes of a numeric property bucketed into 2, 3, 4 or 5 (else ``q1``, ...).
-BUCKET_NAMES = {
-    2: ("low", "high"),
-    3: ("low", "medium", "high"),
-    4: ("low", "medium-low", "medium-high", "high"),
-    5: ("lowest", "low", "medium", "high", "highest"),
-}
-
-
-def _bucketed(values: Mapping[str, float], n: int, name: str) -> dict[str, str]:
-    """Each object's quantile bucket of ``values`` (ties share a bucket; edges from all objects)."""
-    names = BUCKET_NAMES.get(n) or tuple(f"q{i + 1}" for i in range(n))
-    v = np.array(list(values.values()), dtype=np.float64)
-    edges = np.quantile(v, np.linspace(0, 1, n + 1)[1:-1])
-    codes = np.searchsorted(edges, v, side="right")
-    return {o: f"{name}:{names[int(c)]}" for o, c in zip(values, codes, strict=True)}
-
-
-def query_labels(dataset: Dataset, query: str, *, buckets: int = 3) -> dict[str, str]:
-    """The answer to ``query`` for every object of the dataset.
-
-    Parameters
-    ----------
-    dataset : Dataset
-    query : str
-        ``"object"``, ``"category"``, ``"property:NAME"`` (a string property's value, or a
-        numeric property bucketed by quantiles into ``buckets`` classes: ``weight:low`` ...)
-        or ``"word:WORD"`` (whether the object's word labels hold WORD: ``yes`` / ``no``).
-    buckets : int
-        Classes of a numeric property.
-
-    Returns
-    -------
-    dict of str to str
-        Object name -> class; objects without the property are left out.
-    """
-    objects = dataset.objects
-    if query == "object":
-        return {o: o for o in objects}
-    if query == "category":
-        return {o: info.category for o, info in objects.items()}
-    kind, _, name = query.partition(":")
-    if kind == "word" and name:
-        return {
-            o: "yes" if any(isinstance(v, tuple) and name in v for v in info.properties.values()) else "no"
-            for o, info in objects.items()
-        }
-    if kind != "property" or not name:
-        raise InvalidOptionError("query", query, ("object", "category", "property:NAME", "word:WORD"))
-    values = {o: info.properties[name] for o, info in objects.items() if name in info.properties}
-    if not values:
-        known = sorted({p for info in objects.values() for p in info.properties})
-        raise SensorimotorError(f"no object has the property {name!r} (the objects' properties: {known or 'none'})")
-    if all(isinstance(v, Quantity) for v in values.values()):
-        return _bucketed({o: v.value for o, v in values.items()}, buckets, name)  # type: ignore[union-attr]
-    return {o: " ".join(v) if isinstance(v, tuple) else str(v) for o, v in values.items()}
-
-
-def query_splitter(
-    labels: Mapping[str, str], query: str, *, n_folds: int = 5
-) -> TrialFoldSplitter | ObjectFoldSplitter:
-    """The folds of a query: a fold per trial for the object, else object folds within each answer.
-
-    A property's answer may hold dozens of objects: a fold per object would be as many folds,
-    so at most ``n_folds``.
-    """
-    if query == "object":
-        return TrialFoldSplitter()
-    answers = list(labels.values())
-    largest = max(answers.count(c) for c in set(answers))
-    return ObjectFoldSplitter(n_splits=min(n_folds, largest))
-
-
-def recorded_costs(records: Iterable[InteractionRecord], behaviors: Sequence[str]) -> dict[str, float] | None:
-    """Each behaviour's mean recorded duration (``end - start``, s); None if any is unrecorded."""
-    total = dict.fromkeys(behaviors, 0.0)
-    count = dict.fromkeys(behaviors, 0)
-    for r in records:
-        if r.behavior not in total:
-            continue
-        if r.start is None or r.end is None or not r.end > r.start:
-            return None
-        total[r.behavior] += r.end - r.start
-        count[r.behavior] += 1
-    if any(count[b] == 0 for b in behaviors):
-        return None
-    return {b: total[b] / count[b] for b in behaviors}
-
-
-def behavior_costs(
-    records: Iterable[InteractionRecord], behaviors: Sequence[str], csv: str | os.PathLike[str] | None = None
-) -> tuple[dict[str, float], str]:
-    """Each behaviour's cost and where it comes from: ``csv``, else the records' mean durations, else 1 each."""
-    if csv:
-        return read_costs_csv(csv, behaviors), "costs CSV"
-    recorded = recorded_costs(records, behaviors)
-    if recorded is None:
-        return dict.fromkeys(behaviors, 1.0), "one per behaviour (no recorded durations)"
-    return recorded, "mean recorded duration in the training items (s)"
-
-
-def read_costs_csv(path: str | os.PathLike[str], behaviors: Sequence[str]) -> dict[str, float]:
-    """A costs CSV: header ``behavior,cost``, a positive cost for every behaviour used."""
-    f = Path(path)
-    rows = iter_csv_rows(f)
-    first = next(rows, None)
-    if first is None or [c.strip() for c in first[1]][:2] != ["behavior", "cost"]:
-        raise DataFormatError(f, "line 1", "expected the header behavior,cost")
-    costs: dict[str, float] = {}
-    for line, cells in rows:
-        if len(cells) < 2:
-            raise DataFormatError(f, f"line {line}", "expected a behaviour and its cost")
-        b = cells[0].strip()
-        cost = parse_float(cells[1], f, line, "cost")
-        if not (math.isfinite(cost) and cost > 0):
-            raise DataFormatError(f, f"line {line}, column 'cost'", f"expected a positive number, got {cells[1]!r}")
-        costs[b] = cost
-    missing = [b for b in behaviors if b not in costs]
-    if missing:
-        raise DataFormatError(f, None, f"expected a cost for every behaviour used; missing {missing}")
-    return {b: costs[b] for b in behaviors}

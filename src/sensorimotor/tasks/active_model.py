@@ -17,8 +17,10 @@ model asks of the live simulator (``explore``) is bounded by :data:`LIVE_LIMITS`
 
 from __future__ import annotations
 
+import json
+import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -44,6 +46,7 @@ from sensorimotor.models.saved import (
 from sensorimotor.models.stream_featurizer import MiniRocketFeaturizer
 from sensorimotor.progress import progress as progress_bar
 from sensorimotor.seeding import derive_seed
+from sensorimotor.tasks._active_inputs import cost_unit
 from sensorimotor.tasks.active import (
     BehaviorModel,
     BeliefCalibration,
@@ -741,3 +744,114 @@ def session_log(
     records.append({"record": "decision", "answer": answer, "correct": None if truth is None else answer == truth,
                     "stopped": exploration.stopped, "behaviors": len(exploration.steps), "spent": spent})  # fmt: skip
     return records
+
+
+def live_streams(sim: Any, obj: str, trial: int) -> Callable[[str], dict[str, np.ndarray]]:
+    """``perform`` for :func:`explore_object`: the simulated robot performs a behaviour on ``obj`` as ``trial``.
+
+    Parameters
+    ----------
+    sim : LiveSimulator
+        The live robot (:func:`live_simulator`).
+    obj : str
+        One of its objects.
+    trial : int
+        The trial number each interaction is simulated as.
+
+    Returns
+    -------
+    callable
+        ``behaviour -> mapping of modality to ndarray of shape (n_samples, n_channels)``.
+    """
+
+    def perform(behavior: str) -> dict[str, np.ndarray]:
+        return {m: np.asarray(sig.samples) for m, sig in sim.perform(obj, behavior, trial).signals.items()}
+
+    return perform
+
+
+def session_header(
+    model: ActiveModel,
+    *,
+    model_dir: str,
+    scene: str,
+    obj: str,
+    trial: int,
+    seed: int,
+    policy: str,
+    rule: StopRule | None,
+    budget: float,
+) -> dict[str, Any]:
+    """What a session was, for the first record of its log (:func:`session_log`'s ``header``).
+
+    Parameters
+    ----------
+    model : ActiveModel
+        The model explored with (its costs' unit: seconds where they are durations).
+    model_dir : str
+        Where it was loaded from.
+    scene : str
+        The simulation preset.
+    obj : str
+        The object explored.
+    trial : int
+        The trial performed.
+    seed : int
+        Seed of the live interactions and of the random policy.
+    policy : str
+        The policy's name.
+    rule : StopRule or None
+        The stopping rule; None: every behaviour.
+    budget : float
+        The budget as given, 0 for none (recorded as null).
+
+    Returns
+    -------
+    dict
+        JSON-ready fields: model, scene, object, trial, seed, policy, cost_unit, stop_rule.
+    """
+    stop_rule = None if rule is None else {
+        "confidence": rule.confidence,
+        "min_gain_per_cost": rule.min_gain_per_cost,
+        "min_accuracy_gain": rule.min_accuracy_gain,
+        "budget": budget if budget and math.isfinite(budget) else None,  # JSON has no Infinity
+    }
+    return {"model": model_dir, "scene": scene, "object": obj, "trial": trial, "seed": seed, "policy": policy,
+            "cost_unit": cost_unit(model.cost_source), "stop_rule": stop_rule}  # fmt: skip
+
+
+def session_stem(out: Path, obj: str, trial: int, policy: str) -> Path:
+    """The log's and figure's path of one session in ``out``, without a suffix: ``OBJECT-trialT-POLICY``."""
+    return out / f"{obj}-trial{trial}-{policy}"
+
+
+def write_session_log(stem: Path, records: Sequence[Mapping[str, Any]]) -> Path:
+    """Write a session's records (:func:`session_log`) as JSON Lines, atomically, to ``stem`` ``.jsonl``.
+
+    Parameters
+    ----------
+    stem : Path
+        The session's path without a suffix (:func:`session_stem`).
+    records : sequence of mapping
+        The records, one a line.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    from sensorimotor.data.store import atomic_write_bytes
+
+    path = stem.with_name(stem.name + ".jsonl")  # not with_suffix: an object may be named cup.01
+    atomic_write_bytes(path, "".join(json.dumps(r) + "\n" for r in records).encode())
+    return path
+
+
+def is_session_log(path: Path) -> bool:
+    """Whether ``path`` is a session log that ``explore`` wrote (its first record is the session's)."""
+    try:
+        with path.open("rb") as fh:
+            first = json.loads(fh.readline(1 << 20))
+    except (OSError, ValueError, RecursionError):
+        return False
+    return isinstance(first, dict) and first.get("record") == "session"

@@ -16,8 +16,8 @@ asks for within :data:`OPTION_LIMITS`.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
-from dataclasses import asdict, fields
+from collections.abc import Callable, Collection, Mapping, Sequence
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -418,3 +418,96 @@ class RecognitionSession:
         """The untried behaviour with the lowest expected posterior entropy, and every candidate's."""
         left = {b: self.model.oof[b] for b in self.model.behaviors if b not in self.tried and b in self.model.oof}
         return choose_next(self.score, left)
+
+
+@dataclass(frozen=True)
+class RecognitionStep:
+    """One behaviour that :func:`recognize_object` fed to the session, and the belief after it."""
+
+    #: 1 for the first behaviour fed, 2 for the second, ...
+    number: int
+    #: The behaviour performed.
+    behavior: str
+    #: Why it was chosen: the expected posterior entropy of each untried behaviour the object has
+    #: (the model's choice; in the model's order), or None where it came from the given order.
+    expected: Mapping[str, float] | None
+    #: The three most probable classes and their posterior after it, most probable first.
+    top: tuple[tuple[str, float], ...]
+
+
+def trial_interactions(dataset: Dataset, obj: str, trial: int) -> dict[str, str]:
+    """The interactions of one object's trial: behaviour -> interaction id (empty when there are none).
+
+    Parameters
+    ----------
+    dataset : Dataset
+        Where to look.
+    obj : str
+        The object's name.
+    trial : int
+        The trial number.
+
+    Returns
+    -------
+    dict of str to str
+        One entry per behaviour the dataset has for that object and trial.
+    """
+    return {r.behavior: r.id for r in dataset.records if r.object == obj and r.trial == trial}
+
+
+def recognize_object(
+    model: InteractiveRecognizer,
+    streams: Callable[[str], Mapping[str, np.ndarray]],
+    available: Collection[str],
+    *,
+    order: Sequence[str] | None = None,
+    on_step: Callable[[RecognitionStep], None] | None = None,
+) -> RecognitionSession:
+    """Recognise one object, one behaviour at a time, until no behaviour is left to try.
+
+    With ``order`` None the model picks each next behaviour (the lowest expected posterior
+    entropy, :meth:`RecognitionSession.suggest`; among the ``available`` ones when its pick is
+    not); otherwise the behaviours of ``order`` are fed in that order, those the model or the
+    object lacks skipped.
+
+    Parameters
+    ----------
+    model : InteractiveRecognizer
+        The trained recogniser.
+    streams : callable
+        ``behaviour -> mapping of modality to ndarray of shape (n_samples, n_channels)``: the
+        object's interaction with that behaviour, called only once it is chosen.
+    available : collection of str
+        The behaviours the object has interactions of.
+    order : sequence of str, optional
+        A fixed order of behaviours; None: the model chooses.
+    on_step : callable, optional
+        Called with each :class:`RecognitionStep` as it is done.
+
+    Returns
+    -------
+    RecognitionSession
+        The session after the last behaviour (``tried`` empty when none could be fed).
+    """
+    session = model.session()
+    step = 0
+    while True:
+        left = [b for b in model.behaviors if b not in session.tried and b in available]
+        if not left:
+            break
+        expected: dict[str, float] | None
+        if order is None:
+            pick, candidates = session.suggest()
+            if pick not in available:
+                pick = min(left, key=lambda b: candidates.get(b, float("inf")))
+            expected = {b: candidates[b] for b in left if b in candidates}
+        else:
+            todo = [b for b in order if b in left]
+            if not todo:
+                break
+            pick, expected = todo[0], None
+        session.observe(pick, streams(pick))
+        step += 1
+        if on_step is not None:
+            on_step(RecognitionStep(step, pick, expected, tuple(session.top(3))))
+    return session
