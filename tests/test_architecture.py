@@ -1,6 +1,11 @@
-"""Imports point one way: data -> features -> models -> fusion -> tasks -> experiments -> report -> cli.
+"""Imports point one way, along the layers.
 
-``sim`` may depend on ``data`` only. A module may import from its own layer and below.
+    data -> features -> align -> models -> fusion -> tasks -> evaluation -> experiments -> report -> cli
+
+``sim`` may depend on ``data`` only, and only ``tasks`` and the layers above it (and ``cli``) may
+import ``sim``. A module may import from its own layer and below, and every layer may import the
+shared foundations (``errors``, ``progress``, ``optional``, ``processes``, ``registry``,
+``seeding``, ``wording``).
 
 Every import anywhere in a file counts: ``import sensorimotor.x.y``, ``from sensorimotor import x``,
 ``from sensorimotor.x import y``, relative imports (``from .. import x``, ``from ..x import y``), and

@@ -488,3 +488,17 @@ def test_no_network_says_what_to_do_offline(toy: dict[str, Path]) -> None:
     msg = str(info.value)
     assert "\n" not in msg and len(msg) < 300 and "cannot reach 127.0.0.1 (offline?)" in msg
     assert "--mirror DIR" in msg and "sensorimotor data import" in msg
+
+
+def test_a_dataset_named_twice_is_an_error() -> None:
+    # A dict literal keeps the last of two entries with one name, without a word.
+    import dataclasses
+
+    from sensorimotor.data.fetch import DATASETS
+    from sensorimotor.errors import SensorimotorError
+
+    name, item = next(iter(DATASETS.items()))
+    assert all(key == entry.name for key, entry in DATASETS.items())
+    with pytest.raises(SensorimotorError, match="registered twice"):
+        DATASETS.add(name, dataclasses.replace(item))
+    assert DATASETS[name] is item

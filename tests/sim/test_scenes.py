@@ -138,3 +138,16 @@ def test_a_malformed_scene_fails_when_made(fields: dict[str, object], match: str
     base = {"name": "toy", "description": "d", "catalogues": ("toys",), "load": _toy_backend}
     with pytest.raises(ValueError, match=match):
         Scene(**{**base, **fields})  # type: ignore[arg-type]
+
+
+def test_a_preset_named_twice_is_an_error() -> None:
+    # A dict literal keeps the last of two entries with one name, without a word.
+    import dataclasses
+
+    from sensorimotor.errors import SensorimotorError
+
+    name, item = next(iter(PRESETS.items()))
+    assert all(key == entry.name for key, entry in PRESETS.items())
+    with pytest.raises(SensorimotorError, match="registered twice"):
+        PRESETS.add(name, dataclasses.replace(item))
+    assert PRESETS[name] is item

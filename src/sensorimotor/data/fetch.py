@@ -58,6 +58,7 @@ from sensorimotor.errors import (
     SensorimotorError,
     one_line,
 )
+from sensorimotor.registry import Registry
 
 #: Raw file URL at a commit; ``path`` is percent-quoted.
 GITHUB_RAW_TEMPLATE = "https://raw.githubusercontent.com/{repo}/{commit}/{path}"
@@ -134,61 +135,60 @@ _CY101_CITATION = (
 )
 _NO_LICENSE = "no licence stated in the source repository: research use, cite the paper"
 
-#: Every dataset that can be fetched, by name.
-DATASETS: dict[str, RemoteDataset] = {
-    d.name: d
-    for d in (
-        RemoteDataset(
-            name="cy101-bins",
-            folder="cy101-tatiya-bins",
-            repo="gtatiya/Cross-Perception-Behavior-Knowledge-Transfer",
-            commit="b454b47d5f6a709f390f56592eae1c9855d21fce",
-            format="cy101-bins",
-            description="CY101, 100 objects x 9 behaviours x 5 trials: audio, haptic, SURF and "
-            "vibro feature vectors (Tatiya's .bin files, 36 files, 14.5 MB)",
-            license=_NO_LICENSE,
-            citation=_CY101_CITATION + "; G. Tatiya, R. Hosseini, M. C. Hughes, J. Sinapov, "
-            "'Sensorimotor Cross-Behavior Knowledge Transfer for Grounded Category "
-            "Recognition', ICDL-EpiRob 2019",
-        ),
-        RemoteDataset(
-            name="cy101-txt",
-            folder="cy101-sinapov-txt",
-            repo="shiqizhang6/perception_pomdp",
-            commit="1caf4093fef1b3834f5417bfca91af8585dc2d91",
-            format="cy101-txt",
-            description="CY101 feature vectors as Sinapov's text files, with word labels, "
-            "weights and heights (51 files, 30.5 MB)",
-            license=_NO_LICENSE,
-            citation=_CY101_CITATION,
-        ),
-        RemoteDataset(
-            name="icub-grasp",
-            folder="icub-grasp-soh",
-            repo="clear-nus/icub_grasp_dataset",
-            commit="87dceecaa2f8056025f2ad42b55cb5f46fb77229",
-            format="icub-grasp",
-            description="iCub hand grasps of 9 objects plus none: finger encoders and "
-            "fingertip taxels (231 files, 1.3 MB)",
-            license="free use and distribution keeping the copyright notice (README.txt, "
-            "Copyright 2012 Harold Soh); cite the IROS 2012 paper",
-            citation="H. Soh, Y. Su, Y. Demiris, 'Online Spatio-Temporal Gaussian Process "
-            "Experts with Application to Tactile Classification', IROS 2012",
-        ),
-        RemoteDataset(
-            name="ijcai2016",
-            folder="ijcai2016-32obj",
-            repo="shiqizhang6/perception_pomdp",
-            commit="1caf4093fef1b3834f5417bfca91af8585dc2d91",
-            format="ijcai2016",
-            description="32 household objects x 7 behaviours x 5 trials: audio, effort and "
-            "look features with 105 word labels (58 files, 16.5 MB)",
-            license=_NO_LICENSE,
-            citation="J. Thomason, J. Sinapov, M. Svetlik, P. Stone, R. Mooney, 'Learning "
-            "Multi-Modal Grounded Linguistic Semantics by Playing I Spy', IJCAI 2016",
-        ),
-    )
-}
+#: Every dataset that can be fetched, by name (a name given twice is an error).
+DATASETS: Registry[RemoteDataset] = Registry("dataset", "dataset")
+for _remote in (
+    RemoteDataset(
+        name="cy101-bins",
+        folder="cy101-tatiya-bins",
+        repo="gtatiya/Cross-Perception-Behavior-Knowledge-Transfer",
+        commit="b454b47d5f6a709f390f56592eae1c9855d21fce",
+        format="cy101-bins",
+        description="CY101, 100 objects x 9 behaviours x 5 trials: audio, haptic, SURF and "
+        "vibro feature vectors (Tatiya's .bin files, 36 files, 14.5 MB)",
+        license=_NO_LICENSE,
+        citation=_CY101_CITATION + "; G. Tatiya, R. Hosseini, M. C. Hughes, J. Sinapov, "
+        "'Sensorimotor Cross-Behavior Knowledge Transfer for Grounded Category "
+        "Recognition', ICDL-EpiRob 2019",
+    ),
+    RemoteDataset(
+        name="cy101-txt",
+        folder="cy101-sinapov-txt",
+        repo="shiqizhang6/perception_pomdp",
+        commit="1caf4093fef1b3834f5417bfca91af8585dc2d91",
+        format="cy101-txt",
+        description="CY101 feature vectors as Sinapov's text files, with word labels, "
+        "weights and heights (51 files, 30.5 MB)",
+        license=_NO_LICENSE,
+        citation=_CY101_CITATION,
+    ),
+    RemoteDataset(
+        name="icub-grasp",
+        folder="icub-grasp-soh",
+        repo="clear-nus/icub_grasp_dataset",
+        commit="87dceecaa2f8056025f2ad42b55cb5f46fb77229",
+        format="icub-grasp",
+        description="iCub hand grasps of 9 objects plus none: finger encoders and "
+        "fingertip taxels (231 files, 1.3 MB)",
+        license="free use and distribution keeping the copyright notice (README.txt, "
+        "Copyright 2012 Harold Soh); cite the IROS 2012 paper",
+        citation="H. Soh, Y. Su, Y. Demiris, 'Online Spatio-Temporal Gaussian Process "
+        "Experts with Application to Tactile Classification', IROS 2012",
+    ),
+    RemoteDataset(
+        name="ijcai2016",
+        folder="ijcai2016-32obj",
+        repo="shiqizhang6/perception_pomdp",
+        commit="1caf4093fef1b3834f5417bfca91af8585dc2d91",
+        format="ijcai2016",
+        description="32 household objects x 7 behaviours x 5 trials: audio, effort and "
+        "look features with 105 word labels (58 files, 16.5 MB)",
+        license=_NO_LICENSE,
+        citation="J. Thomason, J. Sinapov, M. Svetlik, P. Stone, R. Mooney, 'Learning "
+        "Multi-Modal Grounded Linguistic Semantics by Playing I Spy', IJCAI 2016",
+    ),
+):
+    DATASETS.add(_remote.name, _remote)
 
 
 def list_remote_datasets() -> list[RemoteDataset]:

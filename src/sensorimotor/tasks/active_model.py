@@ -82,9 +82,9 @@ MAX_BINS = 10_000
 
 #: What a saved model may ask of the live simulator that ``explore`` drives: by key of its
 #: ``training.generation`` (``n_objects``) or of that generation's ``config_overrides`` (fields
-#: of the scenes' configurations: :class:`~sensorimotor.sim.episode.SimConfig`,
-#: :class:`~sensorimotor.sim.handheld.HandheldConfig`,
-#: :class:`~sensorimotor.sim.shapesorter.ShapeSorterConfig`), ``(lowest, highest, why)``; integer
+#: of the scenes' configurations: :class:`~sensorimotor.sim.scenes.arm.episode.SimConfig`,
+#: :class:`~sensorimotor.sim.scenes.handheld.episode.HandheldConfig`,
+#: :class:`~sensorimotor.sim.scenes.shape_sorter.episode.ShapeSorterConfig`), ``(lowest, highest, why)``; integer
 #: bounds want an integer, a list (``move_time``) has each item in range. The keys are those
 #: that set how long an interaction is simulated and how much it holds; the bounds are about ten
 #: times the presets' settings, so a damaged or hostile model is refused in one line when it
