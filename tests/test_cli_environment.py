@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import shlex
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -108,7 +109,15 @@ def test_ctrl_c_after_a_complete_import_does_not_change_its_status(tmp_path: Pat
         "time.sleep(0.5)\n"
         "sys.exit(status)\n"
     )
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False)
+    # Ctrl-C as in a terminal (a test run in the background would pass SIGINT on ignored).
+    run = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
     assert "KeyboardInterrupt" not in run.stderr
     assert (dest / "schema.json").is_file()

@@ -220,8 +220,7 @@ def test_a_scheduler_lost_mid_run_is_one_line_and_the_rerun_resumes(
 def test_ctrl_c_on_a_local_cluster_says_interrupted_only(dataset: Path, tmp_path: Path) -> None:
     site = tmp_path / "site"
     site.mkdir()
-    # 1 s a unit: 20 units on 2 workers take 10 s, so a loaded machine still interrupts midway.
-    (site / "sitecustomize.py").write_text(textwrap.dedent(SLOW_UNITS.format(seconds=1.0)))
+    (site / "sitecustomize.py").write_text(textwrap.dedent(SLOW_UNITS.format(seconds=0.3)))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), *filter(None, [os.environ.get("PYTHONPATH")])])}
     out = tmp_path / "out"
     argv = ["reproduce", "recognition", "--data", str(dataset), "--out", str(out), "--target", "object", "--quiet"]
@@ -234,6 +233,9 @@ def test_ctrl_c_on_a_local_cluster_says_interrupted_only(dataset: Path, tmp_path
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        # Ctrl-C as in a terminal: a test run in the background (`pytest &`, nohup) ignores SIGINT,
+        # and the command would inherit that and finish every unit.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         _poll(lambda: _checkpoints(out) >= 1 or proc.poll() is not None, "the first unit")
