@@ -57,12 +57,14 @@ _DISK_ERRORS = {
 }
 
 
-def disk_error_line(exc: BaseException) -> str | None:
+def disk_error_line(exc: BaseException, *, where: str | None = None) -> str | None:
     """A full, read-only or forbidden disk as one line naming the path and the cause, else None.
 
     ``[Errno 28] No space left on device: '/runs/x/results.json'`` becomes
     ``/runs/x/results.json: no space left on the device (ENOSPC); free some space, or write
     elsewhere (--out)``. Paths are shown escaped, so a newline in one cannot break the line.
+    ``where`` (the command's output) is named when the error has no file name, as a write
+    into an open file has none.
     """
     import errno as errno_names
 
@@ -71,9 +73,9 @@ def disk_error_line(exc: BaseException) -> str | None:
     if not isinstance(exc, OSError) or name not in _DISK_ERRORS:
         return None
     words, fix = _DISK_ERRORS[name]
-    if exc.filename is None:  # a stream: the terminal's output redirected to a full disk, say
+    path = exc.filename if exc.filename is not None else where
+    if path is None:  # a stream: the terminal's output redirected to a full disk, say
         return f"writing the output: {words} ({name}); free some space, or send the output elsewhere"
-    path = exc.filename
     shown = path if isinstance(path, str) and path.isprintable() else repr(path)
     return f"{shown}: {words} ({name}); {fix}"
 

@@ -89,8 +89,9 @@ def test_open_dataset_reads_one_generation_while_a_writer_commits(
 def test_validate_checks_one_generation_while_a_writer_commits(
     stored: Path, monkeypatch: pytest.MonkeyPatch, n_commits: int
 ) -> None:
-    _commits_after_the_schema_is_read(monkeypatch, integrity, stored, n_commits)
+    done = _commits_after_the_schema_is_read(monkeypatch, integrity, stored, n_commits)
     report = validate_dataset(stored)
+    assert done == [n_commits]  # the writer did commit while validate read
     assert report.ok, report.problems
     assert not [w for w in report.warnings if "interrupted write" in w], report.warnings
 
@@ -153,3 +154,22 @@ def test_readers_in_a_loop_beside_a_writer_that_commits_often(stored: Path) -> N
         writer.join()
     assert not errors, errors
     assert len(open_dataset(stored)) == 24 + 60
+
+
+def test_a_schema_without_a_checksum_shows_its_own_error_not_a_changing_dataset(tmp_path: Path) -> None:
+    # An earlier version's schema.json has no checksum; committed_checksum said "None" for it,
+    # which never equals None, so every read error was retried as a dataset that changed.
+    import json
+
+    from sensorimotor.data.store import open_dataset, save_dataset
+    from sensorimotor.errors import SensorimotorError
+
+    path = save_dataset(make_synthetic_dataset(seed=0), tmp_path / "ds")
+    schema_file = path / "schema.json"
+    schema = json.loads(schema_file.read_text())
+    schema.pop("checksum")
+    schema_file.write_text(json.dumps(schema))
+    (path / schema["files"]["interactions"]).write_bytes(b"not parquet")
+    with pytest.raises(SensorimotorError) as err:
+        open_dataset(path)
+    assert "changed" not in str(err.value)

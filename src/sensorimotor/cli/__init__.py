@@ -163,15 +163,9 @@ def _check_arguments_and_cwd(args: argparse.Namespace) -> None:
         os.chdir("/")  # worker processes start in the parent's directory
 
 
-def _run_command(args: argparse.Namespace) -> int:
-    """``args.func(args)``; a disk error without a file name (a write into an open file) names the output."""
-    try:
-        return int(args.func(args))
-    except OSError as exc:
-        where = next((getattr(args, a) for a in ("out", "dest") if isinstance(getattr(args, a, None), str)), None)
-        if exc.filename is None and where is not None:
-            exc.filename = where
-        raise
+def _output_argument(args: argparse.Namespace) -> str | None:
+    """The command's ``--out`` or ``--dest``, if it has one: what a disk error without a file name names."""
+    return next((getattr(args, a) for a in ("out", "dest") if isinstance(getattr(args, a, None), str)), None)
 
 
 def _ignore_ctrl_c_from_now() -> None:
@@ -213,7 +207,7 @@ def _main(argv: Sequence[str] | None) -> int:
         # temporary files removed, and the run resumes later from its checkpoints.
         with sigterm_as_interrupt(), warnings.catch_warnings():
             warnings.showwarning = _show_warning
-            code = _run_command(args)
+            code = int(args.func(args))
             sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
         return code
     except BrokenPipeError:
@@ -236,7 +230,8 @@ def _main(argv: Sequence[str] | None) -> int:
         # A dependency's or our own bug: still one line, the traceback only with --debug.
         if args.debug:
             raise
-        disk = disk_error_line(exc)  # a full or read-only disk is the user's to fix, not a bug
+        # A full or read-only disk is the user's to fix, not a bug.
+        disk = disk_error_line(exc, where=_output_argument(args))
         print(printable(f"error: {disk}" if disk else f"error: {one_line(exc)} (rerun with --debug for the traceback)"),
               file=sys.stderr)  # fmt: skip
         return EXIT_PROBLEMS

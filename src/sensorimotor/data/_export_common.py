@@ -22,9 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from sensorimotor.data.dataset import Dataset, InteractionRecord
-from sensorimotor.data.importers.user_csv import WORDS_COLUMN
-from sensorimotor.data.records import Interaction, PropertySpec, Quantity
-from sensorimotor.data.store import (
+from sensorimotor.data.fs import (
     _check_destination,
     _replace_dir,
     _tmp_sibling,
@@ -32,6 +30,8 @@ from sensorimotor.data.store import (
     empty_or_marked,
     reserve_destination,
 )
+from sensorimotor.data.importers.user_csv import WORDS_COLUMN
+from sensorimotor.data.records import Interaction, PropertySpec, Quantity
 from sensorimotor.errors import SensorimotorError, SensorimotorWarning
 from sensorimotor.progress import progress as progress_bar
 

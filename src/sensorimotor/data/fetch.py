@@ -54,7 +54,6 @@ from sensorimotor.errors import (
     ChecksumError,
     DataFormatError,
     DatasetNotFoundError,
-    InvalidOptionError,
     SensorimotorError,
     one_line,
 )
@@ -198,10 +197,7 @@ def list_remote_datasets() -> list[RemoteDataset]:
 
 def get_remote_dataset(name: str) -> RemoteDataset:
     """The fetchable dataset called ``name``; the error lists the known names."""
-    try:
-        return DATASETS[name]
-    except KeyError:
-        raise InvalidOptionError("dataset", name, sorted(DATASETS)) from None
+    return DATASETS.lookup(name)
 
 
 # -- recorded sums ------------------------------------------------------------------

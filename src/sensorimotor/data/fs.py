@@ -87,6 +87,12 @@ def atomic_open(path: Path, mode: str = "wb", *, encoding: str | None = None) ->
             tmp.unlink()
 
 
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` through a temporary file and a rename; its directory must exist."""
+    with atomic_open(path, "w", encoding="utf-8") as f:
+        f.write(text)
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and a rename, creating missing parents."""
     path.parent.mkdir(parents=True, exist_ok=True)

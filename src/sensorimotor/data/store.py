@@ -65,9 +65,6 @@ from sensorimotor.data.fs import (
     reserve_destination,
     stale_temp_paths,
 )
-from sensorimotor.data.fs import _check_destination as _check_destination
-from sensorimotor.data.fs import _replace_dir as _replace_dir
-from sensorimotor.data.fs import _tmp_sibling as _tmp_sibling
 from sensorimotor.data.store_layout import (
     FEATURE_PART_TEMPLATE,
     FEATURES_DIR,
@@ -105,8 +102,6 @@ from sensorimotor.data.store_writer import (
     write_dataset,
 )
 
-# Besides these, _check_destination, _replace_dir and _tmp_sibling (above) are re-exported for the
-# exporter (data/_export_common.py), which imports them from here.
 __all__ = [
     "DATASET_REFUSAL",
     "FEATURES_DIR",

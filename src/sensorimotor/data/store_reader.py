@@ -173,9 +173,11 @@ GENERATION_RETRIES = 20
 def committed_checksum(root: Path) -> str | None:
     """The ``checksum`` of the schema committed at ``root`` now (``None`` if it cannot be read)."""
     try:
-        return str(read_schema(root, verify_checksum=False).get("checksum"))
+        checksum = read_schema(root, verify_checksum=False).get("checksum")
     except (SensorimotorError, OSError):
         return None
+    # A schema of an earlier version has none: None, as the reader's schema.get("checksum") says.
+    return None if checksum is None else str(checksum)
 
 
 def read_one_generation(root: Path, read: Callable[[dict[str, Any]], _T]) -> _T:

@@ -336,7 +336,6 @@ class DatasetWriter:
             for e in row["arrays"]:
                 if e["kind"] == "features":
                     e["path"] = parts[(row["behavior"], e["modality"])]
-        old = read_schema(self.root)["files"]
         self._generation += 1
         rows = self._rows + self._pending_rows
         _commit(
@@ -355,9 +354,9 @@ class DatasetWriter:
         self._pending_objects = False
         # The generation just replaced stays for readers that read its schema.json (see
         # read_one_generation); the one before it goes.
+        # (Its names come from the templates, so they are never the replaced generation's.)
         for name in _previous_manifests(self._generation - 1):
-            if name not in (old["objects"], old["interactions"]):
-                (self.root / name).unlink(missing_ok=True)
+            (self.root / name).unlink(missing_ok=True)
 
     def close(self, *, commit: bool = True) -> None:
         """Commit (unless ``commit`` is false) and release the dataset."""

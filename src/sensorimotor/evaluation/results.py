@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from sensorimotor.data.fs import atomic_open
+from sensorimotor.data.fs import atomic_write_text
 from sensorimotor.errors import DataFormatError
 
 
@@ -20,8 +20,7 @@ def write_json(path: str | os.PathLike[str], obj: Any) -> Path:
     """Write ``obj`` as indented JSON (no NaN) atomically: a temporary file beside ``path``, then rename."""
     path = Path(path)
     text = json.dumps(obj, indent=2, allow_nan=False) + "\n"
-    with atomic_open(path, "w", encoding="utf-8") as f:
-        f.write(text)
+    atomic_write_text(path, text)
     return path
 
 

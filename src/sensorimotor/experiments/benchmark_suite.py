@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from sensorimotor import __version__
-from sensorimotor.data.fs import atomic_open
+from sensorimotor.data.fs import atomic_write_text
 from sensorimotor.errors import DataRequirementError, SensorimotorError
 from sensorimotor.evaluation.leaderboard import BenchmarkResult, DatasetEntry, build_benchmark_result, leaderboard_csv
 from sensorimotor.experiments.runner import RESULTS_FILE, prepare_out_dir, run_experiment
@@ -293,9 +293,7 @@ def run_benchmark(
         },
     )
     bench.save(out_dir / RESULTS_FILE)
-    text = leaderboard_csv(bench)
-    with atomic_open(out_dir / LEADERBOARD_FILE, "w", encoding="utf-8") as f:
-        f.write(text)
+    atomic_write_text(out_dir / LEADERBOARD_FILE, leaderboard_csv(bench))
     return bench
 
 

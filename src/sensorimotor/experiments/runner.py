@@ -47,7 +47,7 @@ import pyarrow.parquet as pq
 
 from sensorimotor import __version__
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.fs import atomic_open
+from sensorimotor.data.fs import atomic_open, atomic_write_text
 from sensorimotor.data.store import dataset_fingerprint, legacy_dataset_fingerprint, open_dataset
 from sensorimotor.errors import SensorimotorError, SensorimotorWarning, one_line
 from sensorimotor.evaluation.results import ExperimentResult, Timing
@@ -304,9 +304,7 @@ def _check_run_file(out: Path, identity: Mapping[str, Any], fresh: bool, data: P
     if fresh and (out / CHECKPOINT_DIR).is_dir():
         for p in (out / CHECKPOINT_DIR).glob("*.npz"):
             p.unlink()
-    text = json.dumps(identity, indent=2) + "\n"
-    with atomic_open(path, "w", encoding="utf-8") as f:
-        f.write(text)
+    atomic_write_text(path, json.dumps(identity, indent=2) + "\n")
 
 
 def _same_run_before_content_fingerprints(previous: Any, expected: Mapping[str, Any], data: Path) -> bool:

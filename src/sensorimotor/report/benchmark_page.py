@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sensorimotor.data.fs import atomic_open
+from sensorimotor.data.fs import atomic_write_text
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.compare import MeanCI, cliques
 from sensorimotor.evaluation.leaderboard import BenchmarkResult, Cell, Comparison
@@ -297,9 +297,7 @@ def write_benchmark_report(out: str | os.PathLike[str]) -> Path:
             (fig_dir / f"{f.name}.png").write_bytes(f.png)
     links = [d.name for d in result.datasets if d.ran and (out_dir / d.name / REPORT_FILE).is_file()]
     page = out_dir / REPORT_FILE
-    html = render_benchmark_html(result, sections, links)
-    with atomic_open(page, "w", encoding="utf-8") as fh:
-        fh.write(html)
+    atomic_write_text(page, render_benchmark_html(result, sections, links))
     return page
 
 

@@ -17,7 +17,7 @@ from typing import Any
 
 import pyarrow.parquet as pq
 
-from sensorimotor.data.fs import atomic_open
+from sensorimotor.data.fs import atomic_write_text
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import ExperimentResult
 from sensorimotor.experiments.runner import PREDICTIONS_FILE, RESULTS_FILE
@@ -165,9 +165,7 @@ def write_report(out: str | os.PathLike[str]) -> Path:
         for f in s.figures:
             (fig_dir / f"{f.name}.png").write_bytes(f.png)
     page = out_dir / REPORT_FILE
-    text = render_html(result, secs)
-    with atomic_open(page, "w", encoding="utf-8") as out_file:
-        out_file.write(text)
+    atomic_write_text(page, render_html(result, secs))
     return page
 
 
