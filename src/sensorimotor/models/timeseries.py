@@ -45,7 +45,7 @@ from sensorimotor.optional import missing_extra
 MINIROCKET_MIN_LENGTH = 9
 
 
-def to_fixed_length(sequences: Sequence[np.ndarray], length: int) -> np.ndarray:
+def to_fixed_length(sequences: Sequence[np.ndarray], length: int | None = None) -> np.ndarray:
     """Resample sequences of different lengths to one length by linear interpolation in time.
 
     Each sequence's first and last samples are kept; the ``length`` new samples are evenly
@@ -55,8 +55,8 @@ def to_fixed_length(sequences: Sequence[np.ndarray], length: int) -> np.ndarray:
     ----------
     sequences : sequence of ndarray of shape (t_i, n_channels)
         The sequences (``t_i >= 1``), all with the same number of channels.
-    length : int
-        Samples of every resampled sequence (>= 1).
+    length : int or None
+        Samples of every resampled sequence (>= 1); None: the sequences' median length.
 
     Returns
     -------
@@ -68,6 +68,8 @@ def to_fixed_length(sequences: Sequence[np.ndarray], length: int) -> np.ndarray:
         A sequence is not 2-D, empty, not finite, or has another number of channels; or
         ``length`` is not an integer >= 1; or there is no sequence.
     """
+    if length is None and len(sequences) > 0:
+        length = int(np.median([np.shape(seq)[0] for seq in sequences]))
     if isinstance(length, bool) or not isinstance(length, Integral) or length < 1:
         raise DataFormatError(None, "length", f"expected an integer >= 1, got {length!r}")
     if len(sequences) == 0:

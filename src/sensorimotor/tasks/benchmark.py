@@ -469,8 +469,7 @@ def _sequence_method(make: Callable[[FoldInput, Context], dict[str, Any]]) -> Ca
             if not _has_fold(fold.setup, rows, fold.fold):
                 skipped.append(f"{b}/{m}")
                 continue
-            length = fold.setup.options.peer_length or int(np.median([v.shape[0] for v in vecs]))
-            X = to_fixed_length(vecs, int(length))
+            X = to_fixed_length(vecs, fold.setup.options.peer_length)
             predictions.append(estimator_context_fold(rows, X, fold.setup, fold.fold, **make(fold, (b, m))))
         return fused_outcome(predictions, fold.setup, rule="weighted-product", details={"skipped": skipped})
 

@@ -378,12 +378,17 @@ def _fit_svm_summary(
     )
 
 
-def _resampled(vecs: Sequence[np.ndarray], settings: PeerSettings) -> np.ndarray:
-    """The sequences at :attr:`PeerSettings.length` samples (the median length where None)."""
+def _resampled_fold_probabilities(
+    vecs: Sequence[np.ndarray], codes: np.ndarray, trials: np.ndarray, settings: PeerSettings, n_classes: int,
+    **fold_options: Any,
+) -> dict[str, np.ndarray]:
+    """``fold_probabilities`` on the sequences at :attr:`PeerSettings.length` samples (the median length where None)."""
     from sensorimotor.models.timeseries import to_fixed_length  # here: sktime and torch load only for these peers
 
-    length = settings.length or int(np.median([v.shape[0] for v in vecs]))
-    return to_fixed_length(vecs, int(length))
+    X = to_fixed_length(vecs, settings.length)
+    return _probability_arrays(
+        *fold_probabilities(X, codes, trials, n_folds=settings.n_folds, n_classes=n_classes, **fold_options)
+    )
 
 
 def _fit_minirocket(
@@ -397,22 +402,15 @@ def _fit_minirocket(
 ) -> dict[str, np.ndarray]:
     from sensorimotor.models.timeseries import MiniRocketTransformer, RidgeSoftmaxClassifier
 
-    X = _resampled(vecs, settings)
     peer_seed = derive_seed(seed, "minirocket", context)  # one per context: the unit's seed is shared by its contexts
     kernels = settings.minirocket_kernels
     # The transform uses no labels: one per outer fold (fitted on its training rows) feeds the
     # outer ridge and the inner leave-one-trial-out ones, instead of one per inner fold.
-    return _probability_arrays(
-        *fold_probabilities(
-            X,
-            codes,
-            trials,
-            make_classifier=lambda _codes: RidgeSoftmaxClassifier(),
-            make_transformer=lambda: MiniRocketTransformer(num_kernels=kernels, random_state=peer_seed),
-            n_folds=settings.n_folds,
-            n_classes=n_classes,
-        )
-    )
+    return _resampled_fold_probabilities(
+        vecs, codes, trials, settings, n_classes,
+        make_classifier=lambda _codes: RidgeSoftmaxClassifier(),
+        make_transformer=lambda: MiniRocketTransformer(num_kernels=kernels, random_state=peer_seed),
+    )  # fmt: skip
 
 
 def _fit_cnn1d(
@@ -426,20 +424,13 @@ def _fit_cnn1d(
 ) -> dict[str, np.ndarray]:
     from sensorimotor.models.timeseries import CNN1DClassifier
 
-    X = _resampled(vecs, settings)
     peer_seed = derive_seed(seed, "cnn1d", context)  # one per context: the unit's seed is shared by its contexts
     epochs = settings.cnn_epochs
-    return _probability_arrays(
-        *fold_probabilities(
-            X,
-            codes,
-            trials,
-            make_classifier=lambda _codes: CNN1DClassifier(epochs=epochs, random_state=peer_seed),
-            n_folds=settings.n_folds,
-            n_classes=n_classes,
-            inner_folds=settings.cnn_inner_folds,
-        )
-    )
+    return _resampled_fold_probabilities(
+        vecs, codes, trials, settings, n_classes,
+        make_classifier=lambda _codes: CNN1DClassifier(epochs=epochs, random_state=peer_seed),
+        inner_folds=settings.cnn_inner_folds,
+    )  # fmt: skip
 
 
 def _minirocket_deviation(settings: PeerSettings) -> str:
