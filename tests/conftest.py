@@ -77,6 +77,45 @@ def check_headline(out_dir: Path, *, derived: Sequence[float] = ()) -> list[Any]
     return tables
 
 
+def check_report_pieces(out_dir: Path, *, absent: Sequence[str] = ()) -> None:
+    """Every table and figure of the run's report shows, but the pieces named in ``absent``.
+
+    Calls each piece of the experiment's ``SECTIONS`` (its report module's section specs) on
+    the run in ``out_dir``, with its predictions, and collects those that give nothing. These
+    must be exactly ``absent`` (function names: the pieces this configuration does not make).
+    So a metric renamed on one side, which makes a piece give ``None`` or fail, fails here on
+    a real run; the metrics are checked against the experiment's contract too.
+    """
+    import importlib
+
+    import pyarrow.parquet as pq
+
+    from sensorimotor.evaluation.results import ExperimentResult
+    from sensorimotor.experiments.base import get_experiment
+    from sensorimotor.experiments.metrics import check_metrics
+    from sensorimotor.report.registry import get_report_builder
+    from sensorimotor.report.types import ReportInput
+
+    result = ExperimentResult.load(out_dir / "results.json")
+    check_metrics(get_experiment(result.experiment).Metrics, result.metrics)
+    specs = importlib.import_module(get_report_builder(result.experiment).__module__).SECTIONS
+    pred = out_dir / "predictions.parquet"
+    run = ReportInput.of(result, pq.read_table(pred).to_pydict() if pred.is_file() else None)
+    missing = []
+    for spec in specs:
+        for piece in (*spec.tables, *spec.figures):
+            made = piece(run)
+            if made is None or (isinstance(made, list | tuple) and not made):
+                missing.append(piece.__name__)
+    assert sorted(missing) == sorted(absent), f"{result.experiment}: pieces that show nothing: {sorted(missing)}"
+
+
+@pytest.fixture
+def report_pieces_check() -> Callable[..., None]:
+    """:func:`check_report_pieces`, for the tests of each experiment."""
+    return check_report_pieces
+
+
 @pytest.fixture
 def headline_check() -> Callable[..., list[Any]]:
     """:func:`check_headline`, for the tests of each experiment."""

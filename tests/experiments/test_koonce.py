@@ -50,11 +50,15 @@ def dataset_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_runs_every_figure_and_writes_the_report(
-    dataset_dir: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+    dataset_dir: Path,
+    tmp_path: Path,
+    headline_check: Callable[..., list[Any]],
+    report_pieces_check: Callable[..., None],
 ) -> None:
     res = run_experiment("koonce", dataset_dir, tmp_path / "a", quick=True, scheduler="serial", overrides=TINY)
     m = res.metrics
     detector, residuals = headline_check(tmp_path / "a")
+    report_pieces_check(tmp_path / "a", absent=["peers_table"])
     assert detector.rows[0] == ["ROC AUC", f"{m['detector_auc']:.3f}"] and len(residuals.rows) == 10
     assert m["n_trials"] == 18 and m["n_trials_with_entry"] == 6 and m["mismatched_entries"] == 0
     assert m["n_segments"] + m["n_mixed_dropped"] == 18 * 7 and m["n_fit"] > 0

@@ -6,6 +6,8 @@ from typing import Any
 
 import numpy as np
 
+from sensorimotor.experiments.metrics import check_metrics
+from sensorimotor.experiments.metrics.koonce import KoonceMetrics
 from sensorimotor.report import sections_koonce as ko
 from sensorimotor.report.types import ReportInput
 
@@ -18,6 +20,11 @@ def _block(auc: float | None) -> dict[str, Any]:
 
 def _metrics(**changes: Any) -> dict[str, Any]:
     stream = {
+        "window": 5.0,
+        "hop": 0.5,
+        "consecutive": 2,
+        "delays": [1.0, 1.5],
+        "detection_rate": 0.667,
         "threshold": 0.5,
         "n_detected": 2,
         "n_entries": 3,
@@ -48,7 +55,17 @@ def _metrics(**changes: Any) -> dict[str, Any]:
         "mean_correlation": {"fit": 0.4, "no_fit": 0.2},
         "mean_matrices": {"fit": np.eye(3).tolist(), "no_fit": np.eye(3).tolist()},
         "detector": {
-            "correlation/logistic": {"auc": 0.9, "accuracy": 0.8, "balanced_accuracy": 0.7, "fold_auc": [0.85, 0.95]}
+            "correlation/logistic": {
+                "model": "logistic",
+                "features": "correlation",
+                "auc": 0.9,
+                "accuracy": 0.8,
+                "balanced_accuracy": 0.7,
+                "fold_auc": [0.85, 0.95],
+                "by_block": {"circle": _block(0.9)},
+                "n_fit": 10,
+                "n_no_fit": 28,
+            }
         },
         "detector_headline": "correlation/logistic",
         "detector_auc": 0.9,
@@ -58,6 +75,7 @@ def _metrics(**changes: Any) -> dict[str, Any]:
         "clustering": [
             {
                 "method": "kmeans",
+                "n_clusters": 2,
                 "ari": 0.1,
                 "nmi": 0.2,
                 "purity": 0.7,
@@ -66,11 +84,13 @@ def _metrics(**changes: Any) -> dict[str, Any]:
                 "cluster_sizes": [30, 8],
             }
         ],
-        "streaming": {"5": [stream], "10": [dict(stream, threshold=0.75, median_delay=None)]},
+        "streaming": {"5": [stream], "10": [dict(stream, window=10.0, threshold=0.75, median_delay=None)]},
         "streaming_delay_s": 1.25,
         "streaming_detection_rate": 0.667,
         "false_alarms_per_min": 0.4,
         "held_out_shape": {"hexagon": _block(0.6)},
+        "held_out_shape_auc": {"hexagon": 0.6},
+        "unit_seconds": {"embedding": 0.5},
         "shape_checks": [{"fact": "separates", "paper": "yes", "ours": "0.30", "holds": False}],
         "stream_traces": [{"trial": "t1", "entry_time": 4.0, "times": [1.0, 2.0], "scores": [0.1, 0.9]}],
     }
@@ -93,8 +113,11 @@ CONFIG = {
 }
 
 
-def _run(predictions: dict[str, list[Any]] | None = None, **changes: Any) -> ReportInput:
-    return ReportInput(_metrics(**changes), CONFIG, {}, predictions=predictions)
+def _run(predictions: dict[str, list[Any]] | None = None, **changes: Any) -> ReportInput[KoonceMetrics]:
+    """The report's input, its metrics held to the experiment's contract first."""
+    metrics = _metrics(**changes)
+    check_metrics(KoonceMetrics, metrics)
+    return ReportInput(metrics, CONFIG, {}, predictions=predictions)
 
 
 def test_overview() -> None:
@@ -145,6 +168,10 @@ def test_streaming_table_and_paragraph() -> None:
 
 PEERS = {
     "raw/minirocket": {
+        "model": "minirocket",
+        "features": "raw",
+        "n_fit": 10,
+        "n_no_fit": 28,
         "auc": 0.95,
         "accuracy": 0.9,
         "balanced_accuracy": 0.85,
@@ -165,7 +192,7 @@ def test_peers_table_beside_the_detectors_only_with_peers() -> None:
     assert t is not None and t.caption.startswith("Today's peers: fit detection, 3-fold")
     assert t.header[1:4] == ["accuracy", "balanced accuracy", "ROC AUC"] and "CV wall time (s)" in t.header
     assert [list(r) for r in t.rows] == [
-        ["correlation/logistic", "0.800", "0.700", "0.900", "", "0.2", "1.5"],
+        ["correlation/logistic", "0.800", "0.700", "0.900", "circle 0.90", "0.2", "1.5"],
         ["raw/minirocket", "0.900", "0.850", "0.950", "circle 0.97 / cross n/a", "12.3", "14.0"],
     ]
     (p,) = ko.peers_paragraphs(run)
@@ -181,7 +208,7 @@ def test_figures_present_only_with_their_data() -> None:
     fig = ko.embedding_figure(_run(pred))
     assert fig is not None and fig.png.startswith(PNG)
     assert [f.name for f in ko.mean_correlation_figures(_run())] == ["mean_correlation_fit", "mean_correlation_no_fit"]
-    assert ko.mean_correlation_figures(_run(mean_matrices=None)) == []
+    assert ko.mean_correlation_figures(_run(mean_matrices={"fit": [], "no_fit": []})) == []
     assert ko.traces_figure(_run(stream_traces=[])) is None
     assert ko.traces_figure(_run()) is not None
     assert ko.operating_curve_figure(_run()).png.startswith(PNG)
@@ -189,7 +216,7 @@ def test_figures_present_only_with_their_data() -> None:
 
 
 def test_sections_in_page_order() -> None:
-    secs = ko.koonce_sections(_run(stream_traces=[], mean_matrices=None))
+    secs = ko.koonce_sections(_run(stream_traces=[], mean_matrices={"fit": [], "no_fit": []}))
     assert [s.title for s in secs] == [
         "Overview",
         "Isomap embeddings (Figs. 6-7)",
@@ -197,6 +224,6 @@ def test_sections_in_page_order() -> None:
         "Beyond the paper: a streaming fit detector",
     ]
     assert [f.name for f in secs[1].figures] == ["residual_variance"]
-    with_peers = ko.koonce_sections(_run(stream_traces=[], mean_matrices=None, peers=PEERS))
+    with_peers = ko.koonce_sections(_run(stream_traces=[], mean_matrices={"fit": [], "no_fit": []}, peers=PEERS))
     assert [s.title for s in with_peers][3] == "Today's peers: time-series classifiers on the raw torques"
     assert len(with_peers) == 5 and with_peers[3].tables[0].rows[-1][0] == "raw/minirocket"

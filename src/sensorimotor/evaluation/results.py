@@ -8,7 +8,7 @@ import os
 from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -22,6 +22,14 @@ def write_json(path: str | os.PathLike[str], obj: Any) -> Path:
     text = json.dumps(obj, indent=2, allow_nan=False) + "\n"
     atomic_write_text(path, text)
     return path
+
+
+class SpreadJSON(TypedDict):
+    """A :class:`Spread` as ``results.json`` holds it (a NaN mean or std is ``null`` there)."""
+
+    mean: float
+    std: float
+    values: list[float]
 
 
 @dataclass(frozen=True)
@@ -39,8 +47,13 @@ class Spread:
             return cls(math.nan, math.nan, ())
         return cls(float(np.mean(vals)), float(np.std(vals)), vals)
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> SpreadJSON:
         return {"mean": self.mean, "std": self.std, "values": list(self.values)}
+
+    @classmethod
+    def json_of(cls, values: Iterable[float]) -> SpreadJSON:
+        """``Spread.of(values).to_json()``: the form a metrics contract declares."""
+        return cls.of(values).to_json()
 
     @classmethod
     def from_json(cls, obj: Mapping[str, Any]) -> Spread:

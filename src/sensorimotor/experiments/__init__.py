@@ -11,7 +11,7 @@ import pkgutil
 from sensorimotor.experiments.base import EXPERIMENTS, Experiment, Unit, UnitOutput, get_experiment, register
 
 #: The modules of the package that are not experiments.
-FRAMEWORK = frozenset({"base", "benchmark_suite", "config", "options", "requirements", "runner"})
+FRAMEWORK = frozenset({"base", "benchmark_suite", "config", "metrics", "options", "requirements", "runner"})
 #: The experiment modules, each registering its experiment as it is imported.
 EXPERIMENT_MODULES = tuple(
     importlib.import_module(f"{__name__}.{m.name}")

@@ -146,7 +146,7 @@ class ActiveConfig(ExperimentConfig):
 
 
 @register
-class ActiveExperiment(Experiment[ActiveConfig]):
+class ActiveExperiment(Experiment[ActiveConfig, dict[str, Any]]):
     """Cost-aware active exploration on recorded data; see the module docstring."""
 
     name = "active"

@@ -15,7 +15,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Generic, TypeVar, cast, get_args, get_origin
+from typing import Any, ClassVar, Generic, TypeVar, cast, get_args, get_origin, is_typeddict
 
 import numpy as np
 
@@ -54,30 +54,37 @@ class UnitOutput:
     arrays: Mapping[str, np.ndarray] = field(default_factory=dict)
 
 
+#: An experiment's metrics contract (a TypedDict: :mod:`sensorimotor.experiments.metrics`).
+M = TypeVar("M", bound=Mapping[str, object])
+
+
 @dataclass(frozen=True)
-class Summary:
+class Summary(Generic[M]):
     """An experiment's result: metrics for ``results.json`` and per-row predictions.
 
+    ``metrics`` follows the experiment's contract (its ``Metrics`` TypedDict), in JSON form;
     ``predictions`` maps column names to equal-length 1-D arrays (written as Parquet).
     """
 
-    metrics: Mapping[str, Any]
+    metrics: M
     predictions: Mapping[str, np.ndarray] = field(default_factory=dict)
-
 
 
 #: An experiment's configuration class.
 C = TypeVar("C", bound=ExperimentConfig)
 
 
-class Experiment(ABC, Generic[C]):
+class Experiment(ABC, Generic[C, M]):
     """Base class of every registered experiment.
 
     An experiment names its configuration (a frozen
-    :class:`~sensorimotor.experiments.config.ExperimentConfig`) as its type argument,
-    ``class NameExperiment(Experiment[NameConfig])``, which sets :attr:`Config`; every method
-    below receives an instance of it, checked. Its units, their work and the summary are the
-    three methods to write.
+    :class:`~sensorimotor.experiments.config.ExperimentConfig`) and its metrics contract (a
+    :class:`~typing.TypedDict`, :mod:`sensorimotor.experiments.metrics`) as its type
+    arguments, ``class NameExperiment(Experiment[NameConfig, NameMetrics])``, which set
+    :attr:`Config` and :attr:`Metrics`; every method below receives an instance of the
+    configuration, checked, and :meth:`summarize` returns metrics of the contract, checked
+    by the runner before it writes ``results.json``. Its units, their work and the summary
+    are the three methods to write.
     """
 
     #: Registry name, used on the command line.
@@ -92,17 +99,21 @@ class Experiment(ABC, Generic[C]):
     #: typed as the base class because a ``ClassVar`` cannot hold a type variable:
     #: :meth:`make_config` is what returns ``C``.
     Config: ClassVar[type[ExperimentConfig]]
+    #: The metrics contract (a TypedDict), set from the second type argument.
+    Metrics: ClassVar[Any]
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        argument = _config_argument(cls)
-        if argument is None:
+        arguments = _type_arguments(cls)
+        if arguments is None:
             return
+        config, metrics = arguments
         declared = cls.__dict__.get("Config")
         if declared is None:
-            cls.Config = argument
-        elif declared is not argument:
-            raise TypeError(f"{cls.__name__}: Config = {declared!r}, but it is an Experiment[{argument.__name__}]")
+            cls.Config = config
+        elif declared is not config:
+            raise TypeError(f"{cls.__name__}: Config = {declared!r}, but it is an Experiment[{config.__name__}, ...]")
+        cls.Metrics = metrics
 
     def default_config(self, *, quick: bool) -> dict[str, Any]:
         """The options' defaults; ``quick`` reduces the size (never the method) for smoke tests."""
@@ -157,8 +168,11 @@ class Experiment(ABC, Generic[C]):
         """Do one unit's work; ``inputs`` holds the outputs of ``unit.needs``. Must depend only on its arguments."""
 
     @abstractmethod
-    def summarize(self, dataset: Dataset, config: C, outputs: Mapping[str, UnitOutput]) -> Summary:
-        """Combine every unit's output (keyed by unit key) into metrics and predictions; no fitting here."""
+    def summarize(self, dataset: Dataset, config: C, outputs: Mapping[str, UnitOutput]) -> Summary[M]:
+        """Combine every unit's output (keyed by unit key) into metrics and predictions; no fitting here.
+
+        The metrics follow :attr:`Metrics` in JSON form (a spread as ``Spread.to_json()``).
+        """
 
     def reference(self, config: C) -> dict[str, Any]:
         """The paper's (or a baseline's) reported numbers to show beside ours."""
@@ -169,20 +183,26 @@ class Experiment(ABC, Generic[C]):
         return []
 
 
-def _config_argument(cls: type) -> type[ExperimentConfig] | None:
-    """The configuration class ``cls`` names as ``Experiment[X]`` among its own bases, if any."""
+def _type_arguments(cls: type) -> tuple[type[ExperimentConfig], Any] | None:
+    """The configuration class and metrics contract ``cls`` names as ``Experiment[C, M]`` among its own bases.
+
+    ``None`` when it names none (a subclass of an experiment inherits them).
+    """
     for base in getattr(cls, "__orig_bases__", ()):
         if get_origin(base) is Experiment:
-            (argument,) = get_args(base)
-            if isinstance(argument, type) and issubclass(argument, ExperimentConfig):
-                return argument
+            config, metrics = get_args(base)
+            if not (isinstance(config, type) and issubclass(config, ExperimentConfig)):
+                raise TypeError(f"{cls.__name__}: Experiment[{config!r}, ...] names no ExperimentConfig subclass")
+            if not is_typeddict(metrics) and get_origin(metrics) is not dict:  # TRANSITION
+                raise TypeError(f"{cls.__name__}: Experiment[..., {metrics!r}] names no TypedDict of metrics")
+            return config, metrics
     return None
 
 
 #: An experiment class.
-E = TypeVar("E", bound=type[Experiment[Any]])
+E = TypeVar("E", bound=type[Experiment[Any, Any]])
 
-EXPERIMENTS: Registry[type[Experiment[Any]]] = Registry("experiment", "experiment")
+EXPERIMENTS: Registry[type[Experiment[Any, Any]]] = Registry("experiment", "experiment")
 
 
 def register(cls: E) -> E:
@@ -192,16 +212,20 @@ def register(cls: E) -> E:
     ------
     SensorimotorError
         If the name is taken by another class, or the class declares no ``Config`` (a
-        subclass of :class:`~sensorimotor.experiments.config.ExperimentConfig`).
+        subclass of :class:`~sensorimotor.experiments.config.ExperimentConfig`) or no
+        ``Metrics`` (a TypedDict).
     """
     config = getattr(cls, "Config", None)
     if not (isinstance(config, type) and issubclass(config, ExperimentConfig)):
         raise SensorimotorError(f"experiment {cls.name!r} declares no Config (an ExperimentConfig dataclass)")
+    metrics = getattr(cls, "Metrics", None)
+    if not is_typeddict(metrics) and get_origin(metrics) is not dict:  # TRANSITION
+        raise SensorimotorError(f"experiment {cls.name!r} declares no Metrics (a TypedDict of its metrics)")
     EXPERIMENTS.add(cls.name, cls, again_ok=True)
     return cls
 
 
-def get_experiment(name: str) -> Experiment[Any]:
+def get_experiment(name: str) -> Experiment[Any, Any]:
     """A fresh instance of the experiment registered as ``name``."""
     from sensorimotor import experiments  # noqa: F401 - registers the built-in experiments
 

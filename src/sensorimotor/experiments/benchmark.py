@@ -327,7 +327,7 @@ def _selected_by_context(per_fold: Sequence[Mapping[str, Mapping[str, Any]]]) ->
 
 
 @register
-class BenchmarkExperiment(Experiment[BenchmarkConfig]):
+class BenchmarkExperiment(Experiment[BenchmarkConfig, dict[str, Any]]):
     """Every benchmark method on one dataset, on identical folds; see the module docstring."""
 
     name = "benchmark"

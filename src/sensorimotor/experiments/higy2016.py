@@ -254,7 +254,7 @@ class _Tally:
 
 
 @register
-class Higy2016Experiment(Experiment[Higy2016Config]):
+class Higy2016Experiment(Experiment[Higy2016Config, dict[str, Any]]):
     """Modalities, procedures and sessions combined over RLS; see the module docstring."""
 
     name = "higy2016"

@@ -53,6 +53,14 @@ from sensorimotor.data.dataset import Dataset
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.metrics.common import ShapeCheck
+from sensorimotor.experiments.metrics.koonce import (
+    DetectorSeconds,
+    KoonceMetrics,
+    PairCounts,
+    StreamingResultJSON,
+    StreamTrace,
+)
 from sensorimotor.experiments.options import integer, names, number, number_list, one_of, text
 from sensorimotor.experiments.requirements import Condition, ContextsHold, InteractionMetadata, Requirement
 from sensorimotor.features.correlation import frobenius_distances
@@ -149,7 +157,7 @@ class KoonceConfig(ExperimentConfig):
 
 
 @register
-class KoonceExperiment(Experiment[KoonceConfig]):
+class KoonceExperiment(Experiment[KoonceConfig, KoonceMetrics]):
     """Torque correlations, Isomap, fit detection (static, streaming, new shape); see the module docstring."""
 
     name = "koonce"
@@ -374,7 +382,9 @@ class KoonceExperiment(Experiment[KoonceConfig]):
         )
 
     # -- summary -------------------------------------------------------------------------------
-    def summarize(self, dataset: Dataset, config: KoonceConfig, outputs: Mapping[str, UnitOutput]) -> Summary:
+    def summarize(
+        self, dataset: Dataset, config: KoonceConfig, outputs: Mapping[str, UnitOutput]
+    ) -> Summary[KoonceMetrics]:
         trials = self._trials(dataset, config)
         segs = self._segments(trials, config)
         emb_out = outputs["embedding"]
@@ -387,7 +397,7 @@ class KoonceExperiment(Experiment[KoonceConfig]):
         head_key = f"{config.headline_features}/{config.headline_model}"
         head = detectors[head_key]
 
-        streaming: dict[str, list[dict[str, Any]]] = {}
+        streaming: dict[str, list[StreamingResultJSON]] = {}
         head_stream: StreamingResult | None = None
         for i, w in enumerate(config.stream_windows):
             res = [StreamingResult.from_json(r) for r in outputs[f"streaming-w{float(w):g}"].values["results"]]
@@ -397,7 +407,7 @@ class KoonceExperiment(Experiment[KoonceConfig]):
         assert head_stream is not None
 
         held = outputs["held-out-shape"].values["result"]
-        by_pair: dict[str, dict[str, Any]] = {}
+        by_pair: dict[str, PairCounts] = {}
         for t in trials:
             d = by_pair.setdefault(t.object, {"block": t.block, "hole": t.hole, "trials": 0, "entries": 0})
             d["trials"] += 1
@@ -405,7 +415,8 @@ class KoonceExperiment(Experiment[KoonceConfig]):
         entry_times = [t.entry_time for t in trials if t.entry_time is not None]
         mismatched_entries = sum(d["entries"] for d in by_pair.values() if d["block"] != d["hole"])
 
-        metrics: dict[str, Any] = {
+        first = f"{float(config.stream_windows[0]):g}"
+        metrics: KoonceMetrics = {
             "n_trials": len(trials),
             "n_trials_with_entry": len(entry_times),
             "entries_by_pair": by_pair,
@@ -444,6 +455,8 @@ class KoonceExperiment(Experiment[KoonceConfig]):
             "held_out_shape": held,
             "held_out_shape_auc": {b: float(v["auc"]) for b, v in held.items()},
             "unit_seconds": {k: float(o.values["seconds"]) for k, o in outputs.items()},
+            "shape_checks": [],
+            "stream_traces": _example_traces(outputs[f"streaming-w{first}"], n=4),
         }
         if config.peers:
             # Only with peers: a run without them keeps exactly the metrics (and keys) it had.
@@ -469,9 +482,6 @@ class KoonceExperiment(Experiment[KoonceConfig]):
             "z": emb[:, 2] if emb.shape[1] > 2 else np.zeros(len(segs)),
             "score": head_scores,
         }
-        first = f"{float(config.stream_windows[0]):g}"
-        stream_out = outputs[f"streaming-w{first}"]
-        metrics["stream_traces"] = _example_traces(stream_out, n=4)
         return Summary(metrics=metrics, predictions=predictions)
 
     def reference(self, config: KoonceConfig) -> dict[str, Any]:
@@ -513,7 +523,7 @@ class KoonceExperiment(Experiment[KoonceConfig]):
         return out
 
 
-def _detector_seconds(config: KoonceConfig, outputs: Mapping[str, UnitOutput]) -> dict[str, dict[str, float]]:
+def _detector_seconds(config: KoonceConfig, outputs: Mapping[str, UnitOutput]) -> dict[str, DetectorSeconds]:
     """Every detector's and peer's wall time: ``cv_seconds`` (the folds' fits and scores) and ``unit_seconds``.
 
     ``unit_seconds`` adds loading the trials and cutting the segments (with their correlation
@@ -522,7 +532,7 @@ def _detector_seconds(config: KoonceConfig, outputs: Mapping[str, UnitOutput]) -
     """
     keys = [(f, m) for f in config.detector_features for m in config.detector_models]
     keys += [(RAW_FEATURES, p) for p in config.peers]
-    out = {}
+    out: dict[str, DetectorSeconds] = {}
     for f, m in keys:
         values = outputs[f"detector-{f}-{m}"].values
         out[f"{f}/{m}"] = {
@@ -569,12 +579,12 @@ def _separation(
     }
 
 
-def _example_traces(out: UnitOutput, n: int) -> list[dict[str, Any]]:
+def _example_traces(out: UnitOutput, n: int) -> list[StreamTrace]:
     """A few streamed trials with an entry (the first ``n`` in trial order), for the report's figure."""
     lengths = out.arrays["lengths"]
     ends = np.cumsum(lengths)
     starts = ends - lengths
-    picked: list[dict[str, Any]] = []
+    picked: list[StreamTrace] = []
     for i, (tid, entry) in enumerate(zip(out.values["trials"], out.values["entry_times"], strict=True)):
         if entry is None and len([p for p in picked if p["entry_time"] is None]) >= 1:
             continue
@@ -593,13 +603,13 @@ def _example_traces(out: UnitOutput, n: int) -> list[dict[str, Any]]:
     return picked
 
 
-def _shape_checks(m: Mapping[str, Any]) -> list[dict[str, Any]]:
+def _shape_checks(m: KoonceMetrics) -> list[ShapeCheck]:
     """The paper's qualitative findings next to ours."""
     dims = sorted(m["residual_variance"], key=int)
     rv = [m["residual_variance"][k] for k in dims]
     falling = all(b <= a + 1e-9 for a, b in itertools.pairwise(rv))
     sep = m["embedding_separation"]
-    out = [
+    out: list[ShapeCheck] = [
         {
             "fact": "residual variance falls with the embedding's dimension (Fig. 7)",
             "paper": "falls; 2-D too high, 3-D useful",

@@ -245,7 +245,7 @@ class RecognitionConfig(ExperimentConfig):
 
 
 @register
-class RecognitionExperiment(Experiment[RecognitionConfig]):
+class RecognitionExperiment(Experiment[RecognitionConfig, dict[str, Any]]):
     """Per-context models and their fusion; see the module docstring."""
 
     name = "recognition"

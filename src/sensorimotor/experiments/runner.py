@@ -52,6 +52,7 @@ from sensorimotor.data.store import dataset_fingerprint, legacy_dataset_fingerpr
 from sensorimotor.errors import SensorimotorError, SensorimotorWarning, one_line
 from sensorimotor.evaluation.results import ExperimentResult, Timing
 from sensorimotor.experiments.base import Experiment, Unit, UnitOutput, get_experiment
+from sensorimotor.experiments.metrics.check import check_metrics
 from sensorimotor.experiments.requirements import require_data
 from sensorimotor.optional import missing_extra
 from sensorimotor.processes import check_workers, init_worker, stop_pool
@@ -778,5 +779,6 @@ def run_experiment(
         reference=experiment.reference(typed),
         deviations=tuple(experiment.deviations(typed)),
     )
+    check_metrics(experiment.Metrics, result.metrics, where=f"experiment {name!r}'s metrics")
     result.save(out_dir / RESULTS_FILE)
     return result

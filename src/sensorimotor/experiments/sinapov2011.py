@@ -280,7 +280,7 @@ def _prediction_columns(found: UnitOutput, classes: np.ndarray) -> dict[str, np.
 
 
 @register
-class Sinapov2011Experiment(Experiment[Sinapov2011Config]):
+class Sinapov2011Experiment(Experiment[Sinapov2011Config, dict[str, Any]]):
     """SOM token sequences, alignment k-NN, reliability-weighted fusion; see the module docstring."""
 
     name = "sinapov2011"

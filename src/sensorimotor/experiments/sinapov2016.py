@@ -196,7 +196,7 @@ def insertion_model_sets(n_tasks: int, n_models: int) -> list[tuple[int, int, in
 
 
 @register
-class Sinapov2016Experiment(Experiment[Sinapov2016Config]):
+class Sinapov2016Experiment(Experiment[Sinapov2016Config, dict[str, Any]]):
     """Order discovery, grounding, recognition and insertion; see the module docstring."""
 
     name = "sinapov2016"

@@ -226,7 +226,7 @@ class Tatiya2019Config(ExperimentConfig):
 
 
 @register
-class Tatiya2019Experiment(Experiment[Tatiya2019Config]):
+class Tatiya2019Experiment(Experiment[Tatiya2019Config, dict[str, Any]]):
     """Encoder-decoder projections between contexts; see the module docstring."""
 
     name = "tatiya2019"

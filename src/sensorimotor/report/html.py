@@ -20,6 +20,8 @@ import pyarrow.parquet as pq
 from sensorimotor.data.fs import atomic_write_text
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import ExperimentResult
+from sensorimotor.experiments.base import EXPERIMENTS
+from sensorimotor.experiments.metrics import check_metrics
 from sensorimotor.experiments.runner import PREDICTIONS_FILE, RESULTS_FILE
 from sensorimotor.report.formatting import format_cell
 from sensorimotor.report.registry import generic_sections, get_report_builder, headline_tables, section_builder
@@ -145,8 +147,9 @@ def write_report(out: str | os.PathLike[str]) -> Path:
     Raises
     ------
     SensorimotorError
-        If the directory has no ``results.json``, or its experiment has no registered
-        report builder (see :mod:`sensorimotor.report.registry`).
+        If the directory has no ``results.json``, its experiment has no registered report
+        builder (see :mod:`sensorimotor.report.registry`), or its metrics do not follow the
+        experiment's contract (:mod:`sensorimotor.experiments.metrics`).
     """
     out_dir = Path(out)
     results = out_dir / RESULTS_FILE
@@ -154,6 +157,10 @@ def write_report(out: str | os.PathLike[str]) -> Path:
         raise SensorimotorError(f"{out_dir}: no {RESULTS_FILE} (run `sensorimotor reproduce` first)")
     result = ExperimentResult.load(results)
     builder = get_report_builder(result.experiment)
+    experiment = EXPERIMENTS.get(result.experiment)
+    if experiment is not None:
+        # One line naming what differs, not a KeyError in a section (a results.json of another version).
+        check_metrics(experiment.Metrics, result.metrics, where=f"{results}: the metrics")
     pred_path = out_dir / PREDICTIONS_FILE
     predictions = pq.read_table(pred_path).to_pydict() if pred_path.is_file() else None
     run = ReportInput.of(result, predictions)

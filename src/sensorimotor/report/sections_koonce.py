@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,8 +12,11 @@ from sensorimotor.report.formatting import fixed, scaled, yes_no
 from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 
+if TYPE_CHECKING:
+    from sensorimotor.experiments.metrics.koonce import BlockScores, KoonceMetrics
 
-def _per_block_table(title: str, first: str, rows: Mapping[str, Mapping[str, Any]]) -> Table:
+
+def _per_block_table(title: str, first: str, rows: Mapping[str, BlockScores]) -> Table:
     """Segments, AUC and accuracies per block shape (the detector's, or the held-out shape's)."""
     return Table(
         title,
@@ -25,7 +28,7 @@ def _per_block_table(title: str, first: str, rows: Mapping[str, Mapping[str, Any
     )
 
 
-def overview_paragraphs(run: ReportInput) -> list[str]:
+def overview_paragraphs(run: ReportInput[KoonceMetrics]) -> list[str]:
     """Trials, entries, segmentation, and how the embeddings are made."""
     m, cfg, ref = run.metrics, run.config, run.reference
     return [
@@ -41,7 +44,7 @@ def overview_paragraphs(run: ReportInput) -> list[str]:
     ]
 
 
-def checks_table(run: ReportInput) -> Table:
+def checks_table(run: ReportInput[KoonceMetrics]) -> Table:
     """The paper's findings, ours beside them, and whether each holds."""
     return Table(
         "The paper's findings and ours",
@@ -50,7 +53,7 @@ def checks_table(run: ReportInput) -> Table:
     )
 
 
-def pairs_table(run: ReportInput) -> Table:
+def pairs_table(run: ReportInput[KoonceMetrics]) -> Table:
     """Trials and entries of every (block, hole) pair."""
     return Table(
         "Trials and entries per (block, hole)",
@@ -59,12 +62,12 @@ def pairs_table(run: ReportInput) -> Table:
     )
 
 
-def _residual_variance(m: Mapping[str, Any]) -> tuple[list[int], list[float]]:
+def _residual_variance(m: KoonceMetrics) -> tuple[list[int], list[float]]:
     dims = sorted(int(k) for k in m["residual_variance"])
     return dims, [m["residual_variance"][str(d)] for d in dims]
 
 
-def residual_variance_table(run: ReportInput) -> Table:
+def residual_variance_table(run: ReportInput[KoonceMetrics]) -> Table:
     """Fig. 7 as a table: residual variance by embedding dimension."""
     dims, rv = _residual_variance(run.metrics)
     return Table(
@@ -74,7 +77,7 @@ def residual_variance_table(run: ReportInput) -> Table:
     )
 
 
-def residual_variance_figure(run: ReportInput) -> Figure:
+def residual_variance_figure(run: ReportInput[KoonceMetrics]) -> Figure:
     """Fig. 7: residual variance by embedding dimension."""
     dims, rv = _residual_variance(run.metrics)
     return Figure(
@@ -84,7 +87,7 @@ def residual_variance_figure(run: ReportInput) -> Figure:
     )
 
 
-def separation_table(run: ReportInput) -> Table:
+def separation_table(run: ReportInput[KoonceMetrics]) -> Table:
     """Fig. 6 in numbers: how well the 3-D embedding separates fit from no-fit segments."""
     m = run.metrics
     sep = m["embedding_separation"]
@@ -97,7 +100,7 @@ def separation_table(run: ReportInput) -> Table:
             ["centroid distance / no-fit RMS spread", fixed(sep["centroid_distance"])],
             ["fits among a fit's 10 nearest segments of other trials", fixed(sep["fit_knn_purity"])],
             ["share of fit segments (chance of the line above)", fixed(sep["fit_share"])],
-            ["ROC AUC of each coordinate alone (1, 2, 3)", " / ".join(fixed(v) for v in sep.get("axis_auc", []))],
+            ["ROC AUC of each coordinate alone (1, 2, 3)", " / ".join(fixed(v) for v in sep["axis_auc"])],
             [
                 "mean |r| off the diagonal over segments: fit / no fit",
                 f"{fixed(m['mean_correlation']['fit'])} / {fixed(m['mean_correlation']['no_fit'])}",
@@ -106,7 +109,7 @@ def separation_table(run: ReportInput) -> Table:
     )
 
 
-def embedding_figure(run: ReportInput) -> Figure | None:
+def embedding_figure(run: ReportInput[KoonceMetrics]) -> Figure | None:
     """Fig. 6: the 3-D embedding of every segment (none without the coordinates in the predictions)."""
     pred = run.predictions
     if pred is None or "x" not in pred:
@@ -120,13 +123,13 @@ def embedding_figure(run: ReportInput) -> Figure | None:
     )
 
 
-def mean_correlation_figures(run: ReportInput) -> list[Figure]:
+def mean_correlation_figures(run: ReportInput[KoonceMetrics]) -> list[Figure]:
     """Fig. 5: the mean torque correlation matrix of the fit and of the no-fit segments."""
-    mats = run.metrics.get("mean_matrices") or {}
-    joints = [str(j + 1) for j in range(len(mats.get("no_fit", [])))]
+    mats = run.metrics["mean_matrices"]
+    joints = [str(j + 1) for j in range(len(mats["no_fit"]))]
     out = []
-    for key, name in (("fit", "fit"), ("no_fit", "no fit")):
-        values = np.asarray(mats.get(key, []), dtype=float)
+    for key, name, matrix in (("fit", "fit", mats["fit"]), ("no_fit", "no fit", mats["no_fit"])):
+        values = np.asarray(matrix, dtype=np.float64)
         if values.size:
             out.append(
                 Figure(
@@ -138,7 +141,7 @@ def mean_correlation_figures(run: ReportInput) -> list[Figure]:
     return out
 
 
-def detector_paragraphs(run: ReportInput) -> list[str]:
+def detector_paragraphs(run: ReportInput[KoonceMetrics]) -> list[str]:
     """The headline detector's scores and how its Isomap features are made."""
     m, cfg = run.metrics, run.config
     return [
@@ -148,7 +151,7 @@ def detector_paragraphs(run: ReportInput) -> list[str]:
     ]
 
 
-def detector_table(run: ReportInput) -> Table:
+def detector_table(run: ReportInput[KoonceMetrics]) -> Table:
     """Every detector (features/model): AUC, accuracies, AUC per fold."""
     return Table(
         f"Fit detector, {run.config['n_folds']}-fold trial-held-out CV (features/model; accuracy at P = 0.5, SVM at 0)",
@@ -166,7 +169,7 @@ def detector_table(run: ReportInput) -> Table:
     )
 
 
-def detector_by_block_table(run: ReportInput) -> Table:
+def detector_by_block_table(run: ReportInput[KoonceMetrics]) -> Table:
     """The headline detector per block shape."""
     m = run.metrics
     return _per_block_table(
@@ -174,7 +177,7 @@ def detector_by_block_table(run: ReportInput) -> Table:
     )
 
 
-def clustering_table(run: ReportInput) -> Table:
+def clustering_table(run: ReportInput[KoonceMetrics]) -> Table:
     """Unsupervised two-cluster methods scored against the fit labels."""
     return Table(
         "Unsupervised clustering (2 clusters) scored against the labels",
@@ -194,7 +197,7 @@ def clustering_table(run: ReportInput) -> Table:
     )
 
 
-def held_out_shape_table(run: ReportInput) -> Table:
+def held_out_shape_table(run: ReportInput[KoonceMetrics]) -> Table:
     """A detector trained on two block shapes, tested on the third."""
     return _per_block_table(
         f"A new shape: trained on the other two block shapes, tested on this one ({run.config['held_out_model']})",
@@ -203,7 +206,7 @@ def held_out_shape_table(run: ReportInput) -> Table:
     )
 
 
-def peers_paragraphs(run: ReportInput) -> list[str]:
+def peers_paragraphs(run: ReportInput[KoonceMetrics]) -> list[str]:
     """What today's peers see and how they are timed (none without peers)."""
     if not run.metrics.get("peers"):
         return []
@@ -218,7 +221,7 @@ def peers_paragraphs(run: ReportInput) -> list[str]:
     ]
 
 
-def peers_table(run: ReportInput) -> Table | None:
+def peers_table(run: ReportInput[KoonceMetrics]) -> Table | None:
     """Today's peers beside every detector: accuracy, AUC and wall time side by side (none without peers)."""
     m = run.metrics
     peers = m.get("peers") or {}
@@ -227,16 +230,16 @@ def peers_table(run: ReportInput) -> Table | None:
     seconds = m.get("detector_seconds") or {}
     rows = []
     for key, r in [*m["detector"].items(), *peers.items()]:
-        t = seconds.get(key, {})
+        t = seconds.get(key)
         rows.append(
             [
                 key,
                 fixed(r["accuracy"]),
                 fixed(r["balanced_accuracy"]),
                 fixed(r["auc"]),
-                " / ".join(f"{b} {fixed(v['auc'], 2)}" for b, v in (r.get("by_block") or {}).items()),
-                fixed(t.get("cv_seconds"), 1),
-                fixed(t.get("unit_seconds"), 1),
+                " / ".join(f"{b} {fixed(v['auc'], 2)}" for b, v in r["by_block"].items()),
+                fixed(t["cv_seconds"] if t else None, 1),
+                fixed(t["unit_seconds"] if t else None, 1),
             ]
         )
     return Table(
@@ -255,7 +258,7 @@ def peers_table(run: ReportInput) -> Table | None:
     )
 
 
-def streaming_paragraphs(run: ReportInput) -> list[str]:
+def streaming_paragraphs(run: ReportInput[KoonceMetrics]) -> list[str]:
     """The streaming detector's headline numbers."""
     m, cfg = run.metrics, run.config
     return [
@@ -266,7 +269,7 @@ def streaming_paragraphs(run: ReportInput) -> list[str]:
     ]
 
 
-def streaming_table(run: ReportInput) -> Table:
+def streaming_table(run: ReportInput[KoonceMetrics]) -> Table:
     """Detections, delays and false alarms of the streaming detector per window and threshold."""
     cfg = run.config
     rows = [
@@ -298,7 +301,7 @@ def streaming_table(run: ReportInput) -> Table:
     )
 
 
-def operating_curve_figure(run: ReportInput) -> Figure:
+def operating_curve_figure(run: ReportInput[KoonceMetrics]) -> Figure:
     """False alarms against delay, one point per threshold."""
     return Figure(
         "streaming_operating_curve",
@@ -307,9 +310,9 @@ def operating_curve_figure(run: ReportInput) -> Figure:
     )
 
 
-def traces_figure(run: ReportInput) -> Figure | None:
+def traces_figure(run: ReportInput[KoonceMetrics]) -> Figure | None:
     """The streaming score along a few held-out trials (none when the run kept no traces)."""
-    traces = run.metrics.get("stream_traces")
+    traces = run.metrics["stream_traces"]
     if not traces:
         return None
     cfg = run.config
@@ -347,12 +350,12 @@ SECTIONS = (
 )
 
 
-def koonce_sections(run: ReportInput) -> list[Section]:
+def koonce_sections(run: ReportInput[KoonceMetrics]) -> list[Section]:
     """The report of a ``koonce`` run."""
     return build_sections(SECTIONS, run)
 
 
-def headline(run: ReportInput) -> list[Table]:
+def headline(run: ReportInput[KoonceMetrics]) -> list[Table]:
     """The headline fit detector's scores, and Isomap's residual variance by dimension."""
     m = run.metrics
     detector = Table(

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 from sensorimotor.evaluation.results import ExperimentResult
 
@@ -44,14 +44,22 @@ class Section:
     figures: Sequence[Figure] = ()
 
 
+#: The metrics contract of the experiment a report is for (a TypedDict of
+#: :mod:`sensorimotor.experiments.metrics`).
+M = TypeVar("M", bound=Mapping[str, object])
+
+
 @dataclass(frozen=True)
-class ReportInput:
+class ReportInput(Generic[M]):
     """What a report reads from a run directory.
+
+    A report's sections take ``ReportInput[NameMetrics]``, the experiment's metrics contract,
+    so that the type checker holds every key they read to what the experiment declares.
 
     Attributes
     ----------
     metrics : mapping
-        ``results.json``'s metrics (a spread is ``{mean, std, values}``).
+        ``results.json``'s metrics (a spread is ``{mean, std, values}``), of the contract ``M``.
     config : mapping
         The run's full configuration.
     reference : mapping
@@ -62,28 +70,28 @@ class ReportInput:
         Columns of ``predictions.parquet`` when the run wrote one.
     """
 
-    metrics: Mapping[str, Any]
+    metrics: M
     config: Mapping[str, Any] = field(default_factory=dict)
     reference: Mapping[str, Any] = field(default_factory=dict)
     data: Mapping[str, Any] = field(default_factory=dict)
     predictions: Mapping[str, list[Any]] | None = None
 
-    @classmethod
-    def of(cls, result: ExperimentResult, predictions: Mapping[str, list[Any]] | None = None) -> ReportInput:
+    @staticmethod
+    def of(result: ExperimentResult, predictions: Mapping[str, list[Any]] | None = None) -> ReportInput[dict[str, Any]]:
         """The input of a loaded result (a missing reference becomes an empty mapping)."""
-        return cls(result.metrics, result.config, result.reference or {}, result.data, predictions)
+        return ReportInput(result.metrics, result.config, result.reference or {}, result.data, predictions)
 
 
 #: Makes the sections of one experiment's report.
-ReportBuilder = Callable[[ReportInput], list[Section]]
+ReportBuilder = Callable[[ReportInput[Any]], list[Section]]
 #: Makes an experiment's headline: the short tables that open its report and end ``reproduce``.
-HeadlineBuilder = Callable[[ReportInput], Sequence[Table]]
+HeadlineBuilder = Callable[[ReportInput[Any]], Sequence[Table]]
 #: Paragraphs of a section: fixed text, or a function of the run (``None``: no paragraphs).
-ParagraphPiece = str | Callable[[ReportInput], Sequence[str] | None]
+ParagraphPiece = str | Callable[[ReportInput[Any]], Sequence[str] | None]
 #: One table of a section (``None``: the metrics lack it).
-TablePiece = Callable[[ReportInput], Table | None]
+TablePiece = Callable[[ReportInput[Any]], Table | None]
 #: One figure, or a few of one kind (``None`` or empty: the metrics lack them).
-FigurePiece = Callable[[ReportInput], Figure | Sequence[Figure] | None]
+FigurePiece = Callable[[ReportInput[Any]], Figure | Sequence[Figure] | None]
 
 
 @dataclass(frozen=True)
@@ -101,13 +109,13 @@ class SectionSpec:
         (otherwise it is shown, even empty).
     """
 
-    title: str | Callable[[ReportInput], str]
+    title: str | Callable[[ReportInput[Any]], str]
     paragraphs: Sequence[ParagraphPiece] = ()
     tables: Sequence[TablePiece] = ()
     figures: Sequence[FigurePiece] = ()
     optional: bool = False
 
-    def build(self, run: ReportInput) -> Section | None:
+    def build(self, run: ReportInput[Any]) -> Section | None:
         """The section of ``run``, or ``None`` for an optional section with nothing to show."""
         tables = [t for t in (piece(run) for piece in self.tables) if t is not None]
         figures: list[Figure] = []
@@ -130,7 +138,7 @@ class SectionSpec:
         return Section(title, paragraphs, tables, figures)
 
 
-def build_sections(specs: Sequence[SectionSpec], run: ReportInput) -> list[Section]:
+def build_sections(specs: Sequence[SectionSpec], run: ReportInput[Any]) -> list[Section]:
     """Every section of ``specs`` that has something to show, in order."""
     return [s for s in (spec.build(run) for spec in specs) if s is not None]
 

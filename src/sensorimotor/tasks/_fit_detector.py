@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -242,6 +242,30 @@ def trial_folds(segs: SegmentSet, n_folds: int, *, seed: int) -> np.ndarray:
     return fold
 
 
+class BlockScores(TypedDict):
+    """A detector's scores on some segments (one block shape's, or all)."""
+
+    auc: float
+    accuracy: float
+    balanced_accuracy: float
+    n_fit: int
+    n_no_fit: int
+
+
+class DetectorResultJSON(TypedDict):
+    """:class:`DetectorResult` as JSON (``to_json``)."""
+
+    model: str
+    features: str
+    auc: float
+    accuracy: float
+    balanced_accuracy: float
+    fold_auc: list[float]
+    by_block: dict[str, BlockScores]
+    n_fit: int
+    n_no_fit: int
+
+
 @dataclass(frozen=True)
 class DetectorResult:
     """Trial-held-out CV of a fit detector.
@@ -266,12 +290,22 @@ class DetectorResult:
     accuracy: float
     balanced_accuracy: float
     fold_auc: tuple[float, ...]
-    by_block: dict[str, dict[str, float]] = field(default_factory=dict)
+    by_block: dict[str, BlockScores] = field(default_factory=dict)
     n_fit: int = 0
     n_no_fit: int = 0
 
-    def to_json(self) -> dict[str, Any]:
-        return asdict(self)
+    def to_json(self) -> DetectorResultJSON:
+        return {
+            "model": self.model,
+            "features": self.features,
+            "auc": self.auc,
+            "accuracy": self.accuracy,
+            "balanced_accuracy": self.balanced_accuracy,
+            "fold_auc": list(self.fold_auc),
+            "by_block": {b: BlockScores(**v) for b, v in self.by_block.items()},
+            "n_fit": self.n_fit,
+            "n_no_fit": self.n_no_fit,
+        }
 
     @classmethod
     def from_json(cls, obj: Mapping[str, Any]) -> DetectorResult:
@@ -286,13 +320,16 @@ def _auc(y: np.ndarray, s: np.ndarray) -> float:
     return float(roc_auc_score(y, s)) if len(np.unique(y)) == 2 else math.nan
 
 
-def _scores_summary(y: np.ndarray, s: np.ndarray, threshold: float) -> dict[str, float]:
+def _scores_summary(y: np.ndarray, s: np.ndarray, threshold: float) -> BlockScores:
     pred = (s > threshold).astype(np.int64)
-    out = {"auc": _auc(y, s), "accuracy": float(np.mean(pred == y)), "n_fit": int((y == FIT).sum())}
-    out["n_no_fit"] = int((y == NO_FIT).sum())
     recalls = [float(np.mean(pred[y == c] == c)) for c in (FIT, NO_FIT) if np.any(y == c)]
-    out["balanced_accuracy"] = float(np.mean(recalls)) if recalls else math.nan
-    return out
+    return {
+        "auc": _auc(y, s),
+        "accuracy": float(np.mean(pred == y)),
+        "n_fit": int((y == FIT).sum()),
+        "n_no_fit": int((y == NO_FIT).sum()),
+        "balanced_accuracy": float(np.mean(recalls)) if recalls else math.nan,
+    }
 
 
 def cross_validate_detector(
@@ -347,7 +384,7 @@ def cross_validate_detector(
         scores[test] = detector_scores(clf, Xte)
         fold_auc.append(_auc(y[test], scores[test]))
     pooled = _scores_summary(y, scores, threshold)
-    by_block = {}
+    by_block: dict[str, BlockScores] = {}
     for b in sorted(set(segs.blocks.tolist())):
         m = segs.blocks == b
         by_block[str(b)] = _scores_summary(y[m], scores[m], threshold)
@@ -359,14 +396,13 @@ def cross_validate_detector(
         balanced_accuracy=pooled["balanced_accuracy"],
         fold_auc=tuple(fold_auc),
         by_block=by_block,
-        # Counts (Python ints from _scores_summary; its dict[str, float] type only widens them): int() is a no-op.
-        n_fit=int(pooled["n_fit"]),
-        n_no_fit=int(pooled["n_no_fit"]),
+        n_fit=pooled["n_fit"],
+        n_no_fit=pooled["n_no_fit"],
     )
     return result, scores
 
 
-def held_out_shape(segs: SegmentSet, *, model: str = "logistic", seed: int = 0) -> dict[str, dict[str, float]]:
+def held_out_shape(segs: SegmentSet, *, model: str = "logistic", seed: int = 0) -> dict[str, BlockScores]:
     """Train on the segments of every block shape but one, test on that one's; for each shape.
 
     Returns
@@ -375,7 +411,7 @@ def held_out_shape(segs: SegmentSet, *, model: str = "logistic", seed: int = 0) 
         Held-out block shape -> {"auc", "accuracy", "balanced_accuracy", "n_fit", "n_no_fit"}.
     """
     X, y = segs.features, segs.labels
-    out = {}
+    out: dict[str, BlockScores] = {}
     for b in sorted(set(segs.blocks.tolist())):
         test = segs.blocks == b
         if len(np.unique(y[~test])) < 2:

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -70,6 +70,23 @@ def detect_alarms(times: np.ndarray, scores: np.ndarray, *, threshold: float, co
     return np.asarray(out, dtype=np.float64)
 
 
+class StreamingResultJSON(TypedDict):
+    """:class:`StreamingResult` as JSON (``to_json``): its fields and its three rates."""
+
+    window: float
+    hop: float
+    threshold: float
+    consecutive: int
+    delays: list[float]
+    n_entries: int
+    n_detected: int
+    false_alarms: int
+    non_fit_minutes: float
+    median_delay: float
+    false_alarms_per_min: float
+    detection_rate: float
+
+
 @dataclass(frozen=True)
 class StreamingResult:
     """The streaming detector over held-out trials.
@@ -115,14 +132,21 @@ class StreamingResult:
     def detection_rate(self) -> float:
         return self.n_detected / self.n_entries if self.n_entries else math.nan
 
-    def to_json(self) -> dict[str, Any]:
-        out = asdict(self)
-        out.update(
-            median_delay=self.median_delay,
-            false_alarms_per_min=self.false_alarms_per_min,
-            detection_rate=self.detection_rate,
-        )
-        return out
+    def to_json(self) -> StreamingResultJSON:
+        return {
+            "window": self.window,
+            "hop": self.hop,
+            "threshold": self.threshold,
+            "consecutive": self.consecutive,
+            "delays": list(self.delays),
+            "n_entries": self.n_entries,
+            "n_detected": self.n_detected,
+            "false_alarms": self.false_alarms,
+            "non_fit_minutes": self.non_fit_minutes,
+            "median_delay": self.median_delay,
+            "false_alarms_per_min": self.false_alarms_per_min,
+            "detection_rate": self.detection_rate,
+        }
 
     @classmethod
     def from_json(cls, obj: Mapping[str, Any]) -> StreamingResult:
