@@ -155,7 +155,7 @@ def test_min_jerk_and_orientation() -> None:
 
 def test_ik_reaches_targets_and_trajectories_are_smooth() -> None:
     world = make_world(CYL)
-    kin = Kinematics(world.model, world.grip_site)
+    kin = Kinematics(world.model, world.grip_site, qpos=world.arm.arm_qpos, dofs=world.arm.arm_dofs)
     for target, yaw in [((0.52, 0.0, 0.05), 0.0), ((0.5, 0.05, 0.3), 0.4), ((0.6, -0.03, 0.1), -0.3)]:
         q = kin.solve(np.array(target), down_orientation(yaw), Q_NOMINAL, iterations=200)
         p, r = kin.forward(q)

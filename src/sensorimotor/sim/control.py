@@ -76,17 +76,33 @@ class Kinematics:
     Parameters
     ----------
     model : mujoco.MjModel
-        The world's model (only the arm's joints, the first 7, are moved).
+        The world's model (only the arm's seven joints are moved).
     site : int
         Id of the site to control.
+    qpos, dofs : slice
+        Where the arm's seven joints lie in ``qpos`` and among the degrees of freedom
+        (``ArmLayout.arm_qpos`` and ``arm_dofs`` of the scene, found by name).
     q_nominal : ndarray of shape (7,)
         Posture the null-space term pulls towards.
     damping : float
         Damping of the least-squares solve (m); larger is more robust near singularities.
     """
 
-    def __init__(self, model: Any, site: int, *, q_nominal: np.ndarray = Q_NOMINAL, damping: float = 0.02) -> None:
+    def __init__(
+        self,
+        model: Any,
+        site: int,
+        *,
+        qpos: slice,
+        dofs: slice,
+        q_nominal: np.ndarray = Q_NOMINAL,
+        damping: float = 0.02,
+    ) -> None:
         import mujoco
+
+        if len(range(model.nq)[qpos]) != 7 or len(range(model.nv)[dofs]) != 7:
+            raise ValueError(f"the arm has 7 joints: qpos {qpos} and dofs {dofs} of the model do not name 7")
+        self.qpos, self.dofs = qpos, dofs
 
         self._mj = mujoco
         self.model = model
@@ -94,15 +110,16 @@ class Kinematics:
         self.site = site
         self.q_nominal = np.asarray(q_nominal, dtype=float)
         self.damping = damping
-        self.lower = np.asarray(model.jnt_range[:7, 0], dtype=float)
-        self.upper = np.asarray(model.jnt_range[:7, 1], dtype=float)
+        joints = [int(j) for j in model.dof_jntid[dofs]]
+        self.lower = np.asarray(model.jnt_range[joints, 0], dtype=float)
+        self.upper = np.asarray(model.jnt_range[joints, 1], dtype=float)
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
 
     def forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Site position (3,) and rotation matrix (3, 3) at joint angles ``q`` (7,)."""
         d = self.data
-        d.qpos[:7] = q
+        d.qpos[self.qpos] = q
         self._mj.mj_kinematics(self.model, d)
         return d.site_xpos[self.site].copy(), d.site_xmat[self.site].reshape(3, 3).copy()
 
@@ -147,7 +164,7 @@ class Kinematics:
         site_pos = d.site_xpos[self.site]
         site_mat = d.site_xmat[self.site]
         for _ in range(iterations):
-            d.qpos[:7] = q
+            d.qpos[self.qpos] = q
             mj.mj_kinematics(m, d)
             mj.mj_comPos(m, d)
             err[:3] = position - site_pos
@@ -155,7 +172,7 @@ class Kinematics:
             if float(np.abs(err).sum()) < tol:
                 break
             mj.mj_jacSite(m, d, self._jacp, self._jacr, self.site)
-            jac = np.vstack([self._jacp[:, :7], self._jacr[:, :7]])
+            jac = np.vstack([self._jacp[:, self.dofs], self._jacr[:, self.dofs]])
             # One solve gives both the step and the pseudo-inverse for the null space.
             rhs[:, 0] = err
             rhs[:, 1:] = jac

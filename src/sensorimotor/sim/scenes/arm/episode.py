@@ -243,7 +243,7 @@ def run_episode(
     world = make_world(obj)
     m, d = world.model, world.data
     rate = config.control_rate
-    kin = Kinematics(m, world.grip_site)
+    kin = Kinematics(m, world.grip_site, qpos=world.arm.arm_qpos, dofs=world.arm.arm_dofs)
     q_cmd = kin.solve(
         np.asarray(script.start_position, float), down_orientation(script.start_yaw), Q_NOMINAL, iterations=300
     )
@@ -266,6 +266,7 @@ def run_episode(
     arm_v = d.qvel[arm.arm_dofs]
     bias = d.qfrc_bias[arm.arm_dofs]
     arm_ctrl = ctrl[arm.arm_actuators]
+    finger_ctrl = ctrl[arm.finger_actuators]
     act = d.actuator_force[arm.arm_actuators]
     sens = d.sensordata
     fa, ta = world.ft_force_adr, world.ft_torque_adr
@@ -299,7 +300,7 @@ def run_episode(
                 qpos_log[i] = qpos
                 velocity[i] = arm_v
             np.add(ff[k], bias, out=arm_ctrl)
-            ctrl[7] = ctrl[8] = finger_traj[k]
+            finger_ctrl[:] = finger_traj[k]
             step2(m, d)
             if seg.record:
                 torque[i] = act
@@ -332,10 +333,10 @@ def run_episode(
     }
     return EpisodeResult(
         torque=torque[:i].copy(),
-        position=qpos_log[:i, :7].copy(),
+        position=qpos_log[:i, arm.arm_qpos].copy(),
         velocity=velocity[:i].copy(),
         ft=ft_rec,
-        fingers=qpos_log[:i, 7:9].copy(),
+        fingers=qpos_log[:i, arm.finger_qpos].copy(),
         events=detector.events,
         rate=rate,
         variation=var,

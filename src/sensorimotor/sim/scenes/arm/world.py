@@ -502,9 +502,6 @@ class World:
         m = self.model
 
         self.arm = ArmLayout.of(m)
-        # The arm and fingers come first in the tree (the controller's kinematics and the
-        # recorded positions read the arm's joints as the first seven).
-        assert self.arm.arm_qpos == self.arm.arm_dofs == slice(0, 7), self.arm
         obj_joint = m.joint("object_free")
         self.obj_qadr = int(obj_joint.qposadr[0])
         self.obj_dadr = int(obj_joint.dofadr[0])

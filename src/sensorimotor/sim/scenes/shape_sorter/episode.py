@@ -194,7 +194,7 @@ def _torque_limits(world: ShapeSorterWorld, q: np.ndarray, config: ShapeSorterCo
     mujoco.mj_forward(m, d)
     jacp = np.zeros((3, m.nv))
     mujoco.mj_jacSite(m, d, jacp, None, world.site)
-    col = np.linalg.norm(jacp[:, :7], axis=0)
+    col = np.linalg.norm(jacp[:, world.arm.arm_dofs], axis=0)
     return np.maximum(config.torque_limit_force * col, config.torque_limit_floor)
 
 
@@ -225,7 +225,7 @@ def run_trial(pair: ShapeSorterPair, *, seed: int, config: ShapeSorterConfig = S
     world = ShapeSorterWorld(pair)
     m, d = world.model, world.data
     rate = config.control_rate
-    kin = Kinematics(m, world.site)
+    kin = Kinematics(m, world.site, qpos=world.arm.arm_qpos, dofs=world.arm.arm_dofs)
     center = world.hole_center
     off = config.start_offset * math.sqrt(rng.random())
     a0 = 2 * math.pi * rng.random()
