@@ -216,3 +216,12 @@ def test_batched_rbf_pairs_equal_one_fit_per_pair() -> None:
         assert np.allclose(sc.train_scores_[~rows, p], -ref.decision_function(X[~rows]), atol=1e-9)
         loo = loo_class_scores(ref, X[rows], (codes[rows] == j).astype(np.int64))
         assert np.allclose(sc.train_scores_[rows, p], 0.5 * (loo[:, 0] - loo[:, 1]), atol=1e-9)
+
+
+def test_scores_follow_the_fitted_strategy_after_set_params(data: tuple) -> None:
+    Xtr, ytr, Xte, _ = data
+    for strategy, other in [("averaging", "hierarchical-multiclass"), ("pairwise-coupling", "binary-sign")]:
+        clf = ModalityFusionClassifier(strategy, **FAST).fit(Xtr, ytr)
+        before = clf.decision_function(Xte)
+        clf.set_params(strategy=other)
+        assert clf.strategy_ == strategy and np.array_equal(clf.decision_function(Xte), before), strategy

@@ -286,3 +286,12 @@ def test_batch_fit_chooses_and_scores_as_single_fits(n_rows: int) -> None:
         assert np.allclose(batch.loo_residuals[p], loo_residuals(K, one_vs_all(codes[p], 2), [single.lambda_])[0])
         assert list(models[p].classes_) == ["lid", "mug"]
         assert np.array_equal(models[p].predict(query), single.predict(query))
+
+
+@pytest.mark.parametrize("kernel, other", [("linear", "rbf"), ("rbf", "linear")])
+def test_scores_follow_the_fitted_kernel_after_set_params(kernel: str, other: str) -> None:
+    X, y = _blobs()
+    clf = RLSClassifier(kernel, n_lambdas=5, n_sigmas=3).fit(X, y)
+    before = clf.decision_function(X)
+    clf.set_params(kernel=other)
+    assert clf.kernel_ == kernel and np.array_equal(clf.decision_function(X), before)

@@ -484,6 +484,8 @@ class ModalityFusionClassifier(BaseEstimator):
     Attributes
     ----------
     classes_ : ndarray of shape (n_classes,)
+    strategy_ : str
+        The strategy as fitted (what the scores follow, whatever ``strategy`` is set to later).
     n_modalities_ : int
     scorers_ : list of ModalityScorer or None
         The first layer (None for concatenation, and after :meth:`fit_from_scores`).
@@ -573,6 +575,7 @@ class ModalityFusionClassifier(BaseEstimator):
         kind = scorer_kind(self.strategy)
         self.n_modalities_ = len(mats)
         if kind is None:
+            self.strategy_ = self.strategy
             X = np.hstack(mats)
             mean, std = X.mean(axis=0), X.std(axis=0)
             std = np.where(std > 0, std, 1.0)  # constant columns stay 0 after centring
@@ -648,6 +651,8 @@ class ModalityFusionClassifier(BaseEstimator):
                     f"first-layer scores of modality {m}: expected {n_out} columns, got {s.shape[1]}"
                 )
         self.classes_ = classes
+        # The strategy as fitted: _combine follows it even if set_params changes strategy afterwards.
+        self.strategy_ = self.strategy
         self.second_ = None
         self.scaler_ = self.platt_ = self.pair_weights_ = None
         if self.strategy in ("hierarchical-multiclass", "hierarchical-binary", "binary-sign"):
@@ -666,17 +671,17 @@ class ModalityFusionClassifier(BaseEstimator):
             self.pair_weights_ = np.asarray(counts, dtype=np.float64)
 
     def _combine(self, scores: list[np.ndarray]) -> np.ndarray:
-        if self.strategy == "averaging":
+        if self.strategy_ == "averaging":
             return np.mean(scores, axis=0)
         if self.second_ is not None:
-            return class_scores(self.second_, second_layer_features(scores, self.strategy))
+            return class_scores(self.second_, second_layer_features(scores, self.strategy_))
         T = len(self.classes_)
         pairs = one_vs_one_pairs(T)
         probs = []
-        # platt_ is None unless fitted with strategy="pairwise-coupling": a strategy set after fit raises TypeError.
+        assert self.platt_ is not None  # the remaining fitted strategy_ is "pairwise-coupling"
         for m, s in enumerate(scores):
             r = pairwise_from_binary_scores(
-                s, pairs, T, a=self.platt_[m, :, 0], b=self.platt_[m, :, 1]  # type: ignore[index]
+                s, pairs, T, a=self.platt_[m, :, 0], b=self.platt_[m, :, 1]
             )
             n = self.pair_weights_ if self.coupling == "hastie-tibshirani" else None
             probs.append(couple(r, method=self.coupling, n=n))

@@ -419,6 +419,8 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
     ----------
     classes_ : ndarray of shape (n_classes,)
     n_features_in_ : int
+    kernel_ : str
+        The kernel as fitted (what the scores follow, whatever ``kernel`` is set to later).
     lambda_ : float
         Selected regularisation.
     sigma_ : float or None
@@ -551,17 +553,19 @@ class RLSClassifier(ClassifierMixin, BaseEstimator):
         self.sigma_ = sigma
         self.lambdas_ = lambdas
         self.loo_scores_ = loo_scores
+        # The kernel as fitted: scores follow it even if set_params changes kernel afterwards.
+        self.kernel_ = self.kernel
         # Linear scores X_test (X_fit^T c): O(d T) per row instead of O(n d).
-        self._primal = self.X_fit_.T @ self.dual_coef_ if self.kernel == "linear" else None
+        self._primal = self.X_fit_.T @ self.dual_coef_ if self.kernel_ == "linear" else None
         return self
 
     def _scores(self, X: Any) -> np.ndarray:
         check_is_fitted(self, "dual_coef_")
         X = validate_data(self, X, reset=False, dtype=np.float64)
-        if self.kernel == "linear":
+        if self._primal is not None:
             return X @ self._primal
-        # sigma_ is None only for a linear fit: set_params(kernel="rbf") after one raises TypeError here.
-        return rbf_kernel(X, self.X_fit_, sigma=self.sigma_) @ self.dual_coef_  # type: ignore[arg-type]
+        assert self.sigma_ is not None  # an RBF fit (kernel_) always sets sigma_
+        return rbf_kernel(X, self.X_fit_, sigma=self.sigma_) @ self.dual_coef_
 
     def decision_function(self, X: Any) -> np.ndarray:
         """One-vs-all scores ``K(X, X_fit_) @ dual_coef_``.
