@@ -6,6 +6,7 @@ import io
 import json
 import sys
 from collections.abc import Callable
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -114,6 +115,12 @@ def test_stream_panel_stacks_streams_of_any_length() -> None:
     assert stream_panel([clips[0], np.hstack([clips[1]] * 2)], AUDIO_RATE, length=16, n_bands=4).shape == (2, 4, 16)
 
 
+def test_a_fractional_rate_is_a_rate() -> None:
+    # Any Real is a rate: a Fraction was a TypeError from np.isfinite.
+    samples = np.zeros((20, 1))
+    assert np.array_equal(stream_series(samples, Fraction(SLOW_RATE)), stream_series(samples, SLOW_RATE))
+
+
 @pytest.mark.parametrize(
     ("samples", "rate", "kw", "where"),
     [
@@ -127,6 +134,7 @@ def test_stream_panel_stacks_streams_of_any_length() -> None:
         (np.zeros((4, 1)), -1.0, {}, "parameter rate"),
         (np.zeros((4, 1)), float("nan"), {}, "parameter rate"),
         (np.zeros((4, 1)), True, {}, "parameter rate"),
+        (np.zeros((4, 1)), Fraction(-1, 2), {}, "parameter rate"),
         (np.zeros((4, 1)), SLOW_RATE, {"length": 8}, "parameter length"),
         (np.zeros((4, 1)), AUDIO_RATE, {"n_bands": 0}, "parameter n_bands"),
     ],

@@ -26,6 +26,7 @@ featurizer per fold can compute :func:`stream_panel` once per context and use
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 from itertools import pairwise
@@ -77,13 +78,8 @@ def _check_rate(rate: Any) -> float | None:
     """``rate`` as a finite float > 0, or None (a slow stream); else a one-line error."""
     if rate is None:
         return None
-    if (
-        isinstance(rate, bool)
-        or not isinstance(rate, Real)
-        # numpy's stubs take no numbers.Real; a Real numpy cannot convert (a Fraction) raises TypeError here.
-        or not np.isfinite(rate)  # type: ignore[call-overload]
-        or rate <= 0
-    ):
+    # math.isfinite takes any Real (a Fraction too), where np.isfinite raised TypeError.
+    if isinstance(rate, bool) or not isinstance(rate, Real) or not math.isfinite(rate) or rate <= 0:
         raise DataFormatError(None, "parameter rate", f"expected a finite number > 0 (Hz) or None, got {rate!r}")
     return float(rate)
 
