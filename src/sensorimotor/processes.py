@@ -127,6 +127,23 @@ def _raise_terminated(signum: int, frame: Any) -> None:
 
 
 @contextlib.contextmanager
+def signal_handled(signum: int, handler: Any) -> Iterator[None]:
+    """Within the block, signal ``signum`` goes to ``handler`` (a function, ``SIG_IGN`` or ``SIG_DFL``).
+
+    The previous handler is restored afterwards. Outside the main thread, where no signal
+    handler can be set, the block runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signum, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signum, previous)
+
+
+@contextlib.contextmanager
 def sigterm_as_interrupt() -> Iterator[None]:
     """Within the block, SIGTERM raises :class:`TerminatedError` (in the main thread only).
 
@@ -134,14 +151,8 @@ def sigterm_as_interrupt() -> Iterator[None]:
     ``kill PID`` too: pools are stopped, temporary files removed. The previous handler is
     restored afterwards.
     """
-    if threading.current_thread() is not threading.main_thread():
+    with signal_handled(signal.SIGTERM, _raise_terminated):
         yield
-        return
-    previous = signal.signal(signal.SIGTERM, _raise_terminated)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 __all__ = [
@@ -150,6 +161,7 @@ __all__ = [
     "check_workers",
     "exit_with_parent",
     "init_worker",
+    "signal_handled",
     "sigterm_as_interrupt",
     "stop_pool",
 ]

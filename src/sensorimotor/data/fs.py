@@ -225,24 +225,35 @@ def _lstat(path: Path) -> os.stat_result | None:
         return None
 
 
+def json_marker(path: Path, *, max_bytes: int) -> dict[str, Any] | None:
+    """The JSON object in ``path`` if it is a regular file (not a link) of at most ``max_bytes``, else ``None``.
+
+    What a marker file of ours must be (a dataset's ``schema.json``, a run's ``run.json``):
+    anything else - missing, a link, a directory, too large, not JSON, not an object - is
+    no marker, never an error.
+    """
+    try:
+        st = os.lstat(path)
+        if not stat.S_ISREG(st.st_mode) or st.st_size > max_bytes:
+            return None
+        content = json.loads(path.read_bytes())
+    except (OSError, ValueError, RecursionError):
+        return None
+    return content if isinstance(content, dict) else None
+
+
 def empty_or_marked(root: Path, marker: str, format_name: str, *, max_bytes: int) -> bool:
     """Whether directory ``root`` is empty, or holds our JSON ``marker`` file of ``format_name``.
 
     The marker must be a regular file (not a link) of at most ``max_bytes`` holding a JSON
-    object whose ``"format"`` is ``format_name``: what says a directory is one of ours that
-    ``--overwrite`` may replace (a dataset's ``schema.json``, an export's ``export.json``).
+    object whose ``"format"`` is ``format_name`` (:func:`json_marker`): what says a directory
+    is one of ours that ``--overwrite`` may replace (a dataset's ``schema.json``, an export's
+    ``export.json``).
     """
     if not any(root.iterdir()):
         return True
-    f = root / marker
-    st = _lstat(f)
-    if st is None or not stat.S_ISREG(st.st_mode) or st.st_size > max_bytes:
-        return False
-    try:
-        content = json.loads(f.read_bytes())
-    except (OSError, ValueError):
-        return False
-    return isinstance(content, dict) and content.get("format") == format_name
+    content = json_marker(root / marker, max_bytes=max_bytes)
+    return content is not None and content.get("format") == format_name
 
 
 def _is_replaceable(root: Path) -> bool:

@@ -28,8 +28,6 @@ import logging
 import os
 import signal
 import socket
-import stat
-import threading
 import time
 import warnings
 import zipfile
@@ -47,7 +45,7 @@ import pyarrow.parquet as pq
 
 from sensorimotor import __version__
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.fs import atomic_open, atomic_write_text
+from sensorimotor.data.fs import atomic_open, atomic_write_text, json_marker
 from sensorimotor.data.store import dataset_fingerprint, legacy_dataset_fingerprint, open_dataset
 from sensorimotor.errors import SensorimotorError, SensorimotorWarning, one_line
 from sensorimotor.evaluation.results import ExperimentResult, Timing
@@ -55,7 +53,7 @@ from sensorimotor.experiments.base import Experiment, Unit, UnitOutput, get_expe
 from sensorimotor.experiments.metrics.check import check_metrics
 from sensorimotor.experiments.requirements import require_data
 from sensorimotor.optional import missing_extra
-from sensorimotor.processes import check_workers, init_worker, stop_pool
+from sensorimotor.processes import check_workers, init_worker, signal_handled, stop_pool
 from sensorimotor.progress import progress as progress_bar
 from sensorimotor.seeding import derive_seed
 
@@ -192,21 +190,9 @@ OUTPUT_KINDS: dict[str, tuple[str, str]] = {
 }
 
 
-def _json_object(path: Path, max_bytes: int = 16 << 20) -> dict[str, Any] | None:
-    """The JSON object in the regular file ``path`` (not a link, at most ``max_bytes``), or ``None``."""
-    try:
-        st = path.lstat()
-        if not stat.S_ISREG(st.st_mode) or st.st_size > max_bytes:
-            return None
-        content = json.loads(path.read_bytes())
-    except (OSError, ValueError, RecursionError):
-        return None
-    return content if isinstance(content, dict) else None
-
-
 def _is_ours(out: Path, kind: str) -> bool:
     """Whether the non-empty directory ``out`` is an output of ours of ``kind`` (its marker file says so)."""
-    marker = _json_object(out / OUTPUT_KINDS[kind][1])
+    marker = json_marker(out / OUTPUT_KINDS[kind][1], max_bytes=16 << 20)
     if marker is None:
         return False
     if kind == "run":
@@ -410,26 +396,6 @@ def _run_processes(
 
 
 @contextlib.contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """Within the block SIGINT is ignored, so that the processes started in it ignore it for good.
-
-    A terminal sends Ctrl-C to its whole process group, the LocalCluster's worker processes
-    included, and each of them would print a traceback. An ignored signal stays ignored across
-    ``exec``: started here, the workers leave Ctrl-C to this process, which closes the cluster.
-    A Ctrl-C while the workers start (seconds) is lost; the next one stops the run. Outside the
-    main thread, where no signal handler can be set, the block runs as it is.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
-
-
-@contextlib.contextmanager
 def _quiet_dask_logs() -> Iterator[None]:
     """Within the block, the log handlers of distributed (and its tornado) show critical records only.
 
@@ -558,7 +524,11 @@ def _dask_client(backend: Backend) -> tuple[Any, Any]:
         # The workers' own logs (a unit's error with its traceback, "Compute Failed") would
         # print around the one-line error that the runner raises; errors reach the user as
         # exceptions instead.
-        with _sigint_ignored():  # Ctrl-C is this process's to handle, not the workers'
+        # Ctrl-C is this process's to handle, not the workers': a terminal sends it to the whole
+        # process group, and each LocalCluster worker would print a traceback. An ignored signal
+        # stays ignored across exec, so workers started with SIGINT ignored leave it to this
+        # process, which closes the cluster (a Ctrl-C in the seconds they start is lost).
+        with signal_handled(signal.SIGINT, signal.SIG_IGN):
             cluster = LocalCluster(
                 n_workers=backend.workers,
                 threads_per_worker=1,
