@@ -26,6 +26,7 @@ from sensorimotor.data import (
     store_reader,
 )
 from sensorimotor.data.integrity import validate_dataset
+from sensorimotor.data.store_reader import dataset_fingerprint
 from sensorimotor.data.synthetic import make_synthetic_dataset
 
 
@@ -94,6 +95,31 @@ def test_validate_checks_one_generation_while_a_writer_commits(
     assert done == [n_commits]  # the writer did commit while validate read
     assert report.ok, report.problems
     assert not [w for w in report.warnings if "interrupted write" in w], report.warnings
+
+
+def test_the_fingerprint_is_of_one_generation_while_a_writer_commits(
+    stored: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Three commits right after the fingerprint read schema.json: its manifests are gone, and
+    # it starts again on the newest generation (it failed on a missing manifest before).
+    real: Callable[..., Any] = store_reader.read_schema
+    done: list[int] = []
+
+    def schema_then_commit(*args: Any, **kwargs: Any) -> Any:
+        out = real(*args, **kwargs)
+        if not done:
+            done.append(3)
+            with DatasetWriter(stored) as w:
+                for i in range(3):
+                    w.add(_interaction(i))
+                    w.commit()
+        return out
+
+    monkeypatch.setattr(store_reader, "read_schema", schema_then_commit)
+    seen = dataset_fingerprint(stored)
+    assert done == [3]
+    monkeypatch.undo()
+    assert seen == dataset_fingerprint(stored)
 
 
 def test_the_previous_generation_is_kept_and_the_one_before_removed(stored: Path) -> None:

@@ -260,9 +260,16 @@ def dataset_fingerprint(path: str | PathLike[str]) -> str:
         ``schema.json`` or a manifest differs from its recorded checksum.
     DatasetNotFoundError, DataFormatError
         ``path`` is not a (readable) dataset.
+    SensorimotorError
+        A writer committed :data:`GENERATION_RETRIES` generations while it was read.
     """
     root = Path(path)
-    schema = read_schema(root)
+    # One generation, whole: a writer appending meanwhile cannot mix two generations' manifests.
+    return read_one_generation(root, lambda schema: _fingerprint(root, schema))
+
+
+def _fingerprint(root: Path, schema: dict[str, Any]) -> str:
+    """:func:`dataset_fingerprint` of the generation that ``schema`` names."""
     files = schema["files"]
     h = hashlib.sha256(b"sensorimotor-dataset-fingerprint/2\n")
     h.update(_canonical_json({k: v for k, v in schema.items() if k not in _STORAGE_SCHEMA_KEYS}))
