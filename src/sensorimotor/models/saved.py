@@ -15,7 +15,6 @@ exhausting memory or the stack: :data:`MAX_JSON_BYTES` of ``model.json``, and
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import sys
@@ -89,14 +88,15 @@ MAX_RATE = 1e6
 
 
 def write_model_dir(out: Path, meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> Path:
-    """Write ``arrays.npz`` (compressed, plain arrays) and ``model.json`` into ``out``, each atomically."""
-    from sensorimotor.data.store import atomic_write_bytes
+    """Write ``arrays.npz`` (compressed, plain arrays) and ``model.json`` into ``out`` (made if missing), atomically."""
+    from sensorimotor.data.fs import atomic_open, atomic_write_text
 
-    buf = io.BytesIO()
-    # mypy matches **arrays against the allow_pickle flag too; no model names an array so.
-    np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
-    atomic_write_bytes(out / ARRAYS_FILE, buf.getvalue())
-    atomic_write_bytes(out / MODEL_FILE, (json.dumps(meta, indent=2) + "\n").encode())
+    out.mkdir(parents=True, exist_ok=True)
+    # Streamed into the temporary file: a large model is never held twice in memory.
+    with atomic_open(out / ARRAYS_FILE) as f:
+        # mypy matches **arrays against the allow_pickle flag too; no model names an array so.
+        np.savez_compressed(f, **arrays)  # type: ignore[arg-type]
+    atomic_write_text(out / MODEL_FILE, json.dumps(meta, indent=2) + "\n")
     return out
 
 
