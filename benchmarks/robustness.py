@@ -33,7 +33,7 @@ import sys
 import tempfile
 import time
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -104,15 +104,39 @@ def classify(case: Case, r: Run, before: dict[str, str]) -> str:
 
 
 # -- shared inputs ---------------------------------------------------------------------------
-def make_inputs(tmp: Path) -> dict[str, Path]:
-    """The example dataset, a recogniser and an active model fitted on it, and an empty home."""
-    ds = tmp / "ds"
-    subprocess.run(sm("data", "example", "--format", "csv-wav", ds, "--quiet"), check=True, capture_output=True)
-    model = tmp / "recognizer"
-    subprocess.run(sm("model", "fit", "--data", ds, "--out", model), check=True, capture_output=True)
-    active = tmp / "active"
-    subprocess.run(sm("model", "fit-active", "--data", ds, "--out", active, "--quiet"), check=True, capture_output=True)
-    return {"ds": ds, "recognizer": model, "active": active}
+class Inputs(Mapping[str, Path]):
+    """The example dataset, a recogniser and an active model fitted on it, each made when first asked for.
+
+    So ``--only CATEGORY`` fits only the models its cases use.
+    """
+
+    def __init__(self, tmp: Path) -> None:
+        self.tmp = tmp
+        self.made: dict[str, Path] = {}
+
+    def _make(self, key: str) -> Path:
+        out = self.tmp / key
+        if key == "ds":
+            argv = sm("data", "example", "--format", "csv-wav", out, "--quiet")
+        elif key == "recognizer":
+            argv = sm("model", "fit", "--data", self["ds"], "--out", out)
+        elif key == "active":
+            argv = sm("model", "fit-active", "--data", self["ds"], "--out", out, "--quiet")
+        else:
+            raise KeyError(key)
+        subprocess.run(argv, check=True, capture_output=True)
+        return out
+
+    def __getitem__(self, key: str) -> Path:
+        if key not in self.made:
+            self.made[key] = self._make(key)
+        return self.made[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(("ds", "recognizer", "active"))
+
+    def __len__(self) -> int:
+        return 3
 
 
 def copy_model(src: Path, dest: Path, edit: Callable[[dict], None] | None = None, arrays: bytes | None = None) -> Path:
@@ -166,7 +190,7 @@ def objects_json(ds: Path) -> list[str]:
 
 
 # -- the cases -------------------------------------------------------------------------------
-def output_cases(tmp: Path, inp: dict[str, Path]) -> list[Case]:
+def output_cases(tmp: Path, inp: Mapping[str, Path]) -> list[Case]:
     mine = tmp / "mine"
     mine.mkdir()
     (mine / "results.json").write_text('{"my": "own results"}\n')
@@ -189,7 +213,7 @@ def output_cases(tmp: Path, inp: dict[str, Path]) -> list[Case]:
     ]  # fmt: skip
 
 
-def model_cases(tmp: Path, inp: dict[str, Path]) -> list[Case]:
+def model_cases(tmp: Path, inp: Mapping[str, Path]) -> list[Case]:
     act, rec, ds = inp["active"], inp["recognizer"], inp["ds"]
     explore = lambda m: sm("explore", "--model", m, "--scene", "sinapov2011", "--out", tmp / "explored")  # noqa: E731
     recognize = lambda m: sm("model", "recognize", m, "--data", ds, "--object", "red_cup", "--trial", "1")  # noqa: E731
@@ -223,7 +247,7 @@ def model_cases(tmp: Path, inp: dict[str, Path]) -> list[Case]:
     return cases
 
 
-def name_cases(tmp: Path, inp: dict[str, Path]) -> list[Case]:
+def name_cases(tmp: Path, inp: Mapping[str, Path]) -> list[Case]:
     cases = []
     hostile = {
         "red_cup": "red\ncup", "blue_cup": "blue\rcup", "small_ball": "ball\u2028small", "large_ball": 'big,"ball"'
@@ -256,7 +280,7 @@ def name_cases(tmp: Path, inp: dict[str, Path]) -> list[Case]:
     return cases
 
 
-def environment_cases(tmp: Path, inp: dict[str, Path]) -> list[Case]:
+def environment_cases(tmp: Path, inp: Mapping[str, Path]) -> list[Case]:
     ds = inp["ds"]
     gone = tmp / "gone"
     latin = os.fsdecode(str(tmp).encode() + b"/latin\xe9")
@@ -302,7 +326,7 @@ def environment_cases(tmp: Path, inp: dict[str, Path]) -> list[Case]:
     return cases
 
 
-def other_cases(tmp: Path, inp: dict[str, Path]) -> list[Case]:
+def other_cases(tmp: Path, inp: Mapping[str, Path]) -> list[Case]:
     ds = inp["ds"]
     one = renamed_source(tmp / "one-src", {})
     rows = list(csv.reader((one / "manifest.csv").open(newline="", encoding="utf-8")))
@@ -357,7 +381,7 @@ def concurrent_case(tmp: Path) -> tuple[str, str, str]:
     return "correct", "data validate x10 during simulate: valid each time", ""
 
 
-def dask_cases(tmp: Path, inp: dict[str, Path]) -> list[Case]:
+def dask_cases(tmp: Path, inp: Mapping[str, Path]) -> list[Case]:
     return [
         Case("11 dask", "a scheduler with no worker, --dask-wait-for-workers 5", [], "refuse",
              shell=f"{PY} -m distributed.cli.dask_scheduler --port 0 --no-dashboard > '{tmp}/sched.log' 2>&1 & S=$!; "
@@ -369,7 +393,7 @@ def dask_cases(tmp: Path, inp: dict[str, Path]) -> list[Case]:
 
 
 #: Each maker of cases, with the categories of its cases (``--only`` skips the makers it leaves out).
-MAKERS: list[tuple[Callable[[Path, dict[str, Path]], list[Case]], tuple[str, ...]]] = [
+MAKERS: list[tuple[Callable[[Path, Mapping[str, Path]], list[Case]], tuple[str, ...]]] = [
     (output_cases, ("1 outputs",)),
     (model_cases, ("3 damaged models", "7 hostile models")),
     (name_cases, ("4 names", "5 math text", "6 terminal escapes")),
@@ -387,7 +411,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     with tempfile.TemporaryDirectory(prefix="robustness-") as t:
         tmp = Path(t)
-        inp = make_inputs(tmp)
+        inp = Inputs(tmp)
         cases: list[Case] = []
         for make, categories in MAKERS:
             if not args.only or any(args.only in c for c in categories):
