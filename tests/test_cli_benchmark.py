@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -28,7 +29,9 @@ def _error_line(capsys: pytest.CaptureFixture[str]) -> str:
     return err
 
 
-def test_benchmark_end_to_end(stores: list[Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_benchmark_end_to_end(
+    stores: list[Path], tmp_path: Path, capsys: pytest.CaptureFixture[str], report_pieces_check: Callable[..., None]
+) -> None:
     out = tmp_path / "bench"
     argv = ["benchmark", "--data", *map(str, stores), "--methods", "logreg,knn,default,cnn1d", "--out", str(out),
             "--quick", "--scheduler", "serial", "--quiet", "--set", "cnn_epochs=1"]  # fmt: skip
@@ -49,6 +52,7 @@ def test_benchmark_end_to_end(stores: list[Path], tmp_path: Path, capsys: pytest
     page = (out / "report.html").read_text()
     assert "width=device-width" in page and "overflow-x:auto" in page and "max-width:100%" in page
     assert "href='synthetic/report.html'" in page and (out / "synthetic" / "report.html").is_file()
+    report_pieces_check(out / "synthetic", absent=[])  # one dataset's report: every table shows
     # a second run resumes from the checkpoints and prints the same table
     assert main(argv) == 0
     assert capsys.readouterr().out.splitlines()[:7] == lines[:7]

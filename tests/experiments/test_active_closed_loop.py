@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +44,7 @@ def test_the_live_robot_repeats_the_stored_trials_and_makes_new_ones(simulated: 
     assert other.objects == sim.objects
 
 
-def test_active_in_closed_loop(simulated: Path, tmp_path: Path) -> None:
+def test_active_in_closed_loop(simulated: Path, tmp_path: Path, report_pieces_check: Callable[..., None]) -> None:
     r = run_experiment(
         "active", simulated, tmp_path / "r", overrides={"scene": "sinapov2011", "random_repeats": 2},
         scheduler="serial", show_progress=False,
@@ -57,6 +58,7 @@ def test_active_in_closed_loop(simulated: Path, tmp_path: Path) -> None:
     assert set(m["accuracy_within_budget"]) == set(POLICIES)
     for curve in m["accuracy_within_budget"].values():
         assert all(spent <= budget + 1e-9 for budget, _, spent in curve)
+    report_pieces_check(tmp_path / "r")
 
 
 def test_active_in_closed_loop_with_minirocket(

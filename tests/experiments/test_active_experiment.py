@@ -12,6 +12,8 @@ import pytest
 
 from sensorimotor.data import Dataset, build_dataset
 from sensorimotor.errors import DataRequirementError, SensorimotorError
+from sensorimotor.experiments.metrics import check_metrics
+from sensorimotor.experiments.metrics.active import ActiveMetrics
 from sensorimotor.experiments.runner import run_experiment
 from sensorimotor.report.sections_active import active_sections
 from sensorimotor.report.types import ReportInput
@@ -57,10 +59,11 @@ def _run(stored: Path, out: Path, **overrides: Any) -> dict[str, Any]:
 
 
 def test_object_query_costs_and_policies(
-    stored: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+    stored: Path, tmp_path: Path, headline_check: Callable[..., list[Any]], report_pieces_check: Callable[..., None]
 ) -> None:
     m = _run(stored, tmp_path / "r", query="object", confidence=0.5)
     (head,) = headline_check(tmp_path / "r")
+    report_pieces_check(tmp_path / "r")
     assert [r[0] for r in head.rows] == list(POLICIES)
     assert set(m["accuracy_at_stop"]) == set(POLICIES) == set(m["cost_to_decision"]) == set(m["accuracy_by_cost"])
     assert m["cost_source"].startswith("mean recorded duration")
@@ -122,6 +125,7 @@ def test_requirements(stored: Path, tmp_path: Path, overrides: dict[str, Any], m
 
 def test_report_sections(stored: Path, tmp_path: Path) -> None:
     m = _run(stored, tmp_path / "r", query="object")
+    check_metrics(ActiveMetrics, m)
     sections = active_sections(ReportInput(metrics=m, data={"name": "toy"}))
     assert [s.title for s in sections] == ["Summary", "Calibration", "First behaviour"]
     table = sections[0].tables[0]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +49,9 @@ def serial(features: Path, serial_dir: Path):
     return run_experiment("benchmark", features, serial_dir, scheduler="serial", overrides=OVERRIDES)
 
 
-def test_methods_on_identical_folds(serial) -> None:
+def test_methods_on_identical_folds(serial, serial_dir: Path, report_pieces_check: Callable[..., None]) -> None:
     m = serial.metrics
+    report_pieces_check(serial_dir, absent=[])  # the methods' table, and the hyperparameters the classifiers chose
     assert m["target"] == "object" and m["n_folds"] == 3 and m["n_classes"] == 6
     for name in METHODS:
         v = m["methods"][name]

@@ -55,11 +55,16 @@ def test_session_draws_and_summed_accuracy() -> None:
 
 
 def test_runs_every_figure_and_writes_the_report(
-    dataset_dir: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+    dataset_dir: Path,
+    tmp_path: Path,
+    headline_check: Callable[..., list[Any]],
+    report_pieces_check: Callable[..., None],
 ) -> None:
     res = run_experiment("higy2016", dataset_dir, tmp_path / "a", scheduler="serial", overrides=TINY, seed=1)
     m = res.metrics
     (head,) = headline_check(tmp_path / "a")
+    # Some context tells every object pair of this run apart 100%: no table of hard pairs (a paragraph says so).
+    report_pieces_check(tmp_path / "a", absent=["hard_pairs_table"])
     assert [r[0] for r in head.rows] == list(m["accuracy_by_strategy"])
     assert m["n_objects"] == 4 and m["n_sessions"] == 28 and m["n_test"] == 12 and m["n_train"] == 16
     assert m["procedures"] == ["lift", "shake"]

@@ -16,12 +16,16 @@ from sensorimotor.report import write_report
 
 @pytest.mark.realdata
 def test_category_recognition_quick(
-    shared_data: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+    shared_data: Path,
+    tmp_path: Path,
+    headline_check: Callable[..., list[Any]],
+    report_pieces_check: Callable[..., None],
 ) -> None:
     data = import_dataset("cy101-bins", shared_data / "cy101-tatiya-bins", tmp_path / "cy101")
     r = run_experiment("recognition", data, tmp_path / "out", quick=True, workers=2)
     m = r.metrics
     (head,) = headline_check(tmp_path / "out")
+    report_pieces_check(tmp_path / "out")
     assert head.rows[0][0] == "stacked (reported)"
     # Three behaviours x four modalities x five object folds, and each fold's calibration.
     assert r.timing.units == 3 * 4 * 5 + 5

@@ -8,6 +8,7 @@ modality names.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,9 @@ def _write_source(src: Path, *, n_objects: int = 6, n_trials: int = 3, seed: int
     return src
 
 
-def test_import_info_and_recognition(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_import_info_and_recognition(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], report_pieces_check: Callable[..., None]
+) -> None:
     src = _write_source(tmp_path / "src")
     data = tmp_path / "data"
     assert main(["data", "import", "features-csv", str(src), str(data), "--quiet"]) == 0
@@ -64,3 +67,4 @@ def test_import_info_and_recognition(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert min(v["mean"] for v in by_context.values()) > 0.6
     assert metrics["accuracy_all_behaviors"]["mean"] > 0.9
     assert (out / "report.html").is_file()
+    report_pieces_check(out)

@@ -373,17 +373,20 @@ def test_an_experiment_without_a_typed_config_is_refused() -> None:
     assert "untyped-demo" not in EXPERIMENTS
 
 
-def test_the_config_class_is_the_experiments_type_argument() -> None:
+def test_the_config_class_and_metrics_contract_are_the_experiments_type_arguments() -> None:
+    from typing import TypedDict, is_typeddict
+
     from sensorimotor.experiments.base import Experiment
+    from sensorimotor.experiments.metrics.recognition import RecognitionMetrics
     from sensorimotor.experiments.recognition import RecognitionConfig
     from sensorimotor.experiments.sinapov2011 import Sinapov2011Config
 
     for name, cls in EXPERIMENTS.items():
         (base,) = [b for b in cls.__orig_bases__ if getattr(b, "__origin__", None) is Experiment]
-        assert base.__args__ == (cls.Config,), name
+        assert base.__args__ == (cls.Config, cls.Metrics) and is_typeddict(cls.Metrics), name
         assert type(get_experiment(name).make_config({})) is cls.Config
 
-    class Typed(Experiment[RecognitionConfig]):
+    class Typed(Experiment[RecognitionConfig, RecognitionMetrics]):
         name = "typed-demo"
         summary = "a typed configuration"
 
@@ -396,11 +399,24 @@ def test_the_config_class_is_the_experiments_type_argument() -> None:
         def summarize(self, dataset, config, outputs):
             raise AssertionError
 
-    assert Typed.Config is RecognitionConfig
-    with pytest.raises(TypeError, match=r"Config = .*Sinapov2011Config.*Experiment\[RecognitionConfig\]"):
+    assert Typed.Config is RecognitionConfig and Typed.Metrics is RecognitionMetrics
+    with pytest.raises(TypeError, match=r"Config = .*Sinapov2011Config.*Experiment\[RecognitionConfig, \.\.\.\]"):
 
-        class Mismatched(Experiment[RecognitionConfig]):
+        class Mismatched(Experiment[RecognitionConfig, RecognitionMetrics]):
             Config = Sinapov2011Config
+
+    with pytest.raises(TypeError, match="names no TypedDict of metrics"):
+
+        class Untyped(Experiment[RecognitionConfig, dict]):  # type: ignore[type-var]
+            pass
+
+    class Other(TypedDict):
+        value: int
+
+    with pytest.raises(TypeError, match="names no ExperimentConfig"):
+
+        class NoConfig(Experiment[Other, Other]):  # type: ignore[type-var]
+            pass
 
 
 def test_a_run_recorded_with_the_old_fingerprint_still_resumes(dataset: Path, tmp_path: Path) -> None:

@@ -25,11 +25,15 @@ def dataset_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_runs_every_protocol_and_reports(
-    dataset_dir: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+    dataset_dir: Path,
+    tmp_path: Path,
+    headline_check: Callable[..., list[Any]],
+    report_pieces_check: Callable[..., None],
 ) -> None:
     res = run_experiment("sinapov2011", dataset_dir, tmp_path / "out", scheduler="serial", overrides=SMALL)
     m = res.metrics
     (head,) = headline_check(tmp_path / "out")
+    report_pieces_check(tmp_path / "out", absent=["peers_summary_table", "peers_table"])  # no peers
     assert [r[0] for r in head.rows][-3:] == [f"{n} behaviour{'s' if n > 1 else ''}, combined (Fig. 11)"
                                               for n in (1, 2, 3)]  # fmt: skip
     t1 = m["table1"]

@@ -103,11 +103,15 @@ def test_thresholds_convert_to_the_data_units() -> None:
 
 
 def test_runs_every_figure_resumes_and_writes_the_report(
-    dataset_dir: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+    dataset_dir: Path,
+    tmp_path: Path,
+    headline_check: Callable[..., list[Any]],
+    report_pieces_check: Callable[..., None],
 ) -> None:
     res = run_experiment("sinapov2016", dataset_dir, tmp_path / "a", scheduler="serial", overrides=TINY, seed=1)
     m = res.metrics
     (head,) = headline_check(tmp_path / "a")
+    report_pieces_check(tmp_path / "a", absent=[])
     assert [r[0] for r in head.rows] == ["weight", "height"]
     # fingers only with grasp (the dataset has none), so lift/torque and press/audio are the contexts
     assert m["contexts"] == ["lift/torque", "press/audio"]

@@ -58,7 +58,10 @@ def test_pairs_and_folds(dataset_dir: Path) -> None:
 
 @needs_torch
 def test_runs_projections_and_shared_sweep(
-    dataset_dir: Path, tmp_path: Path, headline_check: Callable[..., list[Any]]
+    dataset_dir: Path,
+    tmp_path: Path,
+    headline_check: Callable[..., list[Any]],
+    report_pieces_check: Callable[..., None],
 ) -> None:
     res = run_experiment("tatiya2019", dataset_dir, tmp_path / "a", scheduler="serial", overrides=TINY, seed=1)
     (p,) = res.metrics["projections"]
@@ -82,6 +85,11 @@ def test_runs_projections_and_shared_sweep(
 
     html = write_report(tmp_path / "a").read_text()
     assert "minimum-delta" in html and "kernel-ridge" in html and "Fig. 5" in html
+    # One projection (too few for Fig. 8's fit), no checkpoints; the sweep's pieces are the other mode's.
+    sweep_pieces = ["shared_sweep_table", "shared_sweep_figure"]
+    report_pieces_check(
+        tmp_path / "a", absent=[*sweep_pieces, "rmse_figure", "training_length_table", "training_length_figure"]
+    )
     pca = res.metrics["pca"]
     assert len(pca["real"]) == len(pca["real_labels"]) == 2 * 3 * 3 and len(pca["real"][0]) == 2
     again = run_experiment("tatiya2019", dataset_dir, tmp_path / "b", scheduler="serial", overrides=TINY, seed=1)
@@ -96,6 +104,9 @@ def test_runs_projections_and_shared_sweep(
     )
     assert list(sweep.metrics["shared_sweep"]) == ["1", "4"]
     assert "Fig. 6" in write_report(tmp_path / "c").read_text()
+    projection_pieces = ["top_projections_table", "authors_top_table", "delta_heatmaps", "rmse_figure", "pca_figure"]
+    later = ["training_length_table", "training_length_figure", "concatenated_table"]
+    report_pieces_check(tmp_path / "c", absent=[*projection_pieces, *later])
 
 
 @needs_torch

@@ -8,6 +8,8 @@ from pathlib import Path
 import pytest
 
 from sensorimotor.evaluation.leaderboard import BenchmarkResult, DatasetEntry, build_benchmark_result
+from sensorimotor.experiments.metrics import check_metrics
+from sensorimotor.experiments.metrics.benchmark import BenchmarkMetrics, MethodMetrics
 from sensorimotor.experiments.runner import RESULTS_FILE
 from sensorimotor.report.benchmark_page import (
     benchmark_sections,
@@ -34,12 +36,13 @@ def _ran(values: list[float], **extra) -> dict:
     return {
         "status": "ran", "summary": "s", "reads": "features", "fusion": "weighted-product", "contexts": ["lift/audio"],
         "folds": list(range(len(values))), "accuracy": _spread(values), "ece": _spread([0.1] * len(values)),
-        "seconds": 2.0, "seconds_per_fold": _spread([1.0] * len(values)), **extra,
+        "seconds": 2.0, "seconds_prepare": 0.0, "seconds_per_fold": _spread([1.0] * len(values)), **extra,
     }  # fmt: skip
 
 
 @pytest.fixture
-def one_dataset() -> ReportInput:
+def one_dataset() -> ReportInput[BenchmarkMetrics]:
+    """The report's input, its metrics held to the experiment's contract first."""
     methods = {
         "logreg": _ran([0.8, 1.0], selected={"lift/audio": {"C": [1.0, 10.0]}}),
         "default": _ran([0.8, 1.0], ece_calibrated=_spread([0.05, 0.05])),
@@ -47,10 +50,11 @@ def one_dataset() -> ReportInput:
     }
     metrics = {"target": "object", "dataset": "tiny", "n_objects": 4, "n_classes": 4, "chance": 0.25, "n_folds": 2,
                "contexts": ["lift/audio"], "hyperparameter_selection": True, "methods": methods}  # fmt: skip
+    check_metrics(BenchmarkMetrics, metrics)
     return ReportInput(metrics)
 
 
-def test_one_dataset_sections(one_dataset: ReportInput) -> None:
+def test_one_dataset_sections(one_dataset: ReportInput[BenchmarkMetrics]) -> None:
     assert ci_percent({"values": [0.8, 1.0]}) == "90.0 ± 127.1"
     assert ci_percent({"values": [0.5]}) == "50.0 ± n/a" and ci_percent(None) == "—"
     table = methods_table(one_dataset)
@@ -69,9 +73,12 @@ def result() -> BenchmarkResult:
     base = {"a": [0.9, 0.95, 1.0], "b": [0.6, 0.7, 0.8], "c": [0.3, 0.4, 0.5]}
     metrics = {
         d.name: {m: _ran([v - 0.05 * i for v in vals]) for m, vals in base.items()}
-        | {"s": {"status": "inapplicable", "reason": "reads raw streams"}}
+        | {"s": {"status": "inapplicable", "summary": "S", "reason": "reads raw streams"}}
         for i, d in enumerate(datasets[:3])
     }
+    for by_method in metrics.values():  # each method's as a benchmark run's results.json holds it
+        for name, v in by_method.items():
+            check_metrics(MethodMetrics, v, where=name)
     methods = [("a", "A"), ("b", "B"), ("c", "C"), ("s", "S")]
     return build_benchmark_result(version="0", config={"target": "object"}, datasets=datasets, methods=methods,
                                   metrics=metrics, timing={"wall_seconds": 1.0, "data_seconds": 0.5})  # fmt: skip

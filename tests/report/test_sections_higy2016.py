@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from sensorimotor.experiments.metrics import check_metrics
+from sensorimotor.experiments.metrics.higy2016 import Higy2016Metrics
 from sensorimotor.report import sections_higy2016 as hg
 from sensorimotor.report.types import ReportInput
 
@@ -14,22 +16,31 @@ def _s(mean: float, std: float = 0.0) -> dict[str, Any]:
     return {"mean": mean, "std": std, "values": [mean]}
 
 
+def _pair(a: str, b: str, best: float, winners: list[str], by_context: dict[str, float]) -> dict[str, Any]:
+    return {"pair": [a, b], "best_accuracy": best, "best_modalities": winners, "accuracy_by_modality": by_context}
+
+
 def _metrics(**changes: Any) -> dict[str, Any]:
     m: dict[str, Any] = {
         "n_objects": 3,
         "chance": 1 / 3,
         "procedure": "grasp",
         "procedures": ["grasp", "weigh"],
+        "contexts": {"grasp": ["fingers/fourier", "ft/snapshot"], "weigh": ["ft/snapshot"]},
         "n_sessions": 10,
         "n_sessions_dropped": 1,
         "n_train": 21,
         "n_test": 6,
         "accuracy_by_modality": {"fingers/fourier": _s(0.6, 0.1), "ft/snapshot": _s(0.8)},
+        "accuracy_by_context": {
+            "grasp": {"fingers/fourier": _s(0.6, 0.1), "ft/snapshot": _s(0.8)},
+            "weigh": {"ft/snapshot": _s(0.7)},
+        },
         "best_single": "ft/snapshot",
         "pair_table": [
-            {"pair": ["a", "b"], "best_accuracy": 1.0, "best_modalities": ["ft/snapshot"]},
-            {"pair": ["a", "c"], "best_accuracy": 0.75, "best_modalities": ["fingers/fourier", "ft/snapshot"]},
-            {"pair": ["b", "c"], "best_accuracy": 0.5, "best_modalities": ["ft/snapshot"]},
+            _pair("a", "b", 1.0, ["ft/snapshot"], {"fingers/fourier": 0.5, "ft/snapshot": 1.0}),
+            _pair("a", "c", 0.75, ["fingers/fourier", "ft/snapshot"], {"fingers/fourier": 0.75, "ft/snapshot": 0.75}),
+            _pair("b", "c", 0.5, ["ft/snapshot"], {"fingers/fourier": 0.25, "ft/snapshot": 0.5}),
         ],
         "pair_best_share": {"fingers/fourier": 0.25, "ft/snapshot": 0.75},
         "pair_best_mean": 0.75,
@@ -44,6 +55,7 @@ def _metrics(**changes: Any) -> dict[str, Any]:
             "modality": {"ft/snapshot": {"1": _s(0.8), "2": _s(0.9)}},
             "procedure": {"all": {"1": _s(0.97), "2": _s(1.0), "8": _s(1.0)}},
         },
+        "unit_seconds": _s(1.5),
         "shape_checks": [{"fact": "fusion helps", "paper": "yes", "ours": "90 > 80", "holds": True}],
     }
     m.update(changes)
@@ -64,8 +76,11 @@ CONFIG = {
 }
 
 
-def _run(**changes: Any) -> ReportInput:
-    return ReportInput(_metrics(**changes), CONFIG, {"accuracy_by_procedure": {"all": 99.0}})
+def _run(**changes: Any) -> ReportInput[Higy2016Metrics]:
+    """The report's input, its metrics held to the experiment's contract first."""
+    metrics = _metrics(**changes)
+    check_metrics(Higy2016Metrics, metrics)
+    return ReportInput(metrics, CONFIG, {"accuracy_by_procedure": {"all": 99.0}})
 
 
 def test_intro_names_the_procedures_and_the_source() -> None:

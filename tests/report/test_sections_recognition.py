@@ -6,6 +6,8 @@ from typing import Any
 
 import pytest
 
+from sensorimotor.experiments.metrics import check_metrics
+from sensorimotor.experiments.metrics.recognition import RecognitionMetrics
 from sensorimotor.report import sections_recognition as rec
 from sensorimotor.report.types import ReportInput
 
@@ -16,7 +18,8 @@ def _s(mean: float, std: float = 0.0) -> dict[str, Any]:
     return {"mean": mean, "std": std, "values": [mean]}
 
 
-def _run(dataset: str = "cy101-small", reference: bool = True) -> ReportInput:
+def _run(dataset: str = "cy101-small", reference: bool = True) -> ReportInput[RecognitionMetrics]:
+    """The report's input, its metrics held to the experiment's contract first (no calibration, no selection)."""
     metrics = {
         "target": "object",
         "chance": 0.25,
@@ -30,7 +33,12 @@ def _run(dataset: str = "cy101-small", reference: bool = True) -> ReportInput:
             "sum": {"by_behavior": {"lift": _s(0.7), "drop": _s(0.6)}, "all_behaviors": _s(0.8)},
             "weighted": {"by_behavior": {"lift": _s(0.75)}, "all_behaviors": _s(0.85)},
         },
+        "calibration": "none",
+        "ece_all_behaviors": 0.1,
+        "calibration_by_rule": {},
+        "selected_params": {},
     }
+    check_metrics(RecognitionMetrics, metrics)
     config = {"target": "object", "classifier": "svm", "fusion": "weighted"}
     ref = (
         {

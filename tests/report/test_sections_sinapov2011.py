@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from sensorimotor.experiments.metrics import check_metrics
+from sensorimotor.experiments.metrics.sinapov2011 import Sinapov2011Metrics
 from sensorimotor.report import sections_sinapov2011 as s11
 from sensorimotor.report.types import ReportInput
 
@@ -19,6 +21,7 @@ def _metrics(**changes: Any) -> dict[str, Any]:
         "n_objects": 4,
         "chance": 0.25,
         "n_folds": 5,
+        "modalities": {"audio": "audio", "torque": "proprioception"},
         "table1": {
             "lift": {"audio": _s(0.5), "combined": _s(0.8, 0.1)},
             "drop": {"audio": _s(0.6), "combined": _s(0.9)},
@@ -26,26 +29,44 @@ def _metrics(**changes: Any) -> dict[str, Any]:
         },
         "reliability_by_context": {"lift/audio": _s(0.4), "drop/audio": _s(0.5)},
         "accuracy_by_n_behaviors": {"1": _s(0.8), "2": _s(0.9, 0.02)},
+        "accuracy_by_behavior_set": {"lift": 0.75, "drop": 0.85, "lift+drop": 0.9},
         "accuracy_by_n_objects": {
             "combined": {"lift": {"2": _s(1.0), "4": _s(0.8)}, "drop": {"2": _s(0.9), "4": _s(0.7)}}
         },
         "accuracy_by_n_objects_mean": {"audio": {"2": _s(0.9), "4": _s(0.6)}, "combined": {"2": _s(1.0), "4": _s(0.8)}},
         "ri_same_vs_different": {
             "by_condition": {
-                "audio": {"same": _s(0.02), "different": _s(0.05)},
-                "combined": {"same": _s(0.03), "different": _s(None)},
-            }
+                "audio": {
+                    "single": {"lift": 0.5, "drop": 0.6},
+                    "same": _s(0.02),
+                    "different": _s(0.05),
+                    "same_by_behavior": {"lift": 0.02, "drop": 0.02},
+                    "different_by_pair": {"lift+drop": 0.05},
+                },
+                "combined": {
+                    "single": {"lift": 0.8, "drop": 0.9},
+                    "same": _s(0.03),
+                    "different": _s(None),
+                    "same_by_behavior": {"lift": 0.03, "drop": 0.03},
+                    "different_by_pair": {"lift+drop": None},
+                },
+            },
+            "condition": "combined",
+            "same": _s(0.03),
+            "different": _s(None),
         },
         "disagreement_points": [
             {"condition": "audio", "pair": "lift+drop", "disagreement": 0.2, "improvement": 0.05},
             {"condition": "combined", "pair": "lift+drop", "disagreement": 0.1, "improvement": 0.01},
         ],
         "disagreement_fit": {"slope": 0.4, "intercept": -0.01, "r": 0.5, "p": 0.03, "r_by_condition": {"audio": 0.6}},
+        "disagreement_fit_r": 0.5,
         "active_vs_random_by_k": {
             "k": [1, 2],
             "active": [0.8, 0.95],
             "random": [0.7, float("nan")],
             "best_fixed": [0.75, 0.9],
+            "best_fixed_orders": [["lift", "drop"], ["drop", "lift"]],
             "active_first": {"lift": 3, "drop": 0, "shake": 5},
         },
         "modality_units": {
@@ -73,8 +94,11 @@ REFERENCE = {
 }
 
 
-def _run(**changes: Any) -> ReportInput:
-    return ReportInput(_metrics(**changes), CONFIG, REFERENCE, {"name": "tiny"})
+def _run(**changes: Any) -> ReportInput[Sinapov2011Metrics]:
+    """The report's input, its metrics held to the experiment's contract first."""
+    metrics = _metrics(**changes)
+    check_metrics(Sinapov2011Metrics, metrics)
+    return ReportInput(metrics, CONFIG, REFERENCE, {"name": "tiny"})
 
 
 def test_intro_has_one_line_per_modality() -> None:
@@ -112,8 +136,8 @@ def test_improvement_table_compares_different_and_same() -> None:
 def test_improvement_figure_needs_conditions() -> None:
     fig = s11.improvement_figure(_run())
     assert fig is not None and fig.png.startswith(PNG)
-    assert s11.improvement_figure(_run(ri_same_vs_different=None)) is None
-    assert s11.improvement_table(_run(ri_same_vs_different=None)).rows == []
+    assert s11.improvement_figure(_run(ri_same_vs_different={})) is None  # the pair protocol did not run
+    assert s11.improvement_table(_run(ri_same_vs_different={})).rows == []
 
 
 def test_fit_paragraph_and_figure_need_a_fit() -> None:
@@ -135,16 +159,15 @@ def test_online_table_and_first_choices() -> None:
 
 def test_objects_figures() -> None:
     fig9 = s11.objects_figure(_run())
-    assert fig9 is not None and fig9.name == "accuracy_by_n_objects" and "(combined)" in fig9.caption
-    assert s11.objects_figure(_run(accuracy_by_n_objects={})) is None
+    assert fig9.name == "accuracy_by_n_objects" and "(combined)" in fig9.caption and fig9.png.startswith(PNG)
     assert s11.objects_mean_figure(_run()).png.startswith(PNG)
 
 
 def test_peers_table_names_the_best_method() -> None:
     assert s11.peers_table(_run()) is None
-    peers = {
-        "ours": {"lift": {"audio": _s(0.5), "combined": _s(0.9)}},
-        "dtw-knn": {"lift": {"audio": _s(0.7)}},
+    peers = {  # every method has a row for every behaviour, "drop" an empty one here
+        "ours": {"lift": {"audio": _s(0.5), "combined": _s(0.9)}, "drop": {}},
+        "dtw-knn": {"lift": {"audio": _s(0.7)}, "drop": {}},
     }
     t = s11.peers_table(_run(peers=peers))
     assert t is not None and t.header == [

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from sensorimotor.experiments.metrics import check_metrics
+from sensorimotor.experiments.metrics.sinapov2016 import Sinapov2016Metrics
 from sensorimotor.report import sections_sinapov2016 as s16
 from sensorimotor.report.types import ReportInput
 
@@ -22,6 +24,8 @@ def _metrics(**changes: Any) -> dict[str, Any]:
         "thresholds": {"weight": 0.123456, "height": 2.0},
         "units": {"weight": "kg", "height": "cm"},
         "main_method": "structural",
+        "positive_series_available": {"weight": 40.0, "height": 24.0},
+        "series_distinct": {"weight": True, "height": True},
         "order_recognition": {"weight": {"knn": 0.9, "tree": 0.8}, "height": {"knn": 0.6, "tree": 0.7}},
         "order_recognition_std": {"weight": {"knn": 0.01}},
         "order_recognition_by_method": {
@@ -63,9 +67,16 @@ def _metrics(**changes: Any) -> dict[str, Any]:
         },
         "spearman_best": {"structural": {"weight": 0.81, "height": 0.33}, "spectral": {"weight": 0.5, "height": 0.1}},
         "n_clusters": {"structural": {"lift/audio": 4, "drop/torque": 3}},
+        "cluster_means": {
+            "lift/audio": {"sizes": [2, 1], "means": {"weight": [0.1, 0.25], "height": [5.0, 3.0]}},
+            "drop/torque": {"sizes": [3], "means": {"weight": [0.15], "height": [4.0]}},
+        },
         "example_orders": {
             "weight": {"context": "lift/audio", "rho": 0.81, "clusters": [["a", "b"], ["c"]], "means": [0.1, 0.25]}
         },
+        "discovery_seconds": {"structural": _s(1.5), "spectral": _s(0.01)},
+        "unit_seconds": _s(1.6),
+        "summary_seconds": 0.02,
         "shape_checks": [{"fact": "weight orders", "paper": "yes", "ours": "0.81", "holds": True}],
     }
     m.update(changes)
@@ -90,8 +101,11 @@ REFERENCE = {
 }
 
 
-def _run(**changes: Any) -> ReportInput:
-    return ReportInput(_metrics(**changes), CONFIG, REFERENCE, {"name": "tiny"})
+def _run(**changes: Any) -> ReportInput[Sinapov2016Metrics]:
+    """The report's input, its metrics held to the experiment's contract first."""
+    metrics = _metrics(**changes)
+    check_metrics(Sinapov2016Metrics, metrics)
+    return ReportInput(metrics, CONFIG, REFERENCE, {"name": "tiny"})
 
 
 def test_intro_lists_thresholds_in_the_data_units() -> None:

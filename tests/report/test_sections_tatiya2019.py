@@ -6,6 +6,8 @@ from typing import Any
 
 import pytest
 
+from sensorimotor.experiments.metrics import check_metrics
+from sensorimotor.experiments.metrics.tatiya2019 import Tatiya2019Metrics
 from sensorimotor.report import sections_tatiya2019 as ta
 from sensorimotor.report.types import ReportInput
 
@@ -38,6 +40,7 @@ PROJECTIONS = [
 
 
 def _metrics(**changes: Any) -> dict[str, Any]:
+    """A projections run's metrics; a change to None removes the key (one of the other mode)."""
     m: dict[str, Any] = {
         "mode": "projections",
         "classifier": "svm",
@@ -50,7 +53,7 @@ def _metrics(**changes: Any) -> dict[str, Any]:
         },
     }
     m.update(changes)
-    return m
+    return {k: v for k, v in m.items() if v is not None}
 
 
 CONFIG = {
@@ -67,8 +70,11 @@ REFERENCE = {
 }
 
 
-def _run(**changes: Any) -> ReportInput:
-    return ReportInput(_metrics(**changes), CONFIG, REFERENCE)
+def _run(**changes: Any) -> ReportInput[Tatiya2019Metrics]:
+    """The report's input, its metrics held to the experiment's contract first."""
+    metrics = _metrics(**changes)
+    check_metrics(Tatiya2019Metrics, metrics)
+    return ReportInput(metrics, CONFIG, REFERENCE)
 
 
 def test_intro() -> None:
@@ -150,6 +156,7 @@ def test_concatenated_table() -> None:
         "sources": ["lift-audio", "lift-haptic"],
         "concatenated": PROJECTIONS[0],
         "best_single": PROJECTIONS[2],
+        "n_single_sources": 2,
     }
     t = ta.concatenated_table(_run(concatenated=[row, dict(row, best_single=None)]))
     assert t is not None
@@ -161,16 +168,20 @@ def test_concatenated_table() -> None:
 
 def test_shared_sweep_mode() -> None:
     sweep = {
-        "1": {"accuracy_truth": _s(0.9), "accuracy_projected": _s(0.4, 0.6)},
-        "4": {"accuracy_truth": _s(0.9), "accuracy_projected": _s(0.8)},
+        "1": dict(PROJECTIONS[0], accuracy_truth=_s(0.9), accuracy_projected=_s(0.4, 0.6)),
+        "4": dict(PROJECTIONS[0], accuracy_truth=_s(0.9), accuracy_projected=_s(0.8)),
     }
-    run = _run(mode="shared-sweep", shared_sweep=sweep, projections=None)
+    run = _run(mode="shared-sweep", shared_sweep=sweep, projections=None, by_method=None)
     assert [list(r) for r in ta.shared_sweep_table(run).rows] == [
         [1, "90.0 ± 0.0", "50.0 ± 10.0"],
         [4, "90.0 ± 0.0", "80.0 ± 0.0"],
     ]
     (sec,) = ta.tatiya2019_sections(run)
     assert sec.title == "Fig. 6: shared categories" and [f.name for f in sec.figures] == ["shared_sweep"]
+    # Each mode's pieces give nothing on the other mode's metrics.
+    assert ta.top_projections_table(run) is None and ta.authors_top_table(run) is None
+    assert ta.delta_heatmaps(run) == [] and ta.rmse_figure(run) is None
+    assert ta.shared_sweep_table(_run()) is None and ta.shared_sweep_figure(_run()) is None
 
 
 @pytest.mark.parametrize("extra", [{}, {"concatenated": []}])

@@ -13,7 +13,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, cast
+from typing import Any, NotRequired, TypedDict, cast
 
 import numpy as np
 from scipy import stats
@@ -31,6 +31,29 @@ from sensorimotor.tasks.interactive import (
 )
 from sensorimotor.tasks.online import evaluate_orders
 from sensorimotor.tasks.peers import PEERS, PeerSpec
+
+
+class DisagreementPoint(TypedDict):
+    """Fig. 13: one pair of behaviours under one condition, how often they disagree and what fusing them gains."""
+
+    condition: str
+    #: The two behaviours, joined by ``+``.
+    pair: str
+    disagreement: float
+    #: Accuracy of the pair fused less the mean of the two alone (a fraction, may be negative).
+    improvement: float
+
+
+class DisagreementFit(TypedDict):
+    """Fig. 13's line of improvement on disagreement: every key, or none (fewer than 3 points, or one disagreement)."""
+
+    #: All five keys, or an empty mapping where no line fits.
+    slope: NotRequired[float]
+    intercept: NotRequired[float]
+    r: NotRequired[float]
+    p: NotRequired[float]
+    #: r per condition, each condition with at least 3 points of more than one disagreement.
+    r_by_condition: NotRequired[dict[str, float]]
 
 
 @dataclass(frozen=True)
@@ -187,7 +210,7 @@ def _disagreement_unit(run: RunOutputs, params: Mapping[str, Any]) -> UnitOutput
         parts = [s10[(b, m)] for m in ms if (b, m) in s10]
         if parts:
             single[b] = run.correct(parts)
-    points = []
+    points: list[DisagreementPoint] = []
     for bi, bj in itertools.combinations(single, 2):
         (ci, pi), (cj, pj) = single[bi], single[bj]
         both = pi & pj
@@ -199,26 +222,26 @@ def _disagreement_unit(run: RunOutputs, params: Mapping[str, Any]) -> UnitOutput
     return UnitOutput({"points": points})
 
 
-def fit_disagreement(points: list[Mapping[str, Any]], conditions: Sequence[str]) -> dict[str, Any]:
+def fit_disagreement(points: Sequence[DisagreementPoint], conditions: Sequence[str]) -> DisagreementFit:
     """Fig. 13's line: improvement against disagreement over every point, and r per condition."""
     x = np.array([p["disagreement"] for p in points])
     y = np.array([p["improvement"] for p in points])
     if len(points) < 3 or np.ptp(x) == 0:  # no line through one x (scipy refuses it)
         return {}
     lr = stats.linregress(x, y)
-    fit: dict[str, Any] = {
-        "slope": float(lr.slope),
-        "intercept": float(lr.intercept),
-        "r": float(lr.rvalue),
-        "p": float(lr.pvalue),
-    }
-    fit["r_by_condition"] = {}
+    r_by_condition: dict[str, float] = {}
     for cond in conditions:
         xs = np.array([p["disagreement"] for p in points if p["condition"] == cond])
         ys = np.array([p["improvement"] for p in points if p["condition"] == cond])
         if xs.size >= 3 and np.ptp(xs) > 0:
-            fit["r_by_condition"][cond] = float(stats.linregress(xs, ys).rvalue)
-    return fit
+            r_by_condition[cond] = float(stats.linregress(xs, ys).rvalue)
+    return {
+        "slope": float(lr.slope),
+        "intercept": float(lr.intercept),
+        "r": float(lr.rvalue),
+        "p": float(lr.pvalue),
+        "r_by_condition": r_by_condition,
+    }
 
 
 def _same_object_pairs(truth: np.ndarray, fold_of: np.ndarray) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
@@ -384,4 +407,4 @@ FUSION_UNITS: dict[str, Callable[[RunOutputs, Mapping[str, Any]], UnitOutput]] =
 }
 
 
-__all__ = ["FUSION_UNITS", "RunOutputs", "fit_disagreement"]
+__all__ = ["FUSION_UNITS", "DisagreementFit", "DisagreementPoint", "RunOutputs", "fit_disagreement"]

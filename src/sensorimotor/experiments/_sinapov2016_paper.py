@@ -7,12 +7,9 @@ paper next to a run's metrics (:func:`shape_checks`: ``results.json``'s ``shape_
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any
-
 import numpy as np
 
-from sensorimotor.evaluation.results import Spread
+from sensorimotor.experiments.metrics.sinapov2016 import ShapeCheck, Sinapov2016Metrics
 
 #: The paper's thresholds (value, unit) and Table 1 (percent: k-NN, SVM, decision tree).
 PAPER_THRESHOLDS = {"weight": (50.0, "g"), "width": (15.0, "mm"), "height": (50.0, "mm")}
@@ -50,9 +47,9 @@ def paper_threshold(concept: str, unit: str | None) -> float | None:
     return value / factor if base == paper_unit else None
 
 
-def shape_checks(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
+def shape_checks(metrics: Sinapov2016Metrics) -> list[ShapeCheck]:
     """The paper's claims next to ours (percent)."""
-    out: list[dict[str, Any]] = []
+    out: list[ShapeCheck] = []
     rec = metrics["order_recognition"]
     for c, row in rec.items():
         if c in PAPER_TABLE1 and "tree" in row:
@@ -84,7 +81,7 @@ def shape_checks(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
                 }
             )
     for c, rows in metrics["threshold_sweep"].items():
-        means = [r["accuracy"].mean if isinstance(r["accuracy"], Spread) else r["accuracy"]["mean"] for r in rows]
+        means = [r["accuracy"]["mean"] for r in rows]
         finite = [m for m in means if m is not None and np.isfinite(m)]
         if len(finite) >= 2:
             out.append(

@@ -38,6 +38,7 @@ from sensorimotor.data.dataset import ContextData, Dataset
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.metrics.active import ActiveMetrics
 from sensorimotor.experiments.options import integer, names, number, one_of, text
 from sensorimotor.experiments.recognition import (
     MINIROCKET_DEVIATION,
@@ -146,7 +147,7 @@ class ActiveConfig(ExperimentConfig):
 
 
 @register
-class ActiveExperiment(Experiment[ActiveConfig, dict[str, Any]]):
+class ActiveExperiment(Experiment[ActiveConfig, ActiveMetrics]):
     """Cost-aware active exploration on recorded data; see the module docstring."""
 
     name = "active"
@@ -459,7 +460,9 @@ class ActiveExperiment(Experiment[ActiveConfig, dict[str, Any]]):
             arrays=arrays,
         )
 
-    def summarize(self, dataset: Dataset, config: ActiveConfig, outputs: Mapping[str, UnitOutput]) -> Summary:
+    def summarize(
+        self, dataset: Dataset, config: ActiveConfig, outputs: Mapping[str, UnitOutput]
+    ) -> Summary[ActiveMetrics]:
         folds = [o for key, o in sorted(outputs.items()) if key.startswith("policies-")]
         runs = {p: _concatenated(folds, p) for p in POLICIES}
         total = max(float(r.cumulative_cost[:, -1].max()) for r in runs.values())
@@ -467,7 +470,8 @@ class ActiveExperiment(Experiment[ActiveConfig, dict[str, Any]]):
         curves = {p: accuracy_by_cost(r.cumulative_cost, r.correct, budgets) for p, r in runs.items()}
         target = runs["all"].accuracy_at_stop - ACCURACY_MARGIN
         behaviors = self._behaviors(dataset, config)
-        metrics = {
+        temperatures: list[float] = np.mean([o.arrays["temperatures"] for o in folds], axis=0).tolist()
+        metrics: ActiveMetrics = {
             "query": config.query,
             "classes": [str(c) for c in self._classes(dataset, config)],
             "chance": 1.0 / len(self._classes(dataset, config)),
@@ -484,7 +488,7 @@ class ActiveExperiment(Experiment[ActiveConfig, dict[str, Any]]):
                             for p, r in runs.items()},
             "calibration_at_stop": {p: reliability_record(r.confidence_at_stop, r.correct_at_stop)
                                     for p, r in runs.items()},
-            "temperatures": np.mean([o.arrays["temperatures"] for o in folds], axis=0).tolist(),
+            "temperatures": temperatures,
             "behavior_temperatures": {b: float(np.mean([o.values["behavior_temperatures"][b] for o in folds]))
                                       for b in behaviors},
             "selected_params": selected_params(outputs),
@@ -583,7 +587,7 @@ def _within_budget(folds: Sequence[UnitOutput]) -> dict[str, list[list[float]]]:
     come from its own training items); the mean of the folds' grids is reported.
     """
     budgets = np.mean([o.arrays["budgets"] for o in folds], axis=0)
-    out = {}
+    out: dict[str, list[list[float]]] = {}
     for p in POLICIES:
         correct = np.concatenate([o.arrays[f"{p}/within"] for o in folds], axis=1).mean(axis=1)
         spent = np.concatenate([o.arrays[f"{p}/within_cost"] for o in folds], axis=1).mean(axis=1)
@@ -600,8 +604,10 @@ def _first_budget(budgets: np.ndarray, curve: np.ndarray, target: float) -> floa
     return float(budgets[reached[0]]) if reached.size else None
 
 
-def _cost_at(budgets: np.ndarray, curves: Mapping[str, np.ndarray], target: float) -> dict[str, Any]:
-    return {"accuracy": target} | {p: _first_budget(budgets, c, target) for p, c in curves.items()}
+def _cost_at(budgets: np.ndarray, curves: Mapping[str, np.ndarray], target: float) -> dict[str, float | None]:
+    """The target accuracy (``"accuracy"``), and by policy the smallest budget whose accuracy reaches it."""
+    out: dict[str, float | None] = {"accuracy": target}
+    return out | {p: _first_budget(budgets, c, target) for p, c in curves.items()}
 
 
 def _shares(first: np.ndarray) -> dict[str, float]:

@@ -193,7 +193,7 @@ def _type_arguments(cls: type) -> tuple[type[ExperimentConfig], Any] | None:
             config, metrics = get_args(base)
             if not (isinstance(config, type) and issubclass(config, ExperimentConfig)):
                 raise TypeError(f"{cls.__name__}: Experiment[{config!r}, ...] names no ExperimentConfig subclass")
-            if not is_typeddict(metrics) and get_origin(metrics) is not dict:  # TRANSITION
+            if not is_typeddict(metrics):
                 raise TypeError(f"{cls.__name__}: Experiment[..., {metrics!r}] names no TypedDict of metrics")
             return config, metrics
     return None
@@ -219,7 +219,7 @@ def register(cls: E) -> E:
     if not (isinstance(config, type) and issubclass(config, ExperimentConfig)):
         raise SensorimotorError(f"experiment {cls.name!r} declares no Config (an ExperimentConfig dataclass)")
     metrics = getattr(cls, "Metrics", None)
-    if not is_typeddict(metrics) and get_origin(metrics) is not dict:  # TRANSITION
+    if not is_typeddict(metrics):
         raise SensorimotorError(f"experiment {cls.name!r} declares no Metrics (a TypedDict of its metrics)")
     EXPERIMENTS.add(cls.name, cls, again_ok=True)
     return cls

@@ -31,6 +31,7 @@ from sensorimotor.data.dataset import Dataset
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.metrics.benchmark import BenchmarkMetrics, MethodMetrics, MethodRan
 from sensorimotor.experiments.options import integer, names, number, one_of
 from sensorimotor.experiments.requirements import Condition, KnownNames, Requirement, SelectedContexts
 from sensorimotor.experiments.sinapov2011 import Sinapov2011Config
@@ -280,7 +281,7 @@ def _skip_reason(name: str, plan: _Plan, outputs: Mapping[str, UnitOutput]) -> s
     return None
 
 
-def _method_metrics(name: str, plan: _Plan, outputs: Mapping[str, UnitOutput]) -> dict[str, Any]:
+def _method_metrics(name: str, plan: _Plan, outputs: Mapping[str, UnitOutput]) -> MethodMetrics:
     """One method's metrics over its folds (only aggregation)."""
     method = METHODS[name]
     reason = _skip_reason(name, plan, outputs)
@@ -292,22 +293,22 @@ def _method_metrics(name: str, plan: _Plan, outputs: Mapping[str, UnitOutput]) -
         [float(outputs[_prep_key(name, m)].values["seconds"]) for m in modalities] if method.prepare is not None else []
     )
     fold_seconds = [float(v["seconds"]) for v in fold_out]
-    out: dict[str, Any] = {
+    out: MethodRan = {
         "status": "ran",
         "summary": method.summary,
         "reads": method.reads,
         "fusion": method.fusion,
         "contexts": [f"{b}/{m}" for b, m in plan.runs[name]],
         "folds": list(plan.folds[name]),
-        "accuracy": Spread.of(v["accuracy"] for v in fold_out),
-        "ece": Spread.of(v["ece"] for v in fold_out),
+        "accuracy": Spread.json_of(v["accuracy"] for v in fold_out),
+        "ece": Spread.json_of(v["ece"] for v in fold_out),
         "seconds": float(sum(prep) + sum(fold_seconds)),
         "seconds_prepare": float(sum(prep)),
-        "seconds_per_fold": Spread.of(fold_seconds),
+        "seconds_per_fold": Spread.json_of(fold_seconds),
     }
     if any("ece_calibrated" in v for v in fold_out):
-        out["ece_calibrated"] = Spread.of(v.get("ece_calibrated", np.nan) for v in fold_out)
-        out["temperature"] = Spread.of(v.get("temperature", np.nan) for v in fold_out)
+        out["ece_calibrated"] = Spread.json_of(v.get("ece_calibrated", np.nan) for v in fold_out)
+        out["temperature"] = Spread.json_of(v.get("temperature", np.nan) for v in fold_out)
     if any(v.get("selected") for v in fold_out):
         out["selected"] = _selected_by_context([v.get("selected", {}) for v in fold_out])
     skipped = sorted({c for v in fold_out for c in v.get("skipped", [])})
@@ -316,9 +317,9 @@ def _method_metrics(name: str, plan: _Plan, outputs: Mapping[str, UnitOutput]) -
     return out
 
 
-def _selected_by_context(per_fold: Sequence[Mapping[str, Mapping[str, Any]]]) -> dict[str, dict[str, list[Any]]]:
-    """Hyperparameters chosen per context: parameter -> the value of each fold."""
-    out: dict[str, dict[str, list[Any]]] = {}
+def _selected_by_context(per_fold: Sequence[Mapping[str, Mapping[str, float]]]) -> dict[str, dict[str, list[float]]]:
+    """Hyperparameters chosen per context: parameter -> the value of each fold (C a float, k an int)."""
+    out: dict[str, dict[str, list[float]]] = {}
     for chosen in per_fold:
         for ctx, params in chosen.items():
             for p, v in params.items():
@@ -327,7 +328,7 @@ def _selected_by_context(per_fold: Sequence[Mapping[str, Mapping[str, Any]]]) ->
 
 
 @register
-class BenchmarkExperiment(Experiment[BenchmarkConfig, dict[str, Any]]):
+class BenchmarkExperiment(Experiment[BenchmarkConfig, BenchmarkMetrics]):
     """Every benchmark method on one dataset, on identical folds; see the module docstring."""
 
     name = "benchmark"
@@ -395,9 +396,11 @@ class BenchmarkExperiment(Experiment[BenchmarkConfig, dict[str, Any]]):
         outcome = method.run_fold(fold)
         return _fold_output(outcome, plan.setup.classes, time.perf_counter() - t0)
 
-    def summarize(self, dataset: Dataset, config: BenchmarkConfig, outputs: Mapping[str, UnitOutput]) -> Summary:
+    def summarize(
+        self, dataset: Dataset, config: BenchmarkConfig, outputs: Mapping[str, UnitOutput]
+    ) -> Summary[BenchmarkMetrics]:
         plan = _plan(dataset, config)
-        methods: dict[str, Any] = {}
+        methods: dict[str, MethodMetrics] = {}
         for name in config.methods or list(METHODS):
             if name in plan.skipped:
                 methods[name] = {
@@ -408,7 +411,7 @@ class BenchmarkExperiment(Experiment[BenchmarkConfig, dict[str, Any]]):
             else:
                 methods[name] = _method_metrics(name, plan, outputs)
         data = plan.setup.dataset
-        metrics = {
+        metrics: BenchmarkMetrics = {
             "target": config.target,
             "dataset": data.info.name,
             "n_objects": len(data.object_names),

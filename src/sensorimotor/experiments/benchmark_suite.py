@@ -26,13 +26,16 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 from sensorimotor import __version__
 from sensorimotor.data.fs import atomic_write_text
 from sensorimotor.errors import DataRequirementError, SensorimotorError
 from sensorimotor.evaluation.leaderboard import BenchmarkResult, DatasetEntry, build_benchmark_result, leaderboard_csv
 from sensorimotor.experiments.runner import RESULTS_FILE, prepare_out_dir, run_experiment
+
+if TYPE_CHECKING:
+    from sensorimotor.experiments.metrics.benchmark import BenchmarkMetrics, MethodMetrics
 
 #: Bump when the suite's data change (sizes, presets), so an old cache is not reused.
 SUITE_VERSION = 1
@@ -232,7 +235,7 @@ def run_benchmark(
     # Every option checked once, before the first dataset (a bad --set is one line at once).
     get_experiment("benchmark").make_config(common, quick=quick, seed=seed)
     entries: list[DatasetEntry] = []
-    metrics: dict[str, Mapping[str, Mapping[str, Any]]] = {}
+    metrics: dict[str, dict[str, MethodMetrics]] = {}
     for i, ds in enumerate(datasets, 1):
         if ds.path is None:
             say(f"[{i}/{len(datasets)}] {ds.name}: not run ({ds.reason})")
@@ -259,7 +262,8 @@ def run_benchmark(
                 DatasetEntry(ds.name, ds.source, "not run", str(exc), str(ds.path), overrides=dict(ds.overrides))
             )
             continue
-        m = result.metrics
+        # The runner checked them against the benchmark's contract before it wrote them.
+        m = cast("BenchmarkMetrics", result.metrics)
         metrics[ds.name] = m["methods"]
         entries.append(
             DatasetEntry(

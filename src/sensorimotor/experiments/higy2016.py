@@ -52,6 +52,8 @@ from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments._streams import fill_missing_samples
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.metrics.common import ShapeCheck, SpreadJSON
+from sensorimotor.experiments.metrics.higy2016 import Higy2016Metrics, PairRow, PairSummary
 from sensorimotor.experiments.options import integer, names, one_of, text
 from sensorimotor.experiments.requirements import (
     Condition,
@@ -254,7 +256,7 @@ class _Tally:
 
 
 @register
-class Higy2016Experiment(Experiment[Higy2016Config, dict[str, Any]]):
+class Higy2016Experiment(Experiment[Higy2016Config, Higy2016Metrics]):
     """Modalities, procedures and sessions combined over RLS; see the module docstring."""
 
     name = "higy2016"
@@ -607,7 +609,9 @@ class Higy2016Experiment(Experiment[Higy2016Config, dict[str, Any]]):
 
     # -- summary -------------------------------------------------------------------------------
 
-    def summarize(self, dataset: Dataset, config: Higy2016Config, outputs: Mapping[str, UnitOutput]) -> Summary:
+    def summarize(
+        self, dataset: Dataset, config: Higy2016Config, outputs: Mapping[str, UnitOutput]
+    ) -> Summary[Higy2016Metrics]:
         """The figures' metrics, gathered from the second-stage units (no fitting or scoring here)."""
         classes = self._classes(dataset)
         T = len(classes)
@@ -632,11 +636,16 @@ class Higy2016Experiment(Experiment[Higy2016Config, dict[str, Any]]):
 
         main_names = [c.name for c in ctxs[main]]
         best_single = max(main_names, key=lambda n: float(np.mean(by_ctx[main][n])))
-        accuracy_by_strategy = {"best-single": Spread.of(by_ctx[main][best_single])}
-        accuracy_by_strategy.update({s: Spread.of(v) for s, v in tally.by_strategy[main].items()})
+        accuracy_by_strategy = {"best-single": Spread.json_of(by_ctx[main][best_single])}
+        accuracy_by_strategy.update({s: Spread.json_of(v) for s, v in tally.by_strategy[main].items()})
         pair_metrics = self._pair_metrics(tally.pair_sum, reps, classes, main_names)
+        # By kind (the tally's two: "modality", "procedure"), each put under its key of the contract below.
+        curves: dict[str, dict[str, dict[str, SpreadJSON]]] = {
+            kind: {name: {str(k): Spread.json_of(v) for k, v in d.items()} for name, d in groups.items()}
+            for kind, groups in tally.curves.items()
+        }
 
-        metrics: dict[str, Any] = {
+        metrics: Higy2016Metrics = {
             "n_objects": T,
             "chance": 1.0 / T,
             "procedure": main,
@@ -646,28 +655,26 @@ class Higy2016Experiment(Experiment[Higy2016Config, dict[str, Any]]):
             "n_sessions_dropped": dropped,
             "n_train": int(len(sessions) - T * K),
             "n_test": int(T * K),
-            "accuracy_by_modality": {n: Spread.of(by_ctx[main][n]) for n in main_names},
-            "accuracy_by_context": {p: {n: Spread.of(v) for n, v in d.items()} for p, d in by_ctx.items()},
+            "accuracy_by_modality": {n: Spread.json_of(by_ctx[main][n]) for n in main_names},
+            "accuracy_by_context": {p: {n: Spread.json_of(v) for n, v in d.items()} for p, d in by_ctx.items()},
             "best_single": best_single,
             "pair_table": pair_metrics["pair_table"],
             "pair_best_share": pair_metrics["pair_best_share"],
             "pair_best_mean": pair_metrics["pair_best_mean"],
             "accuracy_by_strategy": accuracy_by_strategy,
             "accuracy_by_strategy_by_procedure": {
-                p: {s: Spread.of(v) for s, v in d.items()} for p, d in tally.by_strategy.items() if d
+                p: {s: Spread.json_of(v) for s, v in d.items()} for p, d in tally.by_strategy.items() if d
             },
-            "accuracy_by_procedure": {p: Spread.of(v) for p, v in tally.by_procedure.items()},
+            "accuracy_by_procedure": {p: Spread.json_of(v) for p, v in tally.by_procedure.items()},
             "accuracy_by_procedure_feature": {
-                p: {f: Spread.of(v) for f, v in d.items()} for p, d in tally.by_subset.items()
+                p: {f: Spread.json_of(v) for f, v in d.items()} for p, d in tally.by_subset.items()
             },
-            "accuracy_by_n_sessions": {
-                kind: {name: {str(k): Spread.of(v) for k, v in d.items()} for name, d in groups.items()}
-                for kind, groups in tally.curves.items()
-            },
+            "accuracy_by_n_sessions": {"modality": curves["modality"], "procedure": curves["procedure"]},
             # The first layers' units, as before the evaluations and fusions became units of their own.
-            "unit_seconds": Spread.of(
+            "unit_seconds": Spread.json_of(
                 float(outputs[f"rep{r}-{p}"].values["seconds"]) for r in range(reps) for p in procedures
             ),
+            "shape_checks": [],
         }
         metrics["shape_checks"] = self._shape_checks(metrics, config)
         return Summary(metrics=metrics, predictions=self._predictions(dataset, config, outputs))
@@ -675,7 +682,7 @@ class Higy2016Experiment(Experiment[Higy2016Config, dict[str, Any]]):
     @staticmethod
     def _pair_metrics(
         pair_sum: np.ndarray | None, reps: int, classes: Sequence[str], main_names: Sequence[str]
-    ) -> dict[str, Any]:
+    ) -> PairSummary:
         """Figs. 4-5: per object pair, the best context accuracy (mean over repetitions) and who reaches it."""
         pairs = one_vs_one_pairs(len(classes))
         pair_sum = np.zeros((len(main_names), len(pairs))) if pair_sum is None else pair_sum
@@ -686,7 +693,7 @@ class Higy2016Experiment(Experiment[Higy2016Config, dict[str, Any]]):
             [main_names[int(ci)] for ci in np.flatnonzero(pair_acc[:, pi] >= best[pi] - 1e-9)]
             for pi in range(len(pairs))
         ]
-        pair_table = [
+        pair_table: list[PairRow] = [
             {
                 "pair": [classes[i], classes[j]],
                 "best_accuracy": float(best[pi]),
@@ -731,16 +738,16 @@ class Higy2016Experiment(Experiment[Higy2016Config, dict[str, Any]]):
         return {k: np.asarray(v, dtype=object) for k, v in cols.items()}
 
     @staticmethod
-    def _shape_checks(metrics: Mapping[str, Any], config: Higy2016Config) -> list[dict[str, Any]]:
+    def _shape_checks(metrics: Higy2016Metrics, config: Higy2016Config) -> list[ShapeCheck]:
         """The paper's qualitative findings next to ours (percent)."""
 
-        def mean(spread: Any) -> float:
-            return 100 * float(spread.mean if isinstance(spread, Spread) else spread["mean"])
+        def mean(spread: SpreadJSON) -> float:
+            return 100 * float(spread["mean"])
 
         singles = {n: mean(s) for n, s in metrics["accuracy_by_modality"].items()}
         strategies = {s: mean(v) for s, v in metrics["accuracy_by_strategy"].items() if s != "best-single"}
         single = max(singles.values())
-        out: list[dict[str, Any]] = [
+        out: list[ShapeCheck] = [
             {
                 "fact": f"every single context of {metrics['procedure']} below 50%",
                 "paper": f"< {PAPER_SINGLE_MAX:.0f} (best: joint positions, snapshot)",

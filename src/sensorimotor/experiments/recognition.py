@@ -24,9 +24,12 @@ from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.metrics.common import SpreadJSON
+from sensorimotor.experiments.metrics.recognition import RecognitionMetrics, RuleAccuracy, RuleCalibration
 from sensorimotor.experiments.options import auto_or, integer, names, number, one_of
 from sensorimotor.experiments.requirements import Condition, KnownNames, Requirement, SelectedContexts
 from sensorimotor.fusion.calibration import (
+    ReliabilityRecord,
     apply_temperature,
     expected_calibration_error,
     fit_temperature,
@@ -245,7 +248,7 @@ class RecognitionConfig(ExperimentConfig):
 
 
 @register
-class RecognitionExperiment(Experiment[RecognitionConfig, dict[str, Any]]):
+class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
     """Per-context models and their fusion; see the module docstring."""
 
     name = "recognition"
@@ -417,7 +420,9 @@ class RecognitionExperiment(Experiment[RecognitionConfig, dict[str, Any]]):
             stacked[g] = {f"{b}/{m}": float(w) for ((b, m), _), w in zip(kept, weights, strict=True)}
         return UnitOutput(values={"temperature": temperatures, "stacked": stacked})
 
-    def summarize(self, dataset: Dataset, config: RecognitionConfig, outputs: Mapping[str, UnitOutput]) -> Summary:
+    def summarize(
+        self, dataset: Dataset, config: RecognitionConfig, outputs: Mapping[str, UnitOutput]
+    ) -> Summary[RecognitionMetrics]:
         # Fusion here only combines the units' probabilities with their reliabilities and
         # applies the calibration units' temperatures (no fitting).
         classes = _classes(dataset, config.target)
@@ -434,8 +439,8 @@ class RecognitionExperiment(Experiment[RecognitionConfig, dict[str, Any]]):
         stacked = {k: outputs[f"calibrate-fold{k}"].values["stacked"] for k in folds}
 
         rows: dict[str, list[Any]] = {k: [] for k in PREDICTION_COLUMNS}
-        by_rule: dict[str, dict[str, Any]] = {}
-        calibration: dict[str, dict[str, Any]] = {}
+        by_rule: dict[str, RuleAccuracy] = {}
+        calibration: dict[str, RuleCalibration] = {}
         for rule in RULES:
             fused = _fused_folds(by_unit, groups, folds, rule=rule, classes=classes, truth_of=truth_of,
                                  temperatures=temperatures, stacked=stacked)  # fmt: skip
@@ -448,14 +453,14 @@ class RecognitionExperiment(Experiment[RecognitionConfig, dict[str, Any]]):
             for (_, g), (_, truth, proba, _) in fused.items():
                 per_group[g].append(accuracy(truth, classes[proba.argmax(axis=1)]))
             by_rule[rule] = {
-                "by_behavior": {g: Spread.of(v) for g, v in per_group.items() if g != "all"},
-                "all_behaviors": Spread.of(per_group["all"]),
+                "by_behavior": {g: Spread.json_of(v) for g, v in per_group.items() if g != "all"},
+                "all_behaviors": Spread.json_of(per_group["all"]),
             }
             calibration[rule] = _calibration_metrics(fused, classes, folds, temperatures, rule)
         # Per-context rows too, so every prediction can be inspected.
         _add_context_rows(rows, by_unit, classes)
         primary = by_rule[config.fusion]
-        metrics = {
+        metrics: RecognitionMetrics = {
             "target": config.target,
             "chance": 1.0 / len(classes),
             "n_classes": len(classes),
@@ -511,10 +516,10 @@ ByUnit = Mapping[tuple[int, str, str], UnitOutput]
 
 def _spread_by_context(
     by_unit: ByUnit, contexts: Sequence[tuple[str, str]], folds: Sequence[int], value: str
-) -> dict[str, Spread]:
+) -> dict[str, SpreadJSON]:
     """``value`` (accuracy or reliability) of each context over its folds."""
     return {
-        f"{b}/{m}": Spread.of(by_unit[(k, b, m)].values[value] for k in folds if (k, b, m) in by_unit)
+        f"{b}/{m}": Spread.json_of(by_unit[(k, b, m)].values[value] for k in folds if (k, b, m) in by_unit)
         for b, m in contexts
     }
 
@@ -584,31 +589,42 @@ def _calibration_metrics(
     folds: Sequence[int],
     temperatures: Mapping[int, Mapping[str, Mapping[str, float]]],
     rule: str,
-) -> dict[str, Any]:
+) -> RuleCalibration:
     """ECE and reliability bins of the all-contexts posterior, calibrated and as fused, over every test item."""
     parts = [fused[(k, "all")] for k in folds if (k, "all") in fused]
     truth = np.concatenate([np.asarray(t, dtype=object) for _, t, _, _ in parts])
-    out: dict[str, Any] = {}
-    for name, index in (("", 2), ("uncalibrated_", 3)):
-        proba = np.concatenate([p[index] for p in parts])
-        conf = proba.max(axis=1)
-        correct = classes[proba.argmax(axis=1)] == truth
-        out[f"{name}ece"] = expected_calibration_error(conf, correct)
-        out[f"{name}mean_confidence"] = float(conf.mean())
-        out[f"{name}bins"] = reliability_record(conf, correct)
-    out["accuracy"] = float(np.mean(classes[np.concatenate([p[2] for p in parts]).argmax(axis=1)] == truth))
-    out["temperature"] = Spread.of(float(temperatures[k].get(rule, {}).get("all", 1.0)) if temperatures.get(k)
-                                   else 1.0 for k in folds)  # fmt: skip
-    return out
+    ece, confidence, bins = _posterior_calibration(np.concatenate([p[2] for p in parts]), classes, truth)
+    raw_ece, raw_confidence, raw_bins = _posterior_calibration(np.concatenate([p[3] for p in parts]), classes, truth)
+    return {
+        "ece": ece,
+        "mean_confidence": confidence,
+        "bins": bins,
+        "uncalibrated_ece": raw_ece,
+        "uncalibrated_mean_confidence": raw_confidence,
+        "uncalibrated_bins": raw_bins,
+        "accuracy": float(np.mean(classes[np.concatenate([p[2] for p in parts]).argmax(axis=1)] == truth)),
+        "temperature": Spread.json_of(
+            float(temperatures[k].get(rule, {}).get("all", 1.0)) if temperatures.get(k) else 1.0 for k in folds
+        ),
+    }
 
 
-def selected_params(outputs: Mapping[str, UnitOutput]) -> dict[str, dict[str, dict[str, Any]]]:
+def _posterior_calibration(
+    proba: np.ndarray, classes: np.ndarray, truth: np.ndarray
+) -> tuple[float, float, ReliabilityRecord]:
+    """The ECE, mean confidence and reliability bins of the answers of ``proba`` (n_items, n_classes)."""
+    conf = proba.max(axis=1)
+    correct = classes[proba.argmax(axis=1)] == truth
+    return expected_calibration_error(conf, correct), float(conf.mean()), reliability_record(conf, correct)
+
+
+def selected_params(outputs: Mapping[str, UnitOutput]) -> dict[str, dict[str, dict[str, float]]]:
     """The hyperparameters chosen inside the training folds, by context and fold (empty: none was "auto").
 
     ``outputs`` are context units keyed ``fold<k>-...`` whose values hold ``behavior``,
     ``modality`` and ``selected`` (``recognition``'s and ``active``'s); other units are skipped.
     """
-    out: dict[str, dict[str, dict[str, Any]]] = {}
+    out: dict[str, dict[str, dict[str, float]]] = {}
     for key, o in sorted(outputs.items()):
         if o.values.get("selected"):
             fold = key.partition("-")[0]

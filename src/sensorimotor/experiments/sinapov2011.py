@@ -31,16 +31,24 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from sensorimotor.align import PRECISIONS, alignment_distances, default_gap
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.evaluation.results import Spread
-from sensorimotor.experiments._sinapov2011_fusion import FUSION_UNITS, RunOutputs, fit_disagreement
+from sensorimotor.experiments._sinapov2011_fusion import FUSION_UNITS, DisagreementFit, RunOutputs, fit_disagreement
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.metrics.sinapov2011 import (
+    ConditionImprovement,
+    ModalityUnit,
+    Online,
+    SameVsDifferent,
+    Sinapov2011Metrics,
+    SpreadJSON,
+)
 from sensorimotor.experiments.options import integer, mapping, names, number, number_list, one_of, text
 from sensorimotor.experiments.requirements import (
     Condition,
@@ -178,39 +186,39 @@ def _condition_key(modalities: Sequence[str]) -> str:
 # -- the summary: aggregation of the units' outputs only -------------------------------------
 def _table1_metrics(
     outputs: Mapping[str, UnitOutput], behaviors: list[str], conditions: Mapping[str, list[str]]
-) -> tuple[dict[str, dict[str, Any]], dict[str, Spread]]:
-    """Table I (with its average row) and every context's reliabilities, from the ``table1-B`` units."""
-    table1: dict[str, dict[str, Any]] = {}
-    reliability: dict[str, Spread] = {}
+) -> tuple[dict[str, dict[str, SpreadJSON]], dict[str, float], dict[str, SpreadJSON]]:
+    """Table I's behaviour rows, its average row and every context's reliabilities, from the ``table1-B`` units."""
+    rows: dict[str, dict[str, SpreadJSON]] = {}
+    reliability: dict[str, SpreadJSON] = {}
     for b in behaviors:
         v = outputs[f"table1-{b}"].values
-        table1[b] = {cond: Spread.of(acc) for cond, acc in v["accuracy"].items()}
-        reliability |= {f"{b}/{m}": Spread.of(rel) for m, rel in v["reliability"].items()}
-    table1["average"] = {
-        cond: float(np.mean([table1[b][cond].mean for b in behaviors if cond in table1[b]])) for cond in conditions
+        rows[b] = {cond: Spread.json_of(acc) for cond, acc in v["accuracy"].items()}
+        reliability |= {f"{b}/{m}": Spread.json_of(rel) for m, rel in v["reliability"].items()}
+    average = {
+        cond: float(np.mean([rows[b][cond]["mean"] for b in behaviors if cond in rows[b]])) for cond in conditions
     }
-    return table1, reliability
+    return rows, average, reliability
 
 
 def _behaviors_metrics(
     outputs: Mapping[str, UnitOutput], n_behaviors: int
-) -> tuple[dict[str, float], dict[str, Spread]]:
+) -> tuple[dict[str, float], dict[str, SpreadJSON]]:
     """Fig. 11: accuracy by behaviour set, and its spread by number of behaviours."""
     by_set: dict[str, float] = {}
-    by_n: dict[str, Spread] = {}
+    by_n: dict[str, SpreadJSON] = {}
     for n in range(1, n_behaviors + 1):
         sets = outputs[f"behaviors-{n}"].values["sets"]
         by_set |= {name: acc for name, acc in sets}
-        by_n[str(n)] = Spread.of(acc for _, acc in sets)
+        by_n[str(n)] = Spread.json_of(acc for _, acc in sets)
     return by_set, by_n
 
 
 def _objects_metrics(
     outputs: Mapping[str, UnitOutput], behaviors: list[str], conditions: Mapping[str, list[str]]
-) -> tuple[dict[str, dict[str, dict[str, Spread]]], dict[str, dict[str, Spread]]]:
+) -> tuple[dict[str, dict[str, dict[str, SpreadJSON]]], dict[str, dict[str, SpreadJSON]]]:
     """Figs. 9-10: accuracy by number of objects per behaviour, and its mean over behaviours."""
-    by_objects: dict[str, dict[str, dict[str, Spread]]] = {}
-    by_objects_mean: dict[str, dict[str, Spread]] = {}
+    by_objects: dict[str, dict[str, dict[str, SpreadJSON]]] = {}
+    by_objects_mean: dict[str, dict[str, SpreadJSON]] = {}
     for cond, ms in conditions.items():
         found = {b: outputs[f"objects-{b}-{_condition_key(ms)}"].values for b in behaviors}
         per_b = {b: v["points"] for b, v in found.items()}
@@ -218,47 +226,54 @@ def _objects_metrics(
         by_objects[cond] = {}
         for b in behaviors:
             pairs = np.array(per_b[b]).reshape(-1, 2)
-            by_objects[cond][b] = {str(n): Spread.of(pairs[pairs[:, 1] == n, 0]) for n in sizes}
+            by_objects[cond][b] = {str(n): Spread.json_of(pairs[pairs[:, 1] == n, 0]) for n in sizes}
         by_objects_mean[cond] = {}
         for n in sizes:
             mat = np.array([[a for a, nn in per_b[b] if nn == n] for b in behaviors if per_b[b]])
-            by_objects_mean[cond][str(n)] = Spread.of(mat.mean(axis=0)) if mat.size else Spread.of([])
+            by_objects_mean[cond][str(n)] = Spread.json_of(mat.mean(axis=0)) if mat.size else Spread.json_of([])
     return by_objects, by_objects_mean
 
 
 def _same_vs_different_metrics(
     outputs: Mapping[str, UnitOutput], conditions: Mapping[str, list[str]]
-) -> dict[str, Any]:
+) -> SameVsDifferent:
     """Fig. 12 from the ``pairs-C`` units: empty when the pair protocol did not run."""
     found = {cond: outputs[f"pairs-{_condition_key(ms)}"].values for cond, ms in conditions.items()}
     if not all(found.values()):
         return {}
-    out: dict[str, Any] = {"by_condition": {}}
+    by_condition: dict[str, ConditionImprovement] = {}
     for cond, v in found.items():
-        out["by_condition"][cond] = {
+        by_condition[cond] = {
             "single": v["single"],
-            "same": Spread.of(x for x in v["same"].values() if np.isfinite(x)),
-            "different": Spread.of(x for x in v["different"].values() if np.isfinite(x)),
+            "same": Spread.json_of(x for x in v["same"].values() if np.isfinite(x)),
+            "different": Spread.json_of(x for x in v["different"].values() if np.isfinite(x)),
             "same_by_behavior": v["same"],
             "different_by_pair": v["different"],
         }
-    main = "combined" if "combined" in out["by_condition"] else next(iter(out["by_condition"]))
-    out["condition"] = main
-    out["same"] = out["by_condition"][main]["same"]
-    out["different"] = out["by_condition"][main]["different"]
-    return out
+    main = "combined" if "combined" in by_condition else next(iter(by_condition))
+    return {
+        "by_condition": by_condition,
+        "condition": main,
+        "same": by_condition[main]["same"],
+        "different": by_condition[main]["different"],
+    }
 
 
-def _online_metrics(results: list[Mapping[str, Any]], behaviors: list[str]) -> dict[str, Any]:
+def _online_metrics(results: list[Mapping[str, Any]], behaviors: list[str]) -> Online:
     """The online recogniser: accuracies after k behaviours, averaged over the folds' units."""
-    mean = {key: np.mean([r[key] for r in results], axis=0).tolist() for key in ("active", "random", "best_fixed")}
+
+    def mean(key: str) -> list[float]:
+        return np.mean([r[key] for r in results], axis=0).tolist()
+
     first: dict[str, int] = dict.fromkeys(behaviors, 0)
     for r in results:
         for b, c in r["active_first"].items():
             first[b] += int(c)
     return {
         "k": list(range(1, len(behaviors) + 1)),
-        **mean,
+        "active": mean("active"),
+        "random": mean("random"),
+        "best_fixed": mean("best_fixed"),
         "best_fixed_orders": [r["best_fixed_order"] for r in results],
         "active_first": first,
     }
@@ -280,7 +295,7 @@ def _prediction_columns(found: UnitOutput, classes: np.ndarray) -> dict[str, np.
 
 
 @register
-class Sinapov2011Experiment(Experiment[Sinapov2011Config, dict[str, Any]]):
+class Sinapov2011Experiment(Experiment[Sinapov2011Config, Sinapov2011Metrics]):
     """SOM token sequences, alignment k-NN, reliability-weighted fusion; see the module docstring."""
 
     name = "sinapov2011"
@@ -498,19 +513,17 @@ class Sinapov2011Experiment(Experiment[Sinapov2011Config, dict[str, Any]]):
         arrays["subset_sizes"] = np.array([n for n, _ in subsets], dtype=np.int64)
         arrays["subset_members"] = np.concatenate([members for _, members in subsets]).astype(np.int64)
         vec_sample = np.concatenate(pooled[:: max(1, len(pooled) // 50)])
-        return UnitOutput(
-            values={
-                "quantization_error": float(som.quantization_error(vec_sample)),
-                "topographic_error": float(som.topographic_error(vec_sample)),
-                "gap": gap,
-                "seconds_load": t_load,
-                "seconds_som": t_som,
-                "seconds_align": t_align,
-                "gcups": cells / t_align / 1e9 if t_align > 0 else float("nan"),
-                "mean_length": float(np.mean([t.shape[0] for c in tokens.values() for t in c.tokens])),
-            },
-            arrays=arrays,
-        )
+        values: ModalityUnit = {
+            "quantization_error": float(som.quantization_error(vec_sample)),
+            "topographic_error": float(som.topographic_error(vec_sample)),
+            "gap": gap,
+            "seconds_load": t_load,
+            "seconds_som": t_som,
+            "seconds_align": t_align,
+            "gcups": cells / t_align / 1e9 if t_align > 0 else float("nan"),
+            "mean_length": float(np.mean([t.shape[0] for c in tokens.values() for t in c.tokens])),
+        }
+        return UnitOutput(values=values, arrays=arrays)
 
     def _context_arrays(
         self,
@@ -576,34 +589,40 @@ class Sinapov2011Experiment(Experiment[Sinapov2011Config, dict[str, Any]]):
 
     # -- summary ---------------------------------------------------------------------------
 
-    def summarize(self, dataset: Dataset, config: Sinapov2011Config, outputs: Mapping[str, UnitOutput]) -> Summary:
+    def summarize(
+        self, dataset: Dataset, config: Sinapov2011Config, outputs: Mapping[str, UnitOutput]
+    ) -> Summary[Sinapov2011Metrics]:
         data = self._data(dataset, config)
         classes = _classes(data)
         n_classes = len(classes)
         mods = self._modalities(data, config)
         behaviors = self._behaviors(data, config)
         conditions = self._conditions(mods, config)
-        table1, reliability = _table1_metrics(outputs, behaviors, conditions)
+        rows, average, reliability = _table1_metrics(outputs, behaviors, conditions)
+        table1: dict[str, dict[str, SpreadJSON | float]] = {b: {**row} for b, row in rows.items()}
+        table1["average"] = {**average}
         by_set, by_n = _behaviors_metrics(outputs, len(behaviors))
         by_objects, by_objects_mean = _objects_metrics(outputs, behaviors, conditions)
-        fit = outputs["disagreement-fit"].values["fit"]
+        fit: DisagreementFit = outputs["disagreement-fit"].values["fit"]
         online = [
             outputs[u.key].values
             for u in self.units(dataset, config)
             if u.params["kind"] == "online" and outputs[u.key].values
         ]
-        peers: dict[str, Any] = {}
+        peers: dict[str, dict[str, dict[str, SpreadJSON]]] = {}
         peer_seconds: dict[str, float] = {}
         if config.peers:
-            peers["ours"] = {b: dict(table1[b]) for b in behaviors}
+            peers["ours"] = {b: dict(rows[b]) for b in behaviors}
             # Ours: its SOMs and alignments (making the vector sequences is shared and not counted).
             units = {m: outputs[f"modality-{m}"].values for m in mods}
             peer_seconds["ours"] = float(sum(u["seconds_som"] + u["seconds_align"] for u in units.values()))
             for p in config.peers:
                 found = outputs[f"peers-{p}"].values
-                peers[p] = {b: {cond: Spread.of(acc) for cond, acc in row.items()} for b, row in found["rows"].items()}
+                peers[p] = {
+                    b: {cond: Spread.json_of(acc) for cond, acc in row.items()} for b, row in found["rows"].items()
+                }
                 peer_seconds[p] = float(found.get("seconds", float("nan")))
-        metrics = {
+        metrics: Sinapov2011Metrics = {
             "n_objects": n_classes,
             "chance": 1.0 / n_classes,
             "n_folds": outputs["predictions"].values["n_folds"],
@@ -623,7 +642,8 @@ class Sinapov2011Experiment(Experiment[Sinapov2011Config, dict[str, Any]]):
             "disagreement_fit": fit,
             "disagreement_fit_r": fit.get("r", float("nan")),
             "active_vs_random_by_k": _online_metrics(online, behaviors),
-            "modality_units": {m: dict(outputs[f"modality-{m}"].values) for m in mods},
+            # Each as _run_modality made it (a ModalityUnit; a checkpoint hands its values back untyped).
+            "modality_units": {m: cast(ModalityUnit, dict(outputs[f"modality-{m}"].values)) for m in mods},
             "peers": peers,
         }
         if config.peers:  # only then: a run without peers keeps its metrics as they were

@@ -54,6 +54,14 @@ from sensorimotor.experiments._sinapov2016_paper import (
 from sensorimotor.experiments._streams import fill_missing_samples
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.metrics.sinapov2016 import (
+    ClusterMeans,
+    ExampleOrder,
+    Sinapov2016Metrics,
+    SpreadJSON,
+    SweepRow,
+    TreeContexts,
+)
 from sensorimotor.experiments.options import (
     flag,
     integer,
@@ -196,7 +204,7 @@ def insertion_model_sets(n_tasks: int, n_models: int) -> list[tuple[int, int, in
 
 
 @register
-class Sinapov2016Experiment(Experiment[Sinapov2016Config, dict[str, Any]]):
+class Sinapov2016Experiment(Experiment[Sinapov2016Config, Sinapov2016Metrics]):
     """Order discovery, grounding, recognition and insertion; see the module docstring."""
 
     name = "sinapov2016"
@@ -476,7 +484,7 @@ class Sinapov2016Experiment(Experiment[Sinapov2016Config, dict[str, Any]]):
             for me in config.methods
         }  # fmt: skip
         main = config.main_method
-        cluster_means: dict[str, Any] = {}
+        cluster_means: dict[str, ClusterMeans] = {}
         for ci, cn in enumerate(cnames):
             p = positions[main][ci]
             K = int(p.max()) + 1 if (p >= 0).any() else 0
@@ -612,11 +620,11 @@ class Sinapov2016Experiment(Experiment[Sinapov2016Config, dict[str, Any]]):
 
     def _recognition_metrics(
         self, dataset: Dataset, config: Sinapov2016Config, outputs: Mapping[str, UnitOutput]
-    ) -> tuple[dict[str, dict[str, dict[str, list[float]]]], dict[str, Any], dict[str, bool]]:
+    ) -> tuple[dict[str, dict[str, dict[str, list[float]]]], dict[str, TreeContexts], dict[str, bool]]:
         """Table 1's accuracies (method -> concept -> classifier -> one per run), the tree's contexts, distinctness."""
         cnames = [f"{b}/{m}" for b, m in self._contexts(dataset, config)]
         acc: dict[str, dict[str, dict[str, list[float]]]] = {me: {} for me in config.methods}
-        tree_contexts: dict[str, Any] = {}
+        tree_contexts: dict[str, TreeContexts] = {}
         distinct: dict[str, bool] = {}
         runs = config.n_runs
         for c in self._concepts(dataset, config):
@@ -644,16 +652,16 @@ class Sinapov2016Experiment(Experiment[Sinapov2016Config, dict[str, Any]]):
 
     def _sweep_metrics(
         self, dataset: Dataset, config: Sinapov2016Config, outputs: Mapping[str, UnitOutput]
-    ) -> dict[str, list[dict[str, Any]]]:
+    ) -> dict[str, list[SweepRow]]:
         """Fig. 5: per concept, one row per threshold factor."""
         sweep = {}
         for c in self._concepts(dataset, config):
-            rows = []
+            rows: list[SweepRow] = []
             for key, params in self._unit_params(dataset, config, "sweep", c):
                 v = outputs[key].values
                 rows.append({
                     "factor": float(params["factor"]), "threshold": v["threshold"],
-                    "positive_series": v["positive_series"], "accuracy": Spread.of(v["accuracy"]),
+                    "positive_series": v["positive_series"], "accuracy": Spread.json_of(v["accuracy"]),
                 })  # fmt: skip
             sweep[c] = rows
         return sweep
@@ -694,26 +702,26 @@ class Sinapov2016Experiment(Experiment[Sinapov2016Config, dict[str, Any]]):
         config: Sinapov2016Config,
         outputs: Mapping[str, UnitOutput],
         tree_accuracy: Mapping[str, list[float]],
-    ) -> dict[str, dict[str, dict[str, Spread]]]:
+    ) -> dict[str, dict[str, dict[str, SpreadJSON]]]:
         """Recognition of series of other lengths ("per_pair" and "raw" distances); the training length from Table 1."""
-        by_length: dict[str, dict[str, dict[str, Spread]]] = {"per_pair": {}, "raw": {}}
+        by_length: dict[str, dict[str, dict[str, SpreadJSON]]] = {"per_pair": {}, "raw": {}}
         for c in self._concepts(dataset, config):
             for kind in by_length:
                 by_length[kind][c] = {}
             for key, params in self._unit_params(dataset, config, "length", c):
                 for kind in by_length:
-                    by_length[kind][c][str(params["length"])] = Spread.of(outputs[key].values[kind])
+                    by_length[kind][c][str(params["length"])] = Spread.json_of(outputs[key].values[kind])
             for kind in by_length:
-                by_length[kind][c][str(config.series_length)] = Spread.of(tree_accuracy[c])
+                by_length[kind][c][str(config.series_length)] = Spread.json_of(tree_accuracy[c])
         return by_length
 
     @staticmethod
     def _example_orders(
-        names: Sequence[str], cnames: Sequence[str], positions: np.ndarray, spearman: Mapping[str, Any],
-        cluster_means: Mapping[str, Any], concepts: Sequence[str],
-    ) -> dict[str, Any]:  # fmt: skip
+        names: Sequence[str], cnames: Sequence[str], positions: np.ndarray,
+        spearman: Mapping[str, Mapping[str, float]], cluster_means: Mapping[str, ClusterMeans], concepts: Sequence[str],
+    ) -> dict[str, ExampleOrder]:  # fmt: skip
         """Fig. 4: per concept, the context whose order best follows it, with its clusters and their means."""
-        out = {}
+        out: dict[str, ExampleOrder] = {}
         for c in concepts:
             rhos = {cn: abs(spearman[cn][c]) for cn in cnames if np.isfinite(spearman[cn][c])}
             if not rhos:
@@ -728,7 +736,9 @@ class Sinapov2016Experiment(Experiment[Sinapov2016Config, dict[str, Any]]):
             }
         return out
 
-    def summarize(self, dataset: Dataset, config: Sinapov2016Config, outputs: Mapping[str, UnitOutput]) -> Summary:
+    def summarize(
+        self, dataset: Dataset, config: Sinapov2016Config, outputs: Mapping[str, UnitOutput]
+    ) -> Summary[Sinapov2016Metrics]:
         t0 = time.perf_counter()
         contexts = self._contexts(dataset, config)
         cnames = [f"{b}/{m}" for b, m in contexts]
@@ -737,23 +747,24 @@ class Sinapov2016Experiment(Experiment[Sinapov2016Config, dict[str, Any]]):
         names = list(dataset.object_names)
         concepts = self._concepts(dataset, config)
         clf_names = list(config.classifiers)
-        props = outputs["properties"].values
-        spearman = props["spearman"]
+        props = outputs["properties"].values  # _run_properties's: held to the contract below
+        spearman: dict[str, dict[str, dict[str, float]]] = props["spearman"]
+        cluster_means: dict[str, ClusterMeans] = props["cluster_means"]
         acc, tree_contexts, distinct = self._recognition_metrics(dataset, config, outputs)
         hist_by, pred_cols = self._insertion_metrics(dataset, config, outputs)
         hist = hist_by[main]
         by_length = self._length_metrics(dataset, config, outputs, {c: acc[main][c]["tree"] for c in concepts})
         main_positions = np.stack([o.arrays[f"positions.{main}"] for o in outs])
 
-        def within_one(h: Sequence[int]) -> float:
-            return float(sum(h[:2]) / max(sum(h), 1))
+        def within_one(hists: Mapping[str, Sequence[int]]) -> dict[str, float]:
+            return {c: float(sum(h[:2]) / max(sum(h), 1)) for c, h in hists.items()}
 
-        metrics: dict[str, Any] = {
+        metrics: Sinapov2016Metrics = {
             "n_objects": len(names),
             "contexts": cnames,
             "concepts": concepts,
             "thresholds": self._thresholds(dataset, config),
-            "units": {c: dataset.property_specs[c].unit for c in concepts},
+            "units": {c: str(dataset.property_specs[c].unit) for c in concepts},  # a number property has a unit
             "main_method": main,
             "positive_series_available": props["positive_series_available"],
             "series_distinct": distinct,
@@ -762,17 +773,16 @@ class Sinapov2016Experiment(Experiment[Sinapov2016Config, dict[str, Any]]):
                 c: {n: float(np.std(acc[main][c][n])) for n in clf_names} for c in concepts
             },
             "order_recognition_by_method": {
-                me: {c: {n: Spread.of(acc[me][c][n]) for n in clf_names} for c in concepts} for me in methods
+                me: {c: {n: Spread.json_of(acc[me][c][n]) for n in clf_names} for c in concepts} for me in methods
             },
             "tree_contexts": tree_contexts,
             "threshold_sweep": self._sweep_metrics(dataset, config, outputs),
             "insertion_error_histogram": hist["any"],
-            "insertion_within_one": {c: within_one(h) for c, h in hist["any"].items()},
+            "insertion_within_one": within_one(hist["any"]),
             "insertion_error_histogram_given_concept": hist["given"],
-            "insertion_within_one_given_concept": {c: within_one(h) for c, h in hist["given"].items()},
+            "insertion_within_one_given_concept": within_one(hist["given"]),
             "insertion_within_one_by_method": {
-                me: {mode: {c: within_one(h) for c, h in d.items()} for mode, d in hb.items()}
-                for me, hb in hist_by.items()
+                me: {"any": within_one(hb["any"]), "given": within_one(hb["given"])} for me, hb in hist_by.items()
             },
             "recognition_by_length": by_length["per_pair"],
             "recognition_by_length_raw": by_length["raw"],
@@ -786,15 +796,16 @@ class Sinapov2016Experiment(Experiment[Sinapov2016Config, dict[str, Any]]):
             },
             "n_clusters": {me: {cn: int(o.values[f"{me}.n_clusters"]) for cn, o in zip(cnames, outs, strict=True)}
                            for me in methods},
-            "cluster_means": props["cluster_means"],
+            "cluster_means": cluster_means,
             "example_orders": self._example_orders(
-                names, cnames, main_positions, spearman[main], props["cluster_means"], concepts
+                names, cnames, main_positions, spearman[main], cluster_means, concepts
             ),
             "discovery_seconds": {
-                me: Spread.of(float(o.values[f"{me}.seconds"]) for o in outs) for me in methods
+                me: Spread.json_of(float(o.values[f"{me}.seconds"]) for o in outs) for me in methods
             },
-            "unit_seconds": Spread.of(float(o.values["seconds"]) for o in outs),
+            "unit_seconds": Spread.json_of(float(o.values["seconds"]) for o in outs),
             "summary_seconds": time.perf_counter() - t0,
+            "shape_checks": [],  # filled in below, from the metrics above
         }  # fmt: skip
         metrics["shape_checks"] = shape_checks(metrics)
         predictions = {k: np.asarray(v, dtype=object) for k, v in pred_cols.items()}

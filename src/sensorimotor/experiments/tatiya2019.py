@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import time
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -31,6 +31,7 @@ from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
+from sensorimotor.experiments.metrics.tatiya2019 import ConcatenatedRow, PcaPoints, Tatiya2019Metrics, TransferEntry
 from sensorimotor.experiments.options import flag, integer, names, number, number_list, one_of, text
 from sensorimotor.experiments.requirements import (
     Condition,
@@ -78,11 +79,18 @@ def parse_projection(text: str) -> tuple[tuple[str, str], tuple[str, str]]:
     return (sb, sm), (tb, tm)
 
 
+#: (source, target, "method/classifier", n_shared): one projection's accuracies (n_shared None
+#: outside the shared-category sweep).
+AccuracyKey = tuple[str, str, str, int | None]
+#: Makes the metrics entry of one :data:`AccuracyKey`.
+EntryMaker = Callable[[str, str, str, int | None], TransferEntry]
+
+
 def _accuracies(
     units: Sequence[Unit], outputs: Mapping[str, UnitOutput], classifiers: Sequence[str]
-) -> dict[tuple[str, str, str, Any], dict[str, list[float]]]:
+) -> dict[AccuracyKey, dict[str, list[float]]]:
     """(source, target, "method/classifier", n_shared) -> truth, projected, delta and rmse, one per repetition."""
-    acc: dict[tuple[str, str, str, Any], dict[str, list[float]]] = {}
+    acc: dict[AccuracyKey, dict[str, list[float]]] = {}
     for u in units:
         out = outputs[u.key].values
         src = CONCATENATED if u.params["source"] is None else context_name(*u.params["source"])
@@ -99,7 +107,7 @@ def _accuracies(
     return acc
 
 
-def _pca_points(arrays: Mapping[str, np.ndarray], projection: str) -> dict[str, Any]:
+def _pca_points(arrays: Mapping[str, np.ndarray], projection: str) -> PcaPoints:
     """Fig. 5: real and projected features of the source-only categories in the real features' 2-D PCA."""
     from sklearn.decomposition import PCA
 
@@ -226,7 +234,7 @@ class Tatiya2019Config(ExperimentConfig):
 
 
 @register
-class Tatiya2019Experiment(Experiment[Tatiya2019Config, dict[str, Any]]):
+class Tatiya2019Experiment(Experiment[Tatiya2019Config, Tatiya2019Metrics]):
     """Encoder-decoder projections between contexts; see the module docstring."""
 
     name = "tatiya2019"
@@ -527,29 +535,31 @@ class Tatiya2019Experiment(Experiment[Tatiya2019Config, dict[str, Any]]):
                 )
         return UnitOutput(values=values, arrays=arrays)
 
-    def summarize(self, dataset: Dataset, config: Tatiya2019Config, outputs: Mapping[str, UnitOutput]) -> Summary:
+    def summarize(
+        self, dataset: Dataset, config: Tatiya2019Config, outputs: Mapping[str, UnitOutput]
+    ) -> Summary[Tatiya2019Metrics]:
         units = [u for u in self.units(dataset, config) if u.key != PCA_UNIT]
         main_clf = config.classifiers[0]
         acc = _accuracies(units, outputs, config.classifiers)
 
-        def entry(src: str, tgt: str, method: str, n_shared: Any) -> dict[str, Any]:
+        def entry(src: str, tgt: str, method: str, n_shared: int | None) -> TransferEntry:
             d = acc[(src, tgt, method, n_shared)]
             return {
                 "source": src,
                 "target": tgt,
-                "accuracy_truth": Spread.of(d["truth"]),
-                "accuracy_projected": Spread.of(d["projected"]),
-                "accuracy_delta": Spread.of(d["delta"]),
-                "rmse": Spread.of(d["rmse"]),
+                "accuracy_truth": Spread.json_of(d["truth"]),
+                "accuracy_projected": Spread.json_of(d["projected"]),
+                "accuracy_delta": Spread.json_of(d["delta"]),
+                "rmse": Spread.json_of(d["rmse"]),
             }
 
-        metrics: dict[str, Any] = {
+        seconds = [float(outputs[u.key].values["seconds"]) for u in units]
+        metrics: Tatiya2019Metrics = {
             "mode": config.mode,
             "classifier": main_clf,
             "chance": 1.0 / config.n_held_out,
+            "unit_seconds": Spread.json_of(seconds),
         }
-        seconds = [float(outputs[u.key].values["seconds"]) for u in units]
-        metrics["unit_seconds"] = Spread.of(seconds)
         keys = sorted({(s, t, n) for s, t, _, n in acc})
         if config.mode == "projections":
             single = [(s, t, n) for s, t, n in keys if s != CONCATENATED]
@@ -561,17 +571,19 @@ class Tatiya2019Experiment(Experiment[Tatiya2019Config, dict[str, Any]]):
             if config.concatenated_sources:
                 metrics["concatenated"] = self._concatenated_summary(units, keys, entry, main_clf)
             if PCA_UNIT in outputs:
-                metrics["pca"] = dict(outputs[PCA_UNIT].values)
+                # The pca unit's values are what _pca_points made (UnitOutput.values is untyped).
+                metrics["pca"] = cast(PcaPoints, dict(outputs[PCA_UNIT].values))
         else:
+            swept = [(s, t, n) for s, t, n in keys if n is not None]  # every unit of the sweep has its n_shared
             metrics["shared_sweep"] = {
-                str(n): entry(s, t, f"encoder-decoder/{main_clf}", n) for s, t, n in sorted(keys, key=lambda k: k[2])
+                str(n): entry(s, t, f"encoder-decoder/{main_clf}", n) for s, t, n in sorted(swept, key=lambda k: k[2])
             }
         return Summary(metrics=metrics)
 
     @staticmethod
     def _concatenated_summary(
-        units: Sequence[Unit], keys: Sequence[tuple[str, str, Any]], entry: Any, main_clf: str
-    ) -> list[dict[str, Any]]:
+        units: Sequence[Unit], keys: Sequence[tuple[str, str, int | None]], entry: EntryMaker, main_clf: str
+    ) -> list[ConcatenatedRow]:
         """Per target: the concatenated-source projection next to the best single source.
 
         The best single source is the one with the smallest mean delta over the same
@@ -581,10 +593,10 @@ class Tatiya2019Experiment(Experiment[Tatiya2019Config, dict[str, Any]]):
         sources = {
             context_name(*u.params["targets"][0]): u.params["sources"] for u in units if u.params["source"] is None
         }
-        rows = []
+        rows: list[ConcatenatedRow] = []
         for tgt in sorted(sources):
             singles = [entry(s, t, method, n) for s, t, n in keys if t == tgt and s != CONCATENATED]
-            best = min(singles, key=lambda e: e["accuracy_delta"].mean) if singles else None
+            best = min(singles, key=lambda e: e["accuracy_delta"]["mean"]) if singles else None
             rows.append(
                 {
                     "target": tgt,

@@ -17,7 +17,7 @@ equal-width confidence bins.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TypedDict
 
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
@@ -28,6 +28,7 @@ from sensorimotor.errors import SensorimotorError
 __all__ = [
     "ECE_BINS",
     "TEMPERATURE_RANGE",
+    "ReliabilityRecord",
     "apply_temperature",
     "expected_calibration_error",
     "fit_stacked_weights",
@@ -211,7 +212,17 @@ def reliability_bins(
     return mean_conf, acc, counts
 
 
-def reliability_record(confidence: np.ndarray, correct: np.ndarray, *, n_bins: int = ECE_BINS) -> dict[str, list[Any]]:
+class ReliabilityRecord(TypedDict):
+    """:func:`reliability_bins` as JSON (:func:`reliability_record`): one entry per bin in each list."""
+
+    #: The mean confidence of each bin's rows (None in an empty bin).
+    confidence: list[float | None]
+    #: The fraction of each bin's rows that is right (None in an empty bin).
+    accuracy: list[float | None]
+    count: list[int]
+
+
+def reliability_record(confidence: np.ndarray, correct: np.ndarray, *, n_bins: int = ECE_BINS) -> ReliabilityRecord:
     """:func:`reliability_bins` as JSON-able lists (``confidence``, ``accuracy``: None in an empty bin; ``count``)."""
     mean_conf, acc, counts = reliability_bins(confidence, correct, n_bins=n_bins)
 

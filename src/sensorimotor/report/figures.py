@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 import io
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, ParamSpec, TypeVar
+from typing import TYPE_CHECKING, Any, ParamSpec, TypeVar
 
 import matplotlib
 
@@ -16,6 +16,9 @@ from matplotlib.ticker import MaxNLocator
 
 from sensorimotor.data.records import Interaction
 from sensorimotor.errors import SensorimotorError
+
+if TYPE_CHECKING:
+    from sensorimotor.fusion.calibration import ReliabilityRecord
 
 P = ParamSpec("P")
 R = TypeVar("R")
@@ -484,12 +487,12 @@ def exploration_figure(records: Sequence[Mapping[str, Any]], *, classes_shown: i
 
 
 @plain_text
-def reliability_diagram(curves: Mapping[str, Mapping[str, Sequence[Any]]], *, title: str = "") -> bytes:
+def reliability_diagram(curves: Mapping[str, ReliabilityRecord], *, title: str = "") -> bytes:
     """Accuracy against confidence per equal-width bin, one line per curve, with the diagonal.
 
     Parameters
     ----------
-    curves : mapping of str to mapping
+    curves : mapping of str to ReliabilityRecord
         Per label, the bins as results store them: ``confidence`` and ``accuracy`` (None in
         an empty bin) and ``count``. A marker's area grows with its bin's rows.
     title : str

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING
 
 from sensorimotor.report.figures import lines, reliability_diagram
 from sensorimotor.report.formatting import MISSING
@@ -11,16 +10,19 @@ from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 from sensorimotor.tasks.active import cost_unit
 
+if TYPE_CHECKING:
+    from sensorimotor.experiments.metrics.active import ActiveMetrics, StopRuleJSON
 
-def _unit(run: ReportInput) -> str:
-    return "s" if cost_unit(str(run.metrics.get("cost_source", ""))) == "s" else "cost units"
+
+def _unit(run: ReportInput[ActiveMetrics]) -> str:
+    return "s" if cost_unit(run.metrics["cost_source"]) == "s" else "cost units"
 
 
-def summary_paragraphs(run: ReportInput) -> list[str]:
+def summary_paragraphs(run: ReportInput[ActiveMetrics]) -> list[str]:
     """The query, the protocol, the costs and the stopping rule."""
     m = run.metrics
     rule = m["stop_rule"]
-    budget = f", a budget of {rule['budget']:g}" if rule.get("budget") else ""
+    budget = f", a budget of {rule['budget']:g}" if rule["budget"] else ""
     costs = ", ".join(f"{b} {c:.2f}" for b, c in m["costs"].items())
     loop = m.get("closed_loop")
     mode = (
@@ -40,19 +42,21 @@ def summary_paragraphs(run: ReportInput) -> list[str]:
     ]
 
 
-def _accuracy_gain_clause(rule: Mapping[str, Any]) -> str:
-    """The accuracy-gain stop in words ('' when off, or in a run from before it existed)."""
-    gain = rule.get("min_accuracy_gain") or 0.0
+def _accuracy_gain_clause(rule: StopRuleJSON) -> str:
+    """The accuracy-gain stop in words ('' when off)."""
+    gain = rule["min_accuracy_gain"]
     if gain <= 0:
         return ""
     return (f", or no behaviour left is expected to raise the chance of a right answer by {100 * gain:g} points "
             "per mean behaviour's cost")  # fmt: skip
 
 
-def policy_table(run: ReportInput) -> Table:
+def policy_table(run: ReportInput[ActiveMetrics]) -> Table:
     """Accuracy at the stop, cost and behaviours to the decision, and cost to a fixed accuracy."""
     m = run.metrics
     target = m["cost_at_accuracy"]["accuracy"]
+    # The target is a number (the all-behaviours accuracy less 2 points); only the policies' budgets may be None.
+    assert target is not None
     rows = []
     for p, acc in m["accuracy_at_stop"].items():
         reach = m["cost_at_accuracy"].get(p)
@@ -75,7 +79,7 @@ def policy_table(run: ReportInput) -> Table:
     )
 
 
-def first_behavior_table(run: ReportInput) -> Table:
+def first_behavior_table(run: ReportInput[ActiveMetrics]) -> Table:
     """How often each policy performed each behaviour first (%)."""
     m = run.metrics
     behaviors = m["behaviors"]
@@ -83,7 +87,7 @@ def first_behavior_table(run: ReportInput) -> Table:
     return Table("The behaviour performed first (% of sessions)", ["policy", *behaviors], rows)
 
 
-def cost_figure(run: ReportInput) -> Figure:
+def cost_figure(run: ReportInput[ActiveMetrics]) -> Figure:
     """Accuracy against the cost spent, one line per policy."""
     m = run.metrics
     curves = m["accuracy_by_cost"]
@@ -102,10 +106,10 @@ def cost_figure(run: ReportInput) -> Figure:
     )
 
 
-def within_budget_figure(run: ReportInput) -> Figure | None:
-    """Accuracy of each policy told its budget (a run per budget); None for runs before the metric."""
+def within_budget_figure(run: ReportInput[ActiveMetrics]) -> Figure | None:
+    """Accuracy of each policy told its budget (a run per budget); None without a policy's curve."""
     m = run.metrics
-    curves = m.get("accuracy_within_budget")
+    curves = m["accuracy_within_budget"]
     if not curves:
         return None
     budgets = [row[0] for row in next(iter(curves.values()))]
@@ -118,12 +122,10 @@ def within_budget_figure(run: ReportInput) -> Figure | None:
     )
 
 
-def calibration_paragraphs(run: ReportInput) -> list[str] | None:
+def calibration_paragraphs(run: ReportInput[ActiveMetrics]) -> list[str]:
     """How the belief the policies and the stopping rule read was calibrated."""
     m = run.metrics
-    if "ece_at_stop" not in m:
-        return None
-    if m.get("calibration") != "temperature":
+    if m["calibration"] != "temperature":
         return ["The belief is the reliability-weighted product as fused (calibration none)."]
     temps = ", ".join(f"{t:.2f}" for t in m["temperatures"][1:])
     return [
@@ -135,11 +137,9 @@ def calibration_paragraphs(run: ReportInput) -> list[str] | None:
     ]
 
 
-def calibration_table(run: ReportInput) -> Table | None:
+def calibration_table(run: ReportInput[ActiveMetrics]) -> Table:
     """Per policy: accuracy, mean confidence and ECE of its answers at the stop."""
     m = run.metrics
-    if "ece_at_stop" not in m:
-        return None
     rows = []
     for p, ece in m["ece_at_stop"].items():
         bins = m["calibration_at_stop"][p]
@@ -153,11 +153,9 @@ def calibration_table(run: ReportInput) -> Table | None:
     )
 
 
-def calibration_figure(run: ReportInput) -> Figure | None:
+def calibration_figure(run: ReportInput[ActiveMetrics]) -> Figure:
     """Reliability diagram of each policy's answers at its stop."""
     m = run.metrics
-    if "calibration_at_stop" not in m:
-        return None
     return Figure(
         "reliability_at_stop",
         "Reliability diagram: fraction right against the confidence of each policy's answer at its stop",
@@ -183,12 +181,12 @@ SECTIONS = (
 )
 
 
-def active_sections(run: ReportInput) -> list[Section]:
+def active_sections(run: ReportInput[ActiveMetrics]) -> list[Section]:
     """The report of an ``active`` run."""
     return build_sections(SECTIONS, run)
 
 
-def headline(run: ReportInput) -> list[Table]:
+def headline(run: ReportInput[ActiveMetrics]) -> list[Table]:
     """Each policy's accuracy and cost at its stop."""
     return [policy_table(run)]
 

@@ -7,12 +7,15 @@ the benchmark's own page, :mod:`sensorimotor.report.benchmark_page`.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sensorimotor.evaluation.compare import mean_ci
 from sensorimotor.report.formatting import MISSING, fixed
 from sensorimotor.report.registry import register_report
 from sensorimotor.report.types import ReportInput, Section, SectionSpec, Table, build_sections
+
+if TYPE_CHECKING:
+    from sensorimotor.experiments.metrics.benchmark import BenchmarkMetrics
 
 
 def ci_percent(spread: Mapping[str, Any] | None) -> str:
@@ -26,7 +29,7 @@ def ci_percent(spread: Mapping[str, Any] | None) -> str:
     return f"{100 * ci.mean:.1f} ± {half}"
 
 
-def summary_paragraphs(run: ReportInput) -> list[str]:
+def summary_paragraphs(run: ReportInput[BenchmarkMetrics]) -> list[str]:
     m = run.metrics
     protocol = "trial folds (fold k = trial k)" if m["target"] == "object" else "object folds within categories"
     ran = [n for n, v in m["methods"].items() if v["status"] == "ran"]
@@ -36,19 +39,20 @@ def summary_paragraphs(run: ReportInput) -> list[str]:
         f"{len(ran)} of {len(m['methods'])} methods ran. Accuracy is the mean over folds ± the half-width of "
         "its 95% t interval (folds share training rows, so the interval is optimistic)."
     ]
-    if not m.get("hyperparameter_selection", False):
+    if not m["hyperparameter_selection"]:
         out.append("The per-context classifiers ran with fixed hyperparameters (see the deviations).")
     return out
 
 
-def methods_table(run: ReportInput) -> Table:
+def methods_table(run: ReportInput[BenchmarkMetrics]) -> Table:
     rows = []
     for name, v in run.metrics["methods"].items():
         if v["status"] != "ran":
             rows.append([name, MISSING, MISSING, MISSING, MISSING, f"not run: {v['reason']}"])
             continue
-        ece = v.get("ece", {}).get("mean")
-        cal = (v.get("ece_calibrated") or {}).get("mean")
+        ece = v["ece"]["mean"]
+        calibrated = v.get("ece_calibrated")  # only a method that calibrates has it
+        cal = calibrated["mean"] if calibrated is not None else None
         rows.append([
             name,
             ci_percent(v["accuracy"]),
@@ -64,11 +68,13 @@ def methods_table(run: ReportInput) -> Table:
     )
 
 
-def selected_table(run: ReportInput) -> Table | None:
+def selected_table(run: ReportInput[BenchmarkMetrics]) -> Table | None:
     """The hyperparameters each context chose in each fold (where a method chooses any)."""
     rows = []
     for name, v in run.metrics["methods"].items():
-        for ctx, params in (v.get("selected") or {}).items():
+        if v["status"] != "ran":
+            continue  # a method that did not run chose nothing
+        for ctx, params in v.get("selected", {}).items():
             for p, values in params.items():
                 rows.append([name, ctx, p, ", ".join(str(x) for x in values)])
     if not rows:
@@ -82,7 +88,7 @@ SECTIONS = (
 )
 
 
-def benchmark_sections(run: ReportInput) -> list[Section]:
+def benchmark_sections(run: ReportInput[BenchmarkMetrics]) -> list[Section]:
     return build_sections(SECTIONS, run)
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,16 +12,21 @@ from sensorimotor.report.formatting import percent, plus_minus, yes_no
 from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 
+if TYPE_CHECKING:
+    from sensorimotor.experiments.metrics.higy2016 import Higy2016Metrics, SpreadJSON
+
 #: Session counts at which the paper reports 100% for all procedures together (Fig. 9).
 PAPER_PERFECT_SESSIONS = (7, 8, 9)
 
 
-def _bars(spreads: Mapping[str, Any]) -> tuple[list[str], list[float], list[float]]:
+def _bars(spreads: Mapping[str, SpreadJSON]) -> tuple[list[str], list[float], list[float]]:
     labels = list(spreads)
     return labels, [percent(spreads[k])[0] for k in labels], [percent(spreads[k])[1] for k in labels]
 
 
-def _curves(groups: Mapping[str, Mapping[str, Any]]) -> tuple[list[int], dict[str, tuple[list[float], list[float]]]]:
+def _curves(
+    groups: Mapping[str, Mapping[str, SpreadJSON]],
+) -> tuple[list[int], dict[str, tuple[list[float], list[float]]]]:
     ks = sorted({int(k) for d in groups.values() for k in d})
     series = {
         name: ([percent(d.get(str(k)))[0] for k in ks], [percent(d.get(str(k)))[1] for k in ks])
@@ -30,11 +35,11 @@ def _curves(groups: Mapping[str, Mapping[str, Any]]) -> tuple[list[int], dict[st
     return ks, series
 
 
-def _chance(run: ReportInput) -> float:
+def _chance(run: ReportInput[Higy2016Metrics]) -> float:
     return 100 * run.metrics["chance"]
 
 
-def intro_paragraphs(run: ReportInput) -> list[str]:
+def intro_paragraphs(run: ReportInput[Higy2016Metrics]) -> list[str]:
     """Sessions, splits, the RLS set-up and what the paper's numbers are for."""
     m, cfg, ref = run.metrics, run.config, run.reference
     return [
@@ -51,7 +56,7 @@ def intro_paragraphs(run: ReportInput) -> list[str]:
     ]
 
 
-def checks_table(run: ReportInput) -> Table:
+def checks_table(run: ReportInput[Higy2016Metrics]) -> Table:
     """The paper's findings, ours beside them, and whether each holds."""
     return Table(
         "The paper's findings and ours (percent)",
@@ -60,7 +65,7 @@ def checks_table(run: ReportInput) -> Table:
     )
 
 
-def modality_table(run: ReportInput) -> Table:
+def modality_table(run: ReportInput[Higy2016Metrics]) -> Table:
     """Fig. 3 as a table: the accuracy of every single context of the main procedure."""
     return Table(
         f"Fig. 3: single-context accuracy (%), {run.metrics['procedure']}",
@@ -69,7 +74,7 @@ def modality_table(run: ReportInput) -> Table:
     )
 
 
-def modality_figure(run: ReportInput) -> Figure:
+def modality_figure(run: ReportInput[Higy2016Metrics]) -> Figure:
     """Fig. 3: single-context accuracy as bars."""
     main = run.metrics["procedure"]
     labels, means, stds = _bars(run.metrics["accuracy_by_modality"])
@@ -80,7 +85,7 @@ def modality_figure(run: ReportInput) -> Figure:
     )
 
 
-def hard_pairs_paragraphs(run: ReportInput) -> list[str] | None:
+def hard_pairs_paragraphs(run: ReportInput[Higy2016Metrics]) -> list[str] | None:
     """Where no pair is below 100%, say so (the table would be a header alone)."""
     m = run.metrics
     if any(r["best_accuracy"] < 1.0 - 1e-9 for r in m["pair_table"]):
@@ -88,7 +93,7 @@ def hard_pairs_paragraphs(run: ReportInput) -> list[str] | None:
     return [f"Every one of the {len(m['pair_table'])} object pairs is told apart 100% by some context."]
 
 
-def hard_pairs_table(run: ReportInput) -> Table | None:
+def hard_pairs_table(run: ReportInput[Higy2016Metrics]) -> Table | None:
     """Figs. 4-5 as a table: the object pairs no context separates perfectly, hardest first (None: there are none)."""
     m = run.metrics
     hard = sorted(m["pair_table"], key=lambda r: r["best_accuracy"])
@@ -107,7 +112,7 @@ def hard_pairs_table(run: ReportInput) -> Table | None:
     )
 
 
-def pair_figure(run: ReportInput) -> Figure:
+def pair_figure(run: ReportInput[Higy2016Metrics]) -> Figure:
     """Fig. 4: the best accuracy of every object pair as a symmetric heatmap."""
     rows = run.metrics["pair_table"]
     objects = sorted({o for r in rows for o in r["pair"]})
@@ -123,7 +128,7 @@ def pair_figure(run: ReportInput) -> Figure:
     )
 
 
-def pair_share_figure(run: ReportInput) -> Figure:
+def pair_share_figure(run: ReportInput[Higy2016Metrics]) -> Figure:
     """Fig. 5: how often each context is the best one for a pair."""
     share = run.metrics["pair_best_share"]
     return Figure(
@@ -135,7 +140,7 @@ def pair_share_figure(run: ReportInput) -> Figure:
     )
 
 
-def strategy_table(run: ReportInput) -> Table:
+def strategy_table(run: ReportInput[Higy2016Metrics]) -> Table:
     """Fig. 6 for the main procedure: accuracy per combination strategy."""
     return Table(
         f"Fig. 6: accuracy (%), {run.metrics['procedure']}",
@@ -144,7 +149,7 @@ def strategy_table(run: ReportInput) -> Table:
     )
 
 
-def strategy_by_procedure_table(run: ReportInput) -> Table:
+def strategy_by_procedure_table(run: ReportInput[Higy2016Metrics]) -> Table:
     """Fig. 6 for every procedure: strategies by rows, procedures by columns."""
     by_proc = run.metrics["accuracy_by_strategy_by_procedure"]
     names = list(dict.fromkeys(s for d in by_proc.values() for s in d))
@@ -155,7 +160,7 @@ def strategy_by_procedure_table(run: ReportInput) -> Table:
     )
 
 
-def strategy_figure(run: ReportInput) -> Figure:
+def strategy_figure(run: ReportInput[Higy2016Metrics]) -> Figure:
     """Fig. 6: the strategies of the main procedure as bars."""
     m = run.metrics
     labels, means, stds = _bars(m["accuracy_by_strategy"])
@@ -166,7 +171,7 @@ def strategy_figure(run: ReportInput) -> Figure:
     )
 
 
-def _procedures(m: Mapping[str, Any]) -> dict[str, Any]:
+def _procedures(m: Higy2016Metrics) -> dict[str, SpreadJSON]:
     """Accuracy per procedure, then per procedure with one feature kind only."""
     proc = dict(m["accuracy_by_procedure"])
     for p, d in m["accuracy_by_procedure_feature"].items():
@@ -176,7 +181,7 @@ def _procedures(m: Mapping[str, Any]) -> dict[str, Any]:
     return proc
 
 
-def procedure_table(run: ReportInput) -> Table:
+def procedure_table(run: ReportInput[Higy2016Metrics]) -> Table:
     """Fig. 7 as a table."""
     return Table(
         "Fig. 7: accuracy (%)",
@@ -185,7 +190,7 @@ def procedure_table(run: ReportInput) -> Table:
     )
 
 
-def procedure_figure(run: ReportInput) -> Figure:
+def procedure_figure(run: ReportInput[Higy2016Metrics]) -> Figure:
     """Fig. 7: every procedure (and feature kind) as bars, the paper's 'all' beside ours."""
     proc = _procedures(run.metrics)
     labels, means, stds = _bars(proc)
@@ -206,7 +211,7 @@ def procedure_figure(run: ReportInput) -> Figure:
     )
 
 
-def sessions_table(run: ReportInput) -> Table:
+def sessions_table(run: ReportInput[Higy2016Metrics]) -> Table:
     """Figs. 8-9 as a table: accuracy by number of sessions combined, per context and per procedure."""
     curves = run.metrics["accuracy_by_n_sessions"]
     ks, _ = _curves(curves["modality"])
@@ -220,7 +225,7 @@ def sessions_table(run: ReportInput) -> Table:
     )
 
 
-def sessions_modality_figure(run: ReportInput) -> Figure:
+def sessions_modality_figure(run: ReportInput[Higy2016Metrics]) -> Figure:
     """Fig. 8: accuracy by sessions combined, each context of the main procedure."""
     ks, series = _curves(run.metrics["accuracy_by_n_sessions"]["modality"])
     return Figure(
@@ -231,7 +236,7 @@ def sessions_modality_figure(run: ReportInput) -> Figure:
     )
 
 
-def sessions_procedure_figure(run: ReportInput) -> Figure:
+def sessions_procedure_figure(run: ReportInput[Higy2016Metrics]) -> Figure:
     """Fig. 9: accuracy by sessions combined, per procedure; the paper's 100% for all of them as points."""
     by_proc = run.metrics["accuracy_by_n_sessions"]["procedure"]
     ks, series = _curves(by_proc)
@@ -244,7 +249,7 @@ def sessions_procedure_figure(run: ReportInput) -> Figure:
     )
 
 
-def _single_contexts_title(run: ReportInput) -> str:
+def _single_contexts_title(run: ReportInput[Higy2016Metrics]) -> str:
     return f"Single contexts ({run.metrics['procedure']})"
 
 
@@ -267,12 +272,12 @@ SECTIONS = (
 )
 
 
-def higy2016_sections(run: ReportInput) -> list[Section]:
+def higy2016_sections(run: ReportInput[Higy2016Metrics]) -> list[Section]:
     """The report of a ``higy2016`` run."""
     return build_sections(SECTIONS, run)
 
 
-def headline(run: ReportInput) -> list[Table]:
+def headline(run: ReportInput[Higy2016Metrics]) -> list[Table]:
     """Fig. 6: accuracy per combination strategy for the main procedure."""
     return [strategy_table(run)]
 

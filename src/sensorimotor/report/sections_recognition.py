@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -12,25 +12,28 @@ from sensorimotor.report.formatting import MISSING, percent, plus_minus
 from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 
+if TYPE_CHECKING:
+    from sensorimotor.experiments.metrics.recognition import RecognitionMetrics
 
-def _applies(run: ReportInput) -> bool:
+
+def _applies(run: ReportInput[RecognitionMetrics]) -> bool:
     # The reference numbers are CY101's; on any other dataset they are not comparable.
     return bool(run.reference) and str(run.data.get("name", "")).startswith("cy101")
 
 
-def _behavior_reference(run: ReportInput) -> dict[str, float]:
+def _behavior_reference(run: ReportInput[RecognitionMetrics]) -> dict[str, float]:
     """The paper's accuracy per behaviour (%), empty when it does not apply."""
     if not _applies(run):
         return {}
     return run.reference.get("accuracy_by_behavior", {}).get("values", {})
 
 
-def _all_reference(run: ReportInput) -> Mapping[str, Any] | None:
+def _all_reference(run: ReportInput[RecognitionMetrics]) -> Mapping[str, Any] | None:
     """The paper's all-behaviours accuracy (MOSAIC, ``{mean, std}`` in %), when it applies."""
     return run.reference.get("accuracy_all_behaviors", {}).get("values") if _applies(run) else None
 
 
-def summary_paragraphs(run: ReportInput) -> list[str]:
+def summary_paragraphs(run: ReportInput[RecognitionMetrics]) -> list[str]:
     """Task, protocol, classifier, and the all-behaviours accuracy beside MOSAIC."""
     m, cfg = run.metrics, run.config
     all_ref = _all_reference(run)
@@ -56,7 +59,7 @@ def summary_paragraphs(run: ReportInput) -> list[str]:
     return out
 
 
-def accuracy_table(run: ReportInput) -> Table:
+def accuracy_table(run: ReportInput[RecognitionMetrics]) -> Table:
     """Accuracy per behaviour and all behaviours fused, ours beside the reference and the difference."""
     m = run.metrics
     by_ref, all_ref = _behavior_reference(run), _all_reference(run)
@@ -88,7 +91,7 @@ def accuracy_table(run: ReportInput) -> Table:
     )
 
 
-def accuracy_figure(run: ReportInput) -> Figure:
+def accuracy_figure(run: ReportInput[RecognitionMetrics]) -> Figure:
     """Bars of the accuracy per behaviour beside the reference."""
     m = run.metrics
     behaviors = list(m["accuracy_by_behavior"])
@@ -108,7 +111,7 @@ def accuracy_figure(run: ReportInput) -> Figure:
     )
 
 
-def fusion_rule_table(run: ReportInput) -> Table:
+def fusion_rule_table(run: ReportInput[RecognitionMetrics]) -> Table:
     """Accuracy per behaviour and all behaviours, one column per fusion rule."""
     by_rule = run.metrics["accuracy_by_rule"]
     rules = list(by_rule)
@@ -119,7 +122,7 @@ def fusion_rule_table(run: ReportInput) -> Table:
     return Table("Accuracy (%) by fusion rule", ["behaviour", *rules], rows)
 
 
-def context_table(run: ReportInput) -> Table:
+def context_table(run: ReportInput[RecognitionMetrics]) -> Table:
     """Accuracy and reliability of every single context."""
     m = run.metrics
     return Table(
@@ -132,7 +135,7 @@ def context_table(run: ReportInput) -> Table:
     )
 
 
-def context_figure(run: ReportInput) -> Figure:
+def context_figure(run: ReportInput[RecognitionMetrics]) -> Figure:
     """Heatmap of single-context accuracy, behaviours by modalities."""
     m = run.metrics
     behaviors = list(m["accuracy_by_behavior"])
@@ -150,10 +153,10 @@ def context_figure(run: ReportInput) -> Figure:
     )
 
 
-def calibration_paragraphs(run: ReportInput) -> list[str] | None:
+def calibration_paragraphs(run: ReportInput[RecognitionMetrics]) -> list[str] | None:
     """How the posteriors were calibrated, and the reported rule's ECE."""
     m, cfg = run.metrics, run.config
-    cal = (m.get("calibration_by_rule") or {}).get(cfg.get("fusion", ""))
+    cal = m["calibration_by_rule"].get(cfg.get("fusion", ""))
     if cal is None:
         return None
     how = (
@@ -171,12 +174,12 @@ def calibration_paragraphs(run: ReportInput) -> list[str] | None:
     ]
 
 
-def calibration_table(run: ReportInput) -> Table | None:
+def calibration_table(run: ReportInput[RecognitionMetrics]) -> Table | None:
     """Per fusion rule: accuracy, ECE calibrated and as fused, mean confidence, temperature."""
-    if not run.metrics.get("calibration_by_rule"):
+    if not run.metrics["calibration_by_rule"]:
         return None
     rows = []
-    for rule, cal in (run.metrics.get("calibration_by_rule") or {}).items():
+    for rule, cal in run.metrics["calibration_by_rule"].items():
         temperature = cal["temperature"]["mean"] if rule != "stacked" else None
         rows.append([
             rule,
@@ -193,9 +196,9 @@ def calibration_table(run: ReportInput) -> Table | None:
     )
 
 
-def calibration_figure(run: ReportInput) -> Figure | None:
+def calibration_figure(run: ReportInput[RecognitionMetrics]) -> Figure | None:
     """Reliability diagram of every fusion rule's all-behaviours posterior."""
-    by_rule = run.metrics.get("calibration_by_rule") or {}
+    by_rule = run.metrics["calibration_by_rule"]
     if not by_rule:
         return None
     return Figure(
@@ -205,9 +208,9 @@ def calibration_figure(run: ReportInput) -> Figure | None:
     )
 
 
-def selection_table(run: ReportInput) -> Table | None:
+def selection_table(run: ReportInput[RecognitionMetrics]) -> Table | None:
     """The hyperparameters chosen inside the training folds, per context: each value and how many folds chose it."""
-    chosen = run.metrics.get("selected_params") or {}
+    chosen = run.metrics["selected_params"]
     if not chosen:
         return None
     rows = []
@@ -240,15 +243,15 @@ SECTIONS = (
 )
 
 
-def recognition_sections(run: ReportInput) -> list[Section]:
+def recognition_sections(run: ReportInput[RecognitionMetrics]) -> list[Section]:
     """The report of a ``recognition`` run."""
     return build_sections(SECTIONS, run)
 
 
-def headline(run: ReportInput) -> list[Table]:
+def headline(run: ReportInput[RecognitionMetrics]) -> list[Table]:
     """Accuracy with every behaviour fused, per fusion rule (the reported one first), with its ECE."""
     m = run.metrics
-    by_rule, cal = m["accuracy_by_rule"], m.get("calibration_by_rule") or {}
+    by_rule, cal = m["accuracy_by_rule"], m["calibration_by_rule"]
     reported = str(run.config.get("fusion", ""))
     rules = sorted(by_rule, key=lambda r: r != reported)
     rows = [

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -11,6 +11,9 @@ from sensorimotor.report.formatting import plus_minus, scaled, yes_no
 from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
 
+if TYPE_CHECKING:
+    from sensorimotor.experiments.metrics.sinapov2016 import Sinapov2016Metrics
+
 _CLF_LABEL = {"knn": "k-NN", "svm": "SVM", "tree": "Decision Tree"}
 
 
@@ -18,7 +21,7 @@ def _label(classifier: str) -> str:
     return _CLF_LABEL.get(classifier, classifier)
 
 
-def intro_paragraphs(run: ReportInput) -> list[str]:
+def intro_paragraphs(run: ReportInput[Sinapov2016Metrics]) -> list[str]:
     """Objects, contexts, the discovery method, series and thresholds."""
     m, cfg, ref = run.metrics, run.config, run.reference
     th_text = ", ".join(f"{c} {m['thresholds'][c]:.4g} {m['units'][c]}" for c in m["concepts"])
@@ -34,7 +37,7 @@ def intro_paragraphs(run: ReportInput) -> list[str]:
     ]
 
 
-def checks_table(run: ReportInput) -> Table:
+def checks_table(run: ReportInput[Sinapov2016Metrics]) -> Table:
     """The paper's findings, ours beside them, and whether each holds."""
     return Table(
         "The paper's findings and ours (percent)",
@@ -43,10 +46,10 @@ def checks_table(run: ReportInput) -> Table:
     )
 
 
-def order_recognition_table(run: ReportInput) -> Table:
+def order_recognition_table(run: ReportInput[Sinapov2016Metrics]) -> Table:
     """Table 1: order recognition accuracy per concept and classifier, ours and the paper's."""
     m, clfs = run.metrics, list(run.config["classifiers"])
-    std = m.get("order_recognition_std", {})
+    std = m["order_recognition_std"]
     paper = run.reference.get("order_recognition", {})
     return Table(
         f"Table 1: order recognition accuracy (%), {m['main_method']} orders — ours (mean ± std over runs) and "
@@ -63,10 +66,10 @@ def order_recognition_table(run: ReportInput) -> Table:
     )
 
 
-def order_recognition_figure(run: ReportInput) -> Figure:
+def order_recognition_figure(run: ReportInput[Sinapov2016Metrics]) -> Figure:
     """Table 1's decision-tree column as bars beside the paper's."""
     m = run.metrics
-    concepts, std = m["concepts"], m.get("order_recognition_std", {})
+    concepts, std = m["concepts"], m["order_recognition_std"]
     paper = run.reference.get("order_recognition", {})
     return Figure(
         "order_recognition_tree",
@@ -83,7 +86,7 @@ def order_recognition_figure(run: ReportInput) -> Figure:
     )
 
 
-def tree_contexts_table(run: ReportInput) -> Table:
+def tree_contexts_table(run: ReportInput[Sinapov2016Metrics]) -> Table:
     """Which contexts the decision trees split on first and weigh most."""
     tc = run.metrics["tree_contexts"]
     return Table(
@@ -102,7 +105,7 @@ def tree_contexts_table(run: ReportInput) -> Table:
     )
 
 
-def methods_table(run: ReportInput) -> Table:
+def methods_table(run: ReportInput[Sinapov2016Metrics]) -> Table:
     """Every discovery method: recognition accuracy per classifier and its best |Spearman rho|."""
     m, clfs = run.metrics, list(run.config["classifiers"])
     by_method, best_rho = m["order_recognition_by_method"], m["spearman_best"]
@@ -118,7 +121,7 @@ def methods_table(run: ReportInput) -> Table:
     )
 
 
-def spearman_table(run: ReportInput) -> Table:
+def spearman_table(run: ReportInput[Sinapov2016Metrics]) -> Table:
     """Spearman's rho of every context's order with every property, and the cluster counts, per method."""
     m = run.metrics
     sp, concepts = m["spearman_by_context"], m["concepts"]
@@ -138,7 +141,7 @@ def spearman_table(run: ReportInput) -> Table:
     )
 
 
-def threshold_table(run: ReportInput) -> Table:
+def threshold_table(run: ReportInput[Sinapov2016Metrics]) -> Table:
     """Fig. 5 as a table: accuracy and positive series by threshold."""
     m = run.metrics
     sweep, units = m["threshold_sweep"], m["units"]
@@ -153,7 +156,7 @@ def threshold_table(run: ReportInput) -> Table:
     )
 
 
-def threshold_figure(run: ReportInput) -> Figure:
+def threshold_figure(run: ReportInput[Sinapov2016Metrics]) -> Figure:
     """Fig. 5: decision-tree accuracy as each concept's threshold is scaled."""
     sweep, concepts = run.metrics["threshold_sweep"], run.metrics["concepts"]
     factors = [r["factor"] for r in sweep[concepts[0]]] if concepts else []
@@ -171,7 +174,7 @@ def threshold_figure(run: ReportInput) -> Figure:
     )
 
 
-def insertion_table(run: ReportInput) -> Table:
+def insertion_table(run: ReportInput[Sinapov2016Metrics]) -> Table:
     """Fig. 6 as a table: insertion error histograms and the share within one slot."""
     m = run.metrics
     hist, hist_g = m["insertion_error_histogram"], m["insertion_error_histogram_given_concept"]
@@ -193,10 +196,10 @@ def insertion_table(run: ReportInput) -> Table:
     )
 
 
-def insertion_by_method_table(run: ReportInput) -> Table:
+def insertion_by_method_table(run: ReportInput[Sinapov2016Metrics]) -> Table:
     """Insertion within one slot per discovery method, concept not given and given."""
-    ins_by = run.metrics.get("insertion_within_one_by_method", {})
-    modes = ("any", "given")
+    ins_by = run.metrics["insertion_within_one_by_method"]
+    modes: tuple[Literal["any"], Literal["given"]] = ("any", "given")
     return Table(
         "Insertion |error| <= 1 (%) by discovery method (the same tasks), concept not given / given",
         ["concept", *[f"{me} ({mode})" for me in ins_by for mode in modes]],
@@ -204,7 +207,7 @@ def insertion_by_method_table(run: ReportInput) -> Table:
     )
 
 
-def insertion_figure(run: ReportInput) -> Figure:
+def insertion_figure(run: ReportInput[Sinapov2016Metrics]) -> Figure:
     """Fig. 6: the insertion error histogram of every concept, as shares of the tasks."""
     hist = run.metrics["insertion_error_histogram"]
     return Figure(
@@ -220,7 +223,7 @@ def insertion_figure(run: ReportInput) -> Figure:
     )
 
 
-def example_orders_table(run: ReportInput) -> Table:
+def example_orders_table(run: ReportInput[Sinapov2016Metrics]) -> Table:
     """Fig. 4 as a table: the clusters of each concept's best-following order, in path order."""
     rows: list[list[Any]] = [
         [c, ex["context"], k, f"{mean:.3g}", ", ".join(objs)]
@@ -234,7 +237,7 @@ def example_orders_table(run: ReportInput) -> Table:
     )
 
 
-def example_order_figures(run: ReportInput) -> list[Figure]:
+def example_order_figures(run: ReportInput[Sinapov2016Metrics]) -> list[Figure]:
     """Fig. 4: the property's mean along each concept's best-following order."""
     m = run.metrics
     units = m["units"]
@@ -255,11 +258,11 @@ def example_order_figures(run: ReportInput) -> list[Figure]:
     ]
 
 
-def lengths_table(run: ReportInput) -> Table:
+def lengths_table(run: ReportInput[Sinapov2016Metrics]) -> Table:
     """Beyond the paper: trees trained on one series length recognising series of other lengths."""
     m = run.metrics
     concepts = m["concepts"]
-    bl, raw = m["recognition_by_length"], m.get("recognition_by_length_raw", {})
+    bl, raw = m["recognition_by_length"], m["recognition_by_length_raw"]
     lengths = sorted({int(k) for c in concepts for k in bl[c]})
     return Table(
         f"Beyond the paper: decision trees trained on series of {int(run.config['series_length'])} recognising "
@@ -287,12 +290,12 @@ SECTIONS = (
 )
 
 
-def sinapov2016_sections(run: ReportInput) -> list[Section]:
+def sinapov2016_sections(run: ReportInput[Sinapov2016Metrics]) -> list[Section]:
     """The report of a ``sinapov2016`` run."""
     return build_sections(SECTIONS, run)
 
 
-def headline(run: ReportInput) -> list[Table]:
+def headline(run: ReportInput[Sinapov2016Metrics]) -> list[Table]:
     """Table 1: order recognition accuracy per concept and classifier, ours and the paper's."""
     return [order_recognition_table(run)]
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -11,6 +11,9 @@ from sensorimotor.report.figures import heatmap, lines, pca_scatter, scatter_wit
 from sensorimotor.report.formatting import MISSING, percent, plus_minus
 from sensorimotor.report.registry import register_headline, register_report
 from sensorimotor.report.types import Figure, ReportInput, Section, SectionSpec, Table, build_sections
+
+if TYPE_CHECKING:
+    from sensorimotor.experiments.metrics.tatiya2019 import ConcatenatedRow, Tatiya2019Metrics, TransferEntry
 
 #: How many of the smallest-delta projections Fig. 4 lists.
 TOP_PROJECTIONS = 5
@@ -25,11 +28,11 @@ def _split(ctx: str) -> tuple[str, str]:
     return b, m
 
 
-def _key(p: Mapping[str, Any]) -> str:
+def _key(p: TransferEntry) -> str:
     return f"{p['source']}->{p['target']}"
 
 
-def intro_paragraphs(run: ReportInput) -> list[str]:
+def intro_paragraphs(run: ReportInput[Tatiya2019Metrics]) -> list[str]:
     """Repetitions, the network, the classifier, and what the delta means."""
     m, cfg = run.metrics, run.config
     return [
@@ -43,26 +46,31 @@ def intro_paragraphs(run: ReportInput) -> list[str]:
 # --- shared-sweep mode ---------------------------------------------------------------------
 
 
-def _sweep_counts(m: Mapping[str, Any]) -> list[int]:
-    return [int(n) for n in m["shared_sweep"]]
+def _sweep_counts(sweep: Mapping[str, TransferEntry]) -> list[int]:
+    return [int(n) for n in sweep]
 
 
-def shared_sweep_table(run: ReportInput) -> Table:
-    """Fig. 6 as a table: accuracy of truth and projection by number of shared categories."""
-    sweep = run.metrics["shared_sweep"]
+def shared_sweep_table(run: ReportInput[Tatiya2019Metrics]) -> Table | None:
+    """Fig. 6 as a table: accuracy of truth and projection by number of shared categories (none in the other mode)."""
+    sweep = run.metrics.get("shared_sweep")
+    if sweep is None:
+        return None
     rows = [
         [n, plus_minus(sweep[str(n)]["accuracy_truth"]), plus_minus(sweep[str(n)]["accuracy_projected"])]
-        for n in _sweep_counts(run.metrics)
+        for n in _sweep_counts(sweep)
     ]
     return Table("Accuracy (%)", ["shared", "truth", "projected"], rows)
 
 
-def shared_sweep_figure(run: ReportInput) -> Figure:
-    """Fig. 6: accuracy vs number of shared categories, projected and ground truth."""
+def shared_sweep_figure(run: ReportInput[Tatiya2019Metrics]) -> Figure | None:
+    """Fig. 6: accuracy vs number of shared categories, projected and ground truth (none in the other mode)."""
     m = run.metrics
-    sweep, ns = m["shared_sweep"], _sweep_counts(m)
+    sweep = m.get("shared_sweep")
+    if sweep is None:
+        return None
+    ns = _sweep_counts(sweep)
 
-    def series(key: str) -> tuple[list[float], list[float]]:
+    def series(key: Literal["accuracy_projected", "accuracy_truth"]) -> tuple[list[float], list[float]]:
         pairs = [percent(sweep[str(n)][key]) for n in ns]
         return [p[0] for p in pairs], [p[1] for p in pairs]
 
@@ -81,9 +89,12 @@ def shared_sweep_figure(run: ReportInput) -> Figure:
 # --- projections mode ----------------------------------------------------------------------
 
 
-def top_projections_table(run: ReportInput) -> Table:
-    """Fig. 4: the projections with the smallest accuracy delta, the authors' numbers beside them."""
-    top = sorted(run.metrics["projections"], key=lambda p: p["accuracy_delta"]["mean"])[:TOP_PROJECTIONS]
+def top_projections_table(run: ReportInput[Tatiya2019Metrics]) -> Table | None:
+    """Fig. 4: the smallest-delta projections, the authors' numbers beside them (none in the shared-sweep mode)."""
+    projs = run.metrics.get("projections")
+    if projs is None:
+        return None
+    top = sorted(projs, key=lambda p: p["accuracy_delta"]["mean"])[:TOP_PROJECTIONS]
     top_ref = run.reference.get("top5", {})
     rows = []
     for p in top:
@@ -105,9 +116,12 @@ def top_projections_table(run: ReportInput) -> Table:
     )
 
 
-def authors_top_table(run: ReportInput) -> Table:
-    """The authors' five best projections, ours beside them."""
-    by_key = {_key(p): p for p in run.metrics["projections"]}
+def authors_top_table(run: ReportInput[Tatiya2019Metrics]) -> Table | None:
+    """The authors' five best projections, ours beside them (none in the shared-sweep mode)."""
+    projs = run.metrics.get("projections")
+    if projs is None:
+        return None
+    by_key = {_key(p): p for p in projs}
     rows = []
     for key, r in run.reference.get("top5", {}).items():
         p = by_key.get(key)
@@ -123,7 +137,7 @@ def authors_top_table(run: ReportInput) -> Table:
     )
 
 
-def methods_table(run: ReportInput) -> Table:
+def methods_table(run: ReportInput[Tatiya2019Metrics]) -> Table:
     """Encoder-decoder vs kernel ridge per classifier, means over the projections."""
     rows = []
     for name, entries in run.metrics.get("by_method", {}).items():
@@ -140,9 +154,9 @@ def methods_table(run: ReportInput) -> Table:
     )
 
 
-def delta_heatmaps(run: ReportInput) -> list[Figure]:
+def delta_heatmaps(run: ReportInput[Tatiya2019Metrics]) -> list[Figure]:
     """Fig. 7: accuracy delta of every projection, one heatmap per (source, target) modality pair."""
-    projs = run.metrics["projections"]
+    projs = run.metrics.get("projections", [])
     behaviors = list(
         dict.fromkeys(_split(p["source"])[0] for p in projs) | dict.fromkeys(_split(p["target"])[0] for p in projs)
     )
@@ -166,9 +180,9 @@ def delta_heatmaps(run: ReportInput) -> list[Figure]:
     return out
 
 
-def rmse_figure(run: ReportInput) -> Figure | None:
+def rmse_figure(run: ReportInput[Tatiya2019Metrics]) -> Figure | None:
     """Fig. 8: training RMSE vs accuracy delta with a cubic fit (none with too few projections)."""
-    projs = run.metrics["projections"]
+    projs = run.metrics.get("projections", [])
     x = np.array([p["rmse"]["mean"] for p in projs])
     y = np.array([percent(p["accuracy_delta"])[0] for p in projs])
     if x.size < MIN_FIT_POINTS:
@@ -190,7 +204,7 @@ def rmse_figure(run: ReportInput) -> Figure | None:
     )
 
 
-def pca_figure(run: ReportInput) -> Figure | None:
+def pca_figure(run: ReportInput[Tatiya2019Metrics]) -> Figure | None:
     """Fig. 5: real and projected features of the source-only categories in 2-D PCA (none without it)."""
     pca = run.metrics.get("pca")
     if not pca:
@@ -200,7 +214,11 @@ def pca_figure(run: ReportInput) -> Figure | None:
         f"Fig. 5: {pca['projection']}, source-only categories in the 2-D PCA of the real target features "
         f"(first repetition; explained variance {100 * sum(pca['explained_variance']):.0f}%)",
         pca_scatter(
-            pca["real"], pca["real_labels"], pca["projected"], pca["projected_labels"], title=pca["projection"]
+            np.asarray(pca["real"], dtype=np.float64),
+            pca["real_labels"],
+            np.asarray(pca["projected"], dtype=np.float64),
+            pca["projected_labels"],
+            title=pca["projection"],
         ),
     )
 
@@ -208,7 +226,7 @@ def pca_figure(run: ReportInput) -> Figure | None:
 # --- training length (checkpoints) ---------------------------------------------------------
 
 
-def _training_curve(run: ReportInput) -> tuple[list[int], list[float], list[float], int, int] | None:
+def _training_curve(run: ReportInput[Tatiya2019Metrics]) -> tuple[list[int], list[float], list[float], int, int] | None:
     """Per epoch count: mean delta and mean |delta - final delta| (points); None without checkpoints.
 
     Also returns the number of final projections and of repetitions per projection.
@@ -232,7 +250,7 @@ def _training_curve(run: ReportInput) -> tuple[list[int], list[float], list[floa
     return xs, mean_d, mad, len(final), len(final_d) // max(len(final), 1)
 
 
-def training_length_paragraphs(run: ReportInput) -> list[str] | None:
+def training_length_paragraphs(run: ReportInput[Tatiya2019Metrics]) -> list[str] | None:
     """What the checkpoints are (none without them)."""
     curve = _training_curve(run)
     if curve is None:
@@ -244,7 +262,7 @@ def training_length_paragraphs(run: ReportInput) -> list[str] | None:
     ]
 
 
-def training_length_table(run: ReportInput) -> Table | None:
+def training_length_table(run: ReportInput[Tatiya2019Metrics]) -> Table | None:
     """Mean delta, and its mean paired change from the final epoch, by epochs trained."""
     curve = _training_curve(run)
     if curve is None:
@@ -258,7 +276,7 @@ def training_length_table(run: ReportInput) -> Table | None:
     )
 
 
-def training_length_figure(run: ReportInput) -> Figure | None:
+def training_length_figure(run: ReportInput[Tatiya2019Metrics]) -> Figure | None:
     """The training-length table as lines."""
     curve = _training_curve(run)
     if curve is None:
@@ -281,7 +299,7 @@ def training_length_figure(run: ReportInput) -> Figure | None:
 # --- concatenated sources ------------------------------------------------------------------
 
 
-def _concatenated_row(r: Mapping[str, Any]) -> list[Any]:
+def _concatenated_row(r: ConcatenatedRow) -> list[Any]:
     c, b = r["concatenated"], r["best_single"]
     return [
         r["target"],
@@ -295,9 +313,9 @@ def _concatenated_row(r: Mapping[str, Any]) -> list[Any]:
     ]
 
 
-def concatenated_table(run: ReportInput) -> Table | None:
+def concatenated_table(run: ReportInput[Tatiya2019Metrics]) -> Table | None:
     """All other behaviours' contexts as one source vs the best single source (none when not run)."""
-    rows: Sequence[Mapping[str, Any]] | None = run.metrics.get("concatenated")
+    rows = run.metrics.get("concatenated")
     if not rows:
         return None
     return Table(
@@ -352,13 +370,18 @@ PROJECTION_SECTIONS = (
 )
 
 
-def tatiya2019_sections(run: ReportInput) -> list[Section]:
+#: Every section of either mode, for the tests that call each piece on a run (a piece of the
+#: other mode gives nothing); a report shows one mode's sections.
+SECTIONS = (*SHARED_SWEEP_SECTIONS, *PROJECTION_SECTIONS)
+
+
+def tatiya2019_sections(run: ReportInput[Tatiya2019Metrics]) -> list[Section]:
     """The report of a ``tatiya2019`` run: the shared-category sweep, or the projections."""
     specs = SHARED_SWEEP_SECTIONS if run.metrics["mode"] == "shared-sweep" else PROJECTION_SECTIONS
     return build_sections(specs, run)
 
 
-def headline(run: ReportInput) -> list[Table]:
+def headline(run: ReportInput[Tatiya2019Metrics]) -> list[Table]:
     """Encoder-decoder vs kernel ridge: projected accuracy and accuracy delta, means over the projections."""
     return [methods_table(run)]
 

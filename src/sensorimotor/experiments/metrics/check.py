@@ -76,37 +76,50 @@ def mismatches(declared: Any, value: Any, path: str = "") -> list[str]:
     if is_typeddict(declared):
         return _typeddict_mismatches(declared, value, path)
     if origin in (Union, types.UnionType):
-        options = get_args(declared)
-        if value is None and type(None) in options:
-            return []
-        found = [mismatches(o, value, path) for o in options if o is not type(None)]
-        return [] if any(not f for f in found) else min(found, key=len)
+        return _union_mismatches(get_args(declared), value, path)
     if origin is Literal:
         return [] if value in get_args(declared) else [f"{here}: {value!r} is not one of {get_args(declared)!r}"]
     if origin in (dict, Mapping) or declared in (dict, Mapping):
-        if not isinstance(value, Mapping):
-            return [f"{here}: expected a mapping, found {type(value).__name__}"]
-        key_type, item_type = get_args(declared) or (Any, Any)
-        out = [f"{here}: key {k!r} is not a {key_type.__name__}" for k in value if not _is_scalar(key_type, k)]
-        for k, v in value.items():
-            out += mismatches(item_type, v, f"{path}.{k}" if path else str(k))
-        return out
+        return _mapping_mismatches(declared, value, path)
     if origin in (list, tuple, Sequence) or declared in (list, tuple):
-        if not isinstance(value, list | tuple):
-            return [f"{here}: expected a list, found {type(value).__name__}"]
-        args = get_args(declared)
-        if origin is tuple and args and args[-1] is not Ellipsis:
-            if len(args) != len(value):
-                return [f"{here}: expected {len(args)} items, found {len(value)}"]
-            pairs = enumerate(zip(args, value, strict=True))
-            return [m for i, (a, v) in pairs for m in mismatches(a, v, f"{here}[{i}]")]
-        item_type = args[0] if args else Any
-        return [m for i, v in enumerate(value) for m in mismatches(item_type, v, f"{here}[{i}]")]
+        return _sequence_mismatches(declared, value, here)
     if isinstance(declared, type):
         if _is_scalar(declared, value):
             return []
         return [f"{here}: expected {declared.__name__}, found {type(value).__name__} {_short(value)}"]
     raise TypeError(f"metrics contracts cannot check the type {declared!r} (at {here})")
+
+
+def _union_mismatches(options: tuple[Any, ...], value: Any, path: str) -> list[str]:
+    """None of an option's mismatches when one option fits; else those of the closest option."""
+    if value is None and type(None) in options:
+        return []
+    found = [mismatches(o, value, path) for o in options if o is not type(None)]
+    return [] if any(not f for f in found) else min(found, key=len)
+
+
+def _mapping_mismatches(declared: Any, value: Any, path: str) -> list[str]:
+    here = path or "the metrics"
+    if not isinstance(value, Mapping):
+        return [f"{here}: expected a mapping, found {type(value).__name__}"]
+    key_type, item_type = get_args(declared) or (Any, Any)
+    out = [f"{here}: key {k!r} is not a {key_type.__name__}" for k in value if not _is_scalar(key_type, k)]
+    for k, v in value.items():
+        out += mismatches(item_type, v, f"{path}.{k}" if path else str(k))
+    return out
+
+
+def _sequence_mismatches(declared: Any, value: Any, here: str) -> list[str]:
+    if not isinstance(value, list | tuple):
+        return [f"{here}: expected a list, found {type(value).__name__}"]
+    args = get_args(declared)
+    if get_origin(declared) is tuple and args and args[-1] is not Ellipsis:
+        if len(args) != len(value):
+            return [f"{here}: expected {len(args)} items, found {len(value)}"]
+        pairs = enumerate(zip(args, value, strict=True))
+        return [m for i, (a, v) in pairs for m in mismatches(a, v, f"{here}[{i}]")]
+    item_type = args[0] if args else Any
+    return [m for i, v in enumerate(value) for m in mismatches(item_type, v, f"{here}[{i}]")]
 
 
 def _typeddict_mismatches(declared: Any, value: Any, path: str) -> list[str]:
