@@ -132,3 +132,22 @@ def test_run_benchmark_over_two_datasets(features: Path, recordings: Path, tmp_p
     # a second run resumes every unit and gives the same table
     again = run_benchmark(datasets, tmp_path, methods=METHODS, quick=True, scheduler="serial")
     assert [c.accuracy for c in again.cells] == [c.accuracy for c in bench.cells]
+
+
+def test_contexts_a_method_left_out_are_listed_and_the_method_still_ran() -> None:
+    # A fold's "skipped" is the contexts it left out (a list) when the method ran: before, a
+    # non-empty list marked the whole method inapplicable, with the list as its reason.
+    from sensorimotor.experiments.base import UnitOutput
+    from sensorimotor.experiments.benchmark import _method_metrics, _Plan
+
+    fold = {"seconds": 0.5, "accuracy": 0.75, "ece": 0.1}
+    outputs = {
+        "fold0-logreg": UnitOutput({**fold, "skipped": ["drop/audio"]}),
+        "fold1-logreg": UnitOutput({**fold, "skipped": []}),
+    }
+    plan = _Plan(setup=None, runs={"logreg": (("lift", "audio"),)}, folds={"logreg": (0, 1)}, skipped={})  # type: ignore[arg-type]
+    m = _method_metrics("logreg", plan, outputs)
+    assert m["status"] == "ran" and m.get("contexts_skipped") == ["drop/audio"]
+    outputs["fold1-logreg"] = UnitOutput({"seconds": 0.0, "skipped": "its shared work cannot run here"})
+    m = _method_metrics("logreg", plan, outputs)
+    assert m["status"] == "inapplicable" and m["reason"] == "its shared work cannot run here"

@@ -1,6 +1,6 @@
 """``benchmark``: every method of :data:`~sensorimotor.tasks.benchmark.METHODS` on one dataset, identical folds.
 
-The folds are the recognition protocol's (:func:`~sensorimotor.tasks.recognition.protocol_splitter`):
+The folds are the recognition protocol's (:func:`~sensorimotor.tasks.context_models.protocol_splitter`):
 fold k tests trial k of every object (``target="object"``) or object k of every category
 (``target="category"``), the same for every method; ``folds`` caps their number. Units:
 
@@ -46,7 +46,7 @@ from sensorimotor.tasks.benchmark import (
     MethodSkipped,
     ProtocolSplitter,
 )
-from sensorimotor.tasks.interactive import SequenceOptions
+from sensorimotor.tasks.sequence_knn import SequenceOptions
 
 #: The SOM and alignment settings sinapov2011 runs with, for its method here.
 _SOM_KEYS = ("som_rows", "som_cols", "som_learning_rate", "som_epochs", "som_sample_fraction", "precision")
@@ -273,11 +273,15 @@ def _fold_output(outcome: FoldOutcome, classes: np.ndarray, seconds: float) -> U
 
 
 def _skip_reason(name: str, plan: _Plan, outputs: Mapping[str, UnitOutput]) -> str | None:
-    """Why the method's own units found it cannot run here (its shared work said so), or None."""
+    """Why the method's own units found it cannot run here (its shared work said so), or None.
+
+    A fold unit's ``skipped`` is that reason (a string) when the method could not run, and the
+    contexts it left out (a list, reported as ``contexts_skipped``) when it ran.
+    """
     for k in plan.folds[name]:
         reason = outputs[f"fold{k}-{name}"].values.get("skipped")
-        if reason:
-            return str(reason)
+        if isinstance(reason, str) and reason:
+            return reason
     return None
 
 
