@@ -125,9 +125,9 @@ def headline_check() -> Callable[..., list[Any]]:
 @pytest.fixture
 def few_minirocket_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
     """84 MiniRocket kernels (its fewest) keep the classifiers fast; the path is the same (serial runs only)."""
-    from sensorimotor.tasks import recognition
+    from sensorimotor.tasks import context_models
 
-    monkeypatch.setattr(recognition, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})
+    monkeypatch.setattr(context_models, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})
 
 
 @pytest.fixture(scope="session")

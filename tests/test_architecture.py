@@ -1,6 +1,6 @@
 """Imports point one way, along the layers.
 
-    data -> features -> align -> models -> fusion -> tasks -> evaluation -> experiments -> report -> cli
+    data -> features -> align -> models -> fusion -> evaluation -> tasks -> experiments -> report -> cli
 
 ``sim`` may depend on ``data`` only, and only ``tasks`` and the layers above it (and ``cli``) may
 import ``sim``. A module may import from its own layer and below, and every layer may import the
@@ -23,7 +23,7 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "sensorimotor"
 PACKAGE = "sensorimotor"
-LAYERS = ["data", "features", "align", "models", "fusion", "tasks", "evaluation", "experiments", "report", "cli"]
+LAYERS = ["data", "features", "align", "models", "fusion", "evaluation", "tasks", "experiments", "report", "cli"]
 # Shared foundations every layer may use.
 BASE = {"errors", "progress", "optional", "processes", "registry", "seeding", "wording", "__init__"}
 
@@ -157,7 +157,7 @@ VIOLATIONS = {
     "absolute dotted import": ("data.x", "import sensorimotor.report.html\n", ["report.html"]),
     "absolute import with alias": ("data.x", "import sensorimotor.models as m\n", ["models"]),
     "from the package": ("data.x", "from sensorimotor import report\n", ["report"]),
-    "from a subpackage": ("features.x", "from sensorimotor.tasks.recognition import f\n", ["tasks.recognition"]),
+    "from a subpackage": ("features.x", "from sensorimotor.tasks.context_models import f\n", ["tasks.context_models"]),
     "relative, package only": ("data.x", "from .. import report\n", ["report"]),
     "relative, module": ("data.x", "from ..report import z\n", ["report"]),
     "relative from a subpackage": ("data.importers.x", "from ...models import y\n", ["models"]),

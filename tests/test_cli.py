@@ -292,7 +292,7 @@ def test_an_out_that_cannot_be_a_directory_fails_before_any_work(
 ) -> None:
     from sensorimotor.experiments.recognition import RecognitionExperiment
     from sensorimotor.sim import generate
-    from sensorimotor.tasks.recognizer import InteractiveRecognizer
+    from sensorimotor.tasks.live_recognizer import InteractiveRecognizer
 
     def no_work(*args: object, **kwargs: object) -> None:
         raise AssertionError("work started")

@@ -7,9 +7,9 @@ import pytest
 from sklearn.model_selection import cross_val_score
 from sklearn.neighbors import KNeighborsClassifier
 
-from sensorimotor.data.splits import CategorySplitter, ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.data.synthetic import make_synthetic_dataset
 from sensorimotor.errors import SensorimotorError
+from sensorimotor.evaluation.splits import CategorySplitter, ObjectFoldSplitter, TrialFoldSplitter
 
 
 @pytest.fixture

@@ -67,9 +67,9 @@ def test_active_in_closed_loop_with_minirocket(
     # The live units return the live streams' series; each context unit fits its featurizer
     # on the recorded training rows and transforms the live ones.
     pytest.importorskip("sktime", reason="MiniRocket needs the peers extra (sktime)")
-    from sensorimotor.tasks import recognition
+    from sensorimotor.tasks import context_models
 
-    monkeypatch.setattr(recognition, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})  # fast, same path
+    monkeypatch.setattr(context_models, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})  # fast, same path
     r = run_experiment(
         "active", simulated, tmp_path / "r", overrides={"scene": "sinapov2011", "random_repeats": 2,
         "features": "minirocket", "behaviors": ["drop", "shake"]}, scheduler="serial", show_progress=False,

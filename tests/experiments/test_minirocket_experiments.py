@@ -18,7 +18,7 @@ from sensorimotor.experiments.base import EXPERIMENTS, Unit
 from sensorimotor.experiments.runner import run_experiment
 from sensorimotor.optional import MissingExtraError
 from sensorimotor.tasks.active import POLICIES
-from sensorimotor.tasks.recognition import fold_rows, protocol_splitter
+from sensorimotor.tasks.context_models import fold_rows, protocol_splitter
 
 # 84 kernels (MiniRocket's fewest) keep the classifiers fast; the path is the same (tests/conftest.py).
 pytestmark = pytest.mark.usefixtures("few_minirocket_kernels")

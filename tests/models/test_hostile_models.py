@@ -4,7 +4,7 @@ A saved model directory (``model.json`` + ``arrays.npz``) that is damaged or mad
 an array header claiming petabytes, a zip bomb, JSON nested 200,000 deep, a field of the
 wrong type, simulator settings that would run for hours - is refused by
 :class:`~sensorimotor.tasks.active_model.ActiveModel` and
-:class:`~sensorimotor.tasks.recognizer.InteractiveRecognizer` with one
+:class:`~sensorimotor.tasks.live_recognizer.InteractiveRecognizer` with one
 :class:`~sensorimotor.errors.DataFormatError` naming the file and the key, and the CLI prints it
 as one line (not its internal-error line). Every hostile file here is crafted by hand and small:
 no test allocates or decompresses more than a few MiB.
@@ -30,7 +30,7 @@ from sensorimotor.errors import DataFormatError, SensorimotorError
 from sensorimotor.models import saved
 from sensorimotor.models.saved import ARRAYS_FILE, MODEL_FILE
 from sensorimotor.tasks.active_model import ActiveModel, live_simulator
-from sensorimotor.tasks.recognizer import InteractiveRecognizer
+from sensorimotor.tasks.live_recognizer import InteractiveRecognizer
 
 Meta = dict[str, Any]
 

@@ -77,7 +77,7 @@ def _one_line(exc: pytest.ExceptionInfo[BaseException]) -> str:
 
 # -- streams to series -----------------------------------------------------------------------------
 def test_the_audio_threshold_is_the_recognition_experiments() -> None:
-    from sensorimotor.tasks.recognition import AUDIO_RATE_THRESHOLD as RECOGNITION_THRESHOLD
+    from sensorimotor.tasks.context_models import AUDIO_RATE_THRESHOLD as RECOGNITION_THRESHOLD
 
     assert AUDIO_RATE_THRESHOLD == RECOGNITION_THRESHOLD
 

@@ -23,7 +23,7 @@ from sensorimotor.tasks.active import (
     policy_chooser,
     run_session,
 )
-from sensorimotor.tasks.online import entropy
+from sensorimotor.tasks.behavior_choice import entropy
 
 K = 4
 

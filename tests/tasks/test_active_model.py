@@ -22,7 +22,7 @@ from sensorimotor.tasks.active_model import (
     live_simulator,
     session_log,
 )
-from sensorimotor.tasks.recognition import stream_features
+from sensorimotor.tasks.context_models import stream_features
 
 #: behaviour -> (duration in s, how far apart the objects' stream levels are)
 BEHAVIORS = {"tap": (1.0, 3.0), "squeeze": (4.0, 6.0), "wave": (1.0, 0.0)}

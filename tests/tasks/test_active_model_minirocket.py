@@ -15,7 +15,7 @@ from sensorimotor.data import Dataset
 from sensorimotor.data.store import save_dataset
 from sensorimotor.data.synthetic import make_synthetic_dataset
 from sensorimotor.errors import DataFormatError, InvalidOptionError
-from sensorimotor.tasks import recognition
+from sensorimotor.tasks import context_models
 from sensorimotor.tasks.active import StopRule
 from sensorimotor.tasks.active_model import ActiveModel, explore_object
 
@@ -31,7 +31,7 @@ def dataset() -> Dataset:
 def model(dataset: Dataset) -> ActiveModel:
     pytest.importorskip("sktime", reason="MiniRocket needs the peers extra (sktime)")
     with pytest.MonkeyPatch.context() as m:  # 84 kernels (the fewest) keep the classifiers fast
-        m.setattr(recognition, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})
+        m.setattr(context_models, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})
         return ActiveModel.fit(dataset, features="minirocket", seed=2)
 
 
@@ -72,7 +72,7 @@ def test_fit_active_takes_the_features_flag(
     dataset: Dataset, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     pytest.importorskip("sktime", reason="MiniRocket needs the peers extra (sktime)")
-    monkeypatch.setattr(recognition, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})
+    monkeypatch.setattr(context_models, "MINIROCKET_PARAMS", {"num_kernels": 84, "level_bins": 1})
     data = save_dataset(dataset, tmp_path / "ds")
     args = ["model", "fit-active", "--data", str(data), "--out", str(tmp_path / "m"), "--quiet"]
     assert main([*args, "--features", "minirocket"]) == 0

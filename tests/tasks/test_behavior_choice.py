@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from sensorimotor.errors import SensorimotorError
-from sensorimotor.tasks.online import choose_next, entropy, evaluate_orders, expected_entropy, normalise
+from sensorimotor.tasks.behavior_choice import choose_next, entropy, evaluate_orders, expected_entropy, normalise
 
 
 def _contributions(informative: bool, codes: np.ndarray, n_classes: int, rng: np.random.Generator) -> np.ndarray:

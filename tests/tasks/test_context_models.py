@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from sensorimotor.data.synthetic import make_synthetic_dataset
-from sensorimotor.tasks.recognition import context_features, fuse_items, run_context_fold
+from sensorimotor.tasks.context_models import context_features, fuse_items, run_context_fold
 
 
 def _data():
@@ -79,7 +79,7 @@ def test_auto_hyperparameters_are_chosen_inside_the_training_rows() -> None:
 
 
 def test_auto_k_never_exceeds_an_inner_fold_and_the_best_is_chosen() -> None:
-    from sensorimotor.tasks.recognition import _most_accurate
+    from sensorimotor.tasks.context_models import _most_accurate
 
     ds, data = _data()
     classes = np.array(sorted(ds.object_names), dtype=object)

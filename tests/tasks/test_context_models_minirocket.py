@@ -10,7 +10,7 @@ import pytest
 
 from sensorimotor.data.synthetic import make_synthetic_dataset
 from sensorimotor.errors import InvalidOptionError
-from sensorimotor.tasks.recognition import (
+from sensorimotor.tasks.context_models import (
     MINIROCKET_SERIES,
     context_features,
     fold_features,

@@ -7,7 +7,7 @@ import pytest
 from sensorimotor.data.synthetic import make_synthetic_recordings
 from sensorimotor.errors import DataFormatError, SensorimotorError
 from sensorimotor.models.saved import ARRAYS_FILE, MODEL_FILE
-from sensorimotor.tasks.recognizer import InteractiveRecognizer
+from sensorimotor.tasks.live_recognizer import InteractiveRecognizer
 
 
 @pytest.fixture(scope="module")

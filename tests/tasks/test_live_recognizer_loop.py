@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 
 from sensorimotor.data.synthetic import make_synthetic_recordings
-from sensorimotor.tasks.recognizer import InteractiveRecognizer, RecognitionStep, recognize_object, trial_interactions
+from sensorimotor.tasks.live_recognizer import (
+    InteractiveRecognizer,
+    RecognitionStep,
+    recognize_object,
+    trial_interactions,
+)
 
 
 @pytest.fixture(scope="module")

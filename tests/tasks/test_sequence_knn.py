@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from sensorimotor.errors import SensorimotorError
-from sensorimotor.tasks.interactive import (
+from sensorimotor.tasks.sequence_knn import (
     ContextScores,
     SequenceOptions,
     fold_neighbours,

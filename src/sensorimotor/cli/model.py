@@ -16,7 +16,7 @@ from sensorimotor.wording import printable
 def _cmd_model_fit(args: argparse.Namespace) -> int:
     from sensorimotor.data.store import open_dataset
     from sensorimotor.experiments.runner import prepare_out_dir
-    from sensorimotor.tasks.recognizer import InteractiveRecognizer
+    from sensorimotor.tasks.live_recognizer import InteractiveRecognizer
 
     prepare_out_dir(args.out, keep=False, kind="model")  # before the training, not after it
     dataset = open_dataset(args.data)
@@ -49,7 +49,7 @@ def _cmd_model_fit(args: argparse.Namespace) -> int:
 
 def _cmd_model_recognize(args: argparse.Namespace) -> int:
     from sensorimotor.data.store import open_dataset
-    from sensorimotor.tasks.recognizer import (
+    from sensorimotor.tasks.live_recognizer import (
         InteractiveRecognizer,
         RecognitionStep,
         recognize_object,

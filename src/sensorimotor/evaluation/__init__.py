@@ -1,4 +1,4 @@
-"""Metrics and result records shared by the experiments."""
+"""The papers' cross-validation protocols (splits), result records and method comparisons."""
 
 from sensorimotor.evaluation.results import ExperimentResult, Spread, Timing
 

@@ -21,7 +21,9 @@ from scipy import stats
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.experiments.base import UnitOutput
 from sensorimotor.models.alignment_knn import neighbour_shares
-from sensorimotor.tasks.interactive import (
+from sensorimotor.tasks.behavior_choice import evaluate_orders
+from sensorimotor.tasks.peers import PEERS, PeerSpec
+from sensorimotor.tasks.sequence_knn import (
     ContextScores,
     FoldNeighbours,
     context_scores,
@@ -29,8 +31,6 @@ from sensorimotor.tasks.interactive import (
     reliabilities,
     tie_broken_score,
 )
-from sensorimotor.tasks.online import evaluate_orders
-from sensorimotor.tasks.peers import PEERS, PeerSpec
 
 
 class DisagreementPoint(TypedDict):

@@ -73,7 +73,7 @@ from sensorimotor.tasks.active import (
     relabelled,
     stacked,
 )
-from sensorimotor.tasks.recognition import (
+from sensorimotor.tasks.context_models import (
     STREAM_FEATURES,
     LiveSplitter,
     Splitter,

@@ -38,7 +38,7 @@ from sensorimotor.fusion.calibration import (
 from sensorimotor.fusion.weighted import FUSION_RULES
 from sensorimotor.models.classifiers import CLASSIFIERS, make_classifier
 from sensorimotor.optional import missing_extra
-from sensorimotor.tasks.recognition import (
+from sensorimotor.tasks.context_models import (
     STREAM_FEATURES,
     accuracy,
     context_features,
@@ -83,10 +83,10 @@ _FEATURE_CACHE_SIZE = 8
 def cached_context_features(
     dataset: Dataset, behavior: str, modality: str, n_bins: int, features: str = "binned"
 ) -> ContextData:
-    """:func:`~sensorimotor.tasks.recognition.context_features`, computed once per context in a process.
+    """:func:`~sensorimotor.tasks.context_models.context_features`, computed once per context in a process.
 
     With ``features="minirocket"`` a context of streams holds its panel, which
-    :func:`~sensorimotor.tasks.recognition.fold_features` fits on in each fold.
+    :func:`~sensorimotor.tasks.context_models.fold_features` fits on in each fold.
     """
     key = (id(dataset), behavior, modality, n_bins, features)
     if key in _FEATURE_CACHE:

@@ -58,7 +58,8 @@ from sensorimotor.experiments.requirements import (
     SelectedContexts,
 )
 from sensorimotor.features.som import SOMQuantizer
-from sensorimotor.tasks.interactive import (
+from sensorimotor.tasks.peers import PEERS, PeerSettings
+from sensorimotor.tasks.sequence_knn import (
     SequenceOptions,
     TokenContext,
     fold_neighbours,
@@ -67,7 +68,6 @@ from sensorimotor.tasks.interactive import (
     reliabilities,
     tokenize,
 )
-from sensorimotor.tasks.peers import PEERS, PeerSettings
 
 #: Table I of the paper (percent): behaviour -> (audio, proprioception, combined).
 PAPER_TABLE1 = {

@@ -26,9 +26,9 @@ from typing import Any, cast
 import numpy as np
 
 from sensorimotor.data.dataset import Dataset
-from sensorimotor.data.splits import CategorySplitter
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.evaluation.results import Spread
+from sensorimotor.evaluation.splits import CategorySplitter
 from sensorimotor.experiments.base import Experiment, Summary, Unit, UnitOutput, register
 from sensorimotor.experiments.config import ExperimentConfig, option
 from sensorimotor.experiments.metrics.tatiya2019 import ConcatenatedRow, PcaPoints, Tatiya2019Metrics, TransferEntry

@@ -43,7 +43,7 @@ from sensorimotor.models.timeseries import MINIROCKET_MIN_LENGTH, MiniRocketTran
 from sensorimotor.optional import missing_extra
 
 #: Streams at or above this rate (Hz) are audio. The same value as
-#: ``sensorimotor.tasks.recognition.AUDIO_RATE_THRESHOLD``, which this layer cannot import
+#: ``sensorimotor.tasks.context_models.AUDIO_RATE_THRESHOLD``, which this layer cannot import
 #: (a test keeps the two equal).
 AUDIO_RATE_THRESHOLD = 4000.0
 

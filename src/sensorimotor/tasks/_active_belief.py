@@ -17,7 +17,7 @@ import numpy as np
 from sensorimotor.errors import SensorimotorError
 from sensorimotor.fusion.calibration import fit_temperature
 from sensorimotor.seeding import generator
-from sensorimotor.tasks.online import confusion, entropy
+from sensorimotor.tasks.behavior_choice import confusion, entropy
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class BehaviorModel:
     confusion : ndarray of shape (n_classes, n_classes)
         ``C[y, y'] ~ P(the behaviour's models say y' | the class is y)``: the mean normalised
         output for the training items of each class, smoothed
-        (:func:`sensorimotor.tasks.online.confusion`). Set from the two above when not given.
+        (:func:`sensorimotor.tasks.behavior_choice.confusion`). Set from the two above when not given.
     """
 
     cost: float
@@ -202,7 +202,7 @@ def expected_gain(log_post: np.ndarray, model: BehaviorModel) -> float:
     assert model.confusion is not None
     # H(belief) - E[H(belief | y')] is the mutual information of the class and the outcome,
     # H(P(y')) - sum_y P(y) H(C[y, :]), since C's rows sum to one: one product with C instead
-    # of the posterior of every outcome (tasks.online.entropy_after gives the same).
+    # of the posterior of every outcome (tasks.behavior_choice.entropy_after gives the same).
     return max(0.0, float(entropy(post @ model.confusion)) - float(post @ model.row_entropy))
 
 

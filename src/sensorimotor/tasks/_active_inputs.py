@@ -17,8 +17,8 @@ import numpy as np
 from sensorimotor.data.dataset import ContextData, Dataset, InteractionRecord
 from sensorimotor.data.importers._text import iter_csv_rows, parse_float
 from sensorimotor.data.records import Quantity
-from sensorimotor.data.splits import ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.errors import DataFormatError, InvalidOptionError, SensorimotorError
+from sensorimotor.evaluation.splits import ObjectFoldSplitter, TrialFoldSplitter
 
 #: Floor of a probability before its logarithm (a model's zero is not certainty).
 PROBABILITY_FLOOR = 1e-6

@@ -2,7 +2,7 @@
 
 :class:`ActiveModel` is what the ``active`` experiment trains in each fold, trained once on a
 whole dataset: per (behaviour, modality) context a logistic regression on the context's
-fixed-length features (:func:`sensorimotor.tasks.recognition.stream_features`, or MiniRocket's
+fixed-length features (:func:`sensorimotor.tasks.context_models.stream_features`, or MiniRocket's
 with ``features="minirocket"``: a featurizer fitted on the training streams), its
 reliability and out-of-fold outputs (folds inside the training data, as the query's
 protocol makes them), and per behaviour its cost. From those come the policies'
@@ -66,7 +66,7 @@ from sensorimotor.tasks.active import (
     stacked,
     weighted_loglik,
 )
-from sensorimotor.tasks.recognition import (
+from sensorimotor.tasks.context_models import (
     STREAM_FEATURES,
     context_features,
     fit_context,
@@ -127,7 +127,7 @@ class ContextModel:
         training data when fitted with ``C="auto"``); None in a model saved without it.
     featurizer : MiniRocketFeaturizer or None
         The fitted MiniRocket featurizer of the context's streams (``features="minirocket"``);
-        None: the binned features of :func:`~sensorimotor.tasks.recognition.stream_features`
+        None: the binned features of :func:`~sensorimotor.tasks.context_models.stream_features`
         (or the context's own feature vectors).
     """
 
@@ -241,7 +241,7 @@ class ActiveModel:
         Each behaviour's own temperature (:func:`~sensorimotor.tasks.active.behavior_temperatures`):
         its log-probabilities are divided by it, in training as live; empty: none.
     features : str
-        How contexts of streams were featurised (:data:`~sensorimotor.tasks.recognition.STREAM_FEATURES`):
+        How contexts of streams were featurised (:data:`~sensorimotor.tasks.context_models.STREAM_FEATURES`):
         ``"binned"``, or ``"minirocket"`` (each such context has its featurizer).
     """
 

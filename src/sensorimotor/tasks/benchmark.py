@@ -4,15 +4,15 @@ A method is run on one outer fold of the recognition protocol at a time, over ev
 (behaviour, modality) it can read, and fuses the contexts' probabilities over the test items
 (an (object, trial) pair) like ``recognition``: reliability weights from cross-validation
 inside the training rows only. What a method reads is either every context as fixed-length
-features (:func:`~sensorimotor.tasks.recognition.context_features`) or the contexts that
+features (:func:`~sensorimotor.tasks.context_models.context_features`) or the contexts that
 hold raw streams, as the vector sequences sinapov2011 makes of them
-(:func:`~sensorimotor.tasks.interactive.modality_vectors`: filtered torques, spectrogram
+(:func:`~sensorimotor.tasks.sequence_knn.modality_vectors`: filtered torques, spectrogram
 columns of sound).
 
 Methods (:data:`METHODS`):
 
 - ``logreg``, ``svm``, ``knn``: ``recognition``'s per-context pipelines
-  (:func:`~sensorimotor.tasks.recognition.run_context_fold`), fused by ``weighted-product``,
+  (:func:`~sensorimotor.tasks.context_models.run_context_fold`), fused by ``weighted-product``,
   with their hyperparameter chosen inside the training folds where ``run_context_fold``
   offers it (:data:`HYPERPARAMETER_SELECTION`).
 - ``default``: ``recognition``'s default, ``logreg`` fused by ``stacked`` (the weighted
@@ -39,17 +39,15 @@ import numpy as np
 
 from sensorimotor.align import alignment_distances, default_gap
 from sensorimotor.data.dataset import ContextData, Dataset
-from sensorimotor.data.splits import ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.errors import SensorimotorError
+from sensorimotor.evaluation.splits import ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.fusion.calibration import fit_temperature
 from sensorimotor.models.alignment_knn import nearest_codes, neighbour_shares, vote
 from sensorimotor.optional import MissingExtraError, require
 from sensorimotor.registry import Registry
 from sensorimotor.seeding import derive_seed
-from sensorimotor.tasks.interactive import ContextScores, SequenceOptions, fuse_scores, modality_vectors, tokenize
-from sensorimotor.tasks.peers import dtw_distances
-from sensorimotor.tasks.recognition import (
+from sensorimotor.tasks.context_models import (
     ContextFold,
     context_features,
     fold_features,
@@ -59,6 +57,8 @@ from sensorimotor.tasks.recognition import (
     select_rows,
     stacked_weights,
 )
+from sensorimotor.tasks.peers import dtw_distances
+from sensorimotor.tasks.sequence_knn import ContextScores, SequenceOptions, fuse_scores, modality_vectors, tokenize
 
 Context = tuple[str, str]
 Item = tuple[str, int]
@@ -265,7 +265,7 @@ class FoldOutcome:
 
 @dataclass(frozen=True)
 class ContextPrediction:
-    """One context's outputs in one outer fold (as :class:`~sensorimotor.tasks.recognition.ContextFold`)."""
+    """One context's outputs in one outer fold (as :class:`~sensorimotor.tasks.context_models.ContextFold`)."""
 
     rows: ContextData  # the context's rows (labels)
     test_rows: np.ndarray
@@ -376,7 +376,7 @@ def default_fold(fold: FoldInput) -> FoldOutcome:
 
     The out-of-fold probabilities of each context's training rows (from inner folds that did
     not see them) give the weighted product's calibration temperature, and then the stacked
-    weights (:func:`~sensorimotor.tasks.recognition.stacked_weights`, shrunk towards the
+    weights (:func:`~sensorimotor.tasks.context_models.stacked_weights`, shrunk towards the
     calibrated reliability weights) that fuse the test rows: the fused posterior is
     calibrated by the weights' scale.
     """
@@ -501,7 +501,7 @@ def context_panel(dataset: Dataset, behavior: str, modality: str) -> ContextData
     """A stream context with its MiniRocket series as ``X`` (``context_features(features="minirocket")``), cached.
 
     The series use nothing fitted, so they are made once per context and shared by every fold;
-    :func:`~sensorimotor.tasks.recognition.fold_features` fits the featurizer in each.
+    :func:`~sensorimotor.tasks.context_models.fold_features` fits the featurizer in each.
     """
     return _cached(
         dataset,
@@ -515,7 +515,7 @@ def minirocket_logreg_fold(fold: FoldInput) -> FoldOutcome:
 
     As ``recognition`` with ``features="minirocket"``: the featurizer
     (``models.stream_featurizer.MiniRocketFeaturizer``, which uses no labels) is fitted on each
-    context's outer training rows (:func:`~sensorimotor.tasks.recognition.fold_features`) and
+    context's outer training rows (:func:`~sensorimotor.tasks.context_models.fold_features`) and
     transforms every row; ``run_context_fold`` then trains, chooses C and estimates the
     reliability on those features.
     """

@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 
 from sensorimotor.data.dataset import ContextData, Dataset
-from sensorimotor.data.splits import ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.errors import InvalidOptionError, SensorimotorError
+from sensorimotor.evaluation.splits import ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.features.spectral import binned_log_spectrogram
 from sensorimotor.features.temporal import temporal_bin_means
 from sensorimotor.fusion.calibration import fit_stacked_weights

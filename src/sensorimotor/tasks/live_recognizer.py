@@ -4,7 +4,7 @@
 context, the training token sequences, their objects and the context's reliability
 weight; per behaviour it also keeps the out-of-fold contributions of its training
 interactions, which is what the choice of the next behaviour is based on
-(:mod:`sensorimotor.tasks.online`). A session accumulates the weighted neighbour shares of
+(:mod:`sensorimotor.tasks.behavior_choice`). A session accumulates the weighted neighbour shares of
 every interaction seen so far.
 
 A model is saved as a directory with ``model.json`` (everything that is not an array)
@@ -42,15 +42,15 @@ from sensorimotor.models.saved import (
     write_model_dir,
 )
 from sensorimotor.seeding import derive_seed
-from sensorimotor.tasks.interactive import SequenceOptions, modality_vectors, stream_vectors, tokenize
-from sensorimotor.tasks.online import choose_next, normalise
+from sensorimotor.tasks.behavior_choice import choose_next, normalise
+from sensorimotor.tasks.sequence_knn import SequenceOptions, modality_vectors, stream_vectors, tokenize
 
 MODEL_KIND = "sensorimotor.interactive-recognizer"
 SCHEMA_VERSION = 1
 #: Most neighbours a saved model's k-NN may ask for: each live query holds k codes per row.
 MAX_NEIGHBOURS = 100_000
 #: What a saved model's stream preprocessing (the fields of
-#: :class:`~sensorimotor.tasks.interactive.SequenceOptions`) may ask of every live interaction:
+#: :class:`~sensorimotor.tasks.sequence_knn.SequenceOptions`) may ask of every live interaction:
 #: ``(lowest, highest, why)``; integer bounds want an integer. The bounds are about ten times
 #: the paper's settings, so a damaged or hostile model is refused in one line when it is loaded
 #: instead of filtering for hours or asking for gigabytes.

@@ -28,12 +28,18 @@ from typing import Any
 
 import numpy as np
 
-from sensorimotor.data.splits import TrialFoldSplitter
+from sensorimotor.evaluation.splits import TrialFoldSplitter
 from sensorimotor.models.classifiers import make_classifier
 from sensorimotor.optional import missing_extra, require
 from sensorimotor.registry import Registry
 from sensorimotor.seeding import derive_seed
-from sensorimotor.tasks.interactive import ContextScores, FoldNeighbours, context_scores, fold_neighbours, reliabilities
+from sensorimotor.tasks.sequence_knn import (
+    ContextScores,
+    FoldNeighbours,
+    context_scores,
+    fold_neighbours,
+    reliabilities,
+)
 
 #: Training codes of a fold -> an unfitted classifier (``fit``, ``predict_proba``, ``classes_``).
 ClassifierFactory = Callable[[np.ndarray], Any]

@@ -17,13 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from sensorimotor.data.dataset import ContextData, Dataset
-from sensorimotor.data.splits import TrialFoldSplitter
 from sensorimotor.errors import SensorimotorError
+from sensorimotor.evaluation.splits import TrialFoldSplitter
 from sensorimotor.features.filters import moving_average, remove_spikes
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.features.spectrogram import compute_spectrogram
 from sensorimotor.models.alignment_knn import nearest_codes, neighbour_shares, vote
-from sensorimotor.tasks.recognition import AUDIO_RATE_THRESHOLD
+from sensorimotor.tasks.context_models import AUDIO_RATE_THRESHOLD
 
 
 @dataclass(frozen=True)
@@ -172,7 +172,7 @@ def fold_neighbours(
         Object code of each row.
     trials : ndarray of shape (n,)
     n_folds : int or None
-        Folds of :class:`~sensorimotor.data.splits.TrialFoldSplitter` (None: one per trial).
+        Folds of :class:`~sensorimotor.evaluation.splits.TrialFoldSplitter` (None: one per trial).
     k : int
     rows : ndarray of bool, shape (n,), optional
         Only these rows take part (as test rows and as neighbours), e.g. the rows of a
