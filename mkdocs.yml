@@ -60,3 +60,4 @@ nav:
       - Models: api/models.md
       - Active exploration: api/active.md
       - Experiments and reports: api/experiments.md
+      - Simulator: api/sim.md

@@ -43,8 +43,8 @@ FIT_ACTIVE = ["--behaviors", "lift,shake", "--modalities", "torque"]  # choosing
 @pytest.mark.parametrize(
     ("argv", "patched"),
     [
-        (["model", "fit", *FIT], "sensorimotor.data.store.atomic_write_bytes"),
-        (["model", "fit-active", *FIT_ACTIVE], "sensorimotor.data.store.atomic_write_bytes"),
+        (["model", "fit", *FIT], "sensorimotor.models.saved.atomic_open"),
+        (["model", "fit-active", *FIT_ACTIVE], "sensorimotor.models.saved.atomic_open"),
         (["reproduce", "recognition", "--scheduler", "serial", "--set", "target=object", "--set",
           'behaviors=["lift"]', "--set", 'modalities=["torque"]'], "sensorimotor.experiments.runner.save_checkpoint"),
     ],

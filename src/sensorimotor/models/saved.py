@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.lib import format as npy_format
 
+from sensorimotor.data.fs import atomic_open, atomic_write_text
 from sensorimotor.errors import DataFormatError
 
 
@@ -89,8 +90,6 @@ MAX_RATE = 1e6
 
 def write_model_dir(out: Path, meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> Path:
     """Write ``arrays.npz`` (compressed, plain arrays) and ``model.json`` into ``out`` (made if missing), atomically."""
-    from sensorimotor.data.fs import atomic_open, atomic_write_text
-
     out.mkdir(parents=True, exist_ok=True)
     # Streamed into the temporary file: a large model is never held twice in memory.
     with atomic_open(out / ARRAYS_FILE) as f:

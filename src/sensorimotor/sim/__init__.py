@@ -7,5 +7,10 @@ episode); the modules here are what the scenes share: the catalogue, the control
 (``control``), sensors, events, materials, sound (``acoustics``, ``audio``), MJCF helpers
 (``mjcf``), the presets and the generator.
 
+In Python, :func:`~sensorimotor.sim.generate.generate_dataset` simulates a preset into a
+dataset (what ``sensorimotor simulate`` does) and
+:class:`~sensorimotor.sim.generate.LiveSimulator` performs one behaviour on one object when
+asked.
+
 ``sim`` depends on ``sensorimotor.data`` only.
 """
