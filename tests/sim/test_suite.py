@@ -3,7 +3,8 @@
 The scenes are discovered from the registry, so a new scene is covered without a line here.
 Each runs through the same path as ``sensorimotor simulate`` (a preset of the scene, its
 config, :class:`~sensorimotor.sim.generate.LiveSimulator`), with the scene's own cheap
-settings (:attr:`~sensorimotor.sim.scenes.Scene.test_config`).
+settings (:attr:`~sensorimotor.sim.scenes.Scene.test_config`), recording every stream the
+scene can record (:attr:`~sensorimotor.sim.scenes.Scene.modalities`).
 """
 
 from __future__ import annotations
@@ -31,10 +32,10 @@ def _preset_of(scene: Scene) -> SimPreset:
 
 
 def _simulator(scene: Scene) -> LiveSimulator:
+    """A preset of the scene, recording every stream the scene can record (not only the preset's)."""
     preset = _preset_of(scene)
-    return LiveSimulator(
-        preset.name, seed=SEED, n_objects=min(2, preset.n_objects), config_overrides=dict(scene.test_config)
-    )
+    overrides = {**scene.test_config, "modalities": list(scene.modalities)}
+    return LiveSimulator(preset.name, seed=SEED, n_objects=min(2, preset.n_objects), config_overrides=overrides)
 
 
 def _cases(live: LiveSimulator) -> list[tuple[str, str, int]]:
@@ -89,7 +90,8 @@ def test_each_recorded_stream_is_one_the_scene_declares(
 ) -> None:
     scene, live, interactions = simulated
     declared = modality_specs(live.config)
-    assert declared, f"scene {scene.name!r} declares no streams"
+    assert scene.modalities, f"scene {scene.name!r} names no streams it can record"
+    assert list(declared) == list(scene.modalities), (scene.name, list(declared))
     for it in interactions:
         assert list(it.signals) == list(declared), it.id
         for m, s in it.signals.items():

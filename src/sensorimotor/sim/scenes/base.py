@@ -108,6 +108,9 @@ class Scene:
     load : callable
         ``load() -> SceneBackend``: imports the physics. Raises :class:`ImportError` when a
         part of it (MuJoCo) is missing.
+    modalities : tuple of str
+        Every stream the scene can record (its config's ``modalities`` choose among them);
+        the suite test simulates them all and checks each against what the scene declares.
     test_config : mapping
         Cheap settings for the tests that run every scene (``tests/sim/test_suite.py``):
         config overrides, as ``--set`` gives them, that keep one interaction short without
@@ -118,6 +121,7 @@ class Scene:
     description: str
     catalogues: tuple[str, ...]
     load: Callable[[], SceneBackend]
+    modalities: tuple[str, ...] = ()
     test_config: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 
     def __post_init__(self) -> None:

@@ -44,4 +44,5 @@ SCENE = Scene(
     description="a 7-DOF arm with a parallel gripper performs scripted exploratory behaviours on an object on a table",
     catalogues=CATALOGUES,
     load=load,
+    modalities=("torque", "position", "ft.wrist", "fingers", "audio"),
 )

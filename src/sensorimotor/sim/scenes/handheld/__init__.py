@@ -41,4 +41,5 @@ SCENE = Scene(
     description="a three-fingered robot hand grasps, weighs and rotates an object placed in its palm",
     catalogues=CATALOGUES,
     load=load,
+    modalities=("fingers", "springs", "ft.raw", "ft.wrist", "ft.root"),
 )

@@ -46,6 +46,7 @@ SCENE = Scene(
     description="the arm holds a circle, cross or hexagon block and explores a plate with three holes",
     catalogues=CATALOGUES,
     load=load,
+    modalities=("torque", "position"),
     # Two behaviours (and one after an entry) instead of up to fifteen: ~6 s simulated, not ~50.
     test_config={"max_behaviors": 2, "after_entry": 1},
 )
