@@ -130,3 +130,20 @@ def test_context_labels_without_arrays() -> None:
     index = ds.context("lift", "torque", kind="labels")
     assert index.X is None and index.streams is None
     assert list(index.ids) == list(full.ids) and list(index.trials) == list(full.trials)
+
+
+def test_the_index_answers_as_a_walk_over_the_records_does() -> None:
+    # contexts, modalities, object names and each context's rows come from an index made once;
+    # they must be what walking every record gives, for a selection too.
+    full = make_synthetic_dataset(n_categories=3, objects_per_category=2, behaviors=("lift", "shake", "drop"), seed=1)
+    some = full.select(object=["c0_o0", "c2_o1"], behavior=["shake", "drop"])
+    for ds in (full, some, full.select(modality="torque")):
+        recs = ds.records
+        present = {(r.behavior, m) for r in recs for m in r.modalities}
+        assert ds.contexts() == [(b, m) for b in ds.behaviors for m in ds.modality_specs if (b, m) in present]
+        assert ds.modalities == tuple(m for m in ds.modality_specs if any(m in r.modalities for r in recs))
+        assert ds.object_names == tuple(o for o in ds.objects if any(r.object == o for r in recs))
+        for b, m in ds.contexts():
+            features = [r.id for r in recs if r.behavior == b and m in r.feature_modalities]
+            streams = [r.id for r in recs if r.behavior == b and m in r.signal_modalities]
+            assert list(ds.context(b, m, kind="labels").ids) == (features or streams)

@@ -8,6 +8,7 @@ at a time from disk.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -158,6 +159,38 @@ def _as_set(value: str | int | Iterable[Any] | None) -> set[Any] | None:
     return set(value)
 
 
+@dataclass(frozen=True)
+class _Index:
+    """Where each context's rows are, made once per dataset (its records never change).
+
+    ``features`` and ``signals`` map a context to the positions of its records with feature
+    vectors, and with streams, of that modality, in dataset order.
+    """
+
+    features: Mapping[Context, tuple[int, ...]]
+    signals: Mapping[Context, tuple[int, ...]]
+    contexts: frozenset[Context]
+    objects: frozenset[str]
+    modalities: frozenset[str]
+
+    @classmethod
+    def of(cls, records: Sequence[InteractionRecord]) -> _Index:
+        features: dict[Context, list[int]] = {}
+        signals: dict[Context, list[int]] = {}
+        for i, r in enumerate(records):
+            for m in r.feature_modalities:
+                features.setdefault((r.behavior, m), []).append(i)
+            for m in r.signal_modalities:
+                signals.setdefault((r.behavior, m), []).append(i)
+        return cls(
+            features={k: tuple(v) for k, v in features.items()},
+            signals={k: tuple(v) for k, v in signals.items()},
+            contexts=frozenset(features) | frozenset(signals),
+            objects=frozenset(r.object for r in records),
+            modalities=frozenset(m for _, m in (*features, *signals)),
+        )
+
+
 class Dataset:
     """A set of interactions with objects, behaviours and modalities.
 
@@ -253,16 +286,22 @@ class Dataset:
         """Behaviours with at least one interaction."""
         return self._behaviors
 
+    @functools.cached_property
+    def _index(self) -> _Index:
+        # Once per dataset: every question below would otherwise walk all the records, and
+        # the experiments ask them once per context and unit.
+        return _Index.of(self._records)
+
     @property
     def modalities(self) -> tuple[str, ...]:
         """Modalities with at least one interaction, in schema order."""
-        present = {m for r in self._records for m in r.modalities}
+        present = self._index.modalities
         return tuple(m for m in self._modalities if m in present)
 
     @property
     def object_names(self) -> tuple[str, ...]:
         """Objects with at least one interaction, in the dataset's object order."""
-        present = {r.object for r in self._records}
+        present = self._index.objects
         return tuple(o for o in self._objects if o in present)
 
     @property
@@ -285,7 +324,7 @@ class Dataset:
 
     def contexts(self) -> list[Context]:
         """The (behaviour, modality) pairs with at least one interaction, behaviour-major."""
-        present = {(r.behavior, m) for r in self._records for m in r.modalities}
+        present = self._index.contexts
         return [(b, m) for b in self.behaviors for m in self._modalities if (b, m) in present]
 
     def feature_dimension(self, behavior: str, modality: str) -> int | None:
@@ -296,7 +335,7 @@ class Dataset:
         """
         if modality not in self._modalities:
             raise InvalidOptionError("modality", modality, sorted(self._modalities))
-        if not any(r.behavior == behavior and modality in r.feature_modalities for r in self._records):
+        if (behavior, modality) not in self._index.features:
             return None
         return self._modalities[modality].feature_dimension(behavior)
 
@@ -444,10 +483,11 @@ class Dataset:
         """
         if kind not in ("auto", "features", "streams", "labels"):
             raise InvalidOptionError("kind", kind, ("auto", "features", "streams", "labels"))
-        if (behavior, modality) not in set(self.contexts()):
+        index, key = self._index, (behavior, modality)
+        if key not in index.contexts:
             raise InvalidOptionError("context", f"{behavior}/{modality}", [f"{b}/{m}" for b, m in self.contexts()])
-        feat_rows = [r for r in self._records if r.behavior == behavior and modality in r.feature_modalities]
-        sig_rows = [r for r in self._records if r.behavior == behavior and modality in r.signal_modalities]
+        feat_rows = [self._records[i] for i in index.features.get(key, ())]
+        sig_rows = [self._records[i] for i in index.signals.get(key, ())]
         labels_only = kind == "labels"
         if kind in ("auto", "labels"):
             kind = "features" if feat_rows else "streams"

@@ -153,11 +153,12 @@ class TrainingStats:
     fewest_per_class: int = sys.maxsize
     fewest_per_class_at: str = ""
 
-    def add(self, labels: np.ndarray, where: str) -> None:
-        """Count one training fold's labels, shape (n_rows,)."""
-        _, counts = np.unique(np.asarray(labels).astype(str), return_counts=True)
-        if labels.shape[0] < self.fewest_rows:
-            self.fewest_rows, self.fewest_rows_at = int(labels.shape[0]), where
+    def add(self, codes: np.ndarray, where: str) -> None:
+        """Count one training fold's labels, as integer class codes of shape (n_rows,)."""
+        counts = np.bincount(codes)
+        counts = counts[counts > 0]
+        if codes.shape[0] < self.fewest_rows:
+            self.fewest_rows, self.fewest_rows_at = int(codes.shape[0]), where
         if counts.size < self.fewest_classes:
             self.fewest_classes, self.fewest_classes_at = int(counts.size), where
         if counts.size and int(counts.min()) < self.fewest_per_class:
@@ -176,7 +177,9 @@ class TrainingStats:
             except SensorimotorError:
                 stats.unsplittable = f"{b}/{m}"
                 return stats
-            y = data.labels(target)  # type: ignore[arg-type]
+            # Class codes once per context: each fold is then counted in O(rows), not sorted as text.
+            labels = data.labels(target)  # type: ignore[arg-type]
+            _, y = np.unique(labels.astype(str), return_inverse=True)
             for train, _ in folds:
                 stats.add(y[train], f"{b}/{m}")
                 try:

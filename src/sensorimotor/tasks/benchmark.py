@@ -134,7 +134,9 @@ def training_counts(dataset: Dataset, contexts: Sequence[Context], target: str, 
     rows = per_class = classes = np.iinfo(np.int64).max
     for b, m in contexts:
         data = dataset.context(b, m, kind="labels")
-        y = data.labels(target)  # type: ignore[arg-type]
+        # Class codes once per context: each part is then counted in O(rows), not sorted as text.
+        labels = data.labels(target)  # type: ignore[arg-type]
+        _, codes = np.unique(labels.astype(str), return_inverse=True)
         try:
             outer = list(splitter.split_context(data))
         except SensorimotorError:
@@ -142,7 +144,8 @@ def training_counts(dataset: Dataset, contexts: Sequence[Context], target: str, 
         for train, _ in outer:
             parts = [train] + [train[a] for a, _ in inner_folds(splitter, select_rows(data, train))]
             for part in parts:
-                _, counts = np.unique(y[part].astype(str), return_counts=True)
+                counts = np.bincount(codes[part])
+                counts = counts[counts > 0]
                 rows, classes = min(rows, int(part.size)), min(classes, int(counts.size))
                 per_class = min(per_class, int(counts.min()) if counts.size else 0)
     return TrainingCounts(int(rows), int(per_class), int(classes))
