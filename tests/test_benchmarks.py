@@ -14,7 +14,15 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 @pytest.mark.parametrize(
-    "script", ["bench_alignment.py", "bench_som.py", "bench_sim.py", "bench_encoder_decoder.py", "bench_rls.py"]
+    "script",
+    [
+        "bench_alignment.py",
+        "bench_som.py",
+        "bench_sim.py",
+        "bench_encoder_decoder.py",
+        "bench_rls.py",
+        "bench_store.py",
+    ],
 )
 def test_benchmark_smoke_run(script: str) -> None:
     if script == "bench_alignment.py":
