@@ -2,8 +2,9 @@
 
 Each size gets a synthetic stream dataset of realistic shape: 7 joint torques at 500 Hz
 (float64) and one audio channel at 44.1 kHz (int16), ``--seconds`` long (3 s: about 350 KB
-per interaction), of 10 objects and 5 behaviours (the sizes differ in trials). It is written as ``simulate`` writes, through a ``DatasetWriter`` that
-commits every 10 interactions. Measured per size, in the same run:
+per interaction), of 10 objects and 5 behaviours (the sizes differ in trials). It is written
+as ``simulate`` writes, through a ``DatasetWriter`` that commits every 10 interactions.
+Measured per size, in the same run:
 
 - write: MB/s of sample bytes, bytes on disk, file-system entries;
 - read: every signal read once (``Dataset.context(..., kind="streams")`` for each context), MB/s;
@@ -226,18 +227,29 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(measure(n, work_dir, seconds=args.seconds, with_recognition=recognise, seed=args.seed))
             print(f"N={n}: " + json.dumps({k: round(v, 3) if isinstance(v, float) else v for k, v in rows[-1].items()}),
                   flush=True)  # fmt: skip
+            if args.json:  # after every size: a run stopped early keeps what it measured
+                write_json(args.json, rows)
     finally:
         shutil.rmtree(work_dir, ignore_errors=True)
-    sizes = [r["n"] for r in rows]
-    costs = ["write_s", "read_s", "validate_s", "on_disk_mb", "entries", "recognition_s", "recognition_peak_mb"]
-    exponents = {c: exponent(sizes, [r[c] for r in rows]) for c in costs if all(c in r for r in rows)}
     print()
     print(table(rows))
     print()
-    print("growth exponents (cost ~ N^k): " + ", ".join(f"{c} {k:.2f}" for c, k in exponents.items()))
-    if args.json:
-        args.json.write_text(json.dumps({"rows": rows, "exponents": exponents}, indent=2, allow_nan=True) + "\n")
+    print("growth exponents (cost ~ N^k): " + ", ".join(f"{c} {k:.2f}" for c, k in exponents_of(rows).items()))
     return 0
+
+
+COSTS = ("write_s", "read_s", "validate_s", "on_disk_mb", "entries", "recognition_s", "recognition_peak_mb")
+
+
+def exponents_of(rows: list[dict[str, Any]]) -> dict[str, float]:
+    sizes = [r["n"] for r in rows]
+    return {c: exponent(sizes, [r[c] for r in rows]) for c in COSTS if all(c in r for r in rows)}
+
+
+def write_json(path: Path, rows: list[dict[str, Any]]) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps({"rows": rows, "exponents": exponents_of(rows)}, indent=2, allow_nan=True) + "\n")
+    os.replace(tmp, path)
 
 
 if __name__ == "__main__":
