@@ -247,9 +247,10 @@ def exponents_of(rows: list[dict[str, Any]]) -> dict[str, float]:
 
 
 def write_json(path: Path, rows: list[dict[str, Any]]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps({"rows": rows, "exponents": exponents_of(rows)}, indent=2, allow_nan=True) + "\n")
-    os.replace(tmp, path)
+    from sensorimotor.data.fs import atomic_write_text
+
+    text = json.dumps({"rows": rows, "exponents": exponents_of(rows)}, indent=2, allow_nan=True)
+    atomic_write_text(path, text + "\n")
 
 
 if __name__ == "__main__":
