@@ -9,8 +9,11 @@ Measured per size, in the same run:
 - write: MB/s of sample bytes, bytes on disk, file-system entries;
 - read: every signal read once (``Dataset.context(..., kind="streams")`` for each context), MB/s;
 - validate: ``validate_dataset``, MB/s;
-- recognition: ``sensorimotor reproduce recognition --quick --set target=object --workers 1``,
-  wall time and peak memory (the largest RSS of the command's processes);
+- recognition: ``sensorimotor reproduce recognition --quick --set target=object --set folds=10
+  --workers 1``, wall time and peak memory (the largest RSS of the command's processes); ten
+  folds at every size, as the trials grow (the protocol's one fold per trial makes it N^2);
+- Zarr v3 at its best (:func:`zarr_peer`), the same bytes, up to ``--zarr-up-to``: the format
+  a maintained library offers for this, measured beside the packs;
 - the machine's own disk: ``dd`` writing and reading a file of the same size (direct I/O
   where the file system allows it), so the MB/s above have a peer measured beside them.
 
@@ -19,7 +22,10 @@ the sizes. Run::
 
     python benchmarks/bench_store.py --sizes 500 2000 8000 --json store.json
 
-``--smoke`` runs two tiny sizes without recognition (the CI smoke test).
+``--recognition-up-to`` bounds the sizes recognition runs at (it is the slowest cost), and
+``--features-only 1000000`` adds a features-only dataset of that many interactions (one 32-D
+vector each, 8 behaviours, as an import writes it): write, file count, open, read every
+context, validate. ``--smoke`` runs tiny sizes without recognition (the CI smoke test).
 """
 
 from __future__ import annotations
@@ -42,6 +48,11 @@ JOINTS = tuple(f"joint{i}" for i in range(1, 8))
 TORQUE_RATE, AUDIO_RATE = 500.0, 44100.0
 #: As ``simulate`` commits.
 COMMIT_EVERY = 10
+#: Recognition's trial folds at every size: the protocol's own (one per trial) would grow with
+#: the trials, and with them the cost, as N^2.
+RECOGNITION_FOLDS = 10
+#: Distinct noise draws the streams are made of.
+POOL = 64
 
 
 #: Objects (the classes recognised) at every size: the sizes differ in trials, so that the
@@ -65,6 +76,10 @@ def write(root: Path, n: int, seconds: float, seed: int) -> tuple[float, int]:
     behaviors = [f"b{j}" for j in range(n_behaviors)]
     rng = np.random.default_rng(seed)
     n_t, n_a = int(seconds * TORQUE_RATE), int(seconds * AUDIO_RATE)
+    # Drawn before the clock starts and cycled, so that the write is timed, not the generator:
+    # each interaction's torque is its context's level plus one of POOL noise draws.
+    noise = [rng.normal(0.0, 1.0, size=(n_t, 7)) for _ in range(POOL)]
+    sounds = [rng.integers(-3000, 3000, size=(n_a, 1), dtype=np.int16) for _ in range(POOL)]
     written = 0
     t0 = time.perf_counter()
     create_dataset(root, info=DatasetInfo(name=f"bench-store-{n}"), behaviors=behaviors)
@@ -73,8 +88,9 @@ def write(root: Path, n: int, seconds: float, seed: int) -> tuple[float, int]:
         for k, o in enumerate(objects):
             for j, b in enumerate(behaviors):
                 for t in range(1, n_trials + 1):
-                    torque = rng.normal(k + j, 1.0, size=(n_t, 7))
-                    audio = rng.integers(-3000, 3000, size=(n_a, 1), dtype=np.int16)
+                    i = k * 7919 + j * 104729 + t
+                    torque = noise[i % POOL] + float(k + j)
+                    audio = sounds[(i * 31) % POOL]
                     signals = {
                         "torque": Signal(torque, TORQUE_RATE, JOINTS, ("N*m",) * 7),
                         "audio": Signal(audio, AUDIO_RATE, ("mic",), ("1",)),
@@ -106,6 +122,57 @@ def read_all(root: Path) -> tuple[float, int]:
     return time.perf_counter() - t0, read
 
 
+def plain_read(root: Path) -> tuple[float, int]:
+    """The peer of :func:`read_all`: every file of the dataset read once, in 1 MiB blocks; (seconds, bytes)."""
+    t0 = time.perf_counter()
+    n = 0
+    buf = bytearray(1 << 20)
+    for dirpath, _, files in os.walk(root):
+        for name in files:
+            with open(os.path.join(dirpath, name), "rb", buffering=0) as f:
+                while k := f.readinto(buf):
+                    n += k
+    return time.perf_counter() - t0, n
+
+
+def zarr_peer(work: Path, n: int, seconds: float, seed: int) -> tuple[float, float, float]:
+    """The same sample bytes in Zarr v3 at its best, one sharded array per modality; MB/s (write, read, read one).
+
+    Uncompressed, one interaction per chunk, 64 per shard, written a shard at a time (an
+    appending writer that wrote one interaction at a time would rewrite its shard each time,
+    far slower); read whole, then one interaction at a time as an experiment reads.
+    """
+    import zarr
+
+    rng = np.random.default_rng(seed)
+    n_t, n_a = int(seconds * TORQUE_RATE), int(seconds * AUDIO_RATE)
+    torque = rng.normal(size=(64, n_t, 7))
+    audio = rng.integers(-3000, 3000, size=(64, n_a, 1), dtype=np.int16)
+    root = work / "zarr-peer"
+    group = zarr.open_group(str(root), mode="w")
+    t0 = time.perf_counter()
+    arrays = []
+    for name, block in (("torque", torque), ("audio", audio)):
+        z = group.create_array(name, shape=(n, *block.shape[1:]), chunks=(1, *block.shape[1:]),
+                               shards=(64, *block.shape[1:]), dtype=block.dtype, compressors=None)  # fmt: skip
+        for i in range(0, n, 64):
+            z[i : i + 64] = block[: min(64, n - i)]
+        arrays.append(z)
+    w_s = time.perf_counter() - t0
+    mb = n * (torque[0].nbytes + audio[0].nbytes) / 1e6
+    t0 = time.perf_counter()
+    for z in arrays:
+        z[...]
+    r_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for z in arrays:
+        for i in range(n):
+            z[i]
+    r1_s = time.perf_counter() - t0
+    shutil.rmtree(root)
+    return mb / w_s, mb / r_s, mb / r1_s
+
+
 def validate(root: Path) -> float:
     from sensorimotor.data.integrity import validate_dataset
 
@@ -119,7 +186,8 @@ def validate(root: Path) -> float:
 def recognition(root: Path, out: Path) -> tuple[float, float]:
     """``reproduce recognition --quick`` in a process of its own; (seconds, peak RSS in MB)."""
     cmd = [sys.executable, "-m", "sensorimotor", "--quiet", "reproduce", "recognition", "--quick", "--data", str(root),
-           "--out", str(out), "--set", "target=object", "--workers", "1"]  # fmt: skip
+           "--out", str(out), "--set", "target=object", "--set", f"folds={RECOGNITION_FOLDS}",
+           "--workers", "1"]  # fmt: skip
     # The wrapper's children are the command and what it starts: their largest RSS is the peak.
     wrapper = (
         "import resource, subprocess, sys, time; t = time.perf_counter(); "
@@ -159,10 +227,13 @@ def exponent(sizes: list[int], costs: list[float]) -> float:
     return float(np.polyfit(x, y, 1)[0])
 
 
-def measure(n: int, work: Path, *, seconds: float, with_recognition: bool, seed: int) -> dict[str, Any]:
+def measure(
+    n: int, work: Path, *, seconds: float, with_recognition: bool, with_zarr: bool, seed: int
+) -> dict[str, Any]:
     root = work / f"ds{n}"
     w_s, w_bytes = write(root, n, seconds, seed)
     on_disk, entries = disk_usage(root)
+    p_s, p_bytes = plain_read(root)
     r_s, r_bytes = read_all(root)
     v_s = validate(root)
     row: dict[str, Any] = {
@@ -175,6 +246,7 @@ def measure(n: int, work: Path, *, seconds: float, with_recognition: bool, seed:
         "entries_per_100": 100 * entries / n,
         "read_s": r_s,
         "read_mb_s": r_bytes / 1e6 / r_s,
+        "plain_read_mb_s": p_bytes / 1e6 / p_s,
         "validate_s": v_s,
         "validate_mb_s": w_bytes / 1e6 / v_s,
     }
@@ -182,7 +254,54 @@ def measure(n: int, work: Path, *, seconds: float, with_recognition: bool, seed:
     if with_recognition:
         row["recognition_s"], row["recognition_peak_mb"] = recognition(root, work / f"run{n}")
     shutil.rmtree(root)
+    if with_zarr:
+        row["zarr_write_mb_s"], row["zarr_read_mb_s"], row["zarr_read_one_mb_s"] = zarr_peer(work, n, seconds, seed)
     return row
+
+
+#: The features-only dataset: behaviours, and the length of each interaction's one feature vector.
+FEATURE_BEHAVIORS, FEATURE_DIM = 8, 32
+
+
+def measure_features(n: int, work: Path, *, seed: int) -> dict[str, Any]:
+    """A features-only dataset of ``n`` interactions (one 32-D vector each, 8 behaviours), as an import writes it."""
+    from sensorimotor.data import DatasetInfo, Interaction, ModalitySpec, ObjectInfo
+    from sensorimotor.data.store import open_dataset, write_dataset
+
+    root = work / f"features{n}"
+    n_objects = max(2, n // (FEATURE_BEHAVIORS * 10))  # 10 trials of each object in each behaviour
+    behaviors = [f"b{j}" for j in range(FEATURE_BEHAVIORS)]
+    rng = np.random.default_rng(seed)
+    pool = rng.normal(size=(4096, FEATURE_DIM))
+
+    def interactions() -> Any:
+        for i in range(n):
+            o, rest = divmod(i, FEATURE_BEHAVIORS * 10)
+            b, t = divmod(rest, 10)
+            yield Interaction(f"o{o}/b{b}/{t}", f"o{o}", behaviors[b], t, features={"haptic": pool[i % 4096] + o})
+
+    t0 = time.perf_counter()
+    write_dataset(
+        root,
+        info=DatasetInfo(name=f"bench-features-{n}"),
+        objects=[ObjectInfo(f"o{k}", f"c{k % 20}") for k in range(n_objects)],
+        interactions=interactions(),
+        modalities={"haptic": ModalitySpec("haptic", dimension=FEATURE_DIM)},
+        behaviors=behaviors,
+    )
+    w_s = time.perf_counter() - t0
+    _, entries = disk_usage(root)
+    t0 = time.perf_counter()
+    ds = open_dataset(root)
+    open_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    vectors = sum(len(ds.context(b, "haptic", kind="features").ids) for b in behaviors)
+    read_s = time.perf_counter() - t0
+    assert vectors == n, (vectors, n)
+    v_s = validate(root)
+    shutil.rmtree(root)
+    return {"n": n, "objects": n_objects, "write_s": w_s, "entries": entries, "open_s": open_s, "read_s": read_s,
+            "validate_s": v_s}  # fmt: skip
 
 
 COLUMNS = [
@@ -190,7 +309,11 @@ COLUMNS = [
     ("write_mb_s", "write MB/s", "{:.1f}"),
     ("dd_write_mb_s", "dd write MB/s", "{:.0f}"),
     ("read_mb_s", "read MB/s", "{:.1f}"),
+    ("plain_read_mb_s", "plain read MB/s", "{:.0f}"),
     ("dd_read_mb_s", "dd read MB/s", "{:.0f}"),
+    ("zarr_write_mb_s", "Zarr write MB/s", "{:.0f}"),
+    ("zarr_read_mb_s", "Zarr read MB/s", "{:.0f}"),
+    ("zarr_read_one_mb_s", "Zarr read one at a time MB/s", "{:.0f}"),
     ("on_disk_mb", "on disk MB", "{:.1f}"),
     ("entries", "entries", "{:d}"),
     ("validate_s", "validate s", "{:.2f}"),
@@ -215,41 +338,62 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--work", type=Path, help="where the datasets are written (default: a temporary directory)")
     p.add_argument("--json", type=Path, help="also write every measurement and the exponents as JSON")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--recognition-up-to", type=int, default=2000, help="run recognition at sizes up to this")
+    p.add_argument("--zarr-up-to", type=int, default=2000, help="measure the Zarr peer at sizes up to this")
+    p.add_argument("--features-only", type=int, nargs="*", default=[], help="features-only sizes (e.g. 1000000)")
     p.add_argument("--smoke", action="store_true", help="two tiny sizes, short streams, no recognition (CI)")
     args = p.parse_args(argv)
     if args.smoke:
-        args.sizes, args.seconds, args.no_recognition = [8, 16], 0.2, True
+        args.sizes, args.seconds, args.no_recognition, args.features_only = [8, 16], 0.2, True, [160, 320]
     work_dir = Path(tempfile.mkdtemp(prefix="bench-store-", dir=args.work))
-    rows = []
+    rows: list[dict[str, Any]] = []
+    feature_rows: list[dict[str, Any]] = []
     try:
+        for n in args.features_only:
+            feature_rows.append(measure_features(n, work_dir, seed=args.seed))
+            print(f"features-only N={n}: " + json.dumps({k: round(v, 3) for k, v in feature_rows[-1].items()}),
+                  flush=True)  # fmt: skip
+            if args.json:
+                write_json(args.json, rows, feature_rows)
         for n in args.sizes:
-            recognise = not args.no_recognition
-            rows.append(measure(n, work_dir, seconds=args.seconds, with_recognition=recognise, seed=args.seed))
+            recognise = not args.no_recognition and n <= args.recognition_up_to
+            rows.append(measure(n, work_dir, seconds=args.seconds, with_recognition=recognise,
+                                with_zarr=n <= args.zarr_up_to, seed=args.seed))  # fmt: skip
             print(f"N={n}: " + json.dumps({k: round(v, 3) if isinstance(v, float) else v for k, v in rows[-1].items()}),
                   flush=True)  # fmt: skip
             if args.json:  # after every size: a run stopped early keeps what it measured
-                write_json(args.json, rows)
+                write_json(args.json, rows, feature_rows)
     finally:
         shutil.rmtree(work_dir, ignore_errors=True)
     print()
     print(table(rows))
     print()
     print("growth exponents (cost ~ N^k): " + ", ".join(f"{c} {k:.2f}" for c, k in exponents_of(rows).items()))
+    if feature_rows:
+        print("features only: " + "; ".join(json.dumps({k: round(v, 2) for k, v in r.items()}) for r in feature_rows))
+        print("features-only exponents: " + ", ".join(f"{c} {k:.2f}" for c, k in exponents_of(feature_rows).items()))
     return 0
 
 
-COSTS = ("write_s", "read_s", "validate_s", "on_disk_mb", "entries", "recognition_s", "recognition_peak_mb")
+COSTS = ("write_s", "read_s", "open_s", "validate_s", "on_disk_mb", "entries", "recognition_s", "recognition_peak_mb")
 
 
 def exponents_of(rows: list[dict[str, Any]]) -> dict[str, float]:
-    sizes = [r["n"] for r in rows]
-    return {c: exponent(sizes, [r[c] for r in rows]) for c in COSTS if all(c in r for r in rows)}
+    """Each cost's exponent over the sizes that measured it."""
+    out = {}
+    for c in COSTS:
+        have = [r for r in rows if c in r]
+        if len(have) >= 2:
+            out[c] = exponent([r["n"] for r in have], [r[c] for r in have])
+    return out
 
 
-def write_json(path: Path, rows: list[dict[str, Any]]) -> None:
+def write_json(path: Path, rows: list[dict[str, Any]], feature_rows: list[dict[str, Any]]) -> None:
     from sensorimotor.data.fs import atomic_write_text
 
-    text = json.dumps({"rows": rows, "exponents": exponents_of(rows)}, indent=2, allow_nan=True)
+    doc = {"rows": rows, "exponents": exponents_of(rows), "features_only": feature_rows,
+           "features_only_exponents": exponents_of(feature_rows)}  # fmt: skip
+    text = json.dumps(doc, indent=2, allow_nan=True)
     atomic_write_text(path, text + "\n")
 
 

@@ -35,8 +35,8 @@ def test_info_text(stored: Path, capsys: pytest.CaptureFixture[str]) -> None:
 def test_validate(stored: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["data", "validate", str(stored)]) == 0
     assert "valid" in capsys.readouterr().out
-    chunk = next(p for p in (stored / "features").rglob("*.parquet"))
-    chunk.write_bytes(b"not parquet")
+    pack = next(p for p in (stored / "packs").rglob("*.bin"))
+    pack.write_bytes(b"not a pack")
     assert main(["data", "validate", str(stored), "--json"]) == 1
     report = json.loads(capsys.readouterr().out)
     assert not report["ok"] and report["problems"]

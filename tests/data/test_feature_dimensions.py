@@ -210,8 +210,7 @@ def test_validate_reports_a_dimension_that_does_not_fit_the_parts(tmp_path: Path
     report = validate_dataset(tmp_path / "d")
     assert not report.ok
     assert any("shape [9] differs from the schema's [8]" in p for p in report.problems), report.problems
-    assert any("expected 4 vectors of 8 values" in p for p in report.problems), report.problems
-    with pytest.raises(DataFormatError, match="expected 4 vectors of 8 values"):
+    with pytest.raises(DataFormatError, match="expected vectors of 8 values for behaviour 'grasp'"):
         open_dataset(tmp_path / "d").context("grasp", "audio")
 
 

@@ -7,9 +7,9 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-import pyarrow.parquet as pq
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -28,9 +28,16 @@ from sensorimotor.data import (
     save_dataset,
 )
 from sensorimotor.data.integrity import validate_dataset
-from sensorimotor.data.store import SCHEMA_FILE, orphaned_paths, read_schema
+from sensorimotor.data.store import (
+    INTERACTIONS_LOG,
+    PACKS_DIR,
+    SCHEMA_FILE,
+    orphaned_paths,
+    read_manifest,
+    read_schema,
+)
 from sensorimotor.data.synthetic import make_synthetic_dataset
-from sensorimotor.errors import DataFormatError, DatasetNotFoundError, SensorimotorError
+from sensorimotor.errors import ChecksumError, DataFormatError, DatasetNotFoundError, SensorimotorError
 
 
 def assert_same_dataset(a: Dataset, b: Dataset) -> None:
@@ -69,35 +76,47 @@ def test_round_trip_synthetic(tmp_path: Path) -> None:
     assert report.arrays_checked == 2 * len(ds)
 
 
+def _entries(path: Path) -> dict[str, list[dict[str, Any]]]:
+    table = read_manifest(path, read_schema(path), "interactions")
+    return dict(zip(table.column("id").to_pylist(), table.column("arrays").to_pylist(), strict=True))
+
+
 def test_one_interaction_reads_without_the_others(tmp_path: Path) -> None:
     ds = make_synthetic_dataset(seed=2)
     path = save_dataset(ds, tmp_path / "ds")
-    table = pq.read_table(path / read_schema(path)["files"]["interactions"])
-    entries = {
-        iid: e["path"]
-        for iid, arrays in zip(table.column("id").to_pylist(), table.column("arrays").to_pylist(), strict=True)
-        for e in arrays or []
-        if e["kind"] == "signal"
-    }
-    keep_id, keep_path = next(iter(entries.items()))
-    keep_key = keep_path.split("/")[1]
-    # Move every other interaction's stream away: the kept one must still read.
-    for p in (path / "signals.zarr").iterdir():
-        if p.is_dir() and p.name != keep_key:
-            os.rename(p, tmp_path / p.name)
+    entries = {iid: next(e for e in arrays if e["kind"] == "signal") for iid, arrays in _entries(path).items()}
+    keep_id = next(iter(entries))
+    # Damage every other interaction's stream in its pack: the kept one must still read.
+    for iid, e in entries.items():
+        if iid != keep_id:
+            with (path / e["path"]).open("r+b") as f:
+                f.seek(e["offset"])
+                f.write(bytes(e["nbytes"]))
     back = open_dataset(path)
     np.testing.assert_array_equal(
         back.interaction(keep_id).signals["torque"].samples, ds.interaction(keep_id).signals["torque"].samples
     )
     other = next(iid for iid in entries if iid != keep_id)
-    with pytest.raises(DataFormatError, match="readable Zarr"):
+    with pytest.raises(ChecksumError, match=other):
         back.interaction(other)
+
+
+def test_a_dataset_is_few_files(tmp_path: Path) -> None:
+    # One pack per context (and kind), not a file per interaction and modality.
+    ds = make_synthetic_dataset(seed=2, n_trials=10)
+    path = save_dataset(ds, tmp_path / "ds")
+    packs = sorted(p.relative_to(path).as_posix() for p in (path / PACKS_DIR).rglob("*.bin"))
+    contexts = {(r.behavior, m, "signals") for r in ds.records for m in r.signal_modalities}
+    contexts |= {(r.behavior, m, "features") for r in ds.records for m in r.feature_modalities}
+    assert len(packs) == len(contexts) < len(ds)
+    assert {p.split("/")[1] for p in packs} == {k for _, _, k in contexts}
 
 
 def test_append_keeps_existing_files(tmp_path: Path) -> None:
     ds = make_synthetic_dataset(seed=3)
     path = save_dataset(ds, tmp_path / "ds")
-    before = {p: p.stat().st_mtime_ns for p in (path / "signals.zarr").rglob("*") if p.is_file()}
+    files = [p for p in path.rglob("*") if p.is_file() and p.name != SCHEMA_FILE]
+    before = {p: p.read_bytes() for p in files}
     with DatasetWriter(path) as w:
         w.add_objects([ObjectInfo("new_obj", "c9", {"weight": Quantity(3, "g")})])
         w.add(
@@ -111,13 +130,28 @@ def test_append_keeps_existing_files(tmp_path: Path) -> None:
                 metadata={"note": "appended"},
             )
         )
-    after = {p: p.stat().st_mtime_ns for p in (path / "signals.zarr").rglob("*") if p.is_file()}
-    assert all(after[p] == t for p, t in before.items())
+    # Nothing stored is rewritten: packs are untouched and the log only grows at its end.
+    for p, data in before.items():
+        now = p.read_bytes() if p.exists() else None
+        if p.name == INTERACTIONS_LOG:
+            assert now is not None and now[: len(data)] == data and len(now) > len(data)
+        elif p.suffix == ".bin":
+            assert now == data
     back = open_dataset(path)
     assert len(back) == len(ds) + 1
     assert "drop" in back.behaviors
     assert back.interaction("new/drop/1").metadata["note"] == "appended"
     assert validate_dataset(path).ok
+
+
+def test_a_commit_without_new_objects_keeps_the_objects_manifest(tmp_path: Path) -> None:
+    path = save_dataset(make_synthetic_dataset(seed=3), tmp_path / "ds")
+    before = read_schema(path)["files"]
+    with DatasetWriter(path) as w:
+        w.add(Interaction("c0_o0/drop/1", "c0_o0", "drop", 1, features={"audio": np.arange(4.0)}))
+    after = read_schema(path)["files"]
+    assert after["objects"] == before["objects"] and after["interactions"] == before["interactions"]
+    assert after["interactions_bytes"] > before["interactions_bytes"]
 
 
 def test_writer_error_leaves_dataset_unchanged(tmp_path: Path) -> None:
@@ -201,22 +235,43 @@ def test_truncated_manifest_is_detected(tmp_path: Path) -> None:
     manifest = path / schema["files"]["interactions"]
     data = manifest.read_bytes()
     manifest.write_bytes(data[: len(data) // 2])
-    with pytest.raises(DataFormatError, match="SHA-256"):
+    with pytest.raises(DataFormatError, match="expected at least"):
         open_dataset(path)
     report = validate_dataset(path)
     assert not report.ok
-    assert any("SHA-256" in p for p in report.problems)
+    assert any("truncated" in p for p in report.problems)
+    manifest.write_bytes(data[:-1] + bytes([data[-1] ^ 1]))  # whole, one bit changed
+    with pytest.raises(DataFormatError, match="SHA-256"):
+        open_dataset(path)
+
+
+def test_what_an_uncommitted_append_left_is_ignored_then_cut(tmp_path: Path) -> None:
+    ds = make_synthetic_dataset(seed=8)
+    path = save_dataset(ds, tmp_path / "ds")
+    log = path / INTERACTIONS_LOG
+    committed = log.read_bytes()
+    pack = next((path / PACKS_DIR).rglob("*.bin"))
+    pack_bytes = pack.read_bytes()
+    with log.open("ab") as f:
+        f.write(b"half a record batch")
+    with pack.open("ab") as f:
+        f.write(b"an array no manifest names")
+    assert len(open_dataset(path)) == len(ds)
+    assert validate_dataset(path).ok
+    with DatasetWriter(path):
+        pass  # a writer opening the dataset cuts both back to what is committed
+    assert log.read_bytes() == committed and pack.read_bytes() == pack_bytes
 
 
 def test_validate_reports_every_problem(tmp_path: Path) -> None:
     path = save_dataset(make_synthetic_dataset(seed=9), tmp_path / "ds")
-    keys = sorted(p for p in (path / "signals.zarr").iterdir() if p.is_dir())
-    # Corrupt one signal's chunk and delete another's array entirely.
-    chunk = next(p for p in keys[0].rglob("*") if p.is_file() and "c" in p.relative_to(keys[0]).parts)
-    chunk.write_bytes(b"garbage")
-    import shutil
-
-    shutil.rmtree(keys[1])
+    signals = [e for arrays in _entries(path).values() for e in arrays if e["kind"] == "signal"]
+    # Change one signal's bytes and cut another's pack short.
+    first, second = signals[0], next(e for e in signals if e["path"] != signals[0]["path"])
+    with (path / first["path"]).open("r+b") as f:
+        f.seek(first["offset"])
+        f.write(b"garbage!")
+    os.truncate(path / second["path"], second["offset"])
     report = validate_dataset(path)
     assert not report.ok
     assert len(report.problems) >= 2
@@ -344,3 +399,20 @@ def test_create_empty_then_append(tmp_path: Path) -> None:
     ds = open_dataset(path)
     assert len(ds) == 5
     np.testing.assert_array_equal(ds.context("tap", "audio").X[:, 0], np.arange(5))
+
+
+def test_a_full_pack_is_closed_and_the_next_array_starts_another(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from sensorimotor.data import store_packs
+
+    monkeypatch.setattr(store_packs, "PACK_BYTES", 1000)  # read where PackAppender looks it up
+    ds = make_synthetic_dataset(seed=5)
+    path = save_dataset(ds, tmp_path / "ds")
+    packs = list((path / PACKS_DIR).rglob("*.bin"))
+    contexts = {(r.behavior, m) for r in ds.records for m in (*r.signal_modalities, *r.feature_modalities)}
+    assert len(packs) > len(contexts)
+    largest = max(np.asarray(s.samples).nbytes for it in ds for s in it.signals.values())
+    assert all(p.stat().st_size < 1000 + largest for p in packs)
+    assert_same_dataset(ds, open_dataset(path))
+    assert validate_dataset(path).ok

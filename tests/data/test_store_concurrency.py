@@ -18,6 +18,7 @@ import pytest
 from sensorimotor.data import (
     DatasetWriter,
     Interaction,
+    ObjectInfo,
     Signal,
     integrity,
     open_dataset,
@@ -47,13 +48,23 @@ def stored(tmp_path: Path) -> Path:
     return save_dataset(make_synthetic_dataset(seed=0), tmp_path / "ds")
 
 
+def _commit(w: DatasetWriter, i: int) -> None:
+    """One commit that adds an object, so it writes a new objects manifest (as a new object's first trial does)."""
+    w.add_objects([ObjectInfo(f"new{i}", "c0")])
+    w.add(_interaction(i))
+    w.commit()
+
+
 def _commits_after_the_schema_is_read(
     monkeypatch: pytest.MonkeyPatch, module: Any, path: Path, n_commits: int
 ) -> list[int]:
     """Make ``n_commits`` appends happen right after the next reader in ``module`` read ``schema.json``.
 
     ``module`` is where the reader looks ``specs_from_schema`` up: ``store_reader`` for
-    ``open_dataset``, ``integrity`` for ``validate_dataset``.
+    ``open_dataset``, ``integrity`` for ``validate_dataset``. Each commit adds an object: the
+    interactions log only grows, so a commit without objects leaves every reader's generation
+    whole; one with objects replaces the objects manifest, of which the writer keeps one
+    generation back.
     """
     real: Callable[..., Any] = module.specs_from_schema
     done: list[int] = []
@@ -64,8 +75,7 @@ def _commits_after_the_schema_is_read(
             done.append(n_commits)
             with DatasetWriter(path) as w:
                 for i in range(n_commits):
-                    w.add(_interaction(i))
-                    w.commit()
+                    _commit(w, i)
         return out
 
     monkeypatch.setattr(module, "specs_from_schema", specs_then_commit)
@@ -111,8 +121,7 @@ def test_the_fingerprint_is_of_one_generation_while_a_writer_commits(
             done.append(3)
             with DatasetWriter(stored) as w:
                 for i in range(3):
-                    w.add(_interaction(i))
-                    w.commit()
+                    _commit(w, i)
         return out
 
     monkeypatch.setattr(store_reader, "read_schema", schema_then_commit)
@@ -122,22 +131,45 @@ def test_the_fingerprint_is_of_one_generation_while_a_writer_commits(
     assert seen == dataset_fingerprint(stored)
 
 
-def test_the_previous_generation_is_kept_and_the_one_before_removed(stored: Path) -> None:
+def test_the_previous_objects_manifest_is_kept_and_the_one_before_removed(stored: Path) -> None:
     def manifests() -> list[str]:
-        return sorted(p.name for p in stored.glob("interactions-*.parquet"))
+        return sorted(p.name for p in stored.glob("objects-*.parquet"))
 
     g = int(store.read_schema(stored)["generation"])
-    name = store.INTERACTIONS_TEMPLATE.format
-    assert manifests()[-1] == name(generation=g)
+    name = store.OBJECTS_TEMPLATE.format
+    assert manifests() == [store.read_schema(stored)["files"]["objects"]]
+    first = manifests()
     with DatasetWriter(stored) as w:
-        w.add(_interaction(0))
+        w.add(_interaction(10))
         w.commit()
-        assert manifests()[-2:] == [name(generation=g), name(generation=g + 1)]
-        w.add(_interaction(1))
-        w.commit()
-    assert manifests() == [name(generation=g + 1), name(generation=g + 2)]
+        assert manifests() == first  # no new object: nothing rewritten
+        _commit(w, 0)
+        assert manifests() == sorted([*first, name(generation=g + 2)])
+        _commit(w, 1)
+    assert manifests() == [name(generation=g + 2), name(generation=g + 3)]
     assert store.orphaned_paths(stored) == []  # the kept generation is not an orphan
     assert validate_dataset(stored).warnings == ()
+
+
+def test_a_reader_keeps_its_generation_while_a_writer_appends_rows(
+    stored: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    before = len(open_dataset(stored))
+    real: Callable[..., Any] = store_reader.specs_from_schema
+
+    def specs_then_commit(*args: Any, **kwargs: Any) -> Any:
+        out = real(*args, **kwargs)
+        monkeypatch.setattr(store_reader, "specs_from_schema", real)
+        with DatasetWriter(stored) as w:
+            for i in range(5):
+                w.add(_interaction(i))
+                w.commit()
+        return out
+
+    monkeypatch.setattr(store_reader, "specs_from_schema", specs_then_commit)
+    ds = open_dataset(stored)
+    assert len(ds) == before  # the generation it started on, whole, without starting again
+    assert len(open_dataset(stored)) == before + 5
 
 
 def test_validate_says_a_writer_is_appending_and_does_not_call_its_files_orphans(stored: Path) -> None:

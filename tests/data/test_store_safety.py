@@ -17,10 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 import pytest
-import zarr
 
 from sensorimotor.cli import main
 from sensorimotor.data import Dataset, DatasetInfo, Interaction, ObjectInfo, open_dataset, save_dataset
@@ -31,6 +28,7 @@ from sensorimotor.data.store import (
     SCHEMA_FILE,
     DatasetWriter,
     dataset_fingerprint,
+    read_manifest,
     read_schema,
     schema_checksum,
     stale_temp_paths,
@@ -223,29 +221,34 @@ def test_a_stale_lock_of_a_dead_writer_does_not_block(tmp_path: Path) -> None:
 # -- item 3: arrays are verified as they are read ----------------------------------------
 def _array_entries(path: Path) -> list[tuple[str, dict[str, Any]]]:
     """(interaction id, array entry) of every array in the committed interactions manifest."""
-    table = pq.read_table(path / read_schema(path)["files"]["interactions"])
+    table = read_manifest(path, read_schema(path), "interactions")
     ids, arrays = table.column("id").to_pylist(), table.column("arrays").to_pylist()
     return [(iid, e) for iid, entries in zip(ids, arrays, strict=True) for e in entries or []]
 
 
-def _signal_entry(path: Path) -> tuple[str, str, Path]:
+def _signal_entry(path: Path) -> tuple[str, dict[str, Any], Path]:
     iid, e = next((iid, e) for iid, e in _array_entries(path) if e["kind"] == "signal")
-    return iid, e["modality"], path / e["path"]
+    return iid, e, path / e["path"]
+
+
+def _overwrite(pack: Path, offset: int, data: bytes) -> None:
+    with pack.open("r+b") as f:
+        f.seek(offset)
+        f.write(data)
 
 
 def test_a_changed_signal_value_is_a_checksum_error(tmp_path: Path) -> None:
     path = save_dataset(make_synthetic_dataset(seed=1), tmp_path / "ds")
-    iid, modality, arr_path = _signal_entry(path)
-    z = zarr.open_array(str(arr_path), mode="r+")
-    z[0, 0] = 4e37
+    iid, e, pack = _signal_entry(path)
+    _overwrite(pack, e["offset"], np.array([4e37]).tobytes())
     ds = open_dataset(path)
     with pytest.raises(ChecksumError) as info:
         ds.interaction(iid)
     msg = str(info.value)
-    assert iid in msg and modality in msg and str(arr_path) in msg and "\n" not in msg
+    assert iid in msg and e["modality"] in msg and str(pack) in msg and "\n" not in msg
     behavior = next(r.behavior for r in ds.records if r.id == iid)
     with pytest.raises(ChecksumError):
-        ds.context(behavior, modality, kind="streams")
+        ds.context(behavior, e["modality"], kind="streams")
 
 
 @pytest.mark.parametrize("damage", ["value", "truncate"])
@@ -253,64 +256,61 @@ def test_reproduce_on_a_damaged_array_is_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], damage: str
 ) -> None:
     path = save_dataset(make_synthetic_dataset(seed=1), tmp_path / "ds")
-    _, _, arr_path = _signal_entry(path)
+    _, e, pack = _signal_entry(path)
     if damage == "value":
-        zarr.open_array(str(arr_path), mode="r+")[0, 0] = 4e37
+        _overwrite(pack, e["offset"], np.array([4e37]).tobytes())
     else:
-        chunk = next(p for p in (arr_path / "c").rglob("*") if p.is_file())
-        chunk.write_bytes(chunk.read_bytes()[:7])
+        os.truncate(pack, e["offset"] + 7)
     out = tmp_path / "run"
     argv = ["reproduce", "recognition", "--data", str(path), "--out", str(out), "--quick", "--scheduler", "serial"]
     line = _cli_error(capsys, argv)
-    assert str(arr_path) in line
+    assert str(pack) in line
     assert not (out / "results.json").exists()
 
 
-def test_a_deleted_chunk_is_a_checksum_error(tmp_path: Path) -> None:
+def test_a_zeroed_array_is_a_checksum_error(tmp_path: Path) -> None:
+    # What a file system that lost a block reads back: zeros where the values were.
     path = save_dataset(make_synthetic_dataset(seed=1), tmp_path / "ds")
-    iid, modality, arr_path = _signal_entry(path)
-    for chunk in (arr_path / "c").rglob("*"):
-        if chunk.is_file():
-            chunk.unlink()
-    with pytest.raises(ChecksumError, match=modality):
+    iid, e, pack = _signal_entry(path)
+    _overwrite(pack, e["offset"], bytes(e["nbytes"]))
+    with pytest.raises(ChecksumError, match=e["modality"]):
         open_dataset(path).interaction(iid)
 
 
-def test_a_truncated_chunk_is_one_line_naming_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_truncated_pack_is_one_line_naming_the_file(tmp_path: Path) -> None:
     path = save_dataset(make_synthetic_dataset(seed=1), tmp_path / "ds")
-    iid, _, arr_path = _signal_entry(path)
-    chunk = next(p for p in (arr_path / "c").rglob("*") if p.is_file())
-    chunk.write_bytes(chunk.read_bytes()[:7])
+    iid, e, pack = _signal_entry(path)
+    os.truncate(pack, e["offset"] + 7)
     with pytest.raises(DataFormatError) as info:
         open_dataset(path).interaction(iid)
-    assert str(arr_path) in str(info.value) and "\n" not in str(info.value)
+    msg = str(info.value)
+    assert str(pack) in msg and "truncated" in msg and iid in msg and "\n" not in msg
+    report = validate_dataset(path)
+    assert any(str(pack) in p and "truncated" in p for p in report.problems)
 
 
 def test_a_changed_feature_vector_is_a_checksum_error(tmp_path: Path) -> None:
     path = save_dataset(make_synthetic_dataset(seed=1), tmp_path / "ds")
-    e = next(e for _, e in _array_entries(path) if e["kind"] == "features")
-    part = path / e["path"]
-    table = pq.read_table(part)
-    flat = table.column("values").combine_chunks().flatten().to_numpy().copy()
-    flat[0] += 1.0
-    dim = len(flat) // table.num_rows
-    values = pa.FixedSizeListArray.from_arrays(pa.array(flat, pa.float64()), dim)
-    pq.write_table(pa.table({"id": table.column("id"), "values": values}), part)
-    ds = open_dataset(path)
-    first = table.column("id").to_pylist()[0]
+    iid, e = next((iid, e) for iid, e in _array_entries(path) if e["kind"] == "features")
+    pack = path / e["path"]
+    v = np.frombuffer(pack.read_bytes(), "<f8", count=1, offset=e["offset"])
+    _overwrite(pack, e["offset"], (v + 1.0).tobytes())
     with pytest.raises(ChecksumError) as info:
-        ds.interaction(first)
-    assert first in str(info.value) and e["modality"] in str(info.value) and str(part) in str(info.value)
+        open_dataset(path).interaction(iid)
+    assert iid in str(info.value) and e["modality"] in str(info.value) and str(pack) in str(info.value)
+    assert not validate_dataset(path).ok
 
 
-def test_a_missing_feature_vector_is_an_error_naming_the_part(tmp_path: Path) -> None:
+def test_a_missing_feature_vector_is_an_error_naming_the_pack(tmp_path: Path) -> None:
     path = save_dataset(make_synthetic_dataset(seed=1), tmp_path / "ds")
-    _, e = next((iid, e) for iid, e in _array_entries(path) if e["kind"] == "features")
-    part = path / e["path"]
-    table = pq.read_table(part)
-    pq.write_table(table.slice(1), part)
-    with pytest.raises(DataFormatError, match="part-"):
-        open_dataset(path).context(e["path"].split("/")[1], e["modality"])
+    entries = [(iid, e) for iid, e in _array_entries(path) if e["kind"] == "features"]
+    iid, e = max(entries, key=lambda ie: ie[1]["offset"])  # the last vector of a pack
+    pack = path / e["path"]
+    os.truncate(pack, e["offset"])
+    behavior = next(r.behavior for r in open_dataset(path).records if r.id == iid)
+    with pytest.raises(DataFormatError, match="truncated") as info:
+        open_dataset(path).context(behavior, e["modality"])
+    assert str(pack) in str(info.value)
 
 
 def test_each_array_is_hashed_once(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -46,6 +46,7 @@ def test_the_typed_configuration_keeps_the_options() -> None:
     assert exp.default_config(quick=False) == {
         "target": "category",
         "classifier": "logreg",
+        "folds": None,
         "C": "auto",
         "k": "auto",
         "calibration": "temperature",

@@ -186,8 +186,8 @@ def _corrupt_copy(dataset: Path, dest: Path) -> Path:
     import shutil
 
     shutil.copytree(dataset, dest)
-    for part in (dest / "features").rglob("*.parquet"):
-        part.write_bytes(b"garbage")
+    for pack in (dest / "packs" / "features").rglob("*.bin"):
+        pack.write_bytes(b"garbage")  # shorter than a vector: every pack is truncated
     return dest
 
 
@@ -212,7 +212,7 @@ def test_a_data_error_in_a_worker_is_the_same_line_on_every_backend(
         lines[scheduler] = capfd.readouterr().err
     assert len(set(lines.values())) == 1, lines
     (line,) = set(lines.values())
-    assert line.startswith("error: ") and line.count("\n") == 1 and "part-" in line and "Traceback" not in line
+    assert line.startswith("error: ") and line.count("\n") == 1 and "packs/features/" in line and "Traceback" not in line
 
 
 #: (experiment, option) -> why no value check makes sense for it. Empty: every option of every
@@ -422,13 +422,14 @@ def test_the_config_class_and_metrics_contract_are_the_experiments_type_argument
 def test_a_run_recorded_with_the_old_fingerprint_still_resumes(dataset: Path, tmp_path: Path) -> None:
     import json
 
-    from sensorimotor.data.store import dataset_fingerprint, legacy_dataset_fingerprint
+    from sensorimotor.data.store import dataset_fingerprint, earlier_dataset_fingerprints
     from sensorimotor.errors import SensorimotorError
 
     out = tmp_path / "run"
     first = run_experiment("recognition", dataset, out, scheduler="serial", overrides=OVERRIDES, show_progress=False)
     run = json.loads((out / "run.json").read_text())
-    (out / "run.json").write_text(json.dumps(run | {"data_fingerprint": legacy_dataset_fingerprint(dataset)}))
+    (earlier,) = earlier_dataset_fingerprints(dataset)  # of a format 2 dataset: the one that covered the format
+    (out / "run.json").write_text(json.dumps(run | {"data_fingerprint": earlier}))
     again = run_experiment("recognition", dataset, out, scheduler="serial", overrides=OVERRIDES, show_progress=False)
     assert again.timing.units_resumed == again.timing.units and again.metrics == first.metrics
     assert json.loads((out / "run.json").read_text())["data_fingerprint"] == dataset_fingerprint(dataset)

@@ -1,4 +1,4 @@
-"""``sensorimotor data ...``: import, fetch, inspect, export and validate datasets."""
+"""``sensorimotor data ...``: import, fetch, inspect, export, validate and migrate datasets."""
 
 from __future__ import annotations
 
@@ -105,6 +105,25 @@ def _cmd_data_validate(args: argparse.Namespace) -> int:
     return EXIT_OK if report.ok else EXIT_PROBLEMS
 
 
+def _cmd_data_migrate(args: argparse.Namespace) -> int:
+    from sensorimotor.data.migrate import migrate_dataset
+    from sensorimotor.progress import progress
+
+    def bar(items: Any, total: int, desc: str) -> Any:
+        return progress(items, total=total, desc=desc, enabled=not args.quiet)
+
+    report = migrate_dataset(args.src, args.dest, overwrite=args.overwrite, progress=bar)
+    if args.json:
+        _print_json(report.to_json())
+    else:
+        print(
+            f"wrote {report.dest}: format {report.from_version} -> {report.to_version}, "
+            f"{plural(report.interactions, 'interaction')}, {report.arrays} arrays checked; "
+            f"fingerprint {report.fingerprint[:16]} as the source's"
+        )
+    return EXIT_OK
+
+
 def _cmd_data_fetch(args: argparse.Namespace) -> int:
     from sensorimotor.data.fetch import fetch_dataset
 
@@ -200,6 +219,15 @@ def _add_data_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
     p.add_argument("dataset", metavar="DATASET")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=_cmd_data_validate)
+
+    p = dsub.add_parser(
+        "migrate", parents=common, help="write a dataset in the current store format, and check it is unchanged"
+    )
+    p.add_argument("src", metavar="SRC", help="a stored dataset (of any format this version reads)")
+    p.add_argument("dest", metavar="DEST", help="the dataset directory to write")
+    p.add_argument("--overwrite", action="store_true", help="replace DEST if it is a dataset of ours")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(func=_cmd_data_migrate)
 
     p = dsub.add_parser("fetch", parents=common, help="download a public dataset, verify its checksums, import it")
     p.add_argument("name", metavar="NAME", help="cy101-bins, cy101-txt, icub-grasp or ijcai2016")

@@ -12,9 +12,10 @@ from sensorimotor.cli._common import EXIT_OK, common_options
 from sensorimotor.processes import check_workers
 
 #: Bump when the demo's data or configuration change, so an old cache is not reused (2: the
-#: scenes' contact priorities of MuJoCo 4.1; 3: seeds derived by ``sensorimotor.seeding``).
+#: scenes' contact priorities of MuJoCo 4.1; 3: seeds derived by ``sensorimotor.seeding``;
+#: 4: store format 2, which an older cache, of format 1, cannot be resumed in).
 #: The engine's version is part of the key too.
-DEMO_VERSION = 3
+DEMO_VERSION = 4
 #: The demo's experiment configuration: the sinapov2011 protocol in full on the demo data,
 #: with fewer object-subset sizes for Figs. 9-10.
 DEMO_OVERRIDES: dict[str, Any] = {"object_counts": [2, 5, 10, 15, 20], "n_subsets": 10}

@@ -397,10 +397,12 @@ def _destination_lock_path(root: Path) -> Path:
     return root.with_name(f".{_sibling_stem(root.name)}.lock")
 
 
-def check_not_source(dest: str | PathLike[str], src: str | PathLike[str]) -> None:
-    """Raise unless ``dest`` is neither ``src`` nor a directory that holds it.
+def check_not_source(dest: str | PathLike[str], src: str | PathLike[str], *, src_is_dataset: bool = False) -> None:
+    """Raise unless ``dest`` is neither ``src`` nor a directory that holds it (nor, for a dataset, inside it).
 
     Writing a dataset there would replace (with ``overwrite``, delete) what it is made from.
+    Inside a stored dataset (``src_is_dataset``), the next writer of ``src`` would remove it
+    as a file that no manifest names.
     """
 
     def resolved(p: str | PathLike[str]) -> Path:
@@ -416,6 +418,8 @@ def check_not_source(dest: str | PathLike[str], src: str | PathLike[str]) -> Non
         raise SensorimotorError(
             f"{dest}: is the source {src} or holds it; refusing to write the dataset there (choose another DEST)"
         )
+    if src_is_dataset and src_resolved in dest_resolved.parents:
+        raise SensorimotorError(f"{dest}: is inside the source {src}; refusing to write there (choose another DEST)")
 
 
 def _create_error(shown: str | PathLike[str], exc: OSError) -> SensorimotorError:

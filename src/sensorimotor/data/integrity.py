@@ -7,18 +7,18 @@ Unlike :func:`~sensorimotor.data.store.open_dataset`, which stops at the first p
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-import zarr
 
 from sensorimotor.data.checksums import array_sha256, file_sha256
 from sensorimotor.data.records import ModalitySpec
@@ -32,11 +32,14 @@ from sensorimotor.data.store import (
     lock_holder,
     orphaned_paths,
     read_feature_part,
+    read_packed,
     read_schema,
     specs_from_schema,
     stale_temp_paths,
     verify_schema_checksum,
 )
+from sensorimotor.data.store_reader import read_zarr_signal
+from sensorimotor.data.store_schema import parse_log
 from sensorimotor.errors import SensorimotorError
 
 
@@ -75,12 +78,27 @@ class _Collector:
         self.problems.append(f"{where}: {message}")
 
 
-def _read_table(c: _Collector, rel: str, expected_sha: str | None) -> pa.Table | None:
-    f = c.root / rel
+def _read_table(c: _Collector, schema: dict[str, Any], key: str) -> pa.Table | None:
+    """Manifest ``key``; a wrong checksum is a problem, and the table is still read if it can be."""
+    files = schema["files"]
+    f = c.root / files[key]
     if not f.is_file():
         c.problem(str(f), "missing (named in schema.json)")
         return None
-    if expected_sha is not None and file_sha256(f) != expected_sha:
+    if key == "interactions" and int(schema["format_version"]) >= 2:
+        n = int(files["interactions_bytes"])
+        with f.open("rb") as fh:
+            raw = fh.read(n)
+        if len(raw) < n:
+            c.problem(str(f), f"{len(raw)} bytes, fewer than the {n} that schema.json commits: it is truncated")
+        elif hashlib.sha256(raw).hexdigest() != files["interactions_sha256"]:
+            c.problem(str(f), f"SHA-256 of its first {n} bytes differs from the one recorded in schema.json")
+        try:
+            return parse_log(raw, f)
+        except SensorimotorError as exc:
+            c.problem(str(f), str(exc))
+            return None
+    if file_sha256(f) != files[f"{key}_sha256"]:
         c.problem(str(f), "SHA-256 differs from the one recorded in schema.json")
     try:
         return pq.read_table(f)
@@ -111,9 +129,12 @@ def _check_objects(c: _Collector, table: pa.Table, rel: str, properties: Iterabl
 def _check_signal(c: _Collector, where: str, e: dict[str, Any], spec: ModalitySpec) -> None:
     path = c.root / e["path"]
     try:
-        arr = cast(np.ndarray, zarr.open_array(str(path), mode="r")[...])  # a signal (n_timepoints, c): an ndarray
-    except Exception as exc:  # zarr raises many types for a damaged store
-        c.problem(where, f"signal {path} is unreadable ({type(exc).__name__}: {exc})")
+        if e.get("offset") is not None:
+            arr = read_packed(c.root, [e], where=[where])[0]
+        else:
+            arr = read_zarr_signal(path, where)
+    except SensorimotorError as exc:
+        c.problem(where, f"signal {path} is unreadable ({exc})")
         return
     if list(arr.shape) != list(e["shape"]):
         c.problem(where, f"signal shape {list(arr.shape)} differs from the manifest's {e['shape']}")
@@ -221,12 +242,13 @@ def _feature_part(
 
 
 def _check_feature_vector(
-    c: _Collector, where: str, iid: str, e: dict[str, Any], spec: ModalitySpec, parts: _FeatureParts
+    c: _Collector, where: str, r: dict[str, Any], e: dict[str, Any], spec: ModalitySpec, parts: _FeatureParts
 ) -> None:
     """The interaction's row of its feature part: present, with the manifest's checksum, NaN only if allowed."""
     rel = e["path"]
-    # The dimension of the part's own context: a modality's behaviours may differ.
-    behavior = rel.split("/")[1] if rel.count("/") >= 3 else ""
+    # The dimension of the vector's own context: a modality's behaviours may differ.
+    packed = e.get("offset") is not None
+    behavior = r["behavior"] if packed else (rel.split("/")[1] if rel.count("/") >= 3 else "")
     dimension = spec.feature_dimension(behavior)
     if dimension is None:
         c.problem(
@@ -235,14 +257,25 @@ def _check_feature_vector(
         return
     if list(e["shape"]) != [dimension]:
         c.problem(where, f"feature vector ({e['modality']}) shape {e['shape']} differs from the schema's [{dimension}]")
+    if packed:
+        try:
+            v = read_packed(c.root, [e], where=[where])[0]
+        except SensorimotorError as exc:
+            c.problem(where, f"feature vector ({e['modality']}) is unreadable ({exc})")
+            return
+        _check_vector(c, where, e, spec, v)
+        return
     part = _feature_part(c, where, rel, dimension, parts)
     if part is None:
         return
     index, X = part
-    if iid not in index:
+    if r["id"] not in index:
         c.problem(where, f"feature vector missing from {rel}")
         return
-    v = X[index[iid]]
+    _check_vector(c, where, e, spec, X[index[r["id"]]])
+
+
+def _check_vector(c: _Collector, where: str, e: dict[str, Any], spec: ModalitySpec, v: np.ndarray) -> None:
     if array_sha256(v) != e["sha256"]:
         c.problem(where, f"feature vector ({e['modality']}) SHA-256 differs from the manifest")
     if not spec.allow_nan and np.isnan(v).any():
@@ -263,7 +296,7 @@ def _check_arrays(
         if e["kind"] == "signal":
             _check_signal(c, where, e, spec)
         elif e["kind"] == "features":
-            _check_feature_vector(c, where, r["id"], e, spec, parts)
+            _check_feature_vector(c, where, r, e, spec, parts)
         else:
             c.problem(where, f"unknown array kind {e['kind']!r}")
     return n_arrays
@@ -334,9 +367,9 @@ def _validate_once(
         return ValidationReport(str(root), problems=(str(exc),), warnings=tuple(c.warnings))
     _check_schema_checksum(c, schema)
     files = schema["files"]
-    objects_table = _read_table(c, files["objects"], files["objects_sha256"])
+    objects_table = _read_table(c, schema, "objects")
     objects = _check_objects(c, objects_table, files["objects"], properties) if objects_table is not None else set()
-    table = _read_table(c, files["interactions"], files["interactions_sha256"])
+    table = _read_table(c, schema, "interactions")
     if table is None:
         return ValidationReport(str(root), tuple(c.problems), tuple(c.warnings))
     f = str(root / files["interactions"])

@@ -18,8 +18,11 @@ import numpy as np
 
 from sensorimotor.errors import DataFormatError
 
-#: Format version of the on-disk store; bumped on incompatible changes.
-FORMAT_VERSION = 1
+#: Format version of the on-disk store that this version writes; bumped on incompatible changes.
+#: 2: arrays in packs, the interactions manifest appended to (1: a Zarr group per interaction).
+FORMAT_VERSION = 2
+#: The versions this version reads (``data migrate`` converts an older one to the current).
+READABLE_FORMAT_VERSIONS = (1, 2)
 
 #: Property types an object may carry.
 PropertyType = Literal["number", "string", "words"]

@@ -9,14 +9,16 @@ from __future__ import annotations
 
 FORMAT_NAME = "sensorimotor-dataset"
 SCHEMA_FILE = "schema.json"
+#: Format 1 (read, and converted by ``data migrate``): a Zarr group per interaction.
 SIGNALS_DIR = "signals.zarr"
 FEATURES_DIR = "features"
-TMP_DIR = ".tmp"
 LOCK_FILE = ".lock"
 OBJECTS_TEMPLATE = "objects-{generation:06d}.parquet"
+#: Format 1: a whole interactions manifest per generation, and a feature part per commit.
 INTERACTIONS_TEMPLATE = "interactions-{generation:06d}.parquet"
 FEATURE_PART_TEMPLATE = FEATURES_DIR + "/{behavior}/{modality}/part-{token}.parquet"
-
-#: Signals are chunked along time in blocks of this many samples: one interaction reads
-#: without touching another, and a long stream can be read in part.
-SIGNAL_CHUNK = 1 << 16
+#: Format 2: one interactions manifest, an Arrow IPC stream that each commit appends a batch to.
+INTERACTIONS_LOG = "interactions.arrows"
+#: Format 2: arrays packed many to a file, per kind (``signals``, ``features``) and context.
+PACKS_DIR = "packs"
+PACK_TEMPLATE = PACKS_DIR + "/{kind}/{behavior}+{modality}+{token}.bin"

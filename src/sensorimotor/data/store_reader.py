@@ -23,11 +23,12 @@ from sensorimotor.data.checksums import array_sha256, file_sha256
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.records import ModalitySpec, Signal
 from sensorimotor.data.store_layout import SCHEMA_FILE
+from sensorimotor.data.store_packs import read_packed
 from sensorimotor.data.store_schema import (
     _canonical_json,
     _objects_from_table,
-    _read_manifest,
     _records_from_table,
+    read_manifest,
     read_schema,
     specs_from_schema,
 )
@@ -53,11 +54,17 @@ class StoreSource:
         self._arrays = arrays
         # Per context: interaction id -> (its part file, its vector's SHA-256).
         self._feature_entries: dict[tuple[str, str], dict[str, tuple[str, str]]] = {}
+        # Format 2's entries, by context: their packs are read in one pass per pack.
+        self._packed_features: dict[tuple[str, str], list[tuple[str, dict[str, Any]]]] = {}
         for iid, entries in arrays.items():
             for e in entries:
-                if e["kind"] == "features":
-                    behavior = e["path"].split("/")[1]
-                    self._feature_entries.setdefault((behavior, e["modality"]), {})[iid] = (e["path"], e["sha256"])
+                if e["kind"] != "features":
+                    continue
+                context = (e["behavior"], e["modality"])
+                if e.get("offset") is None:
+                    self._feature_entries.setdefault(context, {})[iid] = (e["path"], e["sha256"])
+                else:
+                    self._packed_features.setdefault(context, []).append((iid, e))
         # Signals whose SHA-256 was checked: each is hashed once however often it is read.
         self._verified: set[tuple[str, str]] = set()
         self.load_features = lru_cache(maxsize=64)(self._load_features)
@@ -86,12 +93,10 @@ class StoreSource:
         e = self._entry(interaction_id, modality, "signal")
         path = self._root / e["path"]
         where = f"interaction {interaction_id!r}, modality {modality!r}"
-        try:
-            arr = cast(np.ndarray, zarr.open_array(str(path), mode="r")[...])  # a 2-D signal: an ndarray
-        except MemoryError:
-            raise
-        except Exception as exc:  # zarr and its codecs raise many types for a damaged store (Zstd: RuntimeError)
-            raise DataFormatError(path, where, f"expected a readable Zarr array ({one_line(exc)})") from None
+        if e.get("offset") is not None:
+            arr = read_packed(self._root, [e], where=[where])[0]
+        else:
+            arr = read_zarr_signal(path, where)
         if (interaction_id, modality) not in self._verified:
             actual = array_sha256(arr)
             if actual != e["sha256"]:
@@ -106,6 +111,40 @@ class StoreSource:
 
     def _load_features(self, behavior: str, modality: str) -> Mapping[str, np.ndarray]:
         """All committed feature vectors of a context, each verified against its manifest SHA-256."""
+        packed = self._packed_features.get((behavior, modality), [])
+        if packed:
+            self._check_dimension(behavior, modality, packed)
+            wheres = [f"interaction {iid!r}, modality {modality!r}" for iid, _ in packed]
+            vectors = read_packed(self._root, [e for _, e in packed], where=wheres)
+            out: dict[str, np.ndarray] = {}
+            for (iid, e), v, where in zip(packed, vectors, wheres, strict=True):
+                _verify_vector(self._root / e["path"], where, v, e["sha256"])
+                v.flags.writeable = False
+                out[iid] = v
+            return out
+        return self._load_feature_parts(behavior, modality)
+
+    def _check_dimension(self, behavior: str, modality: str, packed: list[tuple[str, dict[str, Any]]]) -> None:
+        """The context's vectors have the dimension ``schema.json`` gives its behaviour."""
+        dim = self._modalities[modality].feature_dimension(behavior)
+        f = self._root / SCHEMA_FILE
+        if dim is None:
+            raise DataFormatError(
+                f,
+                f"modality {modality!r}",
+                f"expected a feature dimension for behaviour {behavior!r} (its manifest rows have feature vectors)",
+            )
+        for iid, e in packed:
+            if list(e["shape"]) != [dim]:
+                raise DataFormatError(
+                    f,
+                    f"modality {modality!r}",
+                    f"expected vectors of {dim} values for behaviour {behavior!r} (as it says), "
+                    f"interaction {iid!r} has shape {list(e['shape'])}",
+                )
+
+    def _load_feature_parts(self, behavior: str, modality: str) -> Mapping[str, np.ndarray]:
+        """Format 1: a context's feature vectors from its Parquet parts."""
         out: dict[str, np.ndarray] = {}
         # Per context: a modality's behaviours may each have their own number of features.
         dim = self._modalities[modality].feature_dimension(behavior)
@@ -123,13 +162,7 @@ class StoreSource:
                 want = expected.get(iid)
                 if want is None or want[0] != rel:
                     continue  # not committed in this part: ignored, as every uncommitted array is
-                actual = array_sha256(X[i])
-                if actual != want[1]:
-                    raise ChecksumError(
-                        path,
-                        f"interaction {iid!r}, modality {modality!r}",
-                        f"expected SHA-256 {want[1]} (from the manifest), got {actual}: the stored vector is damaged",
-                    )
+                _verify_vector(path, f"interaction {iid!r}, modality {modality!r}", X[i], want[1])
                 out[iid] = X[i]
         for iid, (rel, _) in expected.items():
             if iid not in out:
@@ -139,6 +172,24 @@ class StoreSource:
                     "expected its feature vector in this part file (the manifest names it)",
                 )
         return out
+
+
+def _verify_vector(path: Path, where: str, v: np.ndarray, expected: str) -> None:
+    actual = array_sha256(v)
+    if actual != expected:
+        raise ChecksumError(
+            path, where, f"expected SHA-256 {expected} (from the manifest), got {actual}: the stored vector is damaged"
+        )
+
+
+def read_zarr_signal(path: Path, where: str) -> np.ndarray:
+    """Format 1: one signal, a Zarr array."""
+    try:
+        return cast(np.ndarray, zarr.open_array(str(path), mode="r")[...])  # a 2-D signal: an ndarray
+    except MemoryError:
+        raise
+    except Exception as exc:  # zarr and its codecs raise many types for a damaged store (Zstd: RuntimeError)
+        raise DataFormatError(path, where, f"expected a readable Zarr array ({one_line(exc)})") from None
 
 
 def read_feature_part(path: Path, dimension: int) -> tuple[list[str], np.ndarray]:
@@ -227,12 +278,8 @@ def _open_generation(root: Path, schema: dict[str, Any]) -> Dataset:
     """The dataset of the committed generation ``schema`` describes (see :func:`open_dataset`)."""
     info, modalities, properties = specs_from_schema(schema, root / SCHEMA_FILE)
     files = schema["files"]
-    objects = _objects_from_table(
-        _read_manifest(root, files["objects"], files["objects_sha256"]), properties, root / files["objects"]
-    )
-    records, arrays = _records_from_table(
-        _read_manifest(root, files["interactions"], files["interactions_sha256"]), root / files["interactions"]
-    )
+    objects = _objects_from_table(read_manifest(root, schema, "objects"), properties, root / files["objects"])
+    records, arrays = _records_from_table(read_manifest(root, schema, "interactions"), root / files["interactions"])
     return Dataset(
         info=info,
         objects=objects,
@@ -268,20 +315,16 @@ def dataset_fingerprint(path: str | PathLike[str]) -> str:
     return read_one_generation(root, lambda schema: _fingerprint(root, schema))
 
 
-def _fingerprint(root: Path, schema: dict[str, Any]) -> str:
-    """:func:`dataset_fingerprint` of the generation that ``schema`` names."""
-    files = schema["files"]
-    h = hashlib.sha256(b"sensorimotor-dataset-fingerprint/2\n")
-    h.update(_canonical_json({k: v for k, v in schema.items() if k not in _STORAGE_SCHEMA_KEYS}))
+def _fingerprint(root: Path, schema: dict[str, Any], *, version: int = 3) -> str:
+    """:func:`dataset_fingerprint` of the generation that ``schema`` names.
+
+    ``version`` 2 is the definition before format 2: it covered the format version too.
+    """
+    storage = _STORAGE_SCHEMA_KEYS if version >= 3 else _STORAGE_SCHEMA_KEYS - {"format_version"}
+    h = hashlib.sha256(f"sensorimotor-dataset-fingerprint/{version}\n".encode())
+    h.update(_canonical_json({k: v for k, v in schema.items() if k not in storage}))
     for key in ("objects", "interactions"):
-        f = root / files[key]
-        if not f.is_file():
-            raise DataFormatError(f, None, "expected this manifest file (named in schema.json)")
-        raw = f.read_bytes()  # one read: hashed, then parsed
-        actual = hashlib.sha256(raw).hexdigest()
-        if actual != files[f"{key}_sha256"]:
-            raise ChecksumError(f, None, f"expected SHA-256 {files[key + '_sha256']} (from schema.json), got {actual}")
-        rows = pq.read_table(pa.BufferReader(raw)).to_pylist()
+        rows = read_manifest(root, schema, key).to_pylist()
         if key == "interactions":
             rows = sorted((_content_row(r) for r in rows), key=lambda r: str(r["id"]))
         else:
@@ -290,30 +333,41 @@ def _fingerprint(root: Path, schema: dict[str, Any]) -> str:
     return h.hexdigest()
 
 
-def legacy_dataset_fingerprint(path: str | PathLike[str]) -> str:
-    """The fingerprint of sensorimotor before content-only fingerprints (of the files as stored).
+def earlier_dataset_fingerprints(path: str | PathLike[str]) -> frozenset[str]:
+    """The fingerprints earlier versions of sensorimotor gave the dataset at ``path``.
 
-    Kept so that a run started before the change still resumes: the runner accepts a run
-    directory whose ``run.json`` holds this value for the same dataset (and then records
-    :func:`dataset_fingerprint` in its place).
+    Kept so that a run started before a change of definition still resumes: the runner
+    accepts a run directory whose ``run.json`` holds one of these for the same dataset (and
+    then records :func:`dataset_fingerprint` in its place). They are the content fingerprint
+    that covered the format version (before format 2) and, for a format 1 dataset, the sum of
+    its files as stored (before content-only fingerprints).
     """
     root = Path(path)
     schema = read_schema(root)
-    files = schema["files"]
-    h = hashlib.sha256(b"sensorimotor-dataset-fingerprint/1\n")
-    h.update(_canonical_json({k: v for k, v in schema.items() if k != "checksum"}))
-    for key in ("objects", "interactions"):
-        h.update(file_sha256(root / files[key]).encode())
-    return h.hexdigest()
+    out = {_fingerprint(root, schema, version=2)}
+    if int(schema["format_version"]) == 1:
+        files = schema["files"]
+        h = hashlib.sha256(b"sensorimotor-dataset-fingerprint/1\n")
+        h.update(_canonical_json({k: v for k, v in schema.items() if k != "checksum"}))
+        for key in ("objects", "interactions"):
+            h.update(file_sha256(root / files[key]).encode())
+        out.add(h.hexdigest())
+    return frozenset(out)
 
 
-#: Schema keys that say where the data are stored, not what they are (:func:`dataset_fingerprint`).
-_STORAGE_SCHEMA_KEYS = frozenset({"checksum", "files", "generation"})
+#: Schema keys that say how and where the data are stored, not what they are
+#: (:func:`dataset_fingerprint`): a dataset converted to another format keeps its fingerprint.
+_STORAGE_SCHEMA_KEYS = frozenset({"checksum", "files", "generation", "format_version"})
+
+
+#: What an array entry says of where it is stored, not of what it holds (:func:`dataset_fingerprint`):
+#: a dataset converted from format 1 has the fingerprint it had.
+_STORAGE_ARRAY_KEYS = frozenset({"path", "offset", "nbytes"})
 
 
 def _content_row(row: Mapping[str, Any]) -> dict[str, Any]:
-    """An interaction's manifest row without its storage key and array paths, arrays in a fixed order."""
-    arrays = [{k: v for k, v in a.items() if k != "path"} for a in row.get("arrays") or ()]
+    """An interaction's manifest row without its storage key and array places, arrays in a fixed order."""
+    arrays = [{k: v for k, v in a.items() if k not in _STORAGE_ARRAY_KEYS} for a in row.get("arrays") or ()]
     return {k: v for k, v in row.items() if k not in ("key", "arrays")} | {
         "arrays": sorted(arrays, key=lambda a: (str(a.get("modality")), str(a.get("kind"))))
     }

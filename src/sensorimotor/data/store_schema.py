@@ -22,6 +22,7 @@ from sensorimotor.data.checksums import file_sha256
 from sensorimotor.data.dataset import InteractionRecord
 from sensorimotor.data.records import (
     FORMAT_VERSION,
+    READABLE_FORMAT_VERSIONS,
     DatasetInfo,
     ModalitySpec,
     ObjectInfo,
@@ -40,6 +41,9 @@ _ARRAY_STRUCT = pa.struct(
         ("path", pa.string()),
         ("sha256", pa.string()),
         ("nan_count", pa.int64()),
+        # Format 2: where in its pack the array lies (null in format 1, where path names a Zarr array).
+        ("offset", pa.int64()),
+        ("nbytes", pa.int64()),
     ]
 )
 INTERACTIONS_SCHEMA = pa.schema(
@@ -69,7 +73,7 @@ def _schema_json(
     behaviors: Iterable[str],
     modalities: Mapping[str, ModalitySpec],
     properties: Mapping[str, PropertySpec],
-    files: Mapping[str, str],
+    files: Mapping[str, str | int],
     counts: Mapping[str, int],
 ) -> dict[str, Any]:
     return {
@@ -151,9 +155,12 @@ def read_schema(path: str | PathLike[str], *, verify_checksum: bool = True) -> d
     if schema.get("format") != FORMAT_NAME:
         raise DataFormatError(f, "key 'format'", f"expected {FORMAT_NAME!r}, got {schema.get('format')!r}")
     version = schema.get("format_version")
-    if version != FORMAT_VERSION:
+    if version not in READABLE_FORMAT_VERSIONS:
         raise DataFormatError(
-            f, "key 'format_version'", f"expected {FORMAT_VERSION} (this version of sensorimotor), got {version!r}"
+            f,
+            "key 'format_version'",
+            f"expected one of {list(READABLE_FORMAT_VERSIONS)} (the formats this version of sensorimotor reads), "
+            f"got {version!r}",
         )
     if verify_checksum:
         verify_schema_checksum(f, schema)
@@ -171,6 +178,12 @@ def read_schema(path: str | PathLike[str], *, verify_checksum: bool = True) -> d
     for key in ("objects", "interactions", "objects_sha256", "interactions_sha256"):
         if not isinstance(schema["files"].get(key), str):
             raise DataFormatError(f, f"key 'files.{key}'", "expected a string")
+    if version >= 2:
+        if not isinstance(schema["files"].get("previous_objects"), str):
+            raise DataFormatError(f, "key 'files.previous_objects'", "expected a string")
+        n = schema["files"].get("interactions_bytes")
+        if not isinstance(n, int) or isinstance(n, bool) or n < 0:
+            raise DataFormatError(f, "key 'files.interactions_bytes'", "expected a non-negative integer")
     return schema
 
 
@@ -261,8 +274,76 @@ def _records_from_table(table: pa.Table, f: Path) -> tuple[list[InteractionRecor
                 metadata=meta,
             )
         )
-        arrays[iid] = [{**e, "key": data["key"][i]} for e in entries]
+        arrays[iid] = [{**e, "key": data["key"][i], "behavior": data["behavior"][i]} for e in entries]
     return records, arrays
+
+
+def log_header() -> bytes:
+    """The start of an empty interactions log: the Arrow IPC stream's schema message."""
+    return INTERACTIONS_SCHEMA.serialize().to_pybytes()
+
+
+def log_batch(rows: list[dict[str, Any]]) -> bytes:
+    """One commit's rows as the record-batch message it appends to the interactions log."""
+    return pa.RecordBatch.from_pylist(rows, schema=INTERACTIONS_SCHEMA).serialize().to_pybytes()
+
+
+def read_log_prefix(f: Path, nbytes: int, expected_sha: str) -> bytes:
+    """The committed ``nbytes`` of the interactions log ``f``, checked against their SHA-256.
+
+    What lies past them (a batch appended by a writer that did not commit it) is not read.
+    """
+    if not f.is_file():
+        raise DataFormatError(f, None, "expected this manifest file (named in schema.json)")
+    with f.open("rb") as fh:
+        raw = fh.read(nbytes)
+    if len(raw) < nbytes:
+        raise DataFormatError(f, None, f"expected at least {nbytes} bytes (schema.json says so), found {len(raw)}")
+    actual = hashlib.sha256(raw).hexdigest()
+    if actual != expected_sha:
+        raise ChecksumError(
+            f, None, f"expected SHA-256 {expected_sha} of its first {nbytes} bytes (from schema.json), got {actual}"
+        )
+    return raw
+
+
+def parse_log(raw: bytes, f: Path) -> pa.Table:
+    """The interactions log's committed bytes as one table."""
+    try:
+        return pa.ipc.open_stream(pa.BufferReader(raw)).read_all()
+    except (pa.ArrowException, OSError) as exc:
+        raise DataFormatError(f, None, f"expected a readable Arrow IPC stream ({exc})") from None
+
+
+def manifest_bytes(root: Path, schema: Mapping[str, Any], key: str) -> bytes:
+    """The verified bytes of manifest ``key`` (``objects`` or ``interactions``) of one generation."""
+    files = schema["files"]
+    f = root / files[key]
+    if key == "interactions" and int(schema["format_version"]) >= 2:
+        return read_log_prefix(f, int(files["interactions_bytes"]), files["interactions_sha256"])
+    if not f.is_file():
+        raise DataFormatError(f, None, "expected this manifest file (named in schema.json)")
+    raw = f.read_bytes()
+    actual = hashlib.sha256(raw).hexdigest()
+    if actual != files[f"{key}_sha256"]:
+        raise ChecksumError(f, None, f"expected SHA-256 {files[key + '_sha256']} (from schema.json), got {actual}")
+    return raw
+
+
+def read_manifest(root: Path, schema: Mapping[str, Any], key: str) -> pa.Table:
+    """Manifest ``key`` (``objects`` or ``interactions``) of the generation ``schema`` names, verified.
+
+    Format 2's interactions manifest is an Arrow IPC stream (``interactions.arrows``), of which
+    ``schema.json`` commits the first ``interactions_bytes``; the rest are Parquet files.
+    """
+    f = root / schema["files"][key]
+    raw = manifest_bytes(root, schema, key)
+    if key == "interactions" and int(schema["format_version"]) >= 2:
+        return parse_log(raw, f)
+    try:
+        return pq.read_table(pa.BufferReader(raw))
+    except (pa.ArrowException, OSError) as exc:
+        raise DataFormatError(f, None, f"expected a readable Parquet file ({exc})") from None
 
 
 def _read_manifest(root: Path, name: str, expected_sha: str) -> pa.Table:

@@ -1,14 +1,17 @@
 """Writing a stored dataset: whole (:func:`write_dataset`, :func:`save_dataset`) or by appending.
 
 :func:`create_dataset` makes an empty one, :class:`DatasetWriter` appends to one.
-Every write goes to new files and the last step replaces ``schema.json`` atomically
-(:func:`_commit`), so a reader sees either the old dataset or the new one. An appending writer
-keeps the generation before for its readers and removes the one before that; arrays left by an
-interrupted append are in no manifest (:func:`orphaned_paths`) and the next writer removes them.
+A writer appends: arrays to its packs, each commit's rows to the interactions log, and the last
+step replaces ``schema.json`` atomically (:func:`_commit_schema`), which names how many bytes of
+the log are committed, so a reader sees either the old dataset or the new one. An appending
+writer keeps the objects manifest of the generation before for its readers; what an
+interrupted append wrote is past every committed offset or in no manifest
+(:func:`orphaned_paths`), and the next writer cuts it off or removes it.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import secrets
@@ -21,7 +24,6 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-import zarr
 
 from sensorimotor.data.checksums import array_sha256, file_sha256
 from sensorimotor.data.dataset import Dataset
@@ -35,30 +37,38 @@ from sensorimotor.data.fs import (
     check_not_source,
     reserve_destination,
 )
-from sensorimotor.data.records import DatasetInfo, Interaction, ModalitySpec, ObjectInfo, PropertySpec
+from sensorimotor.data.records import FORMAT_VERSION, DatasetInfo, Interaction, ModalitySpec, ObjectInfo, PropertySpec
 from sensorimotor.data.store_layout import (
-    FEATURE_PART_TEMPLATE,
     FEATURES_DIR,
+    INTERACTIONS_LOG,
     INTERACTIONS_TEMPLATE,
     LOCK_FILE,
     OBJECTS_TEMPLATE,
+    PACKS_DIR,
     SCHEMA_FILE,
-    SIGNAL_CHUNK,
     SIGNALS_DIR,
-    TMP_DIR,
 )
-from sensorimotor.data.store_reader import open_dataset, read_one_generation
+from sensorimotor.data.store_packs import PackAppender, committed_extents
+from sensorimotor.data.store_reader import read_one_generation
 from sensorimotor.data.store_schema import (
-    INTERACTIONS_SCHEMA,
     _json_dumps,
+    _objects_from_table,
     _objects_table,
-    _read_manifest,
     _schema_json,
+    log_batch,
+    log_header,
+    parse_log,
+    read_log_prefix,
+    read_manifest,
     read_schema,
     schema_checksum,
+    specs_from_schema,
 )
 from sensorimotor.data.validation import SchemaBuilder
 from sensorimotor.errors import DataFormatError, SensorimotorError
+
+#: A whole-dataset write (:func:`write_dataset`) commits after every this many interactions.
+WRITE_COMMIT_EVERY = 1000
 
 
 def _atomic_write_table(path: Path, table: pa.Table) -> None:
@@ -113,19 +123,32 @@ def _create_empty(
     behaviors: Iterable[str],
 ) -> None:
     tmp.mkdir()
-    _commit(
+    properties = dict(properties or {})
+    header = log_header()
+    atomic_write_bytes(tmp / INTERACTIONS_LOG, header)
+    objects_name = OBJECTS_TEMPLATE.format(generation=0)
+    _atomic_write_table(tmp / objects_name, _objects_table([], properties))
+    files: dict[str, str | int] = {
+        "objects": objects_name,
+        "objects_sha256": file_sha256(tmp / objects_name),
+        "previous_objects": objects_name,
+        "interactions": INTERACTIONS_LOG,
+        "interactions_bytes": len(header),
+        "interactions_sha256": hashlib.sha256(header).hexdigest(),
+    }
+    _commit_schema(
         tmp,
         info=info,
         generation=0,
         behaviors=list(behaviors),
         modalities=dict(modalities or {}),
-        properties=dict(properties or {}),
-        objects=[],
-        rows=[],
+        properties=properties,
+        files=files,
+        counts={"objects": 0, "interactions": 0},
     )
 
 
-def _commit(
+def _commit_schema(
     root: Path,
     *,
     info: DatasetInfo,
@@ -133,26 +156,18 @@ def _commit(
     behaviors: list[str],
     modalities: Mapping[str, ModalitySpec],
     properties: Mapping[str, PropertySpec],
-    objects: list[ObjectInfo],
-    rows: list[dict[str, Any]],
+    files: Mapping[str, str | int],
+    counts: Mapping[str, int],
 ) -> None:
-    obj_name = OBJECTS_TEMPLATE.format(generation=generation)
-    int_name = INTERACTIONS_TEMPLATE.format(generation=generation)
-    _atomic_write_table(root / obj_name, _objects_table(objects, properties))
-    _atomic_write_table(root / int_name, pa.Table.from_pylist(rows, schema=INTERACTIONS_SCHEMA))
+    """Replace ``schema.json`` (atomically): the step that commits a generation."""
     schema = _schema_json(
         info=info,
         generation=generation,
         behaviors=behaviors,
         modalities=modalities,
         properties=properties,
-        files={
-            "objects": obj_name,
-            "interactions": int_name,
-            "objects_sha256": file_sha256(root / obj_name),
-            "interactions_sha256": file_sha256(root / int_name),
-        },
-        counts={"objects": len(objects), "interactions": len(rows)},
+        files=files,
+        counts=counts,
     )
     # Over the schema as a reader will parse it: JSON turns tuples into lists and int keys
     # (in info.extra) into strings, which sort differently.
@@ -160,17 +175,33 @@ def _commit(
     atomic_write_bytes(root / SCHEMA_FILE, _json_dumps(schema).encode())
 
 
+def _refuse_old_format(root: Path, schema: Mapping[str, Any]) -> None:
+    version = schema["format_version"]
+    if version != FORMAT_VERSION:
+        raise DataFormatError(
+            root / SCHEMA_FILE,
+            "key 'format_version'",
+            f"expected format {FORMAT_VERSION} to append to, found {version} (written by an earlier version of "
+            f"sensorimotor, which this version reads but does not extend); convert it with "
+            f"`sensorimotor data migrate {root} NEW_DIR`",
+        )
+
+
 class DatasetWriter:
     """Appends objects and interactions to a stored dataset.
 
-    Arrays are written as interactions are added; :meth:`commit` makes them part of the
-    dataset in one atomic step. Use it as a context manager: leaving the block normally
-    commits, leaving it by an exception commits nothing (the dataset stays as it was).
+    Arrays are written as interactions are added (appended to the dataset's packs);
+    :meth:`commit` makes them part of the dataset in one atomic step. A commit writes only
+    what is new: the added rows, appended to the interactions log, the objects manifest when
+    objects were added, and ``schema.json``; its cost does not grow with the dataset. Use it as
+    a context manager: leaving the block normally commits, leaving it by an exception commits
+    nothing (the dataset stays as it was).
 
     Parameters
     ----------
     path : path-like
-        An existing dataset (see :func:`create_dataset`).
+        An existing dataset of the current format (see :func:`create_dataset`; an older one is
+        converted by :func:`~sensorimotor.data.migrate.migrate_dataset`).
     commit_every : int or None
         Commit automatically after this many added interactions (for long generations
         that should resume where they stopped).
@@ -178,43 +209,49 @@ class DatasetWriter:
 
     def __init__(self, path: str | PathLike[str], *, commit_every: int | None = None) -> None:
         self.root = Path(path)
-        schema = read_schema(self.root)
+        _refuse_old_format(self.root, read_schema(self.root))
         self._lock = _LockFile(self.root / LOCK_FILE, self.root)
         self._acquire_lock()
         try:
-            ds = open_dataset(self.root)
-            self._cleanup_orphans()
+            self._open_committed()
         except BaseException:
             self._release_lock()
             raise
-        self.info = ds.info
-        self._generation = int(schema["generation"])
-        self._behaviors = list(schema["behaviors"])
-        self._builder = SchemaBuilder(modalities=ds.modality_specs, properties=ds.property_specs)
-        self._objects: dict[str, ObjectInfo] = dict(ds.objects)
-        table = pq.read_table(self.root / schema["files"]["interactions"])
-        self._rows: list[dict[str, Any]] = table.to_pylist()
-        self._ids: set[str] = {r["id"] for r in self._rows}
+        self._packs = PackAppender(self.root)
         self._pending_rows: list[dict[str, Any]] = []
-        self._pending_features: dict[tuple[str, str], list[tuple[str, np.ndarray]]] = {}
         self._pending_objects = False
         self._commit_every = commit_every
         self._closed = False
 
-    # -- locking and cleanup ---------------------------------------------------------
+    def _open_committed(self) -> None:
+        """Read the generation committed now (once), and remove what uncommitted writes left."""
+        schema = read_schema(self.root)  # again, under the lock: no writer can commit meanwhile
+        _refuse_old_format(self.root, schema)
+        info, modalities, properties = specs_from_schema(schema, self.root / SCHEMA_FILE)
+        files = schema["files"]
+        objects_table = read_manifest(self.root, schema, "objects")
+        objects = _objects_from_table(objects_table, properties, self.root / files["objects"])
+        log = self.root / files["interactions"]
+        raw = read_log_prefix(log, int(files["interactions_bytes"]), files["interactions_sha256"])
+        table = parse_log(raw, log)
+        entries = table.column("arrays").combine_chunks().flatten().to_pylist()
+        _remove_uncommitted(self.root, schema, log, len(raw), committed_extents(entries))
+        self.info = info
+        self._generation = int(schema["generation"])
+        self._behaviors = list(schema["behaviors"])
+        self._builder = SchemaBuilder(modalities=modalities, properties=properties)
+        self._objects: dict[str, ObjectInfo] = objects
+        self._files: dict[str, Any] = dict(files)
+        self._ids: set[str] = set(table.column("id").to_pylist())
+        self._n_committed = len(self._ids)
+        self._log_hash = hashlib.sha256(raw)
+
+    # -- locking ---------------------------------------------------------------------
     def _acquire_lock(self) -> None:
         self._lock.acquire()
 
     def _release_lock(self) -> None:
         self._lock.release()
-
-    def _cleanup_orphans(self) -> None:
-        """Remove arrays and manifests that no committed manifest refers to."""
-        for p in orphaned_paths(self.root):
-            if p.is_dir():
-                shutil.rmtree(p, ignore_errors=True)
-            else:
-                p.unlink(missing_ok=True)
 
     # -- public API ------------------------------------------------------------------
     @property
@@ -239,23 +276,11 @@ class DatasetWriter:
         """Add one interaction; its object must already be in the dataset."""
         self._check_open()
         self._builder.check_interaction(interaction, self._objects, self._ids)
-        key = secrets.token_hex(8)
         entries: list[dict[str, Any]] = []
-        if interaction.signals:
-            entries.extend(self._write_signals(key, interaction))
+        for m, s in sorted(interaction.signals.items()):
+            entries.append(self._append("signal", interaction.behavior, m, np.asarray(s.samples)))
         for m, v in interaction.features.items():
-            self._pending_features.setdefault((interaction.behavior, m), []).append((interaction.id, v))
-            entries.append(
-                {
-                    "modality": m,
-                    "kind": "features",
-                    "dtype": "float64",
-                    "shape": [int(v.shape[0])],
-                    "path": "",
-                    "sha256": array_sha256(v),
-                    "nan_count": _nan_count(v),
-                }
-            )
+            entries.append(self._append("features", interaction.behavior, m, np.asarray(v, dtype="<f8")))
         try:
             metadata = json.dumps(dict(interaction.metadata), sort_keys=True, allow_nan=False)
         except (TypeError, ValueError) as exc:
@@ -265,7 +290,7 @@ class DatasetWriter:
         self._pending_rows.append(
             {
                 "id": interaction.id,
-                "key": key,
+                "key": secrets.token_hex(8),
                 "object": interaction.object,
                 "behavior": interaction.behavior,
                 "trial": interaction.trial,
@@ -275,10 +300,33 @@ class DatasetWriter:
                 "arrays": entries,
             }
         )
+        self._ids.add(interaction.id)
         if interaction.behavior not in self._behaviors:
             self._behaviors.append(interaction.behavior)
         if self._commit_every and len(self._pending_rows) >= self._commit_every:
             self.commit()
+
+    def _append(self, kind: str, behavior: str, modality: str, arr: np.ndarray) -> dict[str, Any]:
+        """Append one array to its context's pack; its manifest entry."""
+        arr = np.ascontiguousarray(arr)
+        try:
+            rel, offset, nbytes = self._packs.append(
+                "signals" if kind == "signal" else "features", behavior, modality, arr
+            )
+        except OSError as exc:
+            raise _write_error(self.root, exc) from None
+        return {
+            "modality": modality,
+            "kind": kind,
+            # Feature vectors: float64, packed little-endian (as format 1 recorded them).
+            "dtype": arr.dtype.str if kind == "signal" else "float64",
+            "shape": list(arr.shape),
+            "path": rel,
+            "sha256": array_sha256(arr),
+            "nan_count": _nan_count(arr),
+            "offset": offset,
+            "nbytes": nbytes,
+        }
 
     def add_all(self, interactions: Iterable[Interaction]) -> int:
         """Add every interaction of an iterable; return how many were added."""
@@ -288,75 +336,58 @@ class DatasetWriter:
             n += 1
         return n
 
-    def _write_signals(self, key: str, interaction: Interaction) -> list[dict[str, Any]]:
-        tmp = self.root / TMP_DIR / key
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        group = zarr.open_group(str(tmp), mode="w")
-        entries = []
-        for m, s in sorted(interaction.signals.items()):
-            arr = np.ascontiguousarray(s.samples)
-            chunks = (max(1, min(arr.shape[0], SIGNAL_CHUNK)), max(1, arr.shape[1]))
-            z = group.create_array(m, shape=arr.shape, chunks=chunks, dtype=arr.dtype)
-            if arr.size:
-                z[...] = arr
-            entries.append(
-                {
-                    "modality": m,
-                    "kind": "signal",
-                    "dtype": arr.dtype.str,
-                    "shape": list(arr.shape),
-                    "path": f"{SIGNALS_DIR}/{key}/{m}",
-                    "sha256": array_sha256(arr),
-                    "nan_count": _nan_count(arr),
-                }
-            )
-        dest = self.root / SIGNALS_DIR / key
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        if not (self.root / SIGNALS_DIR / "zarr.json").exists():
-            zarr.open_group(str(self.root / SIGNALS_DIR), mode="a")
-        os.replace(tmp, dest)
-        return entries
-
     def commit(self) -> None:
         """Make everything added so far part of the dataset (atomically)."""
         self._check_open()
         if not self._pending_rows and not self._pending_objects:
             return
-        parts: dict[tuple[str, str], str] = {}
-        for (behavior, modality), items in self._pending_features.items():
-            rel = FEATURE_PART_TEMPLATE.format(behavior=behavior, modality=modality, token=secrets.token_hex(8))
-            dim = int(items[0][1].shape[0])
-            flat = np.concatenate([v for _, v in items]).astype(np.float64)
-            values = pa.FixedSizeListArray.from_arrays(pa.array(flat, pa.float64()), dim)
-            table = pa.table({"id": pa.array([i for i, _ in items], pa.string()), "values": values})
-            _atomic_write_table(self.root / rel, table)
-            parts[(behavior, modality)] = rel
-        for row in self._pending_rows:
-            for e in row["arrays"]:
-                if e["kind"] == "features":
-                    e["path"] = parts[(row["behavior"], e["modality"])]
-        self._generation += 1
-        rows = self._rows + self._pending_rows
-        _commit(
+        try:
+            self._commit_pending()
+        except OSError as exc:
+            raise _write_error(self.root, exc) from None
+
+    def _commit_pending(self) -> None:
+        self._packs.sync()
+        generation = self._generation + 1
+        files = dict(self._files)
+        files["previous_objects"] = self._files["objects"]  # kept for readers of the generation before
+        if self._pending_objects:
+            name = OBJECTS_TEMPLATE.format(generation=generation)
+            _atomic_write_table(self.root / name, _objects_table(self._objects.values(), self._builder.properties))
+            files["objects"] = name
+            files["objects_sha256"] = file_sha256(self.root / name)
+        log_hash = self._log_hash.copy()
+        if self._pending_rows:
+            batch = log_batch(self._pending_rows)
+            # Written at the committed end: a commit that failed before leaves nothing in the way.
+            with (self.root / files["interactions"]).open("r+b") as f:
+                f.seek(int(files["interactions_bytes"]))
+                f.write(batch)
+                f.truncate()
+                f.flush()
+                os.fsync(f.fileno())
+            log_hash.update(batch)
+            files["interactions_bytes"] = int(files["interactions_bytes"]) + len(batch)
+            files["interactions_sha256"] = log_hash.hexdigest()
+        n_interactions = self._n_committed + len(self._pending_rows)
+        _commit_schema(
             self.root,
             info=self.info,
-            generation=self._generation,
+            generation=generation,
             behaviors=self._behaviors,
             modalities=self._builder.modalities,
             properties=self._builder.properties,
-            objects=list(self._objects.values()),
-            rows=rows,
+            files=files,
+            counts={"objects": len(self._objects), "interactions": n_interactions},
         )
-        self._rows = rows
+        dropped = self._files["previous_objects"]
+        self._generation, self._files, self._log_hash, self._n_committed = generation, files, log_hash, n_interactions
         self._pending_rows = []
-        self._pending_features = {}
         self._pending_objects = False
-        # The generation just replaced stays for readers that read its schema.json (see
-        # read_one_generation); the one before it goes.
-        # (Its names come from the templates, so they are never the replaced generation's.)
-        for name in _previous_manifests(self._generation - 1):
-            (self.root / name).unlink(missing_ok=True)
+        # The objects of the generation just replaced stay for its readers (read_one_generation);
+        # those of the one before it go.
+        if dropped not in (files["objects"], files["previous_objects"]):
+            (self.root / dropped).unlink(missing_ok=True)
 
     def close(self, *, commit: bool = True) -> None:
         """Commit (unless ``commit`` is false) and release the dataset."""
@@ -367,7 +398,7 @@ class DatasetWriter:
                 self.commit()
         finally:
             self._closed = True
-            shutil.rmtree(self.root / TMP_DIR, ignore_errors=True)
+            self._packs.close()
             self._release_lock()
 
     def _check_open(self) -> None:
@@ -385,8 +416,29 @@ def _nan_count(arr: np.ndarray) -> int:
     return int(np.isnan(arr).sum()) if np.issubdtype(arr.dtype, np.floating) else 0
 
 
+def _remove_uncommitted(
+    root: Path, schema: Mapping[str, Any], log: Path, log_bytes: int, extents: Mapping[str, int]
+) -> None:
+    """Cut what uncommitted writes appended (to the log and the packs) and remove unreferenced files.
+
+    Called by a writer that holds the lock, so no other writer is appending; readers read only
+    committed bytes, which stay.
+    """
+    if log.stat().st_size > log_bytes:
+        os.truncate(log, log_bytes)
+    for p in _orphans_v2(root, schema, extents):
+        if p.is_dir():
+            shutil.rmtree(p, ignore_errors=True)
+        else:
+            p.unlink(missing_ok=True)
+    for rel, end in extents.items():
+        pack = root / rel
+        if pack.is_file() and pack.stat().st_size > end:
+            os.truncate(pack, end)
+
+
 def _previous_manifests(generation: int) -> tuple[str, str]:
-    """The manifest names of the generation before ``generation`` (which a writer keeps for readers)."""
+    """Format 1: the manifest names of the generation before ``generation`` (kept for readers)."""
     return (OBJECTS_TEMPLATE.format(generation=generation - 1), INTERACTIONS_TEMPLATE.format(generation=generation - 1))
 
 
@@ -401,8 +453,30 @@ def orphaned_paths(path: str | PathLike[str]) -> list[Path]:
 
 def _orphans_of(root: Path, schema: dict[str, Any]) -> list[Path]:
     """What :func:`orphaned_paths` finds beside the generation ``schema`` describes."""
+    if int(schema["format_version"]) >= 2:
+        table = read_manifest(root, schema, "interactions")
+        entries = table.column("arrays").combine_chunks().flatten().to_pylist()
+        return _orphans_v2(root, schema, committed_extents(entries))
+    return _orphans_v1(root, schema)
+
+
+def _orphans_v2(root: Path, schema: Mapping[str, Any], extents: Mapping[str, int]) -> list[Path]:
+    """Format 2's orphans: files beside the manifests and packs that no committed entry names."""
     files = schema["files"]
-    table = _read_manifest(root, files["interactions"], files["interactions_sha256"])
+    referenced = {SCHEMA_FILE, LOCK_FILE, files["objects"], files["previous_objects"], files["interactions"]}
+    out = [p for p in sorted(root.iterdir()) if p.name != PACKS_DIR and p.name not in referenced]
+    packs = root / PACKS_DIR
+    if packs.is_dir():
+        out.extend(
+            p for p in sorted(packs.rglob("*")) if p.is_file() and p.relative_to(root).as_posix() not in extents
+        )
+    return out
+
+
+def _orphans_v1(root: Path, schema: dict[str, Any]) -> list[Path]:
+    """Format 1's orphans: Zarr groups and feature parts that no manifest names."""
+    files = schema["files"]
+    table = read_manifest(root, schema, "interactions")
     referenced: set[str] = {SCHEMA_FILE, files["objects"], files["interactions"], LOCK_FILE}
     referenced.update(_previous_manifests(int(schema["generation"])))  # kept for readers of the one before
     keys: set[str] = set()
@@ -462,30 +536,39 @@ def write_dataset(
 
     def build(tmp: Path) -> None:
         _create_empty(tmp, info=info, modalities=modalities, properties=properties, behaviors=behaviors)
-        with DatasetWriter(tmp) as writer:
+        # Committed in parts: the rows waiting for a commit stay few however large the dataset.
+        with DatasetWriter(tmp, commit_every=WRITE_COMMIT_EVERY) as writer:
             writer.add_objects(objects)
             writer.add_all(interactions)
-        # No reader can have seen the empty generation of a dataset not yet in place.
-        for name in _previous_manifests(int(read_schema(tmp)["generation"])):
-            (tmp / name).unlink(missing_ok=True)
+        # No reader can have seen the generations of a dataset not yet in place.
+        files = read_schema(tmp)["files"]
+        if files["previous_objects"] != files["objects"]:
+            (tmp / files["previous_objects"]).unlink(missing_ok=True)
 
     _build_into(root, build, overwrite=overwrite)
     return root
 
 
-def save_dataset(dataset: Dataset, path: str | PathLike[str], *, overwrite: bool = False) -> Path:
-    """Write an in-memory (or another stored) dataset to ``path``.
+def save_dataset(
+    dataset: Dataset,
+    path: str | PathLike[str],
+    *,
+    overwrite: bool = False,
+    wrap: Callable[[Iterable[Interaction]], Iterable[Interaction]] | None = None,
+) -> Path:
+    """Write an in-memory (or another stored) dataset to ``path``, one interaction at a time.
 
     ``path`` is checked and locked as by :func:`write_dataset`; for a stored dataset it may be
-    neither the dataset's own directory nor one that holds it.
+    neither the dataset's own directory nor one that holds it. ``wrap`` wraps the iterator of
+    interactions (a progress bar).
     """
     if dataset.stored_at is not None:
-        check_not_source(path, dataset.stored_at)
+        check_not_source(path, dataset.stored_at, src_is_dataset=True)
     return write_dataset(
         path,
         info=dataset.info,
         objects=dataset.objects.values(),
-        interactions=iter(dataset),
+        interactions=iter(dataset) if wrap is None else wrap(iter(dataset)),
         # A selection keeps the per-behaviour dimensions of its own behaviours only.
         modalities={m: spec.restricted_to(dataset.behaviors) for m, spec in dataset.modality_specs.items()},
         properties=dataset.property_specs,

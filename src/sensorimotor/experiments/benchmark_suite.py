@@ -121,6 +121,7 @@ def _shared_datasets(cache: Path, say: Say) -> list[SuiteDataset]:
 
 def _simulated_datasets(cache: Path, *, seed: int, workers: int, progress: bool, say: Say) -> list[SuiteDataset]:
     """The simulated presets of :data:`SIMULATED_SIZES`, generated once into ``cache``."""
+    from sensorimotor.data.records import FORMAT_VERSION
     from sensorimotor.sim import generate
 
     engine = generate.engine_version()
@@ -131,7 +132,8 @@ def _simulated_datasets(cache: Path, *, seed: int, workers: int, progress: bool,
         if engine is None:
             out.append(SuiteDataset(name, source, None, "MuJoCo is not installed"))
             continue
-        dest = cache / f"sim-mujoco{engine}-seed{seed}" / f"{preset}-{n_objects}x{n_trials}"
+        # The store format in the key: a cache of an older format is read but cannot be resumed in.
+        dest = cache / f"sim-mujoco{engine}-store{FORMAT_VERSION}-seed{seed}" / f"{preset}-{n_objects}x{n_trials}"
         report = generate.run_generation(
             preset, dest, n_objects=n_objects, n_trials=n_trials, workers=workers, seed=seed, progress=progress
         )

@@ -40,12 +40,12 @@ from sensorimotor.models.classifiers import CLASSIFIERS, make_classifier
 from sensorimotor.optional import missing_extra
 from sensorimotor.tasks.context_models import (
     STREAM_FEATURES,
+    ProtocolSplitter,
     accuracy,
     context_features,
     fold_features,
     fold_rows,
     fuse_items,
-    protocol_splitter,
     run_context_fold,
     select_rows,
     stacked_weights,
@@ -165,22 +165,24 @@ class TrainingStats:
             self.fewest_per_class, self.fewest_per_class_at = int(counts.min()), where
 
     @classmethod
-    def of(cls, dataset: Dataset, contexts: Sequence[tuple[str, str]], target: str) -> TrainingStats:
-        """The folds of ``target``'s protocol in every context, and the inner folds of each (labels only)."""
+    def of(
+        cls, dataset: Dataset, contexts: Sequence[tuple[str, str]], target: str, folds: int | None = None
+    ) -> TrainingStats:
+        """The folds of ``target``'s protocol (at most ``folds``) in every context, and the inner folds of each."""
         stats = cls()
-        splitter = protocol_splitter(target)
+        splitter = ProtocolSplitter(target, folds)
         for b, m in contexts:
             data = dataset.context(b, m, kind="labels")
             stats.contexts += 1
             try:
-                folds = list(splitter.split_context(data))
+                outer = list(splitter.split_context(data))
             except SensorimotorError:
                 stats.unsplittable = f"{b}/{m}"
                 return stats
             # Class codes once per context: each fold is then counted in O(rows), not sorted as text.
             labels = data.labels(target)  # type: ignore[arg-type]
             _, y = np.unique(labels.astype(str), return_inverse=True)
-            for train, _ in folds:
+            for train, _ in outer:
                 stats.add(y[train], f"{b}/{m}")
                 try:
                     inner = list(splitter.split_context(select_rows(data, train)))
@@ -219,6 +221,12 @@ class RecognitionConfig(ExperimentConfig):
     )
     classifier: str = option(
         "logreg", "per-context classifier (models.classifiers.CLASSIFIERS)", one_of(sorted(CLASSIFIERS))
+    )
+    folds: int | None = option(
+        None,
+        "most outer folds: None = the protocol's (one per trial, or per object of a category); N deals the trials "
+        "(objects) into N folds, and again inside the training rows",
+        integer(2, none=True),
     )
     C: float | str = c_option()
     k: int | str = k_option()
@@ -280,7 +288,7 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
 
     def _fold_problem(self, dataset: Dataset, config: RecognitionConfig) -> str | None:
         """Why some fold cannot be set up or fitted (one line), else None."""
-        stats = TrainingStats.of(dataset, self._contexts(dataset, config), config.target)
+        stats = TrainingStats.of(dataset, self._contexts(dataset, config), config.target, config.folds)
         if stats.contexts == 0:
             return None  # no context: SelectedContexts says so
         if stats.unsplittable is not None and config.target == "category":
@@ -328,7 +336,7 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
 
     def _n_folds(self, dataset: Dataset, config: RecognitionConfig, context: tuple[str, str]) -> int:
         data = dataset.context(*context, kind="labels")
-        return len(list(protocol_splitter(config.target).split_context(data)))
+        return len(list(ProtocolSplitter(config.target, config.folds).split_context(data)))
 
     def units(self, dataset: Dataset, config: RecognitionConfig) -> list[Unit]:
         out = []
@@ -349,7 +357,7 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
         if "calibrate" in unit.params:
             return self._calibration_unit(dataset, config, inputs)
         b, m, k = unit.params["behavior"], unit.params["modality"], int(unit.params["fold"])
-        splitter = protocol_splitter(config.target)
+        splitter = ProtocolSplitter(config.target, config.folds)
         data = cached_context_features(dataset, b, m, config.stream_bins, config.features)
         # A MiniRocket panel is fitted on this fold's training rows, as run_context_fold splits them.
         train, _ = fold_rows(data, splitter, k)

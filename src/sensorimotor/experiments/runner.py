@@ -46,7 +46,7 @@ import pyarrow.parquet as pq
 from sensorimotor import __version__
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.fs import atomic_open, atomic_write_text, json_marker
-from sensorimotor.data.store import dataset_fingerprint, legacy_dataset_fingerprint, open_dataset
+from sensorimotor.data.store import dataset_fingerprint, earlier_dataset_fingerprints, open_dataset
 from sensorimotor.errors import SensorimotorError, SensorimotorWarning, one_line
 from sensorimotor.evaluation.results import ExperimentResult, Timing
 from sensorimotor.experiments.base import Experiment, Unit, UnitOutput, get_experiment
@@ -295,13 +295,13 @@ def _check_run_file(out: Path, identity: Mapping[str, Any], fresh: bool, data: P
 
 
 def _same_run_before_content_fingerprints(previous: Any, expected: Mapping[str, Any], data: Path) -> bool:
-    """Whether ``previous`` is this run as recorded before content-only fingerprints (same data, old sum)."""
+    """Whether ``previous`` is this run as recorded with an earlier fingerprint of the same data."""
     if not isinstance(previous, dict) or set(previous) != set(expected):
         return False
     if any(previous[k] != v for k, v in expected.items() if k != "data_fingerprint"):
         return False
     try:
-        return bool(previous["data_fingerprint"] == legacy_dataset_fingerprint(data))
+        return previous["data_fingerprint"] in earlier_dataset_fingerprints(data)
     except (OSError, SensorimotorError):
         return False
 

@@ -40,7 +40,6 @@ import numpy as np
 from sensorimotor.align import alignment_distances, default_gap
 from sensorimotor.data.dataset import ContextData, Dataset
 from sensorimotor.errors import SensorimotorError
-from sensorimotor.evaluation.splits import ObjectFoldSplitter, TrialFoldSplitter
 from sensorimotor.features.som import SOMQuantizer
 from sensorimotor.fusion.calibration import fit_temperature
 from sensorimotor.models.alignment_knn import nearest_codes, neighbour_shares, vote
@@ -49,10 +48,10 @@ from sensorimotor.registry import Registry
 from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.context_models import (
     ContextFold,
+    ProtocolSplitter,
     context_features,
     fold_features,
     fuse_items,
-    protocol_splitter,
     run_context_fold,
     select_rows,
     stacked_weights,
@@ -75,43 +74,6 @@ SVM_CALIBRATION_FOLDS = 5
 
 
 # -- folds ----------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class ProtocolSplitter:
-    """The recognition protocol (:func:`protocol_splitter`), with at most ``max_folds`` folds.
-
-    ``max_folds`` None is the protocol itself: one fold per trial (object recognition) or per
-    object of a category (category recognition). With a number, trials (objects) are dealt
-    into that many folds as the splitters do (``i % max_folds``), on the outer rows and again
-    on every training part, where fewer trials (objects) than ``max_folds`` give one fold each.
-    """
-
-    target: str
-    max_folds: int | None = None
-
-    def _splitter(self, data: ContextData) -> TrialFoldSplitter | ObjectFoldSplitter:
-        base = protocol_splitter(self.target)
-        if self.max_folds is None:
-            return base  # type: ignore[return-value]
-        if self.target == "object":
-            n = len(set(data.trials.tolist()))
-            return TrialFoldSplitter(self.max_folds if n > self.max_folds else None)
-        per_category: dict[object, set[object]] = {}
-        for o, c in zip(data.objects.tolist(), data.categories.tolist(), strict=True):
-            per_category.setdefault(c, set()).add(o)
-        n = max((len(v) for v in per_category.values()), default=0)
-        return ObjectFoldSplitter(self.max_folds if n > self.max_folds else None)
-
-    def split_context(self, data: ContextData) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        yield from self._splitter(data).split_context(data)
-
-    def n_folds(self, data: ContextData) -> int:
-        """Folds of ``data`` (0 when the protocol cannot split it)."""
-        try:
-            return len(list(self.split_context(data)))
-        except SensorimotorError:
-            return 0
-
-
 def inner_folds(splitter: Any, data: ContextData) -> list[tuple[np.ndarray, np.ndarray]]:
     """``splitter``'s folds of ``data`` (a training part) that train and test on something; [] if none."""
     try:
@@ -346,7 +308,7 @@ def classifier_context_fold(
         classifier=classifier,
         classifier_params=params,
         seed=seed,
-        splitter=setup.splitter,  # type: ignore[arg-type]
+        splitter=setup.splitter,
     )
     selected = dict(getattr(res, "selected", None) or {k: v for k, v in params.items() if k in ("C", "k")})
     return ContextPrediction(data, res.test_rows, res.proba, res.train_rows, res.oof_proba, res.reliability, selected)
@@ -541,7 +503,7 @@ def minirocket_logreg_fold(fold: FoldInput) -> FoldOutcome:
             classifier="logreg",
             classifier_params=params,
             seed=seed,
-            splitter=setup.splitter,  # type: ignore[arg-type]
+            splitter=setup.splitter,
         )
         chosen = dict(getattr(res, "selected", None) or params)
         predictions.append(

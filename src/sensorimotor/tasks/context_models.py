@@ -54,7 +54,6 @@ class LiveSplitter:
             yield recorded[train], np.flatnonzero(live & np.isin(data.objects, list(held)))
 
 
-Splitter = ObjectFoldSplitter | TrialFoldSplitter | LiveSplitter
 
 #: Streams sampled at least this fast (Hz) are treated as audio.
 AUDIO_RATE_THRESHOLD = 4000.0
@@ -68,6 +67,45 @@ def protocol_splitter(target: str) -> Splitter:
         return ObjectFoldSplitter()
     raise InvalidOptionError("target", target, ("object", "category"))
 
+
+@dataclass(frozen=True)
+class ProtocolSplitter:
+    """The recognition protocol (:func:`protocol_splitter`), with at most ``max_folds`` folds.
+
+    ``max_folds`` None is the protocol itself: one fold per trial (object recognition) or per
+    object of a category (category recognition). With a number, trials (objects) are dealt
+    into that many folds as the splitters do (``i % max_folds``), on the outer rows and again
+    on every training part, where fewer trials (objects) than ``max_folds`` give one fold each.
+    """
+
+    target: str
+    max_folds: int | None = None
+
+    def _splitter(self, data: ContextData) -> TrialFoldSplitter | ObjectFoldSplitter:
+        base = protocol_splitter(self.target)
+        if self.max_folds is None:
+            return base  # type: ignore[return-value]
+        if self.target == "object":
+            n = len(set(data.trials.tolist()))
+            return TrialFoldSplitter(self.max_folds if n > self.max_folds else None)
+        per_category: dict[object, set[object]] = {}
+        for o, c in zip(data.objects.tolist(), data.categories.tolist(), strict=True):
+            per_category.setdefault(c, set()).add(o)
+        n = max((len(v) for v in per_category.values()), default=0)
+        return ObjectFoldSplitter(self.max_folds if n > self.max_folds else None)
+
+    def split_context(self, data: ContextData) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        yield from self._splitter(data).split_context(data)
+
+    def n_folds(self, data: ContextData) -> int:
+        """Folds of ``data`` (0 when the protocol cannot split it)."""
+        try:
+            return len(list(self.split_context(data)))
+        except SensorimotorError:
+            return 0
+
+
+Splitter = ObjectFoldSplitter | TrialFoldSplitter | LiveSplitter | ProtocolSplitter
 
 #: How a context of streams becomes features (the ``features`` option); a context of feature
 #: vectors keeps its own either way.

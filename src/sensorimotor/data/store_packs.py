@@ -1,0 +1,174 @@
+"""Pack files (format 2): many interactions' arrays, one after another, in one file per context.
+
+A pack holds the arrays of one context and kind (``packs/signals/<behavior>+<modality>+<token>.bin``
+or ``packs/features/...``) as their raw C-order bytes, back to back, in the dtype the manifest
+records. The interactions manifest gives each array its pack, ``offset`` and ``nbytes`` besides
+its dtype, shape and SHA-256, so one array reads with one seek and a context's arrays read in
+one pass. A writer only appends: an array written and not yet committed lies past every
+committed offset, where no reader looks, and the next writer cuts it off
+(:func:`committed_extents`). A pack is closed once it passes :data:`PACK_BYTES` and the next
+array of its context starts a new one, so the dataset has a file per ~256 MiB, not one per
+interaction (format 1 had 16 file-system entries per interaction).
+
+Raw bytes, not a container format: a read is a ``seek`` and a ``readinto`` at the disk's speed,
+and the manifest (Arrow IPC) is what says where each array is; any tool reads an array with
+``numpy.fromfile(pack, dtype, count, offset=offset)``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import secrets
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from sensorimotor.data.store_layout import PACK_TEMPLATE
+from sensorimotor.errors import DataFormatError
+
+#: A pack is closed once it holds this many bytes; the next array of its context starts a new one.
+PACK_BYTES = 256 << 20
+
+
+def stored_dtype(name: str) -> np.dtype[Any]:
+    """The dtype of a manifest's ``dtype``: with its byte order (``<f8``), or little-endian (``float64``).
+
+    Feature vectors are recorded as ``float64`` (as format 1 did, so a converted dataset keeps
+    its fingerprint) and packed little-endian; a signal keeps the byte order it was given.
+    """
+    dtype = np.dtype(name)
+    return dtype if name[:1] in "<>|=" else dtype.newbyteorder("<")
+
+
+def _expected_nbytes(e: Mapping[str, Any]) -> int:
+    return int(stored_dtype(e["dtype"]).itemsize * math.prod(int(s) for s in e["shape"]))
+
+
+def read_packed(root: Path, entries: Sequence[Mapping[str, Any]], *, where: Sequence[str]) -> list[np.ndarray]:
+    """Read packed arrays: each entry's ``nbytes`` at its ``offset`` of its pack, as its dtype and shape.
+
+    Entries of one pack are read in one pass over the span they cover (a context's arrays lie
+    together), so reading a context costs one ``readinto`` per pack.
+
+    Parameters
+    ----------
+    root : Path
+        The dataset directory.
+    entries : sequence of mappings
+        Manifest array entries (``path``, ``offset``, ``nbytes``, ``dtype``, ``shape``).
+    where : sequence of str
+        For each entry, what an error names (``interaction 'x', modality 'audio'``).
+
+    Returns
+    -------
+    list of ndarray
+        One array per entry, in order, of the entry's shape (not yet checked against its SHA-256).
+
+    Raises
+    ------
+    DataFormatError
+        A pack is missing or shorter than an entry says, or an entry's ``nbytes`` does not
+        match its dtype and shape.
+    """
+    out: list[np.ndarray] = [np.empty(0)] * len(entries)
+    by_pack: dict[str, list[int]] = {}
+    for i, e in enumerate(entries):
+        by_pack.setdefault(str(e["path"]), []).append(i)
+    for rel, idx in by_pack.items():
+        path = root / rel
+        start = min(int(entries[i]["offset"]) for i in idx)
+        end = max(int(entries[i]["offset"]) + int(entries[i]["nbytes"]) for i in idx)
+        buf = bytearray(end - start)
+        try:
+            with path.open("rb") as f:
+                f.seek(start)
+                got = f.readinto(buf)
+        except OSError as exc:
+            raise DataFormatError(
+                path, where[idx[0]], f"expected a readable pack file ({exc.strerror or exc})"
+            ) from None
+        for i in idx:
+            out[i] = _view(path, buf, start, got, entries[i], where[i])
+    return out
+
+
+def _view(path: Path, buf: bytearray, start: int, got: int, e: Mapping[str, Any], where: str) -> np.ndarray:
+    """Entry ``e``'s array in ``buf``, which holds ``got`` bytes of its pack from ``start``."""
+    dtype = stored_dtype(e["dtype"])
+    shape = [int(s) for s in e["shape"]]
+    off, n = int(e["offset"]) - start, int(e["nbytes"])
+    if n != _expected_nbytes(e):
+        raise DataFormatError(
+            path,
+            where,
+            f"expected nbytes {_expected_nbytes(e)} for dtype {e['dtype']} and shape {shape}, the manifest says {n}",
+        )
+    if off + n > got:
+        raise DataFormatError(
+            path, where, f"expected {n} bytes at offset {e['offset']}, the pack ends at {start + got}: it is truncated"
+        )
+    if n == 0:
+        return np.empty(shape, dtype=dtype)
+    return np.frombuffer(buf, dtype=dtype, count=n // dtype.itemsize, offset=off).reshape(shape)
+
+
+def committed_extents(entries: Iterable[Mapping[str, Any]]) -> dict[str, int]:
+    """The committed length of each pack: the end of its last array that a manifest names."""
+    out: dict[str, int] = {}
+    for e in entries:
+        if e.get("offset") is None:
+            continue  # a format 1 array: not in a pack
+        rel = str(e["path"])
+        out[rel] = max(out.get(rel, 0), int(e["offset"]) + int(e["nbytes"]))
+    return out
+
+
+class PackAppender:
+    """Appends arrays to the packs of one writer: one open pack per (kind, behaviour, modality).
+
+    Each writer starts packs of its own (a pack is never reopened by a later writer), so a
+    pack's bytes are written by one process, in order.
+
+    Parameters
+    ----------
+    root : Path
+        The dataset directory.
+    """
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self._open: dict[tuple[str, str, str], tuple[str, IO[bytes]]] = {}
+
+    def append(self, kind: str, behavior: str, modality: str, array: np.ndarray) -> tuple[str, int, int]:
+        """Append one array's bytes (C order, its own dtype); return its pack, offset and length."""
+        key = (kind, behavior, modality)
+        arr = np.ascontiguousarray(array)
+        current = self._open.get(key)
+        if current is not None and current[1].tell() >= PACK_BYTES:
+            current[1].close()
+            current = None
+        if current is None:
+            rel = PACK_TEMPLATE.format(kind=kind, behavior=behavior, modality=modality, token=secrets.token_hex(8))
+            path = self.root / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            current = (rel, path.open("xb"))
+            self._open[key] = current
+        rel, f = current
+        offset = f.tell()
+        if arr.size:
+            f.write(arr.data.cast("B"))  # arr.data is memoryview(arr)
+        return rel, offset, int(arr.nbytes)
+
+    def sync(self) -> None:
+        """Write every pack's bytes through to the disk (before the commit that names them)."""
+        for _, f in self._open.values():
+            f.flush()
+            os.fsync(f.fileno())
+
+    def close(self) -> None:
+        for _, f in self._open.values():
+            f.close()
+        self._open.clear()
