@@ -2,11 +2,13 @@
 
 Each size gets a synthetic stream dataset of realistic shape: 7 joint torques at 500 Hz
 (float64) and one audio channel at 44.1 kHz (int16), ``--seconds`` long (3 s: about 350 KB
-per interaction), of 10 objects and 5 behaviours (the sizes differ in trials). It is written
-as ``simulate`` writes, through a ``DatasetWriter`` that commits every 10 interactions.
-Measured per size, in the same run:
+per interaction), of 10 objects and 5 behaviours (the sizes differ in trials). Measured per
+size, in the same run:
 
-- write: MB/s of sample bytes, bytes on disk, file-system entries;
+- write: as an import writes (``write_dataset``), MB/s of sample bytes, bytes on disk,
+  file-system entries; and again as ``simulate`` writes, appending with a commit every 10
+  interactions (each commit syncs its bytes to the disk): MB/s, and the time in commits per
+  interaction (constant in N when a commit writes only what is new);
 - read: every signal read once (``Dataset.context(..., kind="streams")`` for each context), MB/s;
 - validate: ``validate_dataset``, MB/s;
 - recognition: ``sensorimotor reproduce recognition --quick --set target=object --set folds=10
@@ -66,38 +68,74 @@ def layout(n: int) -> tuple[int, int, int]:
     return objects, behaviors, max(2, n // (objects * behaviors))
 
 
-def write(root: Path, n: int, seconds: float, seed: int) -> tuple[float, int]:
-    """Write the dataset of ``n`` interactions; (seconds, sample bytes written)."""
-    from sensorimotor.data import DatasetInfo, DatasetWriter, Interaction, ObjectInfo, Signal
-    from sensorimotor.data.store import create_dataset
+def _interactions(n: int, seconds: float, seed: int) -> tuple[list[Any], list[str], Any]:
+    """The objects, behaviours and an iterator of the ``n`` interactions (drawn before the clock starts)."""
+    from sensorimotor.data import Interaction, ObjectInfo, Signal
 
     n_objects, n_behaviors, n_trials = layout(n)
     objects = [ObjectInfo(f"o{i}", f"c{i % 4}") for i in range(n_objects)]
     behaviors = [f"b{j}" for j in range(n_behaviors)]
     rng = np.random.default_rng(seed)
     n_t, n_a = int(seconds * TORQUE_RATE), int(seconds * AUDIO_RATE)
-    # Drawn before the clock starts and cycled, so that the write is timed, not the generator:
-    # each interaction's torque is its context's level plus one of POOL noise draws.
+    # Cycled, so that the write is timed, not the generator: each interaction's torque is its
+    # context's level plus one of POOL noise draws.
     noise = [rng.normal(0.0, 1.0, size=(n_t, 7)) for _ in range(POOL)]
     sounds = [rng.integers(-3000, 3000, size=(n_a, 1), dtype=np.int16) for _ in range(POOL)]
-    written = 0
-    t0 = time.perf_counter()
-    create_dataset(root, info=DatasetInfo(name=f"bench-store-{n}"), behaviors=behaviors)
-    with DatasetWriter(root, commit_every=COMMIT_EVERY) as w:
-        w.add_objects(objects)
+
+    def each() -> Any:
         for k, o in enumerate(objects):
             for j, b in enumerate(behaviors):
                 for t in range(1, n_trials + 1):
                     i = k * 7919 + j * 104729 + t
-                    torque = noise[i % POOL] + float(k + j)
-                    audio = sounds[(i * 31) % POOL]
                     signals = {
-                        "torque": Signal(torque, TORQUE_RATE, JOINTS, ("N*m",) * 7),
-                        "audio": Signal(audio, AUDIO_RATE, ("mic",), ("1",)),
+                        "torque": Signal(noise[i % POOL] + float(k + j), TORQUE_RATE, JOINTS, ("N*m",) * 7),
+                        "audio": Signal(sounds[(i * 31) % POOL], AUDIO_RATE, ("mic",), ("1",)),
                     }
-                    w.add(Interaction(f"{o.name}/{b}/{t}", o.name, b, t, signals=signals))
-                    written += torque.nbytes + audio.nbytes
-    return time.perf_counter() - t0, written
+                    yield Interaction(f"{o.name}/{b}/{t}", o.name, b, t, signals=signals)
+
+    return objects, behaviors, each()
+
+
+def write(root: Path, n: int, seconds: float, seed: int) -> tuple[float, int]:
+    """Write the dataset of ``n`` interactions as an import does (``write_dataset``); (seconds, sample bytes)."""
+    from sensorimotor.data import DatasetInfo
+    from sensorimotor.data.store import write_dataset
+
+    objects, behaviors, interactions = _interactions(n, seconds, seed)
+    written = [0]
+
+    def counted() -> Any:
+        for it in interactions:
+            written[0] += sum(np.asarray(s.samples).nbytes for s in it.signals.values())
+            yield it
+
+    t0 = time.perf_counter()
+    write_dataset(root, info=DatasetInfo(name=f"bench-store-{n}"), objects=objects, interactions=counted(),
+                  behaviors=behaviors)  # fmt: skip
+    return time.perf_counter() - t0, written[0]
+
+
+def write_appending(root: Path, n: int, seconds: float, seed: int) -> tuple[float, float]:
+    """Write it as ``simulate`` does: appending, a commit every 10 interactions; (seconds, seconds in commits)."""
+    from sensorimotor.data import DatasetInfo, DatasetWriter
+    from sensorimotor.data.store import create_dataset
+
+    objects, behaviors, interactions = _interactions(n, seconds, seed)
+    t0 = time.perf_counter()
+    create_dataset(root, info=DatasetInfo(name=f"bench-store-{n}"), behaviors=behaviors)
+    in_commits = [0.0]
+    with DatasetWriter(root, commit_every=COMMIT_EVERY) as w:
+        commit = w.commit
+
+        def timed() -> None:
+            c0 = time.perf_counter()
+            commit()
+            in_commits[0] += time.perf_counter() - c0
+
+        w.commit = timed  # type: ignore[method-assign]  # add() commits through the instance
+        w.add_objects(objects)
+        w.add_all(interactions)
+    return time.perf_counter() - t0, in_commits[0]
 
 
 def disk_usage(root: Path) -> tuple[int, int]:
@@ -236,6 +274,11 @@ def measure(
     p_s, p_bytes = plain_read(root)
     r_s, r_bytes = read_all(root)
     v_s = validate(root)
+    if with_recognition:
+        rec_s, rec_mb = recognition(root, work / f"run{n}")
+    shutil.rmtree(root)
+    a_s, a_commit_s = write_appending(root, n, seconds, seed)
+    shutil.rmtree(root)
     row: dict[str, Any] = {
         "n": n,
         "sample_mb": w_bytes / 1e6,
@@ -249,11 +292,12 @@ def measure(
         "plain_read_mb_s": p_bytes / 1e6 / p_s,
         "validate_s": v_s,
         "validate_mb_s": w_bytes / 1e6 / v_s,
+        "append_write_mb_s": w_bytes / 1e6 / a_s,
+        "commit_ms_per_interaction": 1e3 * a_commit_s / n,
     }
     row["dd_write_mb_s"], row["dd_read_mb_s"] = dd(work / "dd.bin", on_disk)
     if with_recognition:
-        row["recognition_s"], row["recognition_peak_mb"] = recognition(root, work / f"run{n}")
-    shutil.rmtree(root)
+        row["recognition_s"], row["recognition_peak_mb"] = rec_s, rec_mb
     if with_zarr:
         row["zarr_write_mb_s"], row["zarr_read_mb_s"], row["zarr_read_one_mb_s"] = zarr_peer(work, n, seconds, seed)
     return row
@@ -307,6 +351,8 @@ def measure_features(n: int, work: Path, *, seed: int) -> dict[str, Any]:
 COLUMNS = [
     ("n", "interactions", "{:d}"),
     ("write_mb_s", "write MB/s", "{:.1f}"),
+    ("append_write_mb_s", "appending write MB/s", "{:.1f}"),
+    ("commit_ms_per_interaction", "commit ms per interaction", "{:.2f}"),
     ("dd_write_mb_s", "dd write MB/s", "{:.0f}"),
     ("read_mb_s", "read MB/s", "{:.1f}"),
     ("plain_read_mb_s", "plain read MB/s", "{:.0f}"),
@@ -375,7 +421,8 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-COSTS = ("write_s", "read_s", "open_s", "validate_s", "on_disk_mb", "entries", "recognition_s", "recognition_peak_mb")
+COSTS = ("write_s", "commit_ms_per_interaction", "read_s", "open_s", "validate_s", "on_disk_mb", "entries",
+         "recognition_s", "recognition_peak_mb")  # fmt: skip
 
 
 def exponents_of(rows: list[dict[str, Any]]) -> dict[str, float]:

@@ -81,11 +81,11 @@ def read_packed(root: Path, entries: Sequence[Mapping[str, Any]], *, where: Sequ
         path = root / rel
         start = min(int(entries[i]["offset"]) for i in idx)
         end = max(int(entries[i]["offset"]) + int(entries[i]["nbytes"]) for i in idx)
-        buf = bytearray(end - start)
+        buf = np.empty(end - start, dtype=np.uint8)  # not zero-filled: every byte is read into
         try:
-            with path.open("rb") as f:
+            with open(path, "rb", buffering=0) as f:
                 f.seek(start)
-                got = f.readinto(buf)
+                got = _read_into(f, buf.data)
         except OSError as exc:
             raise DataFormatError(
                 path, where[idx[0]], f"expected a readable pack file ({exc.strerror or exc})"
@@ -95,7 +95,18 @@ def read_packed(root: Path, entries: Sequence[Mapping[str, Any]], *, where: Sequ
     return out
 
 
-def _view(path: Path, buf: bytearray, start: int, got: int, e: Mapping[str, Any], where: str) -> np.ndarray:
+def _read_into(f: IO[bytes], view: memoryview) -> int:
+    """Fill ``view`` from ``f`` (a raw read may return less than asked); how many bytes it holds."""
+    got = 0
+    while got < len(view):
+        n = f.readinto(view[got:])  # type: ignore[attr-defined]
+        if not n:
+            break
+        got += n
+    return got
+
+
+def _view(path: Path, buf: np.ndarray, start: int, got: int, e: Mapping[str, Any], where: str) -> np.ndarray:
     """Entry ``e``'s array in ``buf``, which holds ``got`` bytes of its pack from ``start``."""
     dtype = stored_dtype(e["dtype"])
     shape = [int(s) for s in e["shape"]]
@@ -112,7 +123,7 @@ def _view(path: Path, buf: bytearray, start: int, got: int, e: Mapping[str, Any]
         )
     if n == 0:
         return np.empty(shape, dtype=dtype)
-    return np.frombuffer(buf, dtype=dtype, count=n // dtype.itemsize, offset=off).reshape(shape)
+    return buf[off : off + n].view(dtype).reshape(shape)
 
 
 def committed_extents(entries: Iterable[Mapping[str, Any]]) -> dict[str, int]:
@@ -141,6 +152,9 @@ class PackAppender:
     def __init__(self, root: Path) -> None:
         self.root = root
         self._open: dict[tuple[str, str, str], tuple[str, IO[bytes]]] = {}
+        # Packs appended to since the last sync, and full ones closed but not yet synced.
+        self._dirty: set[tuple[str, str, str]] = set()
+        self._closed_unsynced: list[IO[bytes]] = []
 
     def append(self, kind: str, behavior: str, modality: str, array: np.ndarray) -> tuple[str, int, int]:
         """Append one array's bytes (C order, its own dtype); return its pack, offset and length."""
@@ -148,7 +162,8 @@ class PackAppender:
         arr = np.ascontiguousarray(array)
         current = self._open.get(key)
         if current is not None and current[1].tell() >= PACK_BYTES:
-            current[1].close()
+            self._closed_unsynced.append(current[1])  # closed once its bytes are synced
+            self._dirty.discard(key)
             current = None
         if current is None:
             rel = PACK_TEMPLATE.format(kind=kind, behavior=behavior, modality=modality, token=secrets.token_hex(8))
@@ -160,15 +175,27 @@ class PackAppender:
         offset = f.tell()
         if arr.size:
             f.write(arr.data.cast("B"))  # arr.data is memoryview(arr)
+            self._dirty.add(key)
         return rel, offset, int(arr.nbytes)
 
     def sync(self) -> None:
-        """Write every pack's bytes through to the disk (before the commit that names them)."""
-        for _, f in self._open.values():
+        """Write the bytes appended since the last sync through to the disk (before the commit that names them)."""
+        for f in self._closed_unsynced:
             f.flush()
             os.fsync(f.fileno())
+            f.close()
+        self._closed_unsynced.clear()
+        for key in self._dirty:
+            f = self._open[key][1]
+            f.flush()
+            os.fsync(f.fileno())
+        self._dirty.clear()
 
     def close(self) -> None:
+        for f in self._closed_unsynced:
+            f.close()
+        self._closed_unsynced.clear()
         for _, f in self._open.values():
             f.close()
         self._open.clear()
+        self._dirty.clear()
