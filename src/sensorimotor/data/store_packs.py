@@ -107,6 +107,7 @@ def _read_into(f: IO[bytes], view: memoryview) -> int:
 
 
 def _view(path: Path, buf: np.ndarray, start: int, got: int, e: Mapping[str, Any], where: str) -> np.ndarray:
+    # buf: bytes of the pack from ``start``, ``got`` of them valid (read, or mapped).
     """Entry ``e``'s array in ``buf``, which holds ``got`` bytes of its pack from ``start``."""
     dtype = stored_dtype(e["dtype"])
     shape = [int(s) for s in e["shape"]]
@@ -124,6 +125,46 @@ def _view(path: Path, buf: np.ndarray, start: int, got: int, e: Mapping[str, Any
     if n == 0:
         return np.empty(shape, dtype=dtype)
     return buf[off : off + n].view(dtype).reshape(shape)
+
+
+class PackMaps:
+    """Packed arrays as views of their packs, each pack mapped into memory once (copy on write).
+
+    A view costs no copy: the bytes come from the page cache when they are first used, and
+    writing to a view changes a private copy, never the pack. A reader's arrays lie within
+    the bytes committed before it read the manifest, which no writer changes, so a pack that
+    grows meanwhile is mapped again only for arrays past its mapped length.
+
+    Parameters
+    ----------
+    root : Path
+        The dataset directory.
+    """
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self._maps: dict[str, np.ndarray] = {}
+
+    def array(self, e: Mapping[str, Any], where: str) -> np.ndarray:
+        """Entry ``e``'s array (not yet checked against its SHA-256).
+
+        Raises
+        ------
+        DataFormatError
+            As :func:`read_packed`: the pack is missing or shorter than the entry says.
+        """
+        rel = str(e["path"])
+        path = self.root / rel
+        end = int(e["offset"]) + int(e["nbytes"])
+        mapped = self._maps.get(rel)
+        if mapped is None or mapped.size < end:
+            try:
+                size = path.stat().st_size
+                mapped = np.memmap(path, dtype=np.uint8, mode="c") if size else np.empty(0, dtype=np.uint8)
+            except (OSError, ValueError) as exc:
+                raise DataFormatError(path, where, f"expected a readable pack file ({exc})") from None
+            self._maps[rel] = mapped
+        return _view(path, mapped, 0, int(mapped.size), e, where)
 
 
 def committed_extents(entries: Iterable[Mapping[str, Any]]) -> dict[str, int]:

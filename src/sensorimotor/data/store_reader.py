@@ -23,7 +23,7 @@ from sensorimotor.data.checksums import array_sha256, file_sha256
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.records import ModalitySpec, Signal
 from sensorimotor.data.store_layout import SCHEMA_FILE
-from sensorimotor.data.store_packs import read_packed
+from sensorimotor.data.store_packs import PackMaps, read_packed
 from sensorimotor.data.store_schema import (
     _canonical_json,
     _objects_from_table,
@@ -68,6 +68,7 @@ class StoreSource:
         # Signals whose SHA-256 was checked: each is hashed once however often it is read.
         self._verified: set[tuple[str, str]] = set()
         self.load_features = lru_cache(maxsize=64)(self._load_features)
+        self._maps = PackMaps(root)
 
     def _entry(self, interaction_id: str, modality: str, kind: str) -> dict[str, Any]:
         for e in self._arrays.get(interaction_id, ()):
@@ -93,10 +94,7 @@ class StoreSource:
         e = self._entry(interaction_id, modality, "signal")
         path = self._root / e["path"]
         where = f"interaction {interaction_id!r}, modality {modality!r}"
-        if e.get("offset") is not None:
-            arr = read_packed(self._root, [e], where=[where])[0]
-        else:
-            arr = read_zarr_signal(path, where)
+        arr = self._maps.array(e, where) if e.get("offset") is not None else read_zarr_signal(path, where)
         if (interaction_id, modality) not in self._verified:
             actual = array_sha256(arr)
             if actual != e["sha256"]:
