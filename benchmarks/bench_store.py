@@ -313,7 +313,7 @@ def measure_features(n: int, work: Path, *, seed: int) -> dict[str, Any]:
     from sensorimotor.data.store import open_dataset, write_dataset
 
     root = work / f"features{n}"
-    n_objects = max(2, n // (FEATURE_BEHAVIORS * 10))  # 10 trials of each object in each behaviour
+    n_objects = max(2, -(-n // (FEATURE_BEHAVIORS * 10)))  # 10 trials of each object in each behaviour
     behaviors = [f"b{j}" for j in range(FEATURE_BEHAVIORS)]
     rng = np.random.default_rng(seed)
     pool = rng.normal(size=(4096, FEATURE_DIM))

@@ -212,7 +212,8 @@ def test_a_data_error_in_a_worker_is_the_same_line_on_every_backend(
         lines[scheduler] = capfd.readouterr().err
     assert len(set(lines.values())) == 1, lines
     (line,) = set(lines.values())
-    assert line.startswith("error: ") and line.count("\n") == 1 and "packs/features/" in line and "Traceback" not in line
+    assert line.startswith("error: ") and line.count("\n") == 1 and "Traceback" not in line
+    assert "packs/features/" in line
 
 
 #: (experiment, option) -> why no value check makes sense for it. Empty: every option of every

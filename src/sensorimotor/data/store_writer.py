@@ -275,18 +275,19 @@ class DatasetWriter:
     def add(self, interaction: Interaction) -> None:
         """Add one interaction; its object must already be in the dataset."""
         self._check_open()
-        self._builder.check_interaction(interaction, self._objects, self._ids)
-        entries: list[dict[str, Any]] = []
-        for m, s in sorted(interaction.signals.items()):
-            entries.append(self._append("signal", interaction.behavior, m, np.asarray(s.samples)))
-        for m, v in interaction.features.items():
-            entries.append(self._append("features", interaction.behavior, m, np.asarray(v, dtype="<f8")))
+        # Every check before the first byte is appended: a refused interaction leaves no array.
         try:
             metadata = json.dumps(dict(interaction.metadata), sort_keys=True, allow_nan=False)
         except (TypeError, ValueError) as exc:
             raise DataFormatError(
                 None, f"interaction {interaction.id!r}, metadata", f"expected JSON-serialisable values ({exc})"
             ) from None
+        self._builder.check_interaction(interaction, self._objects, self._ids)  # adds its id to self._ids
+        entries: list[dict[str, Any]] = []
+        for m, s in sorted(interaction.signals.items()):
+            entries.append(self._append("signal", interaction.behavior, m, np.asarray(s.samples)))
+        for m, v in interaction.features.items():
+            entries.append(self._append("features", interaction.behavior, m, np.asarray(v, dtype="<f8")))
         self._pending_rows.append(
             {
                 "id": interaction.id,
@@ -300,7 +301,6 @@ class DatasetWriter:
                 "arrays": entries,
             }
         )
-        self._ids.add(interaction.id)
         if interaction.behavior not in self._behaviors:
             self._behaviors.append(interaction.behavior)
         if self._commit_every and len(self._pending_rows) >= self._commit_every:
