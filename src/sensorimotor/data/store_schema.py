@@ -18,7 +18,6 @@ from typing import Any, cast
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from sensorimotor.data.checksums import file_sha256
 from sensorimotor.data.dataset import InteractionRecord
 from sensorimotor.data.records import (
     FORMAT_VERSION,
@@ -342,18 +341,5 @@ def read_manifest(root: Path, schema: Mapping[str, Any], key: str) -> pa.Table:
         return parse_log(raw, f)
     try:
         return pq.read_table(pa.BufferReader(raw))
-    except (pa.ArrowException, OSError) as exc:
-        raise DataFormatError(f, None, f"expected a readable Parquet file ({exc})") from None
-
-
-def _read_manifest(root: Path, name: str, expected_sha: str) -> pa.Table:
-    f = root / name
-    if not f.is_file():
-        raise DataFormatError(f, None, "expected this manifest file (named in schema.json)")
-    actual = file_sha256(f)
-    if actual != expected_sha:
-        raise ChecksumError(f, None, f"expected SHA-256 {expected_sha} (from schema.json), got {actual}")
-    try:
-        return pq.read_table(f)
     except (pa.ArrowException, OSError) as exc:
         raise DataFormatError(f, None, f"expected a readable Parquet file ({exc})") from None
