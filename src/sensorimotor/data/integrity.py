@@ -27,12 +27,12 @@ from sensorimotor.data.store import (
     INTERACTIONS_SCHEMA,
     LOCK_FILE,
     SCHEMA_FILE,
+    PackMaps,
     committed_checksum,
     legacy_temp_paths,
     lock_holder,
     orphaned_paths,
     read_feature_part,
-    read_packed,
     read_schema,
     specs_from_schema,
     stale_temp_paths,
@@ -73,6 +73,11 @@ class _Collector:
     root: Path
     problems: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    #: Format 2's packs, each mapped once for the whole check.
+    packs: PackMaps = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.packs = PackMaps(self.root)
 
     def problem(self, where: str, message: str) -> None:
         self.problems.append(f"{where}: {message}")
@@ -129,10 +134,7 @@ def _check_objects(c: _Collector, table: pa.Table, rel: str, properties: Iterabl
 def _check_signal(c: _Collector, where: str, e: dict[str, Any], spec: ModalitySpec) -> None:
     path = c.root / e["path"]
     try:
-        if e.get("offset") is not None:
-            arr = read_packed(c.root, [e], where=[where])[0]
-        else:
-            arr = read_zarr_signal(path, where)
+        arr = c.packs.array(e, where) if e.get("offset") is not None else read_zarr_signal(path, where)
     except SensorimotorError as exc:
         c.problem(where, f"signal {path} is unreadable ({exc})")
         return
@@ -259,7 +261,7 @@ def _check_feature_vector(
         c.problem(where, f"feature vector ({e['modality']}) shape {e['shape']} differs from the schema's [{dimension}]")
     if packed:
         try:
-            v = read_packed(c.root, [e], where=[where])[0]
+            v = c.packs.array(e, where)
         except SensorimotorError as exc:
             c.problem(where, f"feature vector ({e['modality']}) is unreadable ({exc})")
             return

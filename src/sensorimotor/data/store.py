@@ -85,7 +85,7 @@ from sensorimotor.data.store_layout import (
     SCHEMA_FILE,
     SIGNALS_DIR,
 )
-from sensorimotor.data.store_packs import PACK_BYTES, read_packed
+from sensorimotor.data.store_packs import PACK_BYTES, PackMaps
 from sensorimotor.data.store_reader import (
     GENERATION_RETRIES,
     StoreSource,
@@ -129,6 +129,7 @@ __all__ = [
     "SCHEMA_FILE",
     "SIGNALS_DIR",
     "DatasetWriter",
+    "PackMaps",
     "StoreSource",
     "array_sha256",
     "atomic_open",
@@ -147,7 +148,6 @@ __all__ = [
     "read_feature_part",
     "read_manifest",
     "read_one_generation",
-    "read_packed",
     "read_schema",
     "reserve_destination",
     "save_dataset",

@@ -3,15 +3,15 @@
 A pack holds the arrays of one context and kind (``packs/signals/<behavior>+<modality>+<token>.bin``
 or ``packs/features/...``) as their raw C-order bytes, back to back, in the dtype the manifest
 records. The interactions manifest gives each array its pack, ``offset`` and ``nbytes`` besides
-its dtype, shape and SHA-256, so one array reads with one seek and a context's arrays read in
-one pass. A writer only appends: an array written and not yet committed lies past every
-committed offset, where no reader looks, and the next writer cuts it off
-(:func:`committed_extents`). A pack is closed once it passes :data:`PACK_BYTES` and the next
+its dtype, shape and SHA-256; a reader maps each pack into memory once (:class:`PackMaps`),
+and an array is a view of its bytes. A writer only appends: an array written and not yet
+committed lies past every committed offset, where no reader looks, and the next writer cuts
+it off (:func:`committed_extents`). A pack is closed once it passes :data:`PACK_BYTES` and the next
 array of its context starts a new one, so the dataset has a file per ~256 MiB, not one per
 interaction (format 1 had 16 file-system entries per interaction).
 
-Raw bytes, not a container format: a read is a ``seek`` and a ``readinto`` at the disk's speed,
-and the manifest (Arrow IPC) is what says where each array is; any tool reads an array with
+Raw bytes, not a container format: an array is read at the disk's speed, with no copy, and the
+manifest (Arrow IPC) is what says where each array is; any tool reads an array with
 ``numpy.fromfile(pack, dtype, count, offset=offset)``.
 """
 
@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import os
 import secrets
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import IO, Any
 
@@ -47,84 +47,24 @@ def _expected_nbytes(e: Mapping[str, Any]) -> int:
     return int(stored_dtype(e["dtype"]).itemsize * math.prod(int(s) for s in e["shape"]))
 
 
-def read_packed(root: Path, entries: Sequence[Mapping[str, Any]], *, where: Sequence[str]) -> list[np.ndarray]:
-    """Read packed arrays: each entry's ``nbytes`` at its ``offset`` of its pack, as its dtype and shape.
-
-    Entries of one pack are read in one pass over the span they cover (a context's arrays lie
-    together), so reading a context costs one ``readinto`` per pack.
-
-    Parameters
-    ----------
-    root : Path
-        The dataset directory.
-    entries : sequence of mappings
-        Manifest array entries (``path``, ``offset``, ``nbytes``, ``dtype``, ``shape``).
-    where : sequence of str
-        For each entry, what an error names (``interaction 'x', modality 'audio'``).
-
-    Returns
-    -------
-    list of ndarray
-        One array per entry, in order, of the entry's shape (not yet checked against its SHA-256).
-
-    Raises
-    ------
-    DataFormatError
-        A pack is missing or shorter than an entry says, or an entry's ``nbytes`` does not
-        match its dtype and shape.
-    """
-    out: list[np.ndarray] = [np.empty(0)] * len(entries)
-    by_pack: dict[str, list[int]] = {}
-    for i, e in enumerate(entries):
-        by_pack.setdefault(str(e["path"]), []).append(i)
-    for rel, idx in by_pack.items():
-        path = root / rel
-        start = min(int(entries[i]["offset"]) for i in idx)
-        end = max(int(entries[i]["offset"]) + int(entries[i]["nbytes"]) for i in idx)
-        buf = np.empty(end - start, dtype=np.uint8)  # not zero-filled: every byte is read into
-        try:
-            with open(path, "rb", buffering=0) as f:
-                f.seek(start)
-                got = _read_into(f, buf.data)
-        except OSError as exc:
-            raise DataFormatError(
-                path, where[idx[0]], f"expected a readable pack file ({exc.strerror or exc})"
-            ) from None
-        for i in idx:
-            out[i] = _view(path, buf, start, got, entries[i], where[i])
-    return out
-
-
-def _read_into(f: IO[bytes], view: memoryview) -> int:
-    """Fill ``view`` from ``f`` (a raw read may return less than asked); how many bytes it holds."""
-    got = 0
-    while got < len(view):
-        n = f.readinto(view[got:])  # type: ignore[attr-defined]
-        if not n:
-            break
-        got += n
-    return got
-
-
-def _view(path: Path, buf: np.ndarray, start: int, got: int, e: Mapping[str, Any], where: str) -> np.ndarray:
-    # buf: bytes of the pack from ``start``, ``got`` of them valid (read, or mapped).
-    """Entry ``e``'s array in ``buf``, which holds ``got`` bytes of its pack from ``start``."""
+def _view(path: Path, mapped: np.ndarray, e: Mapping[str, Any], where: str) -> np.ndarray:
+    """Entry ``e``'s array in ``mapped``, its whole pack's bytes."""
     dtype = stored_dtype(e["dtype"])
     shape = [int(s) for s in e["shape"]]
-    off, n = int(e["offset"]) - start, int(e["nbytes"])
+    off, n = int(e["offset"]), int(e["nbytes"])
     if n != _expected_nbytes(e):
         raise DataFormatError(
             path,
             where,
             f"expected nbytes {_expected_nbytes(e)} for dtype {e['dtype']} and shape {shape}, the manifest says {n}",
         )
-    if off + n > got:
+    if off + n > mapped.size:
         raise DataFormatError(
-            path, where, f"expected {n} bytes at offset {e['offset']}, the pack ends at {start + got}: it is truncated"
+            path, where, f"expected {n} bytes at offset {off}, the pack ends at {mapped.size}: it is truncated"
         )
     if n == 0:
         return np.empty(shape, dtype=dtype)
-    return buf[off : off + n].view(dtype).reshape(shape)
+    return mapped[off : off + n].view(dtype).reshape(shape)
 
 
 class PackMaps:
@@ -151,7 +91,8 @@ class PackMaps:
         Raises
         ------
         DataFormatError
-            As :func:`read_packed`: the pack is missing or shorter than the entry says.
+            The pack is missing or shorter than the entry says, or the entry's ``nbytes``
+            does not match its dtype and shape.
         """
         rel = str(e["path"])
         path = self.root / rel
@@ -164,7 +105,7 @@ class PackMaps:
             except (OSError, ValueError) as exc:
                 raise DataFormatError(path, where, f"expected a readable pack file ({exc})") from None
             self._maps[rel] = mapped
-        return _view(path, mapped, 0, int(mapped.size), e, where)
+        return _view(path, mapped, e, where)
 
 
 def committed_extents(entries: Iterable[Mapping[str, Any]]) -> dict[str, int]:

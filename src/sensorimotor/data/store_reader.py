@@ -23,7 +23,7 @@ from sensorimotor.data.checksums import array_sha256, file_sha256
 from sensorimotor.data.dataset import Dataset
 from sensorimotor.data.records import ModalitySpec, Signal
 from sensorimotor.data.store_layout import SCHEMA_FILE
-from sensorimotor.data.store_packs import PackMaps, read_packed
+from sensorimotor.data.store_packs import PackMaps
 from sensorimotor.data.store_schema import (
     _canonical_json,
     _objects_from_table,
@@ -112,10 +112,10 @@ class StoreSource:
         packed = self._packed_features.get((behavior, modality), [])
         if packed:
             self._check_dimension(behavior, modality, packed)
-            wheres = [f"interaction {iid!r}, modality {modality!r}" for iid, _ in packed]
-            vectors = read_packed(self._root, [e for _, e in packed], where=wheres)
             out: dict[str, np.ndarray] = {}
-            for (iid, e), v, where in zip(packed, vectors, wheres, strict=True):
+            for iid, e in packed:
+                where = f"interaction {iid!r}, modality {modality!r}"
+                v = self._maps.array(e, where)
                 _verify_vector(self._root / e["path"], where, v, e["sha256"])
                 v.flags.writeable = False
                 out[iid] = v
