@@ -9,6 +9,7 @@ is never changed.
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -48,15 +49,7 @@ class MigrationReport:
     fingerprint: str
 
     def to_json(self) -> dict[str, Any]:
-        return {
-            "source": self.source,
-            "dest": self.dest,
-            "from_version": self.from_version,
-            "to_version": self.to_version,
-            "interactions": self.interactions,
-            "arrays": self.arrays,
-            "fingerprint": self.fingerprint,
-        }
+        return dataclasses.asdict(self)
 
 
 def _passthrough(items: Iterable[_T], total: int, desc: str) -> Iterable[_T]:

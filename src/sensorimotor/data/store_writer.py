@@ -243,7 +243,6 @@ class DatasetWriter:
         self._objects: dict[str, ObjectInfo] = objects
         self._files: dict[str, Any] = dict(files)
         self._ids: set[str] = set(table.column("id").to_pylist())
-        self._n_committed = len(self._ids)
         self._log_hash = hashlib.sha256(raw)
 
     # -- locking ---------------------------------------------------------------------
@@ -284,10 +283,15 @@ class DatasetWriter:
             ) from None
         self._builder.check_interaction(interaction, self._objects, self._ids)  # adds its id to self._ids
         entries: list[dict[str, Any]] = []
-        for m, s in sorted(interaction.signals.items()):
-            entries.append(self._append("signal", interaction.behavior, m, np.asarray(s.samples)))
-        for m, v in interaction.features.items():
-            entries.append(self._append("features", interaction.behavior, m, np.asarray(v, dtype="<f8")))
+        try:
+            for m, s in sorted(interaction.signals.items()):
+                entries.append(self._append("signal", interaction.behavior, m, np.asarray(s.samples)))
+            for m, v in interaction.features.items():
+                entries.append(self._append("features", interaction.behavior, m, np.asarray(v, dtype="<f8")))
+        except BaseException:
+            # Not added: self._ids stays the committed and pending ids (the count a commit writes).
+            self._ids.discard(interaction.id)
+            raise
         self._pending_rows.append(
             {
                 "id": interaction.id,
@@ -369,7 +373,6 @@ class DatasetWriter:
             log_hash.update(batch)
             files["interactions_bytes"] = int(files["interactions_bytes"]) + len(batch)
             files["interactions_sha256"] = log_hash.hexdigest()
-        n_interactions = self._n_committed + len(self._pending_rows)
         _commit_schema(
             self.root,
             info=self.info,
@@ -378,10 +381,11 @@ class DatasetWriter:
             modalities=self._builder.modalities,
             properties=self._builder.properties,
             files=files,
-            counts={"objects": len(self._objects), "interactions": n_interactions},
+            # Every id added is pending or committed: after this commit, all are committed.
+            counts={"objects": len(self._objects), "interactions": len(self._ids)},
         )
         dropped = self._files["previous_objects"]
-        self._generation, self._files, self._log_hash, self._n_committed = generation, files, log_hash, n_interactions
+        self._generation, self._files, self._log_hash = generation, files, log_hash
         self._pending_rows = []
         self._pending_objects = False
         # The objects of the generation just replaced stay for its readers (read_one_generation);
