@@ -42,6 +42,8 @@ from sensorimotor.tasks.context_models import (
     STREAM_FEATURES,
     ProtocolSplitter,
     accuracy,
+    class_codes,
+    class_counts,
     context_features,
     fold_features,
     fold_rows,
@@ -155,8 +157,7 @@ class TrainingStats:
 
     def add(self, codes: np.ndarray, where: str) -> None:
         """Count one training fold's labels, as integer class codes of shape (n_rows,)."""
-        counts = np.bincount(codes)
-        counts = counts[counts > 0]
+        counts = class_counts(codes)
         if codes.shape[0] < self.fewest_rows:
             self.fewest_rows, self.fewest_rows_at = int(codes.shape[0]), where
         if counts.size < self.fewest_classes:
@@ -179,9 +180,7 @@ class TrainingStats:
             except SensorimotorError:
                 stats.unsplittable = f"{b}/{m}"
                 return stats
-            # Class codes once per context: each fold is then counted in O(rows), not sorted as text.
-            labels = data.labels(target)  # type: ignore[arg-type]
-            _, y = np.unique(labels.astype(str), return_inverse=True)
+            y = class_codes(data, target)
             for train, _ in outer:
                 stats.add(y[train], f"{b}/{m}")
                 try:

@@ -49,6 +49,8 @@ from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.context_models import (
     ContextFold,
     ProtocolSplitter,
+    class_codes,
+    class_counts,
     context_features,
     fold_features,
     fuse_items,
@@ -96,9 +98,7 @@ def training_counts(dataset: Dataset, contexts: Sequence[Context], target: str, 
     rows = per_class = classes = np.iinfo(np.int64).max
     for b, m in contexts:
         data = dataset.context(b, m, kind="labels")
-        # Class codes once per context: each part is then counted in O(rows), not sorted as text.
-        labels = data.labels(target)  # type: ignore[arg-type]
-        _, codes = np.unique(labels.astype(str), return_inverse=True)
+        codes = class_codes(data, target)
         try:
             outer = list(splitter.split_context(data))
         except SensorimotorError:
@@ -106,8 +106,7 @@ def training_counts(dataset: Dataset, contexts: Sequence[Context], target: str, 
         for train, _ in outer:
             parts = [train] + [train[a] for a, _ in inner_folds(splitter, select_rows(data, train))]
             for part in parts:
-                counts = np.bincount(codes[part])
-                counts = counts[counts > 0]
+                counts = class_counts(codes[part])
                 rows, classes = min(rows, int(part.size)), min(classes, int(counts.size))
                 per_class = min(per_class, int(counts.min()) if counts.size else 0)
     return TrainingCounts(int(rows), int(per_class), int(classes))
