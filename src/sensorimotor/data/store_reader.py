@@ -54,7 +54,7 @@ class StoreSource:
         self._arrays = arrays
         # Per context: interaction id -> (its part file, its vector's SHA-256).
         self._feature_entries: dict[tuple[str, str], dict[str, tuple[str, str]]] = {}
-        # Format 2's entries, by context: their packs are read in one pass per pack.
+        # Format 2's entries, by context: views of their packs (PackMaps).
         self._packed_features: dict[tuple[str, str], list[tuple[str, dict[str, Any]]]] = {}
         for iid, entries in arrays.items():
             for e in entries:
