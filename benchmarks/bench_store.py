@@ -9,7 +9,8 @@ size, in the same run:
   file-system entries; and again as ``simulate`` writes, appending with a commit every 10
   interactions (each commit syncs its bytes to the disk): MB/s, and the time in commits per
   interaction (constant in N when a commit writes only what is new);
-- read: every signal read once (``Dataset.context(..., kind="streams")`` for each context), MB/s;
+- read: every signal read once, a context at a time and one stream at a time
+  (``Dataset.streams(behavior, modality)``, as recognition featurises them), MB/s;
 - validate: ``validate_dataset``, MB/s;
 - recognition: ``sensorimotor reproduce recognition --quick --set target=object --set folds=10
   --workers 1``, wall time and peak memory (the largest RSS of the command's processes); ten
@@ -156,7 +157,7 @@ def read_all(root: Path) -> tuple[float, int]:
     ds = open_dataset(root)
     read = 0
     for b, m in ds.contexts():
-        read += sum(s.nbytes for s in ds.context(b, m, kind="streams").streams or [])
+        read += sum(s.nbytes for s in ds.streams(b, m))
     return time.perf_counter() - t0, read
 
 

@@ -147,3 +147,26 @@ def test_the_index_answers_as_a_walk_over_the_records_does() -> None:
             features = [r.id for r in recs if r.behavior == b and m in r.feature_modalities]
             streams = [r.id for r in recs if r.behavior == b and m in r.signal_modalities]
             assert list(ds.context(b, m, kind="labels").ids) == (features or streams)
+
+
+def test_streams_are_read_when_indexed() -> None:
+    ds = make_synthetic_dataset(n_trials=2, seed=6)
+    reads: list[str] = []
+    load = ds._source.load_signal
+
+    def counted(interaction_id: str, modality: str) -> Signal:
+        reads.append(interaction_id)
+        return load(interaction_id, modality)
+
+    ds._source.load_signal = counted  # type: ignore[method-assign]
+    lazy = ds.streams("lift", "torque")
+    assert reads == []
+    eager = ds.context("lift", "torque", kind="streams")
+    assert len(lazy) == len(eager) == len(reads) > 2 and lazy[1:].__len__() == len(eager) - 1
+    reads.clear()
+    for a, b in zip(lazy, eager.streams or [], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert reads == list(eager.ids)
+    np.testing.assert_array_equal(lazy[1:][0], eager.streams[1])
+    with pytest.raises(InvalidOptionError, match="context"):
+        ds.streams("lift", "nope")

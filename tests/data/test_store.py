@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -416,3 +418,44 @@ def test_a_full_pack_is_closed_and_the_next_array_starts_another(
     assert all(p.stat().st_size < 1000 + largest for p in packs)
     assert_same_dataset(ds, open_dataset(path))
     assert validate_dataset(path).ok
+
+
+def test_a_signal_is_read_into_memory_of_its_own(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Not a view of a mapped pack (whose pages would stay in the reader's memory while it is
+    # open), and a reader keeps few packs open however many it reads.
+    from sensorimotor.data import store_packs
+
+    monkeypatch.setattr(store_packs, "PACK_BYTES", 1000)
+    monkeypatch.setattr(store_packs, "OPEN_PACKS", 2)
+    ds = make_synthetic_dataset(seed=5)
+    path = save_dataset(ds, tmp_path / "ds")
+    assert len(list((path / PACKS_DIR / "signals").rglob("*.bin"))) > 2
+    back = open_dataset(path)
+
+    def open_signal_packs() -> int:
+        n = 0
+        for fd in os.listdir("/proc/self/fd"):
+            with contextlib.suppress(OSError):  # the listing's own descriptor, closed since
+                n += os.readlink(f"/proc/self/fd/{fd}").startswith(str(path / PACKS_DIR / "signals"))
+        return n
+
+    for it in ds:
+        samples = back.interaction(it.id).signals["torque"].samples
+        np.testing.assert_array_equal(samples, it.signals["torque"].samples)
+        base = samples
+        while base is not None:
+            assert not isinstance(base, (np.memmap, memoryview))
+            base = getattr(base, "base", None)
+        assert open_signal_packs() <= 2
+
+
+def test_a_truncated_pack_is_named(tmp_path: Path) -> None:
+    path = save_dataset(make_synthetic_dataset(seed=5), tmp_path / "ds")
+    iid, e = next((iid, e) for iid, arrays in _entries(path).items() for e in arrays if e["kind"] == "signal")
+    pack = path / e["path"]
+    with pack.open("r+b") as f:
+        f.truncate(e["offset"] + e["nbytes"] - 1)
+    expected = rf"{re.escape(pack.name)}.*interaction {re.escape(repr(iid))}.*truncated"
+    with pytest.raises(DataFormatError, match=expected):
+        open_dataset(path).interaction(iid)
+    assert not validate_dataset(path).ok

@@ -151,3 +151,30 @@ def test_contexts_a_method_left_out_are_listed_and_the_method_still_ran() -> Non
     outputs["fold1-logreg"] = UnitOutput({"seconds": 0.0, "skipped": "its shared work cannot run here"})
     m = _method_metrics("logreg", plan, outputs)
     assert m["status"] == "inapplicable" and m["reason"] == "its shared work cannot run here"
+
+
+def test_readiness_imports_no_extra_when_a_method_without_one_can_run(
+    recordings: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # `data info` asks whether the benchmark can run: a method that needs no extra settles it,
+    # without importing torch or sktime (most of its time); with none such, the extras are tried.
+    from sensorimotor.data import open_dataset
+    from sensorimotor.experiments.requirements import experiment_readiness
+    from sensorimotor.tasks import benchmark as methods
+
+    tried: list[str] = []
+
+    def recorded(name: str) -> object:
+        tried.append(name)
+        raise methods.MissingExtraError(f"{name} is not installed")
+
+    monkeypatch.setattr(methods, "require", recorded)
+    ds = open_dataset(recordings)
+    (ready,) = experiment_readiness(ds, ["benchmark"])
+    assert ready.runnable and tried == []
+    from sensorimotor.experiments.base import get_experiment
+
+    exp = get_experiment("benchmark")
+    only_extras = [n for n in methods.METHODS if methods.METHODS.lookup(n).extras]
+    problems = exp.data_problems(ds, exp.make_config({"methods": only_extras}))
+    assert set(tried) >= {"peers", "torch"} and any("is not installed" in p.message for p in problems)

@@ -37,3 +37,35 @@ def test_folds_caps_the_trial_folds(dataset: Path, tmp_path: Path) -> None:
 
 def test_more_folds_than_trials_is_the_protocol_itself(dataset: Path, tmp_path: Path) -> None:
     assert _run(dataset, tmp_path / "a", folds=10) == _run(dataset, tmp_path / "b")
+
+
+def test_a_context_of_streams_is_featurised_once_by_its_own_unit(
+    dataset: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Every fold of a context of streams takes its features from one featurising unit (on any
+    # backend, not once per worker); contexts of feature vectors read theirs as before.
+    from sensorimotor.data import open_dataset
+    from sensorimotor.errors import SensorimotorError
+    from sensorimotor.experiments import recognition
+    from sensorimotor.experiments.base import UnitOutput
+    from sensorimotor.experiments.runner import CHECKPOINT_DIR
+
+    calls: list[tuple[str, str]] = []
+    featurise = recognition.context_features
+
+    def counted(ds, behavior, modality, **kwargs):  # type: ignore[no-untyped-def]
+        calls.append((behavior, modality))
+        return featurise(ds, behavior, modality, **kwargs)
+
+    monkeypatch.setattr(recognition, "context_features", counted)
+    recognition._FEATURE_CACHE.clear()
+    ds = open_dataset(dataset)
+    streamed = sorted((b, m) for b, m in ds.contexts() if not ds.modality_specs[m].has_features)
+    metrics = _run(dataset, tmp_path / "run", folds=3)
+    assert sorted(c for c in calls if c in streamed) == streamed and metrics["n_folds"] == 3
+    saved = sorted(p.name for p in (tmp_path / "run" / CHECKPOINT_DIR).glob("features-*.npz"))
+    assert saved == sorted(f"features-{b}-{m}.npz" for b, m in streamed)
+    b, m = streamed[0]
+    other = UnitOutput({}, {"ids": featurise(ds, b, m).ids[::-1].astype(str), "X": featurise(ds, b, m).X})
+    with pytest.raises(SensorimotorError, match=f"context {b}/{m}.*--fresh"):
+        recognition.featurised_context(ds, b, m, other)

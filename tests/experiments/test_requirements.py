@@ -414,8 +414,8 @@ def test_the_runner_fails_before_any_work_listing_every_problem(
 def test_a_runnable_run_is_unchanged_by_the_checks(tmp_path: Path) -> None:
     data = save_dataset(make_synthetic_dataset(n_categories=2, objects_per_category=3, seed=1), tmp_path / "ds")
     res = run_experiment("recognition", data, tmp_path / "out", scheduler="serial", overrides={"max_behaviors": 1})
-    # 2 contexts x 3 object folds, and each fold's calibration unit.
-    assert res.timing.units == 2 * 3 + 3 and 0.0 <= res.metrics["accuracy_all_behaviors"]["mean"] <= 1.0
+    # 2 contexts x 3 object folds, each fold's calibration unit, and the context of streams' featurising unit.
+    assert res.timing.units == 2 * 3 + 3 + 1 and 0.0 <= res.metrics["accuracy_all_behaviors"]["mean"] <= 1.0
 
 
 def test_data_info_lists_the_runnable_experiments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -46,8 +46,8 @@ def test_outputs_and_metrics(serial, dataset: Path) -> None:
     assert set(m) >= {"accuracy_by_context", "accuracy_by_behavior", "accuracy_all_behaviors", "accuracy_by_rule"}
     assert set(m["accuracy_by_behavior"]) == {"lift", "shake"}
     assert len(m["accuracy_all_behaviors"]["values"]) == 4  # one per trial fold
-    # 4 contexts x 4 trial folds, and each fold's calibration unit.
-    assert serial.timing.units == 4 * 4 + 4 and serial.timing.units_resumed == 0
+    # 4 contexts x 4 trial folds, each fold's calibration unit, and the 2 contexts of streams' featurising units.
+    assert serial.timing.units == 4 * 4 + 4 + 2 and serial.timing.units_resumed == 0
     assert serial.config["seed"] == 0 and serial.data["fingerprint"]
 
 

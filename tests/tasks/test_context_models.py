@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from sensorimotor.data.synthetic import make_synthetic_dataset
 from sensorimotor.tasks.context_models import context_features, fuse_items, run_context_fold
@@ -94,3 +95,81 @@ def test_auto_k_never_exceeds_an_inner_fold_and_the_best_is_chosen() -> None:
     assert _most_accurate([wrong, good], y, classes) == 1
     assert _most_accurate([sure, good], y, classes) == 1  # a tie in accuracy: the lower log-loss
     assert _most_accurate([good, good], y, classes) == 0  # then the first
+
+
+def test_stream_features_hold_one_stream_at_a_time(tmp_path, monkeypatch) -> None:
+    # A stored context of streams is featurised as each stream is read: the streams read
+    # before it are no longer held (a list of the context's streams would keep them all).
+    import gc
+    import weakref
+
+    from sensorimotor.data.store import open_dataset, save_dataset
+    from sensorimotor.tasks import context_models
+
+    ds = open_dataset(save_dataset(make_synthetic_dataset(behaviors=("lift",), n_trials=3, seed=4), tmp_path / "ds"))
+    alive: list[weakref.ref[np.ndarray]] = []
+    held: list[int] = []
+    featurise = context_models.stream_features
+
+    def counted(samples: np.ndarray, rate: float | None, *, n_bins: int = 10) -> np.ndarray:
+        gc.collect()
+        alive.append(weakref.ref(samples))
+        held.append(sum(r() is not None for r in alive))
+        return featurise(samples, rate, n_bins=n_bins)
+
+    monkeypatch.setattr(context_models, "stream_features", counted)
+    data = context_features(ds, "lift", "torque", n_bins=5)
+    assert len(held) == len(data) > 3 and max(held) == 1
+    monkeypatch.undo()
+    np.testing.assert_array_equal(data.X, context_features(ds, "lift", "torque", n_bins=5).X)
+
+
+def _walked_counts(splitter, data, codes, n_classes):  # type: ignore[no-untyped-def]
+    """What fold_counts counts, by walking every outer and inner fold's index arrays."""
+    from sensorimotor.errors import SensorimotorError
+    from sensorimotor.tasks.context_models import select_rows
+
+    outer, inner, tested = [], [], []
+    for train, _ in splitter.split_context(data):
+        outer.append(np.bincount(codes[train], minlength=n_classes))
+        try:
+            folds = list(splitter.split_context(select_rows(data, train)))
+        except SensorimotorError:
+            folds = []
+        parts = [np.bincount(codes[train][a], minlength=n_classes) for a, _ in folds]
+        inner.append(np.array(parts).reshape(-1, n_classes))
+        tested.append(np.array([b.size > 0 for _, b in folds], dtype=bool))
+    return np.array(outer), inner, tested
+
+
+
+@pytest.mark.parametrize(
+    ("target", "max_folds", "layout"),
+    [
+        ("object", None, (2, 3, 5)),
+        ("object", 3, (3, 2, 7)),
+        ("object", 2, (2, 2, 2)),  # each training part has one trial: no inner folds
+        ("category", None, (3, 3, 2)),
+        ("category", 2, (2, 5, 2)),
+        ("category", 4, (3, 3, 2)),  # more folds than objects: folds that test on nothing
+    ],
+)
+def test_fold_counts_are_what_a_walk_over_the_folds_counts(target: str, max_folds: int | None, layout) -> None:
+    from sensorimotor.tasks.context_models import ProtocolSplitter, class_codes, fold_counts, select_rows
+
+    n_cat, per_cat, n_trials = layout
+    ds = make_synthetic_dataset(n_categories=n_cat, objects_per_category=per_cat, behaviors=("lift",),
+                                n_trials=n_trials, seed=7)  # fmt: skip
+    rng = np.random.default_rng(0)
+    data = ds.context("lift", "audio", kind="labels")
+    keep = rng.permutation(len(data))[:-2]  # uneven classes, and groups first seen out of their order
+    data = select_rows(data, keep)
+    splitter = ProtocolSplitter(target, max_folds)
+    codes = class_codes(data, target)
+    got = fold_counts(splitter, data, codes)
+    outer, inner, tested = _walked_counts(splitter, data, codes, int(codes.max()) + 1)
+    np.testing.assert_array_equal(got.outer, outer)
+    assert len(got.inner) == len(inner) == len(outer)
+    for a, b, ta, tb in zip(got.inner, inner, got.inner_tested, tested, strict=True):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(ta, tb)

@@ -13,7 +13,7 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Literal, Protocol
+from typing import Any, Literal, Protocol, overload
 
 import numpy as np
 
@@ -108,6 +108,30 @@ class MemorySource:
 
     def load_features(self, behavior: str, modality: str) -> Mapping[str, np.ndarray]:
         return self._features.get((behavior, modality), {})
+
+
+class LazyStreams(Sequence[np.ndarray]):
+    """A context's streams, each read from its source when it is indexed and not kept.
+
+    What :meth:`Dataset.streams` gives: a pass over it holds one stream at a time, so a
+    context is featurised in memory that does not grow with the dataset. Each item is read
+    again when indexed again (from the page cache, its SHA-256 checked once per reader).
+    """
+
+    def __init__(self, source: ArraySource, ids: Sequence[str], modality: str) -> None:
+        self._source, self._ids, self._modality = source, tuple(ids), modality
+
+    def __len__(self) -> int:
+        return len(self._ids)
+
+    @overload
+    def __getitem__(self, i: int) -> np.ndarray: ...
+    @overload
+    def __getitem__(self, i: slice) -> LazyStreams: ...
+    def __getitem__(self, i: int | slice) -> np.ndarray | LazyStreams:
+        if isinstance(i, slice):
+            return LazyStreams(self._source, self._ids[i], self._modality)
+        return np.asarray(self._source.load_signal(self._ids[i], self._modality).samples)
 
 
 @dataclass(frozen=True)
@@ -327,6 +351,12 @@ class Dataset:
         present = self._index.contexts
         return [(b, m) for b in self.behaviors for m in self._modalities if (b, m) in present]
 
+    def context_holdings(self) -> dict[Context, set[str]]:
+        """What each context holds: ``{"streams", "features"}`` or one of them (from the index, no rescan)."""
+        index = self._index
+        return {c: {k for k, rows in (("streams", index.signals), ("features", index.features)) if c in rows}
+                for c in index.contexts}  # fmt: skip
+
     def feature_dimension(self, behavior: str, modality: str) -> int | None:
         """Length of the feature vectors of the context (None when it has none).
 
@@ -502,7 +532,7 @@ class Dataset:
             table = self._source.load_features(behavior, modality)
             X = np.stack([table[r.id] for r in rows]) if rows else np.empty((0, 0))
         else:
-            streams = [np.asarray(self._source.load_signal(r.id, modality).samples) for r in rows]
+            streams = list(LazyStreams(self._source, [r.id for r in rows], modality))
         return ContextData(
             behavior=behavior,
             modality=modality,
@@ -513,6 +543,18 @@ class Dataset:
             X=X,
             streams=streams,
         )
+
+    def streams(self, behavior: str, modality: str) -> LazyStreams:
+        """The context's streams in the rows' order of ``context(behavior, modality, kind="streams")``, read lazily.
+
+        Unlike :meth:`context`, nothing is read until a stream is indexed, and nothing is
+        kept: featurising a context one stream at a time this way needs memory for one
+        stream, not for the context (:func:`~sensorimotor.tasks.context_models.context_features`).
+        """
+        key = (behavior, modality)
+        if key not in self._index.contexts:
+            raise InvalidOptionError("context", f"{behavior}/{modality}", [f"{b}/{m}" for b, m in self.contexts()])
+        return LazyStreams(self._source, [self._records[i].id for i in self._index.signals.get(key, ())], modality)
 
     def property_values(self, name: str) -> dict[str, float | str | tuple[str, ...]]:
         """One property of every object that has it: numbers as floats (in the spec's unit)."""

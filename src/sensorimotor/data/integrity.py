@@ -73,7 +73,7 @@ class _Collector:
     root: Path
     problems: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
-    #: Format 2's packs, each mapped once for the whole check.
+    #: Format 2's packs, each array read into memory of its own (so the check holds one at a time).
     packs: PackMaps = field(init=False)
 
     def __post_init__(self) -> None:
@@ -134,7 +134,7 @@ def _check_objects(c: _Collector, table: pa.Table, rel: str, properties: Iterabl
 def _check_signal(c: _Collector, where: str, e: dict[str, Any], spec: ModalitySpec) -> None:
     path = c.root / e["path"]
     try:
-        arr = c.packs.array(e, where) if e.get("offset") is not None else read_zarr_signal(path, where)
+        arr = c.packs.read(e, where) if e.get("offset") is not None else read_zarr_signal(path, where)
     except SensorimotorError as exc:
         c.problem(where, f"signal {path} is unreadable ({exc})")
         return
@@ -261,7 +261,7 @@ def _check_feature_vector(
         c.problem(where, f"feature vector ({e['modality']}) shape {e['shape']} differs from the schema's [{dimension}]")
     if packed:
         try:
-            v = c.packs.array(e, where)
+            v = c.packs.read(e, where)
         except SensorimotorError as exc:
             c.problem(where, f"feature vector ({e['modality']}) is unreadable ({exc})")
             return

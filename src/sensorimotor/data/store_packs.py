@@ -3,8 +3,9 @@
 A pack holds the arrays of one context and kind (``packs/signals/<behavior>+<modality>+<token>.bin``
 or ``packs/features/...``) as their raw C-order bytes, back to back, in the dtype the manifest
 records. The interactions manifest gives each array its pack, ``offset`` and ``nbytes`` besides
-its dtype, shape and SHA-256; a reader maps each pack into memory once (:class:`PackMaps`),
-and an array is a view of its bytes. A writer only appends: an array written and not yet
+its dtype, shape and SHA-256. A reader reads a signal into memory of its own, one read of its
+bytes, and maps a context's feature vectors' packs into memory once, a vector being a view of its
+bytes (:class:`PackMaps`). A writer only appends: an array written and not yet
 committed lies past every committed offset, where no reader looks, and the next writer cuts
 it off (:func:`committed_extents`). A pack is closed once it passes :data:`PACK_BYTES` and the next
 array of its context starts a new one, so the dataset has a file per ~256 MiB, not one per
@@ -17,9 +18,11 @@ manifest (Arrow IPC) is what says where each array is; any tool reads an array w
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import secrets
+from collections import OrderedDict
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import IO, Any
@@ -47,8 +50,10 @@ def _expected_nbytes(e: Mapping[str, Any]) -> int:
     return int(stored_dtype(e["dtype"]).itemsize * math.prod(int(s) for s in e["shape"]))
 
 
-def _view(path: Path, mapped: np.ndarray, e: Mapping[str, Any], where: str) -> np.ndarray:
-    """Entry ``e``'s array in ``mapped``, its whole pack's bytes."""
+def _checked_extent(
+    path: Path, e: Mapping[str, Any], where: str, size: int
+) -> tuple[np.dtype[Any], list[int], int, int]:
+    """Entry ``e``'s dtype, shape, offset and length, checked against each other and the pack's ``size``."""
     dtype = stored_dtype(e["dtype"])
     shape = [int(s) for s in e["shape"]]
     off, n = int(e["offset"]), int(e["nbytes"])
@@ -58,22 +63,27 @@ def _view(path: Path, mapped: np.ndarray, e: Mapping[str, Any], where: str) -> n
             where,
             f"expected nbytes {_expected_nbytes(e)} for dtype {e['dtype']} and shape {shape}, the manifest says {n}",
         )
-    if off + n > mapped.size:
+    if off + n > size:
         raise DataFormatError(
-            path, where, f"expected {n} bytes at offset {off}, the pack ends at {mapped.size}: it is truncated"
+            path, where, f"expected {n} bytes at offset {off}, the pack ends at {size}: it is truncated"
         )
-    if n == 0:
-        return np.empty(shape, dtype=dtype)
-    return mapped[off : off + n].view(dtype).reshape(shape)
+    return dtype, shape, off, n
+
+
+#: Pack files a :class:`PackMaps` keeps open for :meth:`PackMaps.read` (the most recently read).
+OPEN_PACKS = 16
 
 
 class PackMaps:
-    """Packed arrays as views of their packs, each pack mapped into memory once (copy on write).
+    """Packed arrays: read into memory of their own, or as views of their pack mapped once.
 
-    A view costs no copy: the bytes come from the page cache when they are first used, and
-    writing to a view changes a private copy, never the pack. A reader's arrays lie within
-    the bytes committed before it read the manifest, which no writer changes, so a pack that
-    grows meanwhile is mapped again only for arrays past its mapped length.
+    :meth:`read` (signals) reads an array's bytes into a new array, so what a reader holds
+    is what it keeps: a context's streams featurised one at a time stay in bounded memory
+    however large the dataset. :meth:`array` (feature vectors, a few hundred bytes each)
+    gives a view of a copy-on-write memory map of the whole pack, mapped once: a write to a
+    view changes a private copy, never the pack. A reader's arrays lie within the bytes
+    committed before it read the manifest, which no writer changes, so a pack that grows
+    meanwhile is mapped again only for arrays past its mapped length.
 
     Parameters
     ----------
@@ -84,9 +94,10 @@ class PackMaps:
     def __init__(self, root: Path) -> None:
         self.root = root
         self._maps: dict[str, np.ndarray] = {}
+        self._files: OrderedDict[str, int] = OrderedDict()
 
     def array(self, e: Mapping[str, Any], where: str) -> np.ndarray:
-        """Entry ``e``'s array (not yet checked against its SHA-256).
+        """Entry ``e``'s array as a view of its mapped pack (not yet checked against its SHA-256).
 
         Raises
         ------
@@ -105,7 +116,56 @@ class PackMaps:
             except (OSError, ValueError) as exc:
                 raise DataFormatError(path, where, f"expected a readable pack file ({exc})") from None
             self._maps[rel] = mapped
-        return _view(path, mapped, e, where)
+        dtype, shape, off, n = _checked_extent(path, e, where, mapped.size)
+        if n == 0:
+            return np.empty(shape, dtype=dtype)
+        return mapped[off : off + n].view(dtype).reshape(shape)
+
+    def read(self, e: Mapping[str, Any], where: str) -> np.ndarray:
+        """Entry ``e``'s array, read from its pack into a new, writable array (not yet checked against its SHA-256).
+
+        Raises
+        ------
+        DataFormatError
+            As :meth:`array`.
+        """
+        rel = str(e["path"])
+        path = self.root / rel
+        try:
+            fd = self._fd(rel)
+            dtype, shape, off, n = _checked_extent(path, e, where, os.fstat(fd).st_size)
+            out = np.empty(shape, dtype=dtype)
+            buf = out.data.cast("B") if n else memoryview(b"")
+            got = 0
+            while got < n:
+                k = os.preadv(fd, [buf[got:]], off + got)
+                if k == 0:
+                    raise DataFormatError(path, where, f"expected {n} bytes at offset {off}, got {got}: truncated")
+                got += k
+        except OSError as exc:
+            raise DataFormatError(path, where, f"expected a readable pack file ({exc})") from None
+        return out
+
+    def _fd(self, rel: str) -> int:
+        """A descriptor of pack ``rel``, opened once while it is among the :data:`OPEN_PACKS` last read."""
+        fd = self._files.get(rel)
+        if fd is not None:
+            self._files.move_to_end(rel)
+            return fd
+        fd = os.open(self.root / rel, os.O_RDONLY)
+        self._files[rel] = fd
+        if len(self._files) > OPEN_PACKS:
+            os.close(self._files.popitem(last=False)[1])
+        return fd
+
+    def close(self) -> None:
+        """Close the packs :meth:`read` opened (a later read opens them again)."""
+        while self._files:
+            os.close(self._files.popitem()[1])
+
+    def __del__(self) -> None:
+        with contextlib.suppress(Exception):
+            self.close()
 
 
 def committed_extents(entries: Iterable[Mapping[str, Any]]) -> dict[str, int]:

@@ -17,7 +17,6 @@ from typing import Any, TypeVar, cast
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-import zarr
 
 from sensorimotor.data.checksums import array_sha256, file_sha256
 from sensorimotor.data.dataset import Dataset
@@ -94,7 +93,7 @@ class StoreSource:
         e = self._entry(interaction_id, modality, "signal")
         path = self._root / e["path"]
         where = f"interaction {interaction_id!r}, modality {modality!r}"
-        arr = self._maps.array(e, where) if e.get("offset") is not None else read_zarr_signal(path, where)
+        arr = self._maps.read(e, where) if e.get("offset") is not None else read_zarr_signal(path, where)
         if (interaction_id, modality) not in self._verified:
             actual = array_sha256(arr)
             if actual != e["sha256"]:
@@ -181,7 +180,9 @@ def _verify_vector(path: Path, where: str, v: np.ndarray, expected: str) -> None
 
 
 def read_zarr_signal(path: Path, where: str) -> np.ndarray:
-    """Format 1: one signal, a Zarr array."""
+    """Format 1: one signal, a Zarr array (zarr is imported here: a format 2 dataset is read without it)."""
+    import zarr
+
     try:
         return cast(np.ndarray, zarr.open_array(str(path), mode="r")[...])  # a 2-D signal: an ndarray
     except MemoryError:

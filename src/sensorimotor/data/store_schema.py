@@ -256,24 +256,34 @@ def _records_from_table(table: pa.Table, f: Path) -> tuple[list[InteractionRecor
     arrays: dict[str, list[dict[str, Any]]] = {}
     for i, iid in enumerate(data["id"]):
         entries = data["arrays"][i] or []
+        text = data["metadata"][i]
         try:
-            meta = json.loads(data["metadata"][i] or "{}")
+            meta = json.loads(text) if text and text != "{}" else {}
         except json.JSONDecodeError:
             raise DataFormatError(f, f"row {i}, column 'metadata'", "expected a JSON object") from None
+        behavior, key = data["behavior"][i], data["key"][i]
+        signals: list[str] = []
+        features: list[str] = []
+        for e in entries:
+            if e["kind"] == "signal":
+                signals.append(e["modality"])
+            elif e["kind"] == "features":
+                features.append(e["modality"])
+            e["key"], e["behavior"] = key, behavior  # each entry is a dict of its own (to_pydict)
         records.append(
             InteractionRecord(
                 id=iid,
                 object=data["object"][i],
-                behavior=data["behavior"][i],
+                behavior=behavior,
                 trial=int(data["trial"][i]),
-                signal_modalities=tuple(sorted(e["modality"] for e in entries if e["kind"] == "signal")),
-                feature_modalities=tuple(sorted(e["modality"] for e in entries if e["kind"] == "features")),
+                signal_modalities=tuple(sorted(signals)),
+                feature_modalities=tuple(sorted(features)),
                 start=data["start"][i],
                 end=data["end"][i],
                 metadata=meta,
             )
         )
-        arrays[iid] = [{**e, "key": data["key"][i], "behavior": data["behavior"][i]} for e in entries]
+        arrays[iid] = entries
     return records, arrays
 
 

@@ -76,15 +76,22 @@ class TrialFoldSplitter(_Splitter):
         self.shuffle = shuffle
         self.random_state = random_state
 
-    def _fold_of_trial(self, trials: np.ndarray) -> dict[object, int]:
-        distinct = sorted(set(trials.tolist()))
+    def fold_labels(self, trials: np.ndarray) -> tuple[np.ndarray, int]:
+        """Each row's fold, shape (n_rows,), and the number of folds, as :meth:`split` deals them.
+
+        Fold ``k`` of :meth:`split` tests on the rows labelled ``k`` and trains on the others.
+        """
+        distinct, inverse = np.unique(trials, return_inverse=True)  # sorted, as sorted(set(trials))
+        n = distinct.shape[0]
+        position = np.arange(n)
         if self.shuffle:
-            rng = check_random_state(self.random_state)
-            distinct = [distinct[i] for i in rng.permutation(len(distinct))]
-        k = self.n_splits or len(distinct)
-        if k < 2 or k > len(distinct):
-            raise SensorimotorError(f"n_splits={k} needs 2..{len(distinct)} folds for {len(distinct)} distinct trials")
-        return {t: i % k for i, t in enumerate(distinct)}
+            # Distinct trial perm[i] takes place i: the same draw as shuffling the sorted list.
+            perm = check_random_state(self.random_state).permutation(n)
+            position[perm] = np.arange(n)
+        k = self.n_splits or n
+        if k < 2 or k > n:
+            raise SensorimotorError(f"n_splits={k} needs 2..{n} folds for {n} distinct trials")
+        return (position % k)[inverse.reshape(-1)], k
 
     def get_n_splits(self, X: object = None, y: object = None, groups: object = None, **labels: object) -> int:
         if self.n_splits is not None:
@@ -95,9 +102,8 @@ class TrialFoldSplitter(_Splitter):
     def split(self, X: object = None, y: object = None, groups: object = None, **labels: object) -> Iterator[Split]:
         """Yield (train, test) index arrays; trials come from ``trials=`` or ``groups``."""
         trials = _labels(labels.get("trials", groups), "trials", _n_samples(X))  # type: ignore[arg-type]
-        fold = self._fold_of_trial(trials)
-        folds = np.array([fold[t] for t in trials.tolist()])
-        for k in range(max(fold.values()) + 1):
+        folds, n_folds = self.fold_labels(trials)
+        for k in range(n_folds):
             yield np.flatnonzero(folds != k), np.flatnonzero(folds == k)
 
     def split_context(self, data: ContextData) -> Iterator[Split]:
@@ -159,10 +165,20 @@ class ObjectFoldSplitter(_Splitter):
         n = _n_samples(X)
         objects = _labels(labels.get("objects", groups), "objects", n)  # type: ignore[arg-type]
         categories = _labels(labels.get("categories", y), "categories", n)  # type: ignore[arg-type]
-        fold = self._fold_of_object(objects, categories)
-        folds = np.array([fold[o] for o in objects.tolist()])
-        for k in range(self.n_splits or max(fold.values()) + 1):
+        folds, n_folds = self.fold_labels(objects, categories)
+        for k in range(n_folds):
             yield np.flatnonzero(folds != k), np.flatnonzero(folds == k)
+
+    def fold_labels(self, objects: np.ndarray, categories: np.ndarray) -> tuple[np.ndarray, int]:
+        """Each row's fold, shape (n_rows,), and the number of folds, as :meth:`split` deals them.
+
+        Fold ``k`` of :meth:`split` tests on the rows labelled ``k`` (none, when ``n_splits``
+        exceeds every category's objects) and trains on the others.
+        """
+        fold = self._fold_of_object(objects, categories)
+        distinct, inverse = np.unique(objects, return_inverse=True)
+        lookup = np.array([fold[o] for o in distinct.tolist()], dtype=np.int64)
+        return lookup[inverse.reshape(-1)], self.n_splits or max(fold.values()) + 1
 
     def split_context(self, data: ContextData) -> Iterator[Split]:
         return self.split(data.ids, objects=data.objects, categories=data.categories)

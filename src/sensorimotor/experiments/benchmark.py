@@ -22,7 +22,7 @@ import json
 import time
 import weakref
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -239,6 +239,12 @@ def _fold_problem(dataset: Dataset, config: BenchmarkConfig) -> str | None:
 def _methods_problem(dataset: Dataset, config: BenchmarkConfig) -> str | None:
     if _fold_problem(dataset, config) is not None or not _contexts(_data(dataset, config), config):
         return None  # said by the folds and contexts requirements
+    # The methods without an extra first: when one of them runs, that settles it without importing
+    # the extras (torch, sktime), which would take most of `data info`'s time.
+    names = config.methods or list(METHODS)
+    light = [n for n in names if not METHODS.lookup(n).extras and METHODS.lookup(n).needs_module is None]
+    if light and _plan(dataset, replace(config, methods=light)).runs:
+        return None
     plan = _plan(dataset, config)
     if plan.runs:
         return None

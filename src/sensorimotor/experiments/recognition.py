@@ -14,7 +14,7 @@ import inspect
 import sys
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -40,16 +40,16 @@ from sensorimotor.models.classifiers import CLASSIFIERS, make_classifier
 from sensorimotor.optional import missing_extra
 from sensorimotor.tasks.context_models import (
     STREAM_FEATURES,
+    PartCounts,
     ProtocolSplitter,
     accuracy,
     class_codes,
-    class_counts,
     context_features,
+    fold_counts,
     fold_features,
     fold_rows,
     fuse_items,
     run_context_fold,
-    select_rows,
     stacked_weights,
 )
 
@@ -99,6 +99,32 @@ def cached_context_features(
     while len(_FEATURE_CACHE) > _FEATURE_CACHE_SIZE:
         _FEATURE_CACHE.popitem(last=False)
     return data
+
+
+def featurised_unit(data: ContextData) -> UnitOutput:
+    """A featurising unit's output: the context's interaction ids and feature matrix (or MiniRocket panel)."""
+    assert data.X is not None
+    return UnitOutput(
+        values={"behavior": data.behavior, "modality": data.modality, "rows": len(data)},
+        arrays={"ids": data.ids.astype(str), "X": data.X},
+    )
+
+
+def featurised_context(dataset: Dataset, behavior: str, modality: str, features: UnitOutput) -> ContextData:
+    """The context's rows with the feature matrix of its featurising unit (:func:`featurised_unit`).
+
+    Raises
+    ------
+    SensorimotorError
+        The unit's rows are not the context's (a checkpoint of another dataset).
+    """
+    data = dataset.context(behavior, modality, kind="labels")
+    if not np.array_equal(features.arrays["ids"], data.ids.astype(str)):
+        raise SensorimotorError(
+            f"the features of context {behavior}/{modality} are of other interactions than the dataset's: "
+            "rerun with --fresh"
+        )
+    return replace(data, X=features.arrays["X"])
 
 
 #: The deviation of ``features="minirocket"`` (docs/deviations.md), for ``recognition`` and ``active``.
@@ -155,15 +181,19 @@ class TrainingStats:
     fewest_per_class: int = sys.maxsize
     fewest_per_class_at: str = ""
 
-    def add(self, codes: np.ndarray, where: str) -> None:
-        """Count one training fold's labels, as integer class codes of shape (n_rows,)."""
-        counts = class_counts(codes)
-        if codes.shape[0] < self.fewest_rows:
-            self.fewest_rows, self.fewest_rows_at = int(codes.shape[0]), where
-        if counts.size < self.fewest_classes:
-            self.fewest_classes, self.fewest_classes_at = int(counts.size), where
-        if counts.size and int(counts.min()) < self.fewest_per_class:
-            self.fewest_per_class, self.fewest_per_class_at = int(counts.min()), where
+    def add(self, counts: np.ndarray, where: Sequence[str]) -> None:
+        """Count training folds in order: their rows of each class code, shape (n_parts, n_classes), and their places.
+
+        Each fewest is the first part that has it, as counting the parts one at a time finds it.
+        """
+        parts = PartCounts.of(counts)
+        if (i := _first_below(parts.rows, self.fewest_rows)) is not None:
+            self.fewest_rows, self.fewest_rows_at = int(parts.rows[i]), where[i]
+        if (i := _first_below(parts.classes, self.fewest_classes)) is not None:
+            self.fewest_classes, self.fewest_classes_at = int(parts.classes[i]), where[i]
+        rarest = np.where(parts.classes > 0, parts.per_class, sys.maxsize)  # a part without rows has no rarest
+        if (i := _first_below(rarest, self.fewest_per_class)) is not None:
+            self.fewest_per_class, self.fewest_per_class_at = int(rarest[i]), where[i]
 
     @classmethod
     def of(
@@ -176,21 +206,25 @@ class TrainingStats:
             data = dataset.context(b, m, kind="labels")
             stats.contexts += 1
             try:
-                outer = list(splitter.split_context(data))
+                counts = fold_counts(splitter, data, class_codes(data, target))
             except SensorimotorError:
                 stats.unsplittable = f"{b}/{m}"
                 return stats
-            y = class_codes(data, target)
-            for train, _ in outer:
-                stats.add(y[train], f"{b}/{m}")
-                try:
-                    inner = list(splitter.split_context(select_rows(data, train)))
-                except SensorimotorError:
-                    inner = []
-                if len(inner) >= 2:  # as run_context_fold: fewer, and it skips the reliability estimate
-                    for itrain, _ in inner:
-                        stats.add(y[train][itrain], f"{b}/{m} (an inner fold of the reliability estimate)")
+            inner_at = f"{b}/{m} (an inner fold of the reliability estimate)"
+            for outer, inner in zip(counts.outer, counts.inner, strict=True):
+                # As run_context_fold: with fewer than two inner folds it skips the reliability estimate.
+                if inner.shape[0] < 2:
+                    inner = inner[:0]
+                stats.add(np.vstack([outer[None], inner]), [f"{b}/{m}"] + [inner_at] * inner.shape[0])
         return stats
+
+
+def _first_below(values: np.ndarray, bound: int) -> int | None:
+    """The index of the first of the smallest ``values`` if it is below ``bound``, else None."""
+    if not values.size:
+        return None
+    i = int(values.argmin())
+    return i if int(values[i]) < bound else None
 
 
 def c_option() -> Any:
@@ -335,29 +369,44 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
 
     def _n_folds(self, dataset: Dataset, config: RecognitionConfig, context: tuple[str, str]) -> int:
         data = dataset.context(*context, kind="labels")
-        return len(list(ProtocolSplitter(config.target, config.folds).split_context(data)))
+        return ProtocolSplitter(config.target, config.folds).fold_labels(data)[1]
 
     def units(self, dataset: Dataset, config: RecognitionConfig) -> list[Unit]:
+        # A context of streams is featurised once, by a unit of its own that its folds need: on
+        # any backend each stream is read and featurised once, not once per worker.
+        featurise: list[Unit] = []
         out = []
         for b, m in self._contexts(dataset, config):
+            needs: tuple[str, ...] = ()
+            if not dataset.modality_specs[m].has_features:
+                featurise.append(Unit(f"features-{b}-{m}", {"featurise": True, "behavior": b, "modality": m}))
+                needs = (featurise[-1].key,)
             for k in range(self._n_folds(dataset, config, (b, m))):
-                out.append(Unit(f"fold{k}-{b}-{m}", {"fold": k, "behavior": b, "modality": m}))
+                out.append(Unit(f"fold{k}-{b}-{m}", {"fold": k, "behavior": b, "modality": m}, needs=needs))
         if out:  # each fold's calibration and stacked weights, from its context units' training outputs
             folds = sorted({int(u.params["fold"]) for u in out})
             out += [
                 Unit(f"calibrate-fold{k}", {"calibrate": k}, needs=tuple(u.key for u in out if u.params["fold"] == k))
                 for k in folds
             ]
-        return out
+        return featurise + out
 
     def run_unit(
         self, dataset: Dataset, config: RecognitionConfig, unit: Unit, seed: int, inputs: Mapping[str, UnitOutput]
     ) -> UnitOutput:
         if "calibrate" in unit.params:
             return self._calibration_unit(dataset, config, inputs)
-        b, m, k = unit.params["behavior"], unit.params["modality"], int(unit.params["fold"])
+        b, m = unit.params["behavior"], unit.params["modality"]
+        if "featurise" in unit.params:
+            return featurised_unit(context_features(dataset, b, m, n_bins=config.stream_bins, features=config.features))
+        k = int(unit.params["fold"])
         splitter = ProtocolSplitter(config.target, config.folds)
-        data = cached_context_features(dataset, b, m, config.stream_bins, config.features)
+        features = inputs.get(f"features-{b}-{m}")
+        data = (
+            cached_context_features(dataset, b, m, config.stream_bins, config.features)
+            if features is None
+            else featurised_context(dataset, b, m, features)
+        )
         # A MiniRocket panel is fitted on this fold's training rows, as run_context_fold splits them.
         train, _ = fold_rows(data, splitter, k)
         data, _ = fold_features(data, rate=dataset.modality_specs[m].rate, train_rows=train, seed=seed)

@@ -140,13 +140,7 @@ def _fix(fix: Fix, dataset: Dataset, config: Any) -> str:
 
 def context_holdings(dataset: Dataset) -> dict[Context, set[str]]:
     """What each context of ``dataset`` holds: ``{"streams", "features"}`` or one of them."""
-    out: dict[Context, set[str]] = {}
-    for r in dataset.records:
-        for m in r.signal_modalities:
-            out.setdefault((r.behavior, m), set()).add("streams")
-        for m in r.feature_modalities:
-            out.setdefault((r.behavior, m), set()).add("features")
-    return out
+    return dataset.context_holdings()
 
 
 def _holds(kinds: set[str] | None, holding: Holding) -> bool:

@@ -48,10 +48,12 @@ from sensorimotor.registry import Registry
 from sensorimotor.seeding import derive_seed
 from sensorimotor.tasks.context_models import (
     ContextFold,
+    FoldCounts,
+    PartCounts,
     ProtocolSplitter,
     class_codes,
-    class_counts,
     context_features,
+    fold_counts,
     fold_features,
     fuse_items,
     run_context_fold,
@@ -93,23 +95,33 @@ class TrainingCounts:
     classes: int
 
 
-def training_counts(dataset: Dataset, contexts: Sequence[Context], target: str, splitter: Any) -> TrainingCounts:
-    """The fewest rows, rows of a class and classes of any training part (outer and inner folds)."""
-    rows = per_class = classes = np.iinfo(np.int64).max
-    for b, m in contexts:
-        data = dataset.context(b, m, kind="labels")
-        codes = class_codes(data, target)
-        try:
-            outer = list(splitter.split_context(data))
-        except SensorimotorError:
-            continue
-        for train, _ in outer:
-            parts = [train] + [train[a] for a, _ in inner_folds(splitter, select_rows(data, train))]
-            for part in parts:
-                counts = class_counts(codes[part])
-                rows, classes = min(rows, int(part.size)), min(classes, int(counts.size))
-                per_class = min(per_class, int(counts.min()) if counts.size else 0)
-    return TrainingCounts(int(rows), int(per_class), int(classes))
+def training_counts(
+    dataset: Dataset, contexts: Sequence[Context], target: str, splitter: ProtocolSplitter
+) -> TrainingCounts:
+    """The fewest rows, rows of a class and classes of any training part (outer and inner folds), cached per process."""
+
+    def make() -> TrainingCounts:
+        rows = per_class = classes = np.iinfo(np.int64).max
+        seen: list[FoldCounts] = []  # contexts of one layout share their counts (fold_counts)
+        for b, m in contexts:
+            data = dataset.context(b, m, kind="labels")
+            try:
+                counts = fold_counts(splitter, data, class_codes(data, target))
+            except SensorimotorError:
+                continue
+            if any(counts is c for c in seen):
+                continue
+            seen.append(counts)
+            # Every outer training part, and the inner folds that train and test on something (as inner_folds).
+            kept = [inner[tested & (inner.sum(axis=1) > 0)] for inner, tested in zip(counts.inner, counts.inner_tested,
+                                                                                     strict=True)]  # fmt: skip
+            parts = PartCounts.of(np.vstack([counts.outer, *kept]))
+            rows = min(rows, int(parts.rows.min()))
+            classes = min(classes, int(parts.classes.min()))
+            per_class = min(per_class, int(parts.per_class.min()))
+        return TrainingCounts(int(rows), int(per_class), int(classes))
+
+    return _cached(dataset, ("training counts", tuple(contexts), target, splitter), make)
 
 
 # -- what a method reads, cached per process ------------------------------------------------------

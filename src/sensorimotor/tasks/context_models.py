@@ -7,6 +7,7 @@ fused. Reliability weights come from cross-validation inside the training rows o
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -97,10 +98,27 @@ class ProtocolSplitter:
     def split_context(self, data: ContextData) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         yield from self._splitter(data).split_context(data)
 
+    def fold_labels(self, data: ContextData) -> tuple[np.ndarray, int]:
+        """Each row's fold, shape (n_rows,), and the number of folds: fold ``k`` tests on the rows labelled ``k``.
+
+        Raises
+        ------
+        SensorimotorError
+            As :meth:`split_context`: the protocol cannot split ``data``.
+        """
+        splitter = self._splitter(data)
+        if isinstance(splitter, TrialFoldSplitter):
+            return splitter.fold_labels(data.trials)
+        return splitter.fold_labels(data.objects, data.categories)
+
+    def group_key(self, data: ContextData) -> np.ndarray:
+        """What the folds deal out, one per row: its trial (object recognition) or its object (category)."""
+        return data.trials if self.target == "object" else data.objects
+
     def n_folds(self, data: ContextData) -> int:
         """Folds of ``data`` (0 when the protocol cannot split it)."""
         try:
-            return len(list(self.split_context(data)))
+            return self.fold_labels(data)[1]
         except SensorimotorError:
             return 0
 
@@ -139,8 +157,9 @@ def context_features(
     spec = dataset.modality_specs[modality]
     if spec.has_features:
         return dataset.context(behavior, modality, kind="features")
-    data = dataset.context(behavior, modality, kind="streams")
-    streams = data.streams or []
+    # One stream at a time, each read when it is featurised: the memory is one stream's, not the context's.
+    data = dataset.context(behavior, modality, kind="labels")
+    streams = dataset.streams(behavior, modality)
     if features == "minirocket":
         X = stream_panel(streams, spec.rate, **MINIROCKET_SERIES)
     else:
@@ -248,6 +267,119 @@ def class_counts(codes: np.ndarray) -> np.ndarray:
     """Rows of each class present among ``codes`` (a part of :func:`class_codes`)."""
     counts = np.bincount(codes)
     return counts[counts > 0]
+
+
+@dataclass(frozen=True)
+class FoldCounts:
+    """Rows of each class in the training part of every outer fold, and of every inner fold inside it.
+
+    Attributes
+    ----------
+    outer : ndarray of shape (n_folds, n_classes)
+        The training rows of each outer fold, per class code (:func:`class_codes`).
+    inner : list of ndarray of shape (n_inner_folds, n_classes)
+        Per outer fold: the training rows of each inner fold of its training part (as the
+        splitter splits that part), per class; no rows where the part cannot be split.
+    inner_tested : list of ndarray of shape (n_inner_folds,)
+        Whether each inner fold tests on any row.
+    """
+
+    outer: np.ndarray
+    inner: list[np.ndarray]
+    inner_tested: list[np.ndarray]
+
+
+def fold_counts(splitter: ProtocolSplitter, data: ContextData, codes: np.ndarray) -> FoldCounts:
+    """The class counts of every outer and inner training part of ``data``, in O(outer folds x groups).
+
+    What a walk over ``splitter``'s folds and, in each training part, its inner folds would
+    count (:class:`TrainingStats`, ``benchmark``'s training counts), without making each inner
+    fold's index arrays: with a fold per trial that walk grows as trials^2 x rows. The folds
+    deal out groups (trials or objects, :meth:`ProtocolSplitter.group_key`), so each training
+    part is split as one row per group, in the order the groups first appear, with each
+    group's class counts.
+
+    Raises
+    ------
+    SensorimotorError
+        The protocol cannot split ``data`` (its outer folds).
+    """
+    n_classes = int(codes.max()) + 1 if codes.size else 0
+    labels, n_folds = splitter.fold_labels(data)  # on every row: it checks what one row per group cannot
+    _, first, inverse = np.unique(splitter.group_key(data), return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    groups = select_rows(data, first[order])  # one row per group, in first-appearance order
+    group_of_row = rank[inverse.reshape(-1)]
+    per_group = _counts_by_fold(group_of_row, codes, order.size, n_classes)
+    key = (splitter, groups.trials.tobytes(), tuple(groups.objects.tolist()), tuple(groups.categories.tolist()),
+           per_group.shape, per_group.tobytes())  # fmt: skip
+    if key in _FOLD_COUNTS:
+        _FOLD_COUNTS.move_to_end(key)
+        return _FOLD_COUNTS[key]
+    group_fold = labels[first[order]]
+    per_fold = _sum_by_label(group_fold, per_group, n_folds)
+    outer = per_fold.sum(axis=0) - per_fold
+    inner: list[np.ndarray] = []
+    tested: list[np.ndarray] = []
+    for k in range(n_folds):
+        train = np.flatnonzero(group_fold != k)
+        try:
+            inner_labels, n_inner = splitter.fold_labels(select_rows(groups, train))
+        except SensorimotorError:
+            inner.append(np.zeros((0, n_classes), dtype=np.int64))
+            tested.append(np.zeros(0, dtype=bool))
+            continue
+        held = _sum_by_label(inner_labels, per_group[train], n_inner)
+        inner.append(outer[k] - held)
+        tested.append(held.sum(axis=1) > 0)
+    _FOLD_COUNTS[key] = FoldCounts(outer, inner, tested)
+    while len(_FOLD_COUNTS) > _FOLD_COUNTS_SIZE:
+        _FOLD_COUNTS.popitem(last=False)
+    return _FOLD_COUNTS[key]
+
+
+#: :func:`fold_counts` of the group layouts seen last: a dataset's contexts usually share one
+#: (every object's trials in every context), so they cost one count, not one each.
+_FOLD_COUNTS: OrderedDict[tuple[Any, ...], FoldCounts] = OrderedDict()
+_FOLD_COUNTS_SIZE = 8
+
+
+def _counts_by_fold(labels: np.ndarray, codes: np.ndarray, n_folds: int, n_classes: int) -> np.ndarray:
+    """Rows of each (fold, class), shape (n_folds, n_classes)."""
+    flat = np.bincount(labels * n_classes + codes, minlength=n_folds * n_classes)
+    return flat.reshape(n_folds, n_classes)
+
+
+def _sum_by_label(labels: np.ndarray, counts: np.ndarray, n_labels: int) -> np.ndarray:
+    """The rows of ``counts`` (n_rows, n_classes) summed by their ``labels``, shape (n_labels, n_classes)."""
+    n_classes = counts.shape[1]
+    index = (labels[:, None] * n_classes + np.arange(n_classes)).ravel()
+    sums = np.bincount(index, weights=counts.ravel(), minlength=n_labels * n_classes)
+    return np.rint(sums).astype(np.int64).reshape(n_labels, n_classes)
+
+
+@dataclass(frozen=True)
+class PartCounts:
+    """Training parts summarised from their class counts (rows of :class:`FoldCounts`'s arrays).
+
+    Attributes
+    ----------
+    rows, classes, per_class : ndarray of int64, shape (n_parts,)
+        Each part's rows, classes present, and rows of its rarest present class (0: none present).
+    """
+
+    rows: np.ndarray
+    classes: np.ndarray
+    per_class: np.ndarray
+
+    @classmethod
+    def of(cls, counts: np.ndarray) -> PartCounts:
+        """Of ``counts``, shape (n_parts, n_classes)."""
+        present = counts > 0
+        rarest = np.where(present, counts, np.iinfo(np.int64).max).min(axis=1, initial=np.iinfo(np.int64).max)
+        return cls(counts.sum(axis=1), present.sum(axis=1), np.where(present.any(axis=1), rarest, 0))
 
 
 def select_rows(data: ContextData, rows: np.ndarray) -> ContextData:
