@@ -513,9 +513,7 @@ class Dataset:
         """
         if kind not in ("auto", "features", "streams", "labels"):
             raise InvalidOptionError("kind", kind, ("auto", "features", "streams", "labels"))
-        index, key = self._index, (behavior, modality)
-        if key not in index.contexts:
-            raise InvalidOptionError("context", f"{behavior}/{modality}", [f"{b}/{m}" for b, m in self.contexts()])
+        index, key = self._index, self._known_context(behavior, modality)
         feat_rows = [self._records[i] for i in index.features.get(key, ())]
         sig_rows = [self._records[i] for i in index.signals.get(key, ())]
         labels_only = kind == "labels"
@@ -551,10 +549,14 @@ class Dataset:
         kept: featurising a context one stream at a time this way needs memory for one
         stream, not for the context (:func:`~sensorimotor.tasks.context_models.context_features`).
         """
-        key = (behavior, modality)
-        if key not in self._index.contexts:
-            raise InvalidOptionError("context", f"{behavior}/{modality}", [f"{b}/{m}" for b, m in self.contexts()])
+        key = self._known_context(behavior, modality)
         return LazyStreams(self._source, [self._records[i].id for i in self._index.signals.get(key, ())], modality)
+
+    def _known_context(self, behavior: str, modality: str) -> Context:
+        """``(behavior, modality)``, or an :class:`InvalidOptionError` listing the contexts when it has no rows."""
+        if (behavior, modality) not in self._index.contexts:
+            raise InvalidOptionError("context", f"{behavior}/{modality}", [f"{b}/{m}" for b, m in self.contexts()])
+        return (behavior, modality)
 
     def property_values(self, name: str) -> dict[str, float | str | tuple[str, ...]]:
         """One property of every object that has it: numbers as floats (in the spec's unit)."""

@@ -138,11 +138,6 @@ def _fix(fix: Fix, dataset: Dataset, config: Any) -> str:
     return f"; {text}" if text else ""
 
 
-def context_holdings(dataset: Dataset) -> dict[Context, set[str]]:
-    """What each context of ``dataset`` holds: ``{"streams", "features"}`` or one of them."""
-    return dataset.context_holdings()
-
-
 def _holds(kinds: set[str] | None, holding: Holding) -> bool:
     if not kinds:
         return False
@@ -151,7 +146,7 @@ def _holds(kinds: set[str] | None, holding: Holding) -> bool:
 
 def contexts_holding(dataset: Dataset, holding: Holding) -> list[Context]:
     """The contexts of ``dataset`` that hold ``holding``, in :meth:`Dataset.contexts` order."""
-    kinds = context_holdings(dataset)
+    kinds = dataset.context_holdings()
     return [c for c in dataset.contexts() if _holds(kinds.get(c), holding)]
 
 
@@ -228,7 +223,7 @@ class SelectedContexts(Requirement):
     after_names: ClassVar[bool] = True
 
     def check(self, dataset: Dataset, config: Any) -> Problem | None:
-        kinds = context_holdings(dataset)
+        kinds = dataset.context_holdings()
         if any(_holds(kinds.get(c), self.holding) for c in self.select(dataset, config)):
             return None
         have = [context_name(c) for c in contexts_holding(dataset, self.holding)]
@@ -258,7 +253,7 @@ class ContextsHold(Requirement):
     fix: Fix = ""
 
     def check(self, dataset: Dataset, config: Any) -> Problem | None:
-        kinds = context_holdings(dataset)
+        kinds = dataset.context_holdings()
         wanted = list(dict.fromkeys(self.contexts(dataset, config)))
         absent = [c for c in wanted if c not in kinds]
         lacking = [c for c in wanted if c in kinds and not _holds(kinds[c], self.holding)]

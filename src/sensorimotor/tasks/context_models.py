@@ -257,16 +257,10 @@ def stream_features(samples: np.ndarray, rate: float | None, *, n_bins: int = 10
 
 def class_codes(data: ContextData, target: str) -> np.ndarray:
     """The context's ``target`` labels as integer codes, shape (n_rows,): a part's classes are then
-    counted by :func:`class_counts` in O(rows), not sorted as text."""
+    counted by :func:`fold_counts` in O(rows), not sorted as text."""
     labels = data.labels(target)  # type: ignore[arg-type]
     _, codes = np.unique(labels.astype(str), return_inverse=True)
     return codes
-
-
-def class_counts(codes: np.ndarray) -> np.ndarray:
-    """Rows of each class present among ``codes`` (a part of :func:`class_codes`)."""
-    counts = np.bincount(codes)
-    return counts[counts > 0]
 
 
 @dataclass(frozen=True)
