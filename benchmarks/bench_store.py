@@ -63,17 +63,19 @@ POOL = 64
 N_OBJECTS = 10
 
 
-def layout(n: int) -> tuple[int, int, int]:
+def layout(n: int, n_objects: int = N_OBJECTS) -> tuple[int, int, int]:
     """(objects, behaviours, trials) with objects x behaviours x trials = ``n`` (trials rounded down)."""
-    objects, behaviors = (N_OBJECTS, 5) if n >= 100 else (2, 2)
+    objects, behaviors = (n_objects, 5) if n >= 100 else (2, 2)
     return objects, behaviors, max(2, n // (objects * behaviors))
 
 
-def _interactions(n: int, seconds: float, seed: int) -> tuple[list[Any], list[str], Any]:
+def _interactions(
+    n: int, seconds: float, seed: int, n_objects: int = N_OBJECTS
+) -> tuple[list[Any], list[str], Any]:
     """The objects, behaviours and an iterator of the ``n`` interactions (drawn before the clock starts)."""
     from sensorimotor.data import Interaction, ObjectInfo, Signal
 
-    n_objects, n_behaviors, n_trials = layout(n)
+    n_objects, n_behaviors, n_trials = layout(n, n_objects)
     objects = [ObjectInfo(f"o{i}", f"c{i % 4}") for i in range(n_objects)]
     behaviors = [f"b{j}" for j in range(n_behaviors)]
     rng = np.random.default_rng(seed)
@@ -97,12 +99,12 @@ def _interactions(n: int, seconds: float, seed: int) -> tuple[list[Any], list[st
     return objects, behaviors, each()
 
 
-def write(root: Path, n: int, seconds: float, seed: int) -> tuple[float, int]:
+def write(root: Path, n: int, seconds: float, seed: int, n_objects: int = N_OBJECTS) -> tuple[float, int]:
     """Write the dataset of ``n`` interactions as an import does (``write_dataset``); (seconds, sample bytes)."""
     from sensorimotor.data import DatasetInfo
     from sensorimotor.data.store import write_dataset
 
-    objects, behaviors, interactions = _interactions(n, seconds, seed)
+    objects, behaviors, interactions = _interactions(n, seconds, seed, n_objects)
     written = [0]
 
     def counted() -> Any:
@@ -308,10 +310,25 @@ def measure(
 FEATURE_BEHAVIORS, FEATURE_DIM = 8, 32
 
 
+def write_feature_vectors(root: Path, name: str, n_objects: int, behaviors: list[str], interactions: Any) -> None:
+    """A dataset of one ``FEATURE_DIM``-D "haptic" vector per interaction, of objects ``o0``... in 20 categories."""
+    from sensorimotor.data import DatasetInfo, ModalitySpec, ObjectInfo
+    from sensorimotor.data.store import write_dataset
+
+    write_dataset(
+        root,
+        info=DatasetInfo(name=name),
+        objects=[ObjectInfo(f"o{k}", f"c{k % 20}") for k in range(n_objects)],
+        interactions=interactions,
+        modalities={"haptic": ModalitySpec("haptic", dimension=FEATURE_DIM)},
+        behaviors=behaviors,
+    )
+
+
 def measure_features(n: int, work: Path, *, seed: int) -> dict[str, Any]:
     """A features-only dataset of ``n`` interactions (one 32-D vector each, 8 behaviours), as an import writes it."""
-    from sensorimotor.data import DatasetInfo, Interaction, ModalitySpec, ObjectInfo
-    from sensorimotor.data.store import open_dataset, write_dataset
+    from sensorimotor.data import Interaction
+    from sensorimotor.data.store import open_dataset
 
     root = work / f"features{n}"
     n_objects = max(2, -(-n // (FEATURE_BEHAVIORS * 10)))  # 10 trials of each object in each behaviour
@@ -326,14 +343,7 @@ def measure_features(n: int, work: Path, *, seed: int) -> dict[str, Any]:
             yield Interaction(f"o{o}/b{b}/{t}", f"o{o}", behaviors[b], t, features={"haptic": pool[i % 4096] + o})
 
     t0 = time.perf_counter()
-    write_dataset(
-        root,
-        info=DatasetInfo(name=f"bench-features-{n}"),
-        objects=[ObjectInfo(f"o{k}", f"c{k % 20}") for k in range(n_objects)],
-        interactions=interactions(),
-        modalities={"haptic": ModalitySpec("haptic", dimension=FEATURE_DIM)},
-        behaviors=behaviors,
-    )
+    write_feature_vectors(root, f"bench-features-{n}", n_objects, behaviors, interactions())
     w_s = time.perf_counter() - t0
     _, entries = disk_usage(root)
     t0 = time.perf_counter()

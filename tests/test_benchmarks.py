@@ -22,6 +22,7 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
         "bench_encoder_decoder.py",
         "bench_rls.py",
         "bench_store.py",
+        "bench_recognition_scale.py",
     ],
 )
 def test_benchmark_smoke_run(script: str) -> None:

@@ -69,3 +69,65 @@ def test_a_context_of_streams_is_featurised_once_by_its_own_unit(
     other = UnitOutput({}, {"ids": featurise(ds, b, m).ids[::-1].astype(str), "X": featurise(ds, b, m).X})
     with pytest.raises(SensorimotorError, match=f"context {b}/{m}.*--fresh"):
         recognition.featurised_context(ds, b, m, other)
+
+
+def test_calibration_items_are_the_same_in_every_context_and_run() -> None:
+    import numpy as np
+
+    from sensorimotor.experiments.recognition import calibration_items
+
+    objects = np.array([f"o{i % 50}" for i in range(1000)], dtype=object)
+    trials = np.arange(1000) // 50
+    kept = calibration_items(objects, trials, 4)
+    assert 150 < kept.sum() < 350  # about 1 in 4
+    # The choice is the item's, not the row's: the same items in another order, the same answer.
+    order = np.random.default_rng(0).permutation(1000)
+    np.testing.assert_array_equal(calibration_items(objects[order], trials[order], 4), kept[order])
+    assert calibration_items(objects, trials, 1).all()
+
+
+def test_a_bounded_calibration_keeps_the_same_training_items_in_every_context(
+    dataset: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Beyond CALIBRATION_CELLS (items x classes), a fold unit keeps the out-of-fold outputs of
+    # 1 in `stride` training items, the same items in every context, so that they still fuse
+    # for the fold's temperature and stacked weights; test predictions are every item's.
+    import numpy as np
+
+    from sensorimotor.experiments import recognition
+    from sensorimotor.experiments.runner import CHECKPOINT_DIR, load_checkpoint
+
+    whole = _run(dataset, tmp_path / "whole", folds=3)
+    monkeypatch.setattr(recognition, "CALIBRATION_CELLS", 12)  # 24 rows x 4 objects: 1 in 8
+    bounded = _run(dataset, tmp_path / "bounded", folds=3)
+    assert bounded["accuracy_by_context"] == whole["accuracy_by_context"]
+    assert bounded["reliability_by_context"] == whole["reliability_by_context"]
+    assert np.isfinite(bounded["ece_all_behaviors"])
+    units = sorted((tmp_path / "bounded" / CHECKPOINT_DIR).glob("fold1-*.npz"))
+    assert len(units) > 1
+    items = set()
+    for path in units:
+        out = load_checkpoint(tmp_path / "bounded", path.stem)
+        assert out is not None and 0 < out.arrays["train_proba"].shape[0] < 16  # of 16 training rows
+        items.add(tuple(zip(out.arrays["train_objects"].tolist(), out.arrays["train_trials"].tolist(), strict=True)))
+    assert len(items) == 1
+
+
+def test_units_come_a_fold_at_a_time_each_followed_by_its_calibration(dataset: Path) -> None:
+    # A fold's calibration needs every context's unit of the fold: listed right after them,
+    # it runs (and the fold's outputs are let go) before the next fold's units are made.
+    from sensorimotor.data import open_dataset
+    from sensorimotor.experiments.recognition import RecognitionExperiment
+
+    exp = RecognitionExperiment()
+    ds = open_dataset(dataset)
+    config = exp.make_config({"target": "object", "folds": 3})
+    keys = [u.key for u in exp.units(ds, config)]
+    n_contexts = len(ds.contexts())
+    featurise = [k for k in keys if k.startswith("features-")]
+    assert keys[: len(featurise)] == featurise
+    rest = keys[len(featurise):]
+    assert len(rest) == 3 * (n_contexts + 1)
+    for k in range(3):
+        block = rest[k * (n_contexts + 1): (k + 1) * (n_contexts + 1)]
+        assert all(key.startswith(f"fold{k}-") for key in block[:-1]) and block[-1] == f"calibrate-fold{k}"

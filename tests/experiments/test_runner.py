@@ -337,6 +337,88 @@ def test_resumed_outputs_feed_the_units_that_need_them() -> None:
     assert calls == ["b0", "b1", "b2", "c"] and got["c"].values["v"] == 17.0
 
 
+def test_an_output_is_held_only_until_the_last_unit_that_needs_it_is_submitted() -> None:
+    # The scheduler hands each output to the units that need it, and then lets it go: a run's
+    # memory does not grow with its finished units' outputs.
+    import gc
+    import weakref
+
+    import numpy as np
+
+    from sensorimotor.experiments.base import UnitOutput
+    from sensorimotor.experiments.runner import _Deferred, _schedule
+
+    units = _toy_units()
+    alive: dict[str, weakref.ref] = {}
+    submitted: list[str] = []
+    gone_at: dict[str, int] = {}
+
+    def submit(u, inputs):
+        submitted.append(u.key)
+        gc.collect()
+        for key, ref in alive.items():
+            if ref() is None:
+                gone_at.setdefault(key, len(submitted))
+
+        def work():
+            array = np.full(3, _toy_value(u, inputs))
+            alive[u.key] = weakref.ref(array)
+            return u.key, UnitOutput({"v": float(array[0])}, {"x": array})
+
+        return _Deferred(work)
+
+    for _ in _schedule(units, {}, submit, lambda f: f[:1]):
+        pass  # the consumer (the runner) checkpoints each output and keeps none
+    # The a's are needed by the b's only (b0, b1 and b2 are submitted together, and run one
+    # at a time, each holding its inputs until it has run): every a is gone when c, which
+    # needs the b's alone, is submitted; before, the scheduler held every output to the end.
+    assert submitted[-1] == "c"
+    assert all(gone_at.get(f"a{i}", 99) <= len(submitted) for i in range(4)), gone_at
+
+
+def test_a_unit_is_sent_only_the_arrays_it_reads() -> None:
+    import numpy as np
+
+    from sensorimotor.experiments.base import Unit, UnitOutput
+    from sensorimotor.experiments.runner import _Deferred, _schedule
+
+    units = [Unit("a"), Unit("b", needs=("a",), reads=("small",)), Unit("c", needs=("a",))]
+    got: dict[str, dict] = {}
+
+    def submit(u, inputs):
+        got[u.key] = {n: (dict(o.values), sorted(o.arrays)) for n, o in inputs.items()}
+        arrays = {"small": np.zeros(2), "big": np.zeros(1000)} if u.key == "a" else {}
+        return _Deferred(lambda: (u.key, UnitOutput({"v": 1}, arrays)))
+
+    for _ in _schedule(units, {}, submit, lambda f: f[:1]):
+        pass
+    assert got["b"] == {"a": ({"v": 1}, ["small"])}  # every value, the arrays it reads
+    assert got["c"] == {"a": ({"v": 1}, ["big", "small"])}
+
+
+def test_checkpointed_outputs_keep_a_budget_and_read_the_rest_back(tmp_path: Path) -> None:
+    import numpy as np
+
+    from sensorimotor.experiments.base import UnitOutput
+    from sensorimotor.experiments.runner import CheckpointedOutputs, save_checkpoint
+
+    outputs = CheckpointedOutputs(tmp_path, budget=3 * 800)
+    for i in range(6):
+        out = UnitOutput({"i": i}, {"x": np.full(100, float(i))})  # 800 bytes
+        save_checkpoint(tmp_path, f"u{i}", out)
+        outputs.add(f"u{i}", out)
+    assert len(outputs._kept) == 3 and list(outputs) == [f"u{i}" for i in range(6)]
+    assert "u0" in outputs and "v" not in outputs and len(outputs._kept) == 3  # no read to answer `in`
+    assert outputs["u0"].values == {"i": 0} and outputs["u0"].arrays["x"][0] == 0.0  # read back
+    assert list(outputs._kept) == ["u4", "u5", "u0"]
+    assert next(iter(outputs.in_order([f"u{i}" for i in reversed(range(6))]))) == "u5"
+    (tmp_path / CHECKPOINT_DIR / "u1.npz").unlink()
+    with pytest.raises(SensorimotorError, match=r"u1\.npz: the checkpoint of finished unit 'u1' is gone"):
+        outputs["u1"]
+    with pytest.raises(KeyError):
+        outputs["v"]
+
+
 def test_a_need_that_is_not_listed_before_is_an_error() -> None:
     from sensorimotor.experiments.base import Unit
     from sensorimotor.experiments.runner import check_dependencies

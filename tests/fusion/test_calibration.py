@@ -70,3 +70,23 @@ def test_bad_input_is_refused() -> None:
         apply_temperature(np.zeros((2, 2)), 0.0)
     with pytest.raises(SensorimotorError, match="one shape"):
         reliability_bins(np.zeros(3), np.zeros(2, dtype=bool))
+
+
+def test_stacked_weights_favour_the_informative_context_and_leave_the_input_alone() -> None:
+    from sensorimotor.fusion.calibration import fit_stacked_weights
+
+    rng = np.random.default_rng(1)
+    n, k = 600, 4
+    y = rng.integers(0, k, size=n)
+    informative = np.full((n, k), 0.1 / (k - 1))
+    informative[np.arange(n), y] = 0.9
+    noise = softmax(rng.normal(size=(n, k)), axis=1)
+    with np.errstate(divide="ignore"):
+        L = np.log(np.stack([informative, noise]))
+    L[1, 0, 0] = -np.inf  # a floored zero
+    L[1, 1, :] = 0.0  # a context that did not see a row adds nothing
+    before = L.copy()
+    w = fit_stacked_weights(L, y)
+    assert w.shape == (2,) and w[0] > 1.0 > w[1] >= 0.0
+    np.testing.assert_array_equal(L, before)  # the caller's array is not changed
+    assert np.array_equal(fit_stacked_weights(L, y), w)  # and again, the same

@@ -80,21 +80,43 @@ def test_auto_hyperparameters_are_chosen_inside_the_training_rows() -> None:
 
 
 def test_auto_k_never_exceeds_an_inner_fold_and_the_best_is_chosen() -> None:
-    from sensorimotor.tasks.context_models import _most_accurate
+    from sensorimotor.tasks.context_models import _InnerOutputs, _most_accurate
 
     ds, data = _data()
     classes = np.array(sorted(ds.object_names), dtype=object)
     res = run_context_fold(data, target="object", fold=0, classes=classes, classifier="knn",
                            classifier_params={"k": "auto"}, seed=0)  # fmt: skip
     assert res.selected["k"] <= 18  # 9 objects x 2 trials in the smallest inner training fold
-    y = np.array(["a", "b", "a"], dtype=object)
     good = np.array([[0.9, 0.1], [0.6, 0.4], [0.6, 0.4]])  # two of three right
     sure = np.array([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0]])  # the same two, the wrong one certain
     wrong = good[:, ::-1]
-    classes = np.array(["a", "b"], dtype=object)
-    assert _most_accurate([wrong, good], y, classes) == 1
-    assert _most_accurate([sure, good], y, classes) == 1  # a tie in accuracy: the lower log-loss
-    assert _most_accurate([good, good], y, classes) == 0  # then the first
+    truth = np.array([0, 1, 0])  # the codes of y in classes ("a", "b")
+
+    def outputs(p: np.ndarray) -> _InnerOutputs:
+        return _InnerOutputs(p.argmax(axis=1), p[np.arange(3), truth], p)
+
+    assert _most_accurate([outputs(wrong), outputs(good)], truth) == 1
+    assert _most_accurate([outputs(sure), outputs(good)], truth) == 1  # a tie in accuracy: the lower log-loss
+    assert _most_accurate([outputs(good), outputs(good)], truth) == 0  # then the first
+
+
+@pytest.mark.parametrize(("classifier", "params"), [("logreg", {"C": "auto"}), ("knn", {"k": 3})])
+def test_kept_rows_hold_the_same_outputs_and_change_no_choice(classifier: str, params: dict) -> None:
+    # keep bounds which training rows' out-of-fold outputs are returned: they are those rows'
+    # outputs of the full run, and the selection, reliability and test outputs are unchanged.
+    ds, data = _data()
+    classes = np.array(sorted(ds.object_names), dtype=object)
+    kwargs = dict(target="object", fold=2, classes=classes, classifier=classifier, classifier_params=params, seed=0)
+    full = run_context_fold(data, **kwargs)
+    keep = np.arange(data.X.shape[0]) % 3 == 1
+    part = run_context_fold(data, keep=keep, **kwargs)
+    assert part.selected == full.selected and part.reliability == full.reliability
+    np.testing.assert_array_equal(part.proba, full.proba)
+    np.testing.assert_array_equal(part.train_rows, full.train_rows[keep[full.train_rows]])
+    assert 0 < part.train_rows.size < full.train_rows.size
+    np.testing.assert_array_equal(part.oof_proba, full.oof_proba[keep[full.train_rows]])
+    none = run_context_fold(data, keep=np.zeros_like(keep), **kwargs)
+    assert none.oof_proba.shape == (0, classes.shape[0]) and none.reliability == full.reliability
 
 
 def test_stream_features_hold_one_stream_at_a_time(tmp_path, monkeypatch) -> None:

@@ -39,11 +39,15 @@ class Unit:
     needs : tuple of str
         Keys of the units whose outputs this one takes (as ``inputs`` of
         :meth:`Experiment.run_unit`); they run first.
+    reads : tuple of str or None
+        The arrays of those outputs this one reads (None: all): the others are not sent to
+        it, nor held for it.
     """
 
     key: str
     params: Mapping[str, Any] = field(default_factory=dict)
     needs: tuple[str, ...] = ()
+    reads: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)

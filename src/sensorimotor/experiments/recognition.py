@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import inspect
 import sys
+import zlib
 from collections import OrderedDict
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -149,6 +150,48 @@ def _classes(dataset: Dataset, target: str) -> np.ndarray:
     if target == "object":
         return np.array(sorted(dataset.object_names), dtype=object)
     return np.array(sorted(dataset.categories), dtype=object)
+
+
+#: The most out-of-fold training probabilities (items x classes) a fold unit keeps for its
+#: fold's calibration and stacked weights: 1 Mi cells, 8 MB a context (262 items of 4,000
+#: classes, 10,485 of 100). A temperature (one number) and a weight per context need no
+#: more; beyond it, training outputs would grow as rows x classes in every unit, its
+#: checkpoint and the calibration unit (1.15 GB a unit at 200,000 vectors of 4,000 objects).
+CALIBRATION_CELLS = 1 << 20
+
+
+def calibration_stride(dataset: Dataset, target: str, contexts: Sequence[tuple[str, str]]) -> int:
+    """1 in how many training items :func:`calibration_items` keeps: 1 (all) unless items x classes exceed the bound.
+
+    The items are counted in the largest context, so that every context keeps the same share.
+    """
+    if not contexts:
+        return 1
+    rows = max(dataset.context(b, m, kind="labels").objects.shape[0] for b, m in contexts)
+    cells = rows * _classes(dataset, target).shape[0]
+    return max(1, -(-cells // CALIBRATION_CELLS))
+
+
+def calibration_items(objects: np.ndarray, trials: np.ndarray, stride: int) -> np.ndarray:
+    """Which rows' items (object, trial) calibrate: 1 in ``stride`` of them, by a hash of the item, not of the context.
+
+    Every context keeps the same items (so they fuse), and a rerun the same (no draw).
+
+    Parameters
+    ----------
+    objects, trials : ndarray of shape (n_rows,)
+    stride : int
+        >= 1; 1 keeps every row.
+
+    Returns
+    -------
+    ndarray of bool, shape (n_rows,)
+    """
+    if stride <= 1:
+        return np.ones(objects.shape[0], dtype=bool)
+    hashes = np.array([zlib.crc32(f"{o}\x00{int(t)}".encode()) for o, t in zip(objects, trials, strict=True)],
+                      dtype=np.int64)  # fmt: skip
+    return hashes % stride == 0
 
 
 def svm_calibration_folds() -> int:
@@ -374,21 +417,31 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
     def units(self, dataset: Dataset, config: RecognitionConfig) -> list[Unit]:
         # A context of streams is featurised once, by a unit of its own that its folds need: on
         # any backend each stream is read and featurised once, not once per worker.
+        # The folds come a fold at a time, each followed by its calibration (which needs every
+        # context's unit of the fold): a fold's outputs are then let go before the next
+        # fold's are made, rather than all held until the last context is done.
         featurise: list[Unit] = []
-        out = []
-        for b, m in self._contexts(dataset, config):
-            needs: tuple[str, ...] = ()
+        contexts = self._contexts(dataset, config)
+        stride = calibration_stride(dataset, config.target, contexts)
+        bounded = {"calibration_stride": stride} if stride > 1 else {}
+        needs: dict[tuple[str, str], tuple[str, ...]] = {}
+        n_folds = {}
+        for b, m in contexts:
+            needs[(b, m)] = ()
             if not dataset.modality_specs[m].has_features:
                 featurise.append(Unit(f"features-{b}-{m}", {"featurise": True, "behavior": b, "modality": m}))
-                needs = (featurise[-1].key,)
-            for k in range(self._n_folds(dataset, config, (b, m))):
-                out.append(Unit(f"fold{k}-{b}-{m}", {"fold": k, "behavior": b, "modality": m}, needs=needs))
-        if out:  # each fold's calibration and stacked weights, from its context units' training outputs
-            folds = sorted({int(u.params["fold"]) for u in out})
-            out += [
-                Unit(f"calibrate-fold{k}", {"calibrate": k}, needs=tuple(u.key for u in out if u.params["fold"] == k))
-                for k in folds
+                needs[(b, m)] = (featurise[-1].key,)
+            n_folds[(b, m)] = self._n_folds(dataset, config, (b, m))
+        out = []
+        for k in range(max(n_folds.values(), default=0)):
+            fold = [
+                Unit(f"fold{k}-{b}-{m}", {"fold": k, "behavior": b, "modality": m} | bounded, needs=needs[(b, m)])
+                for b, m in contexts
+                if k < n_folds[(b, m)]
             ]
+            # the fold's calibration and stacked weights, from its context units' training outputs
+            needed = tuple(u.key for u in fold)
+            out += [*fold, Unit(f"calibrate-fold{k}", {"calibrate": k}, needs=needed, reads=TRAINING_ARRAYS)]
         return featurise + out
 
     def run_unit(
@@ -412,6 +465,7 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
         data, _ = fold_features(data, rate=dataset.modality_specs[m].rate, train_rows=train, seed=seed)
         classes = _classes(dataset, config.target)
         params = {"C": config.C} if config.classifier in ("svm", "logreg") else {"k": config.k}
+        stride = int(unit.params.get("calibration_stride", 1))
         res = run_context_fold(
             data,
             target=config.target,
@@ -421,6 +475,7 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
             classifier_params=params,
             seed=seed,
             splitter=splitter,
+            keep=None if stride == 1 else calibration_items(data.objects, data.trials, stride),
         )
         truth = data.labels(config.target)[res.test_rows]  # type: ignore[arg-type]
         return UnitOutput(
@@ -450,7 +505,9 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
         The contexts' out-of-fold outputs of the fold's training items (each from a model that
         did not see the item) are fused by every rule, as the test items will be, and a
         temperature is fitted to them (:func:`~sensorimotor.fusion.calibration.fit_temperature`):
-        no test item takes part.
+        no test item takes part. On a dataset of more items x classes than
+        :data:`CALIBRATION_CELLS`, the items are those of :func:`calibration_items`, the same in
+        every context.
         """
         classes = _classes(dataset, config.target)
         code = {c: i for i, c in enumerate(classes.tolist())}
@@ -483,56 +540,69 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
         self, dataset: Dataset, config: RecognitionConfig, outputs: Mapping[str, UnitOutput]
     ) -> Summary[RecognitionMetrics]:
         # Fusion here only combines the units' probabilities with their reliabilities and
-        # applies the calibration units' temperatures (no fitting).
+        # applies the calibration units' temperatures (no fitting). A fold at a time: each
+        # unit's output is read once, and only one fold's probabilities are held.
         classes = _classes(dataset, config.target)
         units = [u for u in self.units(dataset, config) if "fold" in u.params]
         folds = sorted({int(u.params["fold"]) for u in units})
         contexts = self._contexts(dataset, config)
-        by_unit = {(int(u.params["fold"]), u.params["behavior"], u.params["modality"]): outputs[u.key] for u in units}
         groups = _groups(contexts)
-        truth_of = _truth_by_item({u.key: outputs[u.key] for u in units})
         temperatures: dict[int, Any] = {
             k: outputs[f"calibrate-fold{k}"].values["temperature"] if config.calibration == "temperature" else {}
             for k in folds
         }
         stacked = {k: outputs[f"calibrate-fold{k}"].values["stacked"] for k in folds}
 
+        def key_of(u: Unit) -> tuple[int, str, str]:
+            return int(u.params["fold"]), str(u.params["behavior"]), str(u.params["modality"])
+
         rows: dict[str, list[Any]] = {k: [] for k in PREDICTION_COLUMNS}
-        by_rule: dict[str, RuleAccuracy] = {}
-        calibration: dict[str, RuleCalibration] = {}
-        for rule in RULES:
-            fused = _fused_folds(by_unit, groups, folds, rule=rule, classes=classes, truth_of=truth_of,
-                                 temperatures=temperatures, stacked=stacked)  # fmt: skip
-            if rule == config.fusion:
-                for (k, g), (items, truth, proba, _) in fused.items():
+        context_rows: dict[str, list[Any]] = {k: [] for k in PREDICTION_COLUMNS}
+        values: dict[tuple[int, str, str], Mapping[str, Any]] = {}
+        per_group: dict[str, dict[str, list[float]]] = {rule: {g: [] for g in groups} for rule in RULES}
+        answers: dict[str, _Answers] = {rule: _Answers() for rule in RULES}
+        for k in folds:
+            by_unit = {key_of(u): outputs[u.key] for u in units if u.params["fold"] == k}
+            values.update({key: out.values for key, out in by_unit.items()})
+            truth_of = _truth_by_item(by_unit.values())
+            for rule in RULES:  # a group's fusion at a time
+                for (_, g), fused in _fused_folds(by_unit, groups, [k], rule=rule, classes=classes, truth_of=truth_of,
+                                                  temperatures=temperatures, stacked=stacked):  # fmt: skip
+                    items, truth, proba, _ = fused
                     predicted = classes[proba.argmax(axis=1)]
-                    for (o, t), y, p, conf in zip(items, truth, predicted, proba.max(axis=1), strict=True):
-                        _add_row(rows, (rule, g, k, o, t, y, p, float(conf)))
-            per_group: dict[str, list[float]] = {g: [] for g in groups}
-            for (_, g), (_, truth, proba, _) in fused.items():
-                per_group[g].append(accuracy(truth, classes[proba.argmax(axis=1)]))
-            by_rule[rule] = {
-                "by_behavior": {g: Spread.json_of(v) for g, v in per_group.items() if g != "all"},
-                "all_behaviors": Spread.json_of(per_group["all"]),
+                    if rule == config.fusion:
+                        for (o, t), y, p, conf in zip(items, truth, predicted, proba.max(axis=1), strict=True):
+                            _add_row(rows, (rule, g, k, o, t, y, p, float(conf)))
+                    per_group[rule][g].append(accuracy(truth, predicted))
+                    if g == "all":
+                        answers[rule].add(fused, classes)
+            # Per-context rows too, so every prediction can be inspected.
+            _add_context_rows(context_rows, by_unit, classes)
+        for col, column in context_rows.items():
+            rows[col] += column
+        by_rule: dict[str, RuleAccuracy] = {
+            rule: {
+                "by_behavior": {g: Spread.json_of(v) for g, v in per_group[rule].items() if g != "all"},
+                "all_behaviors": Spread.json_of(per_group[rule]["all"]),
             }
-            calibration[rule] = _calibration_metrics(fused, classes, folds, temperatures, rule)
-        # Per-context rows too, so every prediction can be inspected.
-        _add_context_rows(rows, by_unit, classes)
+            for rule in RULES
+        }
+        calibration = {rule: answers[rule].metrics(folds, temperatures, rule) for rule in RULES}
         primary = by_rule[config.fusion]
         metrics: RecognitionMetrics = {
             "target": config.target,
             "chance": 1.0 / len(classes),
             "n_classes": len(classes),
             "n_folds": len(folds),
-            "accuracy_by_context": _spread_by_context(by_unit, contexts, folds, "accuracy"),
-            "reliability_by_context": _spread_by_context(by_unit, contexts, folds, "reliability"),
+            "accuracy_by_context": _spread_by_context(values, contexts, folds, "accuracy"),
+            "reliability_by_context": _spread_by_context(values, contexts, folds, "reliability"),
             "accuracy_by_behavior": primary["by_behavior"],
             "accuracy_all_behaviors": primary["all_behaviors"],
             "accuracy_by_rule": by_rule,
             "calibration": config.calibration,
             "ece_all_behaviors": calibration[config.fusion]["ece"],
             "calibration_by_rule": calibration,
-            "selected_params": selected_params({u.key: outputs[u.key] for u in units}),
+            "selected_params": selected_params({u.key: UnitOutput(values[key_of(u)], {}) for u in units}),
         }
         return Summary(metrics=metrics, predictions={k: np.asarray(v, dtype=object) for k, v in rows.items()})
 
@@ -574,19 +644,22 @@ ByUnit = Mapping[tuple[int, str, str], UnitOutput]
 
 
 def _spread_by_context(
-    by_unit: ByUnit, contexts: Sequence[tuple[str, str]], folds: Sequence[int], value: str
+    values: Mapping[tuple[int, str, str], Mapping[str, Any]],
+    contexts: Sequence[tuple[str, str]],
+    folds: Sequence[int],
+    value: str,
 ) -> dict[str, SpreadJSON]:
-    """``value`` (accuracy or reliability) of each context over its folds."""
+    """``value`` (accuracy or reliability) of each context over its folds, from the units' values by (fold, context)."""
     return {
-        f"{b}/{m}": Spread.json_of(by_unit[(k, b, m)].values[value] for k in folds if (k, b, m) in by_unit)
+        f"{b}/{m}": Spread.json_of(values[(k, b, m)][value] for k in folds if (k, b, m) in values)
         for b, m in contexts
     }
 
 
-def _truth_by_item(outputs: Mapping[str, UnitOutput]) -> dict[tuple[str, int], str]:
-    """The true label of every tested (object, trial)."""
+def _truth_by_item(outputs: Iterable[UnitOutput]) -> dict[tuple[str, int], str]:
+    """The true label of every (object, trial) the units tested."""
     truth_of: dict[tuple[str, int], str] = {}
-    for out in outputs.values():
+    for out in outputs:
         for o, t, y in zip(out.arrays["objects"], out.arrays["trials"], out.arrays["truth"], strict=True):
             truth_of[(str(o), int(t))] = str(y)
     return truth_of
@@ -614,14 +687,13 @@ def _fused_folds(
     truth_of: Mapping[tuple[str, int], str],
     temperatures: Mapping[int, Mapping[str, Mapping[str, float]]],
     stacked: Mapping[int, Mapping[str, Mapping[str, float]]],
-) -> dict[tuple[int, str], FusedFold]:
-    """``rule``'s fusion of each group's contexts in each fold that has a prediction.
+) -> Iterator[tuple[tuple[int, str], FusedFold]]:
+    """``rule``'s fusion of each group's contexts in each fold with a prediction, keyed (fold, group), one at a time.
 
     A fold's calibration temperature of the rule and group (none: 1) divides the fused
     log-probabilities; the arg-max, so the accuracy, is the uncalibrated one's. ``stacked``
     is the weighted product with the fold's learnt weights (calibrated by their scale).
     """
-    out: dict[tuple[int, str], FusedFold] = {}
     for k in folds:
         for g, ctxs in groups.items():
             parts = [_fusion_part(by_unit[(k, b, m)]) for b, m in ctxs if (k, b, m) in by_unit]
@@ -632,48 +704,57 @@ def _fused_folds(
                 parts = [(keys, p, weights.get(f"{b}/{m}", 0.0)) for (keys, p, _), (b, m) in
                          zip(parts, [c for c in ctxs if (k, *c) in by_unit], strict=True)]  # fmt: skip
                 items, fused = fuse_items(parts, rule="weighted-product", classes=classes)
-                out[(k, g)] = (items, [truth_of[i] for i in items], fused, fused)
+                yield (k, g), (items, [truth_of[i] for i in items], fused, fused)
                 continue
             items, fused = fuse_items(parts, rule=rule, classes=classes)
             temperature = float(temperatures.get(k, {}).get(rule, {}).get(g, 1.0))
             calibrated = fused if temperature == 1.0 else apply_temperature(np.log(np.clip(fused, 1e-12, 1.0)),
                                                                             temperature)  # fmt: skip
-            out[(k, g)] = (items, [truth_of[i] for i in items], calibrated, fused)
-    return out
+            yield (k, g), (items, [truth_of[i] for i in items], calibrated, fused)
 
 
-def _calibration_metrics(
-    fused: Mapping[tuple[int, str], FusedFold],
-    classes: np.ndarray,
-    folds: Sequence[int],
-    temperatures: Mapping[int, Mapping[str, Mapping[str, float]]],
-    rule: str,
-) -> RuleCalibration:
-    """ECE and reliability bins of the all-contexts posterior, calibrated and as fused, over every test item."""
-    parts = [fused[(k, "all")] for k in folds if (k, "all") in fused]
-    truth = np.concatenate([np.asarray(t, dtype=object) for _, t, _, _ in parts])
-    ece, confidence, bins = _posterior_calibration(np.concatenate([p[2] for p in parts]), classes, truth)
-    raw_ece, raw_confidence, raw_bins = _posterior_calibration(np.concatenate([p[3] for p in parts]), classes, truth)
-    return {
-        "ece": ece,
-        "mean_confidence": confidence,
-        "bins": bins,
-        "uncalibrated_ece": raw_ece,
-        "uncalibrated_mean_confidence": raw_confidence,
-        "uncalibrated_bins": raw_bins,
-        "accuracy": float(np.mean(classes[np.concatenate([p[2] for p in parts]).argmax(axis=1)] == truth)),
-        "temperature": Spread.json_of(
-            float(temperatures[k].get(rule, {}).get("all", 1.0)) if temperatures.get(k) else 1.0 for k in folds
-        ),
-    }
+class _Answers:
+    """The all-contexts posterior's answers over the folds, calibrated and as fused (what its calibration reads)."""
+
+    def __init__(self) -> None:
+        self.confidence: list[np.ndarray] = []
+        self.correct: list[np.ndarray] = []
+        self.raw_confidence: list[np.ndarray] = []
+        self.raw_correct: list[np.ndarray] = []
+
+    def add(self, fused: FusedFold, classes: np.ndarray) -> None:
+        """A fold's fused ``"all"`` group."""
+        _, truth, calibrated, raw = fused
+        labels = np.asarray(truth, dtype=object)
+        for proba, confidence, correct in ((calibrated, self.confidence, self.correct),
+                                           (raw, self.raw_confidence, self.raw_correct)):  # fmt: skip
+            confidence.append(proba.max(axis=1))
+            correct.append(classes[proba.argmax(axis=1)] == labels)
+
+    def metrics(
+        self, folds: Sequence[int], temperatures: Mapping[int, Mapping[str, Mapping[str, float]]], rule: str
+    ) -> RuleCalibration:
+        """ECE and reliability bins of the all-contexts posterior, calibrated and as fused, over every test item."""
+        ece, confidence, bins = _posterior_calibration(np.concatenate(self.confidence), np.concatenate(self.correct))
+        raw_ece, raw_confidence, raw_bins = _posterior_calibration(
+            np.concatenate(self.raw_confidence), np.concatenate(self.raw_correct)
+        )
+        return {
+            "ece": ece,
+            "mean_confidence": confidence,
+            "bins": bins,
+            "uncalibrated_ece": raw_ece,
+            "uncalibrated_mean_confidence": raw_confidence,
+            "uncalibrated_bins": raw_bins,
+            "accuracy": float(np.mean(np.concatenate(self.correct))),
+            "temperature": Spread.json_of(
+                float(temperatures[k].get(rule, {}).get("all", 1.0)) if temperatures.get(k) else 1.0 for k in folds
+            ),
+        }
 
 
-def _posterior_calibration(
-    proba: np.ndarray, classes: np.ndarray, truth: np.ndarray
-) -> tuple[float, float, ReliabilityRecord]:
-    """The ECE, mean confidence and reliability bins of the answers of ``proba`` (n_items, n_classes)."""
-    conf = proba.max(axis=1)
-    correct = classes[proba.argmax(axis=1)] == truth
+def _posterior_calibration(conf: np.ndarray, correct: np.ndarray) -> tuple[float, float, ReliabilityRecord]:
+    """The ECE, mean confidence and reliability bins of answers of confidence ``conf`` (n_items,), right or not."""
     return expected_calibration_error(conf, correct), float(conf.mean()), reliability_record(conf, correct)
 
 
@@ -689,6 +770,10 @@ def selected_params(outputs: Mapping[str, UnitOutput]) -> dict[str, dict[str, di
             fold = key.partition("-")[0]
             out.setdefault(f"{o.values['behavior']}/{o.values['modality']}", {})[fold] = dict(o.values["selected"])
     return out
+
+
+#: The arrays of a fold unit's output that its fold's calibration reads (the test items' are not sent).
+TRAINING_ARRAYS = ("train_objects", "train_trials", "train_proba")
 
 
 def _training_part(out: UnitOutput) -> tuple[list[tuple[str, int]], np.ndarray, float]:

@@ -31,6 +31,7 @@ import socket
 import time
 import warnings
 import zipfile
+from collections import Counter, OrderedDict
 from collections.abc import Callable, Generator, Iterable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -182,6 +183,72 @@ def load_checkpoint(out: Path, key: str) -> UnitOutput | None:
     return UnitOutput(values, arrays)
 
 
+#: The bytes of unit outputs a run keeps in memory once they are checkpointed (the last
+#: used); the others are read back from their checkpoints when asked for, so a run's
+#: memory does not grow with its units' outputs.
+KEPT_OUTPUT_BYTES = 64 << 20
+
+
+class CheckpointedOutputs(Mapping[str, UnitOutput]):
+    """A run's finished units' outputs: kept in memory up to ``budget`` bytes (the last used), else read from ``out``.
+
+    Every output added must already be checkpointed in ``out`` (:func:`save_checkpoint`).
+    """
+
+    def __init__(self, out: Path, budget: int = KEPT_OUTPUT_BYTES) -> None:
+        self._out = out
+        self._budget = budget
+        self._keys: dict[str, None] = {}
+        self._kept: OrderedDict[str, tuple[UnitOutput, int]] = OrderedDict()
+        self._bytes = 0
+
+    def add(self, key: str, output: UnitOutput) -> None:
+        self._keys[key] = None
+        self._keep(key, output)
+
+    def in_order(self, keys: Iterable[str]) -> CheckpointedOutputs:
+        """These outputs, iterated in the order of ``keys`` (every one of them added)."""
+        keys = list(keys)
+        missing = [k for k in keys if k not in self._keys]
+        if missing:
+            raise SensorimotorError(f"units {missing} have no output")
+        self._keys = dict.fromkeys(keys)
+        return self
+
+    def _keep(self, key: str, output: UnitOutput) -> None:
+        if key in self._kept:
+            self._bytes -= self._kept.pop(key)[1]
+        size = sum(int(np.asarray(a).nbytes) for a in output.arrays.values())
+        self._kept[key] = (output, size)
+        self._bytes += size
+        while self._bytes > self._budget and len(self._kept) > 1:
+            self._bytes -= self._kept.popitem(last=False)[1][1]
+
+    def __getitem__(self, key: str) -> UnitOutput:
+        if key not in self._keys:
+            raise KeyError(key)
+        if key in self._kept:
+            self._kept.move_to_end(key)
+            return self._kept[key][0]
+        output = load_checkpoint(self._out, key)
+        if output is None:
+            raise SensorimotorError(
+                f"{_checkpoint_path(self._out, key)}: the checkpoint of finished unit {key!r} is gone or damaged; "
+                "rerun to recompute it"
+            )
+        self._keep(key, output)
+        return output
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._keys
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._keys)
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+
 #: What each kind of output directory is called in an error, and the file that says it is ours.
 OUTPUT_KINDS: dict[str, tuple[str, str]] = {
     "run": ("run", RUN_FILE),
@@ -330,23 +397,40 @@ def _schedule(
     """Run ``todo`` as their needs finish: submit each unit once its inputs exist, yield outputs as they come.
 
     ``done`` holds the outputs already there (checkpoints); ``submit`` starts a unit and returns a
-    future; ``wait_any`` returns the finished ones among the futures it is given.
+    future; ``wait_any`` returns the finished ones among the futures it is given. An output is
+    held here only until the last unit that needs it has been submitted.
     """
-    known = dict(done)
+    finished = set(done)
+    needed = Counter(n for u in todo for n in u.needs)
+    known: dict[str, UnitOutput] = {}
     waiting = list(todo)
     pending: dict[Any, Unit] = {}
     while waiting or pending:
-        ready = [u for u in waiting if all(n in known for n in u.needs)]
+        ready = [u for u in waiting if all(n in finished for n in u.needs)]
         for u in ready:
-            pending[submit(u, {n: known[n] for n in u.needs})] = u
-        waiting = [u for u in waiting if not all(n in known for n in u.needs)]
+            pending[submit(u, {n: _read_by(u, known[n] if n in known else done[n]) for n in u.needs})] = u
+            for n in u.needs:
+                needed[n] -= 1
+                if not needed[n]:
+                    known.pop(n, None)
+        waiting = [u for u in waiting if not all(n in finished for n in u.needs)]
         if not pending:  # check_dependencies rules this out; never wait forever
             raise SensorimotorError(f"units {[u.key for u in waiting]} need units that never finish")
         for fut in wait_any(list(pending)):
             pending.pop(fut)
             key, output = fut.result()
-            known[key] = output
+            del fut  # a unit run here (_Deferred) holds its inputs
+            finished.add(key)
+            if needed[key]:
+                known[key] = output
             yield key, output
+
+
+def _read_by(unit: Unit, output: UnitOutput) -> UnitOutput:
+    """``output`` as ``unit`` takes it: the arrays it reads (:attr:`Unit.reads`), with every value."""
+    if unit.reads is None:
+        return output
+    return UnitOutput(output.values, {k: a for k, a in output.arrays.items() if k in unit.reads})
 
 
 class _Deferred:
@@ -701,11 +785,11 @@ def run_experiment(
     check_dependencies(units)
     started = _dt.datetime.now(_dt.UTC)
     t0 = time.perf_counter()
-    outputs: dict[str, UnitOutput] = {}
+    outputs = CheckpointedOutputs(out_dir)
     for u in units:
         done = load_checkpoint(out_dir, u.key)
         if done is not None:
-            outputs[u.key] = done
+            outputs.add(u.key, done)
     resumed = len(outputs)
     todo = [u for u in units if u.key not in outputs]
     args = (name, str(data_path), config, int(seed))
@@ -723,9 +807,9 @@ def run_experiment(
         with contextlib.closing(stream):
             for key, output in progress_bar(stream, total=len(todo), desc=desc, enabled=show_progress):
                 save_checkpoint(out_dir, key, output)
-                outputs[key] = output
+                outputs.add(key, output)
 
-    summary = experiment.summarize(dataset, typed, {k: outputs[k] for k in keys})
+    summary = experiment.summarize(dataset, typed, outputs.in_order(keys))
     if summary.predictions:
         table = pa.table({k: pa.array(np.asarray(v).tolist()) for k, v in summary.predictions.items()})
         with atomic_open(out_dir / PREDICTIONS_FILE) as f:

@@ -126,7 +126,7 @@ def fit_stacked_weights(log_probas: np.ndarray, truth: np.ndarray, *, start: np.
     ndarray of shape (n_contexts,)
         ``start`` (or ones) when there are no rows.
     """
-    L = np.asarray(log_probas, dtype=np.float64)
+    L = np.array(log_probas, dtype=np.float64)  # a copy of our own, changed in place below
     if L.ndim != 3:
         raise SensorimotorError(f"calibration: expected log-probabilities (n_contexts, n, n_classes), got {L.shape}")
     z0 = np.ones(L.shape[0]) if start is None else np.asarray(start, dtype=np.float64)
@@ -134,8 +134,11 @@ def fit_stacked_weights(log_probas: np.ndarray, truth: np.ndarray, *, start: np.
     n = y.shape[0]
     if n == 0 or L.shape[0] == 0:
         return z0.copy()
-    L = np.where(np.isfinite(L), L, np.nan)
-    L = np.nan_to_num(L - np.nanmax(L, axis=2, keepdims=True), nan=0.0, neginf=np.log(1e-12))
+    # In place (one array of contexts x rows x classes, not four): non-finite entries to NaN,
+    # each row's finite maximum subtracted, then NaN to 0 and -inf to log(1e-12).
+    L[~np.isfinite(L)] = np.nan
+    L -= np.nanmax(L, axis=2, keepdims=True)
+    np.nan_to_num(L, copy=False, nan=0.0, neginf=np.log(1e-12))
     rows = np.arange(n)
     at_truth = L[:, rows, y]  # (C, n)
     ridge = 1.0 / n

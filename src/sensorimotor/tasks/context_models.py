@@ -405,8 +405,8 @@ class ContextFold:
 
     test_rows: np.ndarray  # indices into the context's rows
     proba: np.ndarray  # (n_test, n_classes)
-    train_rows: np.ndarray
-    oof_proba: np.ndarray  # (n_train, n_classes), NaN when no inner CV was possible
+    train_rows: np.ndarray  # the training rows whose out-of-fold outputs oof_proba holds (all unless kept)
+    oof_proba: np.ndarray  # (n_train_rows, n_classes), NaN when no inner CV was possible
     reliability: float  # inner-CV accuracy (NaN when no inner CV was possible)
     selected: Mapping[str, Any] = field(default_factory=dict)  # the "auto" hyperparameters' chosen values
 
@@ -421,6 +421,7 @@ def run_context_fold(
     classifier_params: Mapping[str, Any],
     seed: int,
     splitter: Splitter | None = None,
+    keep: np.ndarray | None = None,
 ) -> ContextFold:
     """Train on every fold but ``fold`` of the protocol, predict it, and estimate reliability.
 
@@ -428,6 +429,9 @@ def run_context_fold(
     inside the training rows (for category recognition: object folds of the training
     objects), so no test row influences it. ``splitter`` replaces the protocol's own
     (:func:`protocol_splitter`), outside and inside, for example with a fixed number of folds.
+    ``keep`` (boolean, one per row of ``data``) bounds which training rows' out-of-fold
+    probabilities are returned (``train_rows`` are then those rows); the reliability and any
+    selection still use every training row. None: every training row's.
     """
     if data.X is None:
         raise SensorimotorError(f"context {data.behavior}/{data.modality} has no feature matrix")
@@ -437,6 +441,7 @@ def run_context_fold(
         )
     splitter = splitter or protocol_splitter(target)
     train, test = fold_rows(data, splitter, fold)
+    kept = None if keep is None else np.asarray(keep, dtype=bool)[train]
     fitted = fit_context(
         select_rows(data, train),
         target=target,
@@ -445,9 +450,11 @@ def run_context_fold(
         classifier_params=classifier_params,
         seed=seed,
         splitter=splitter,
+        keep=kept,
     )
     proba = _aligned_proba(fitted.model, data.X[test], classes)
-    return ContextFold(test, proba, train, fitted.oof_proba, fitted.reliability, fitted.selected)
+    train_rows = train if kept is None else train[kept]
+    return ContextFold(test, proba, train_rows, fitted.oof_proba, fitted.reliability, fitted.selected)
 
 
 @dataclass(frozen=True)
@@ -455,7 +462,7 @@ class FittedContext:
     """One context's classifier fitted on its training rows, with their out-of-fold outputs."""
 
     model: Any  # the fitted pipeline (models.classifiers.make_classifier)
-    oof_proba: np.ndarray  # (n_rows, n_classes), NaN when no inner CV was possible
+    oof_proba: np.ndarray  # (n_kept_rows, n_classes), NaN when no inner CV was possible
     reliability: float  # accuracy of those outputs (NaN when no inner CV was possible)
     selected: Mapping[str, Any] = field(default_factory=dict)  # the "auto" hyperparameters' chosen values
 
@@ -469,6 +476,7 @@ def fit_context(
     classifier_params: Mapping[str, Any],
     seed: int,
     splitter: Splitter,
+    keep: np.ndarray | None = None,
 ) -> FittedContext:
     """Fit ``classifier`` on every row of ``data``, and estimate its reliability by ``splitter``'s folds in them.
 
@@ -480,6 +488,11 @@ def fit_context(
     and its outputs are the reliability's, so selection costs no split of its own. Without
     two inner folds an ``"auto"`` takes its fallback value
     (:data:`~sensorimotor.models.classifiers.FALLBACK_PARAMS`).
+
+    ``keep`` (boolean, one per row) names the rows whose out-of-fold probabilities are
+    returned (None: all): each candidate's are kept for those rows only, so the memory is
+    candidates x kept rows x classes, not x every row; accuracy, log-loss and reliability
+    are every row's.
     """
     assert data.X is not None
     y = data.labels(target)  # type: ignore[arg-type]
@@ -489,40 +502,65 @@ def fit_context(
         inner_folds = [(a, b) for a, b in splitter.split_context(data) if a.size and b.size]
     except SensorimotorError:
         inner_folds = []
-    oof = np.full((data.X.shape[0], classes.shape[0]), np.nan)
+    kept = np.ones(data.X.shape[0], dtype=bool) if keep is None else np.asarray(keep, dtype=bool)
+    oof = np.full((int(kept.sum()), classes.shape[0]), np.nan)
     reliability = float("nan")
     chosen: dict[str, Any] = dict(classifier_params) | {k: FALLBACK_PARAMS[classifier][k] for k in tuned}
     if len(inner_folds) >= 2:
         fewest = min(int(a.size) for a, _ in inner_folds)
         candidates = candidate_params(classifier, classifier_params, n_rows=fewest)
-        oofs = _inner_outputs(data.X, y, inner_folds, classes, classifier, candidates, seed)
-        best = _most_accurate(oofs, y, classes)
-        chosen, oof = candidates[best], oofs[best]
-        reliability = float(np.mean(classes[oof.argmax(axis=1)] == y))
+        code = {c: i for i, c in enumerate(classes.tolist())}
+        truth = np.array([code[v] for v in y.tolist()], dtype=np.int64)
+        outputs = _inner_outputs(data.X, y, truth, inner_folds, classes, classifier, candidates, seed, kept)
+        best = _most_accurate(outputs, truth)
+        chosen, oof = candidates[best], outputs[best].kept
+        reliability = float(np.mean(outputs[best].predicted == truth))
     model = make_classifier(classifier, random_state=seed, **chosen)
     model.fit(data.X, y)
     return FittedContext(model, oof, reliability, {k: chosen[k] for k in tuned})
 
 
+@dataclass(frozen=True)
+class _InnerOutputs:
+    """One candidate setting's out-of-fold outputs: what selection and reliability read, and the rows kept."""
+
+    predicted: np.ndarray  # (n_rows,) the arg-max class code (0 where no inner fold predicted the row)
+    truth_proba: np.ndarray  # (n_rows,) the true class's probability (NaN where none predicted it)
+    kept: np.ndarray  # (n_kept, n_classes) the kept rows' probabilities (NaN where none predicted them)
+
+
 def _inner_outputs(
     X: np.ndarray,
     y: np.ndarray,
+    truth: np.ndarray,
     folds: Sequence[tuple[np.ndarray, np.ndarray]],
     classes: np.ndarray,
     classifier: str,
     candidates: Sequence[Mapping[str, Any]],
     seed: int,
-) -> list[np.ndarray]:
-    """Each candidate setting's out-of-fold probabilities over ``folds``, each of shape (n_rows, n_classes).
+    kept: np.ndarray,
+) -> list[_InnerOutputs]:
+    """Each candidate setting's out-of-fold outputs over ``folds``: each row's answer, the ``kept`` rows' probabilities.
 
-    The logistic regression's settings differ only in C and come in increasing C: each inner
-    fold walks that regularisation path warm-started from the previous solution (lbfgs), which
-    costs about one cold fit instead of one per C. One setting is fitted cold, as always.
+    ``truth`` holds each row's class code (its index in ``classes``). The logistic
+    regression's settings differ only in C and come in increasing C: each inner fold walks
+    that regularisation path warm-started from the previous solution (lbfgs), which costs
+    about one cold fit instead of one per C. One setting is fitted cold, as always.
     """
-    out = [np.full((X.shape[0], classes.shape[0]), np.nan) for _ in candidates]
+    n_rows = X.shape[0]
+    position = np.cumsum(kept) - 1  # each kept row's place among the kept rows
+    out = [
+        _InnerOutputs(
+            np.zeros(n_rows, dtype=np.int64),
+            np.full(n_rows, np.nan),
+            np.full((int(kept.sum()), classes.shape[0]), np.nan),
+        )
+        for _ in candidates
+    ]
     path = classifier == "logreg" and len(candidates) > 1
     for itrain, itest in folds:
         model = None
+        local = kept[itest]
         for j, params in enumerate(candidates):
             if model is None or not path:
                 model = make_classifier(classifier, random_state=seed, **params)
@@ -531,23 +569,23 @@ def _inner_outputs(
             else:
                 model[-1].set_params(C=params["C"])
             model.fit(X[itrain], y[itrain])
-            out[j][itest] = _aligned_proba(model, X[itest], classes)
+            proba = _aligned_proba(model, X[itest], classes)
+            out[j].predicted[itest] = proba.argmax(axis=1)
+            out[j].truth_proba[itest] = proba[np.arange(itest.shape[0]), truth[itest]]
+            out[j].kept[position[itest[local]]] = proba[local]
     return out
 
 
-def _most_accurate(oofs: Sequence[np.ndarray], y: np.ndarray, classes: np.ndarray) -> int:
+def _most_accurate(outputs: Sequence[_InnerOutputs], truth: np.ndarray) -> int:
     """The index of the most accurate out-of-fold outputs (ties: the lowest log-loss, then the first)."""
-    if len(oofs) == 1:
+    if len(outputs) == 1:
         return 0
-    code = {c: i for i, c in enumerate(classes.tolist())}
-    truth = np.array([code[v] for v in y.tolist()], dtype=np.int64)
-    rows = np.arange(truth.shape[0])
     scores = []
-    for p in oofs:
-        acc = float(np.mean(p.argmax(axis=1) == truth))
-        nll = float(-np.mean(np.log(np.clip(p[rows, truth], 1e-12, 1.0))))
+    for o in outputs:
+        acc = float(np.mean(o.predicted == truth))
+        nll = float(-np.mean(np.log(np.clip(o.truth_proba, 1e-12, 1.0))))
         scores.append((-acc, nll))
-    return min(range(len(oofs)), key=lambda j: (scores[j], j))
+    return min(range(len(outputs)), key=lambda j: (scores[j], j))
 
 
 def fuse_items(
@@ -585,7 +623,10 @@ def fuse_items(
         w = float(weight) if weighted and np.isfinite(weight) else 1.0
         rows = np.array([index[k] for k in keys], dtype=np.int64)
         contribution = proba if base == "sum" else np.log(np.clip(proba, 1e-6, 1.0))
-        np.add.at(score, rows, w * contribution)
+        if len(set(keys)) == len(keys):  # an item once (as always): the same sums as add.at, many times faster
+            score[rows] += w * contribution
+        else:
+            np.add.at(score, rows, w * contribution)
     if base == "sum":
         norm = score.sum(axis=1, keepdims=True)
         fused = score / np.where(norm > 0, norm, 1.0)
