@@ -160,16 +160,12 @@ def _classes(dataset: Dataset, target: str) -> np.ndarray:
 CALIBRATION_CELLS = 1 << 20
 
 
-def calibration_stride(dataset: Dataset, target: str, contexts: Sequence[tuple[str, str]]) -> int:
+def calibration_stride(n_rows: int, n_classes: int) -> int:
     """1 in how many training items :func:`calibration_items` keeps: 1 (all) unless items x classes exceed the bound.
 
-    The items are counted in the largest context, so that every context keeps the same share.
+    ``n_rows`` is the largest context's, so that every context keeps the same share.
     """
-    if not contexts:
-        return 1
-    rows = max(dataset.context(b, m, kind="labels").objects.shape[0] for b, m in contexts)
-    cells = rows * _classes(dataset, target).shape[0]
-    return max(1, -(-cells // CALIBRATION_CELLS))
+    return max(1, -(-n_rows * n_classes // CALIBRATION_CELLS))
 
 
 def calibration_items(objects: np.ndarray, trials: np.ndarray, stride: int) -> np.ndarray:
@@ -410,10 +406,6 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
         modalities = set(config.modalities or dataset.modalities)
         return [(b, m) for b, m in dataset.contexts() if b in behaviors and m in modalities]
 
-    def _n_folds(self, dataset: Dataset, config: RecognitionConfig, context: tuple[str, str]) -> int:
-        data = dataset.context(*context, kind="labels")
-        return ProtocolSplitter(config.target, config.folds).fold_labels(data)[1]
-
     def units(self, dataset: Dataset, config: RecognitionConfig) -> list[Unit]:
         # A context of streams is featurised once, by a unit of its own that its folds need: on
         # any backend each stream is read and featurised once, not once per worker.
@@ -422,16 +414,18 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
         # fold's are made, rather than all held until the last context is done.
         featurise: list[Unit] = []
         contexts = self._contexts(dataset, config)
-        stride = calibration_stride(dataset, config.target, contexts)
+        labels = {c: dataset.context(*c, kind="labels") for c in contexts}  # each context's index read once
+        splitter = ProtocolSplitter(config.target, config.folds)
+        n_folds = {c: splitter.fold_labels(data)[1] for c, data in labels.items()}
+        rows = max((data.objects.shape[0] for data in labels.values()), default=0)
+        stride = calibration_stride(rows, _classes(dataset, config.target).shape[0])
         bounded = {"calibration_stride": stride} if stride > 1 else {}
         needs: dict[tuple[str, str], tuple[str, ...]] = {}
-        n_folds = {}
         for b, m in contexts:
             needs[(b, m)] = ()
             if not dataset.modality_specs[m].has_features:
                 featurise.append(Unit(f"features-{b}-{m}", {"featurise": True, "behavior": b, "modality": m}))
                 needs[(b, m)] = (featurise[-1].key,)
-            n_folds[(b, m)] = self._n_folds(dataset, config, (b, m))
         out = []
         for k in range(max(n_folds.values(), default=0)):
             fold = [
@@ -566,8 +560,8 @@ class RecognitionExperiment(Experiment[RecognitionConfig, RecognitionMetrics]):
             values.update({key: out.values for key, out in by_unit.items()})
             truth_of = _truth_by_item(by_unit.values())
             for rule in RULES:  # a group's fusion at a time
-                for (_, g), fused in _fused_folds(by_unit, groups, [k], rule=rule, classes=classes, truth_of=truth_of,
-                                                  temperatures=temperatures, stacked=stacked):  # fmt: skip
+                for g, fused in _fused_groups(by_unit, groups, k, rule=rule, classes=classes, truth_of=truth_of,
+                                              temperatures=temperatures, stacked=stacked):  # fmt: skip
                     items, truth, proba, _ = fused
                     predicted = classes[proba.argmax(axis=1)]
                     if rule == config.fusion:
@@ -677,40 +671,39 @@ def _groups(contexts: Sequence[tuple[str, str]]) -> dict[str, list[tuple[str, st
     return groups
 
 
-def _fused_folds(
+def _fused_groups(
     by_unit: ByUnit,
     groups: Mapping[str, Sequence[tuple[str, str]]],
-    folds: Sequence[int],
+    k: int,
     *,
     rule: str,
     classes: np.ndarray,
     truth_of: Mapping[tuple[str, int], str],
     temperatures: Mapping[int, Mapping[str, Mapping[str, float]]],
     stacked: Mapping[int, Mapping[str, Mapping[str, float]]],
-) -> Iterator[tuple[tuple[int, str], FusedFold]]:
-    """``rule``'s fusion of each group's contexts in each fold with a prediction, keyed (fold, group), one at a time.
+) -> Iterator[tuple[str, FusedFold]]:
+    """``rule``'s fusion of each group's contexts in fold ``k`` (groups with a prediction), one group at a time.
 
     A fold's calibration temperature of the rule and group (none: 1) divides the fused
     log-probabilities; the arg-max, so the accuracy, is the uncalibrated one's. ``stacked``
     is the weighted product with the fold's learnt weights (calibrated by their scale).
     """
-    for k in folds:
-        for g, ctxs in groups.items():
-            parts = [_fusion_part(by_unit[(k, b, m)]) for b, m in ctxs if (k, b, m) in by_unit]
-            if not parts:
-                continue
-            if rule == "stacked":
-                weights = stacked[k][g]
-                parts = [(keys, p, weights.get(f"{b}/{m}", 0.0)) for (keys, p, _), (b, m) in
-                         zip(parts, [c for c in ctxs if (k, *c) in by_unit], strict=True)]  # fmt: skip
-                items, fused = fuse_items(parts, rule="weighted-product", classes=classes)
-                yield (k, g), (items, [truth_of[i] for i in items], fused, fused)
-                continue
-            items, fused = fuse_items(parts, rule=rule, classes=classes)
-            temperature = float(temperatures.get(k, {}).get(rule, {}).get(g, 1.0))
-            calibrated = fused if temperature == 1.0 else apply_temperature(np.log(np.clip(fused, 1e-12, 1.0)),
-                                                                            temperature)  # fmt: skip
-            yield (k, g), (items, [truth_of[i] for i in items], calibrated, fused)
+    for g, ctxs in groups.items():
+        parts = [_fusion_part(by_unit[(k, b, m)]) for b, m in ctxs if (k, b, m) in by_unit]
+        if not parts:
+            continue
+        if rule == "stacked":
+            weights = stacked[k][g]
+            parts = [(keys, p, weights.get(f"{b}/{m}", 0.0)) for (keys, p, _), (b, m) in
+                     zip(parts, [c for c in ctxs if (k, *c) in by_unit], strict=True)]  # fmt: skip
+            items, fused = fuse_items(parts, rule="weighted-product", classes=classes)
+            yield g, (items, [truth_of[i] for i in items], fused, fused)
+            continue
+        items, fused = fuse_items(parts, rule=rule, classes=classes)
+        temperature = float(temperatures.get(k, {}).get(rule, {}).get(g, 1.0))
+        calibrated = fused if temperature == 1.0 else apply_temperature(np.log(np.clip(fused, 1e-12, 1.0)),
+                                                                        temperature)  # fmt: skip
+        yield g, (items, [truth_of[i] for i in items], calibrated, fused)
 
 
 class _Answers:
